@@ -1,0 +1,35 @@
+# The targets are the project's interface: demo, test, fmu, ssp, paper, bench.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-$(shell cksum < pyproject.toml | cut -d' ' -f1)
+
+.PHONY: all demo test fmu ssp paper bench regen clean venv
+
+all: demo
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	rm -f $(VENV)/.installed-*
+	touch $@
+
+venv: $(STAMP)
+
+build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard shearer_core/*.py)
+	$(PY) -m shearer_core.fmu_build CoalShearer
+
+fmu: build/CoalShearer.fmu
+
+demo: fmu
+	$(PY) -m shearer_core.cli demo --out out
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+regen: $(STAMP)
+	$(PY) -m shearer_core.codegen
+
+clean:
+	rm -rf build out
