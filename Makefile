@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard shearer_core/*.py)
-	$(PY) -m shearer_core.fmu_build CoalShearer
+	$(PY) -m shearer_fmu.build CoalShearer
 
 fmu: build/CoalShearer.fmu
 

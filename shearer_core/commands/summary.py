@@ -11,7 +11,7 @@ UNITS = {"u": "m", "w": "m", "theta": "rad", "phi1": "rad", "phi2": "rad"}
 def print_summary(columns, steady_from=20.0):
     """Peak |x| over the run, and mean and half peak-to-peak after `steady_from` s."""
     t = np.asarray(columns["time"])
-    window = t >= min(steady_from, t[-1] / 2)
+    window = t >= (steady_from if steady_from < t[-1] else t[-1] / 2)
     print(f"{'coordinate':>10} {'max |x|':>12} {'centre':>12} {'amplitude':>12}  "
           f"(centre and amplitude over t >= {t[window][0]:g} s)")
     for name in COORDINATES:

@@ -1,0 +1,121 @@
+"""CoalShearer: FMI 2.0 co-simulation slave over shearer_core (pythonfmu 0.7).
+
+A thin adapter: variables come from shearer_core.interface, one doStep is
+shearer_core.stepper.HeldInputStepper.step. No physics here. Nothing raises
+out of a slave method: errors are logged with fmi2Error status and doStep
+returns False (fmi2Discard), leaving the state as it was.
+"""
+import math
+import pickle
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.default_experiment import DefaultExperiment
+
+import shearer_fmi_glue as glue
+from shearer_core import interface
+from shearer_core.params import ShearerParams, field_names
+from shearer_core.stepper import HeldInputStepper, StepError
+
+
+class CoalShearer(Fmi2Slave):
+    author = "shearer-fmu"
+    description = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
+                   "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._values = {v.name: v.start for v in interface.INPUTS + interface.PARAMETERS}
+        self._stepper = None       # set by a successful exit_initialization_mode
+        self._init_error = None    # why initialization failed, repeated by every doStep
+        self._start_time = 0.0
+        self._outputs = dict.fromkeys((v.name for v in interface.OUTPUTS), 0.0)
+        glue.register(self, interface.VARIABLES, self._get, self._set)
+
+    def to_xml(self, model_options=dict()):
+        return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
+
+    # -- variable access (never raises) ---------------------------------------------
+    def _get(self, name):
+        return self._outputs[name] if name in self._outputs else self._values[name]
+
+    def _set(self, name, value):
+        if self._stepper is not None and name in _PARAMETERS:
+            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
+                     Fmi2Status.error)
+            return
+        self._values[name] = value
+
+    # -- FMI life cycle ---------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self._stepper, self._init_error = self._new_stepper(self._values), None
+            self._outputs = self._stepper.outputs()
+        except ValueError as error:
+            self._stepper, self._init_error = None, f"initialization failed: {error}"
+            self.log(self._init_error, Fmi2Status.error)
+        except Exception as error:  # never let pythonfmu see an exception (fmi2Fatal)
+            self._stepper, self._init_error = None, f"initialization failed: internal error {error!r}"
+            self.log(self._init_error, Fmi2Status.error)
+
+    def _new_stepper(self, values):
+        params = ShearerParams(**{name: values[name] for name in field_names()})
+        x0 = [values[name] for name in interface.INITIAL_STATE]
+        for name, value in zip(interface.INITIAL_STATE, x0):
+            if not math.isfinite(value):
+                raise ValueError(f"parameter {name} = {value!r} is not finite")
+        return HeldInputStepper(params, x0, values["rk4_max_step"],
+                                external_hydraulics=values["external_hydraulics"],
+                                start_time=self._start_time)
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._stepper is None:
+                self.log(self._init_error or "doStep called before initialization finished "
+                         "(call exitInitializationMode first)", Fmi2Status.error)
+                return False
+            v = self._values
+            self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
+                               (v["F_cyl1"], v["F_cyl2"]))
+            self._outputs = self._stepper.outputs()
+            return True
+        except StepError as error:
+            self.log(str(error), Fmi2Status.error)
+        except Exception as error:
+            self.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
+        return False
+
+    # -- FMU state: a full deep copy, so a master can roll back ----------------------
+    def _get_fmu_state(self):
+        return {"values": dict(self._values), "outputs": dict(self._outputs),
+                "init_error": self._init_error, "start_time": self._start_time,
+                "stepper": None if self._stepper is None else self._stepper.get_state()}
+
+    def _set_fmu_state(self, state):
+        try:
+            self._values = dict(state["values"])
+            self._outputs = dict(state["outputs"])
+            self._init_error = state["init_error"]
+            self._start_time = state["start_time"]
+            if state["stepper"] is None:
+                self._stepper = None
+            else:   # the parameters travel with the state, so any instance can take it
+                self._stepper = self._new_stepper(self._values)
+                self._stepper.set_state(state["stepper"])
+        except Exception as error:
+            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state, protocol=4)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return pickle.loads(data)
+
+
+_PARAMETERS = frozenset(v.name for v in interface.PARAMETERS)

@@ -1,0 +1,129 @@
+"""Drive a built FMU through fmpy's low-level FMI 2.0 API, in a fresh process.
+
+    python fmu_harness.py FMU < script.json > results.json
+
+pythonfmu caches Python modules per process, so tests never load an FMU into
+the pytest process: they write a script (a list of FMI calls) and this
+harness, which imports only fmpy and the standard library, plays it and
+prints one result per call: the FMI status, values read, and the FMU's log
+messages. Values may be NaN or Infinity (Python's JSON accepts both).
+"""
+import json
+import sys
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+
+class Harness:
+    def __init__(self, fmu_path):
+        self.description = read_model_description(fmu_path)
+        self.unzipdir = extract(fmu_path)
+        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.instances, self.states, self.blobs = {}, {}, {}
+        self.log = []
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+    def _logger(self, env, instance, status, category, message):
+        self.log.append({"instance": instance.decode(), "status": status, "message": message.decode()})
+
+    def play(self, op):
+        handler = getattr(self, "op_" + op["op"])
+        self.log = []
+        try:
+            result = {"status": 0, **(handler(**{k: v for k, v in op.items() if k != "op"}) or {})}
+        except FMICallException as error:
+            result = {"status": _status_of(error), "error": str(error)}
+        result["log"] = self.log
+        return result
+
+    def op_instantiate(self, id, logging=True):
+        fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipdir,
+                        modelIdentifier=self.description.coSimulation.modelIdentifier,
+                        instanceName=id)
+        fmu.instantiate(callbacks=self.callbacks, loggingOn=logging)
+        self.instances[id] = fmu
+        module = sys.modules.get("shearer_core")
+        heavy = [name for name in ("scipy", "sympy", "matplotlib") if name in sys.modules]
+        return {"shearer_core_file": getattr(module, "__file__", None), "unzipdir": str(self.unzipdir),
+                "heavy_modules_loaded": heavy}
+
+    def op_set_real(self, id, values):
+        self.instances[id].setReal([self.vr[n] for n in values], list(values.values()))
+
+    def op_set_boolean(self, id, values):
+        self.instances[id].setBoolean([self.vr[n] for n in values], list(values.values()))
+
+    def op_set_string(self, id, values):
+        self.instances[id].setString([self.vr[n] for n in values], list(values.values()))
+
+    def op_init(self, id, start_time=0.0):
+        fmu = self.instances[id]
+        fmu.setupExperiment(startTime=start_time)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+
+    def op_step(self, id, t, h):
+        self.instances[id].doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def op_get(self, id, names):
+        return {"values": dict(zip(names, self.instances[id].getReal([self.vr[n] for n in names])))}
+
+    def op_run(self, id, t, steps, record, inputs_per_step=None):
+        """Many steps at once: steps = list of h; inputs_per_step = list of {name: value}
+        set before each step; returns the recorded outputs after each step."""
+        fmu, rows = self.instances[id], []
+        vrs = [self.vr[n] for n in record]
+        for i, h in enumerate(steps):
+            if inputs_per_step:
+                inputs = inputs_per_step[i]
+                fmu.setReal([self.vr[n] for n in inputs], list(inputs.values()))
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            t += h
+            rows.append(fmu.getReal(vrs))
+        return {"rows": rows, "t": t}
+
+    def op_get_state(self, id, slot):
+        self.states[slot] = self.instances[id].getFMUstate()
+
+    def op_set_state(self, id, slot):
+        self.instances[id].setFMUstate(self.states[slot])
+
+    def op_serialize(self, id, slot, blob):
+        self.blobs[blob] = self.instances[id].serializeFMUstate(self.states[slot])
+        return {"size": len(self.blobs[blob])}
+
+    def op_deserialize(self, id, blob, slot):
+        self.states[slot] = self.instances[id].deSerializeFMUstate(self.blobs[blob])
+
+    def op_reset(self, id):
+        self.instances[id].reset()
+
+    def op_terminate(self, id):
+        fmu = self.instances.pop(id)
+        fmu.terminate()
+        fmu.freeInstance()
+
+
+def _status_of(error):
+    text = str(error)
+    for code, label in enumerate(("ok", "warning", "discard", "error", "fatal")):
+        if f"({label})" in text:
+            return code
+    return -1
+
+
+def main():
+    harness = Harness(sys.argv[1])
+    script = json.load(sys.stdin)
+    results = [harness.play(op) for op in script]
+    json.dump(results, sys.stdout)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,260 @@
+"""The built CoalShearer FMU, driven through FMI in fresh processes."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from fmu_tools import held_input_reference, run_script
+from shearer_core import ShearerParams, element_forces, observables
+from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
+
+STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
+               "u_dot", "w_dot", "theta_dot", "phi1_dot", "phi2_dot"]
+OUTPUT_NAMES = [v.name for v in OUTPUTS]
+DISCARD = 2
+
+
+def _loads(i):
+    """A deterministic, time-varying input sequence (N)."""
+    return [800 + 500 * math.sin(0.05 * i), 800 + 500 * math.cos(0.05 * i),
+            800 - 300 * math.sin(0.03 * i), 800 + 200 * math.cos(0.07 * i)]
+
+
+def _inputs(n, start=0):
+    return [dict(zip(("f1", "f2", "f3", "f4"), _loads(start + i))) for i in range(n)]
+
+
+def _setup(id, values=None, start_time=0.0):
+    ops = [{"op": "instantiate", "id": id}]
+    if values:
+        ops.append({"op": "set_real", "id": id, "values": values})
+    ops.append({"op": "init", "id": id, "start_time": start_time})
+    return ops
+
+
+def _logs(result):
+    return " | ".join(entry["message"] for entry in result["log"])
+
+
+# -- model description ---------------------------------------------------------------
+
+def test_fmpy_validate_finds_no_problems(coal_shearer_fmu):
+    assert validate_fmu(str(coal_shearer_fmu)) == []
+
+
+def test_model_description_declares_units_capabilities_and_structure(coal_shearer_fmu):
+    md = read_model_description(str(coal_shearer_fmu))
+    cs = md.coSimulation
+    assert cs.needsExecutionTool is False
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canHandleVariableCommunicationStepSize
+    by_name = {v.name: v for v in md.modelVariables}
+    assert set(by_name) == {v.name for v in INPUTS + OUTPUTS + PARAMETERS}
+    for v in md.modelVariables:
+        if v.type == "Real":
+            assert v.unit, f"{v.name} has no unit"
+        assert v.variability in ("fixed", "continuous"), v.name
+        assert v.description, v.name
+    assert by_name["alpha2"].unit == "rad" and by_name["alpha2"].displayUnit == "deg"
+    assert by_name["k3"].unit == "N/m" and float(by_name["k3"].min) == 0.0
+    units = {u.name: u for u in md.unitDefinitions}
+    assert units["N"].baseUnit.kg == 1 and units["N"].baseUnit.s == -2
+    assert [d.name for d in units["rad"].displayUnits] == ["deg"]
+    outputs = {u.variable.name for u in md.outputs}
+    assert outputs == set(OUTPUT_NAMES)
+    assert {u.variable.name for u in md.initialUnknowns} == outputs
+    ex = md.defaultExperiment
+    assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 30.0, 1e-3)
+
+
+# -- equivalence with the core -----------------------------------------------------------
+
+def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer_fmu):
+    params = ShearerParams().replace(alpha2=math.radians(45), k3=2.5e6, c4=800.0)
+    x0 = [0.002, -0.001, 0.0005, 0.003, -0.002, 0.01, 0.0, 0.0, 0.02, 0.0]
+    steps = [1e-3, 2.5e-3, 5e-4, 3e-3, 1e-3] * 40          # variable step sizes
+    start = params.as_dict() | dict(zip(INITIAL_STATE, x0)) | {"rk4_max_step": 1e-3}
+    ops = _setup("a", start) + [{"op": "run", "id": "a", "t": 0.0, "steps": steps,
+                                 "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
+    rows = np.array(results[-1]["rows"])
+    reference = np.array(held_input_reference(params, x0, steps, [_loads(i) for i in range(len(steps))], 1e-3))
+    state_cols = [OUTPUT_NAMES.index(n) for n in STATE_NAMES]
+    scale = np.max(np.abs(reference), axis=0)
+    assert np.max(np.abs(rows[:, state_cols] - reference) / scale) < 1e-12
+    # derived outputs agree with the core's functions of the final state
+    last = dict(zip(OUTPUT_NAMES, rows[-1]))
+    expected = observables(reference[-1][:5], reference[-1][5:], params)
+    for name, value in expected.items():
+        assert last[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
+    forces = element_forces([expected[f"s{j}"] for j in range(1, 5)],
+                            [expected[f"s{j}_dot"] for j in range(1, 5)], params)
+    assert [last[n] for n in ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")] == pytest.approx(forces, rel=1e-12)
+
+
+def test_substep_count_follows_rk4_max_step(coal_shearer_fmu):
+    params = ShearerParams()
+    steps = [2.5e-3] * 40
+    loads = [_loads(i) for i in range(len(steps))]
+    ops = []
+    for id, max_step in (("coarse", 2.5e-3), ("fine", 1e-3)):
+        ops += _setup(id, {"rk4_max_step": max_step})
+        ops.append({"op": "run", "id": id, "t": 0.0, "steps": steps,
+                    "inputs_per_step": _inputs(len(steps)), "record": STATE_NAMES})
+    results = run_script(coal_shearer_fmu, ops)
+    coarse, fine = np.array(results[3]["rows"]), np.array(results[7]["rows"])
+    x0 = [0.0] * 10
+    # 2.5 ms with rk4_max_step 1 ms is ceil(2.5) = 3 substeps: equal to that, not to 1, 2 or 4
+    for rows, right in ((coarse, 2.5e-3), (fine, 2.5e-3 / 3)):
+        for max_step in (2.5e-3, 1.25e-3, 2.5e-3 / 3, 2.5e-3 / 4):
+            ref = np.array(held_input_reference(params, x0, steps, loads, max_step))
+            error = np.max(np.abs(rows - ref))
+            if math.isclose(max_step, right):
+                assert error == 0.0
+            else:
+                assert error > 1e-14
+
+
+# -- state save / restore -------------------------------------------------------------------
+
+def test_fmu_state_roundtrip_and_serialization_continue_bit_for_bit(coal_shearer_fmu):
+    steps, n0 = [1e-3] * 60, 150
+    warmup = {"op": "run", "id": "a", "t": 0.0, "steps": [1e-3] * n0, "inputs_per_step": _inputs(n0),
+              "record": ["u"]}
+    cont = lambda id: {"op": "run", "id": id, "t": n0 * 1e-3, "steps": steps,
+                       "inputs_per_step": _inputs(len(steps), n0), "record": OUTPUT_NAMES}
+    ops = _setup("a", {"k3": 2.2e6}) + [warmup, {"op": "get_state", "id": "a", "slot": "s"},
+                                        {"op": "serialize", "id": "a", "slot": "s", "blob": "b"},
+                                        cont("a"), {"op": "set_state", "id": "a", "slot": "s"}, cont("a")]
+    ops += _setup("other", {"k3": 3.0e6, "alpha1": 0.5}) + [
+        {"op": "deserialize", "id": "other", "blob": "b", "slot": "t"},
+        {"op": "set_state", "id": "other", "slot": "t"}, cont("other")]
+    results = run_script(coal_shearer_fmu, ops)
+    first, replay, transplant = (np.array(r["rows"]) for r in (results[6], results[8], results[-1]))
+    assert results[5]["size"] > 0
+    assert np.array_equal(first, replay)
+    assert np.array_equal(first, transplant)
+    assert not np.array_equal(first[0], first[-1])   # it moved
+
+
+def test_interleaved_instances_equal_their_solo_runs(coal_shearer_fmu):
+    n = 80
+    configs = {"a": {}, "b": {"k3": 2.5e6, "alpha2": math.radians(45)}}
+    def step(id, i):
+        return {"op": "run", "id": id, "t": i * 1e-3, "steps": [1e-3],
+                "inputs_per_step": _inputs(1, i + (7 if id == "b" else 0)), "record": STATE_NAMES}
+    solo = {}
+    for id, values in configs.items():
+        results = run_script(coal_shearer_fmu, _setup(id, values) + [step(id, i) for i in range(n)])
+        solo[id] = np.array([r["rows"][0] for r in results[-n:]])
+    ops = _setup("a", configs["a"]) + _setup("b", configs["b"])
+    for i in range(n):
+        ops += [step("a", i), step("b", i)]
+    results = run_script(coal_shearer_fmu, ops)[-2 * n:]
+    together = {"a": np.array([r["rows"][0] for r in results[0::2]]),
+                "b": np.array([r["rows"][0] for r in results[1::2]])}
+    for id in configs:
+        assert np.array_equal(together[id], solo[id]), id
+    assert not np.allclose(solo["a"], solo["b"])
+
+
+def test_reset_returns_to_the_freshly_instantiated_state(coal_shearer_fmu):
+    run = {"op": "run", "id": "a", "t": 0.0, "steps": [1e-3] * 50, "inputs_per_step": _inputs(50),
+           "record": STATE_NAMES}
+    defaults = {"k1": None, "u0": None, "rk4_max_step": None}
+    ops = _setup("a", {"k1": 4e6, "u0": 0.003}) + [run, {"op": "reset", "id": "a"},
+                                                  {"op": "get", "id": "a", "names": list(defaults)},
+                                                  {"op": "init", "id": "a"}, run]
+    ops += _setup("fresh") + [run | {"id": "fresh"}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[5]["values"] == {"k1": 5e6, "u0": 0.0, "rk4_max_step": 1e-3}
+    after_reset, fresh = np.array(results[7]["rows"]), np.array(results[-1]["rows"])
+    assert np.array_equal(after_reset, fresh)
+    assert not np.array_equal(np.array(results[3]["rows"]), fresh)
+
+
+# -- bad input: an error that names the variable, never a crash --------------------------------
+
+def _stepped(id="a", values=None, n=20):
+    return _setup(id, values) + [{"op": "run", "id": id, "t": 0.0, "steps": [1e-3] * n,
+                                  "inputs_per_step": _inputs(n), "record": ["u"]}]
+
+
+@pytest.mark.parametrize("name,value", [("f1", float("nan")), ("f2", float("inf")),
+                                        ("f3", -float("inf")), ("f4", 1e20)])
+def test_bad_input_is_discarded_named_and_state_kept(coal_shearer_fmu, name, value):
+    n = 20
+    get = {"op": "get", "id": "a", "names": OUTPUT_NAMES}
+    ops = _stepped(n=n) + [get, {"op": "set_real", "id": "a", "values": {name: value}},
+                           {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3}, get,
+                           {"op": "set_real", "id": "a", "values": _inputs(1, n)[0]},
+                           {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3},
+                           {"op": "get", "id": "a", "names": STATE_NAMES}]
+    results = run_script(coal_shearer_fmu, ops)
+    before, refused, after_refusal, good = results[3], results[5], results[6], results[-1]
+    assert refused["status"] == DISCARD
+    assert name in _logs(refused) and any(e["status"] == 3 for e in refused["log"])
+    assert after_refusal["values"] == before["values"]
+    # still usable, and the refused step left no trace
+    reference = held_input_reference(ShearerParams(), [0.0] * 10, [1e-3] * (n + 1),
+                                     [_loads(i) for i in range(n + 1)], 1e-3)[-1]
+    assert good["status"] == 0
+    assert list(good["values"].values()) == pytest.approx(reference, rel=1e-12, abs=1e-300)
+
+
+def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(coal_shearer_fmu):
+    get = {"op": "get", "id": "a", "names": STATE_NAMES}
+    ops = _stepped() + [get, {"op": "set_real", "id": "a", "values": {"f2": -5e9}},
+                        {"op": "step", "id": "a", "t": 0.02, "h": 0.05}, get,
+                        {"op": "set_real", "id": "a", "values": {"f2": 800.0}},
+                        {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[5]["status"] == DISCARD
+    assert "state kept" in _logs(results[5])
+    assert results[6]["values"] == results[3]["values"]
+    assert results[-1]["status"] == 0
+
+
+@pytest.mark.parametrize("values,named", [
+    ({"k1": -1.0}, "k1"), ({"L": 0.0}, "L"), ({"alpha1": 2.0}, "alpha1"),
+    ({"rho": float("nan")}, "rho"), ({"m2": 1e30}, "m2"), ({"c3": -5.0}, "c3"),
+    ({"rk4_max_step": 0.0}, "rk4_max_step"), ({"rk4_max_step": float("nan")}, "rk4_max_step"),
+    ({"u0": float("inf")}, "u0"), ({"theta0": 1.0}, "theta"),
+])
+def test_invalid_parameters_fail_initialization_and_no_step_runs(coal_shearer_fmu, values, named):
+    ops = _setup("a", values) + [{"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
+                                 {"op": "get", "id": "a", "names": ["u"]}]
+    results = run_script(coal_shearer_fmu, ops)
+    init, step = results[2], results[3]
+    assert named in _logs(init) and init["log"][0]["status"] == 3
+    assert step["status"] == DISCARD and named in _logs(step)
+    assert results[4]["status"] == 0   # the instance still answers
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf")])
+def test_non_positive_or_non_finite_step_size_is_refused(coal_shearer_fmu, h):
+    ops = _stepped() + [{"op": "step", "id": "a", "t": 0.02, "h": h},
+                        {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[-2]["status"] == DISCARD and "step size" in _logs(results[-2])
+    assert results[-1]["status"] == 0
+
+
+def test_calls_out_of_order_are_refused_without_crashing(coal_shearer_fmu):
+    ops = [{"op": "instantiate", "id": "a"},
+           {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},           # before initialization
+           {"op": "init", "id": "a"},
+           {"op": "step", "id": "a", "t": 0.5, "h": 1e-3},           # wrong current time
+           {"op": "set_real", "id": "a", "values": {"k1": 1.0}},     # fixed parameter after init
+           {"op": "get", "id": "a", "names": ["k1"]},
+           {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[1]["status"] == DISCARD and "before initialization" in _logs(results[1])
+    assert results[3]["status"] == DISCARD and "t = 0.5" in _logs(results[3])
+    assert "k1" in _logs(results[4]) and results[5]["values"]["k1"] == 5e6
+    assert results[-1]["status"] == 0
