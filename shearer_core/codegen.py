@@ -22,7 +22,7 @@ from . import derivation
 from .params import field_names
 
 KERNEL_PATH = Path(__file__).with_name("_kernel.py")
-_SOURCES = (Path(derivation.__file__), Path(__file__), Path(__file__).with_name("params.py"))
+_SOURCES = (Path(derivation.__file__), Path(__file__))
 
 # Order of the values that `observables_into` writes; result columns and FMU
 # outputs use these names.
@@ -70,9 +70,12 @@ class _KernelPrinter(PythonCodePrinter):
 
 
 def source_hash() -> str:
+    """Hash of what the kernel is made from: the derivation, this generator and
+    the parameter order (the rest of params.py does not shape the kernel)."""
     digest = hashlib.sha256()
     for path in _SOURCES:
         digest.update(path.read_bytes())
+    digest.update(repr(field_names()).encode())
     return digest.hexdigest()[:16]
 
 
