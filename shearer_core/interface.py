@@ -102,3 +102,22 @@ OUTPUTS = _outputs()
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
 ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))
+
+
+def markdown_table(variables=VARIABLES) -> str:
+    """The variable table of docs/fmu.md and the README (kept in sync by a test)."""
+    lines = ["| name | causality | unit | start | meaning |", "| --- | --- | --- | --- | --- |"]
+    for v in variables:
+        start = "" if v.start is None else (str(v.start).lower() if v.type == "Boolean" else f"{v.start:.6g}")
+        lines.append(f"| `{v.name}` | {v.causality} | {v.unit or '-'} | {start} | {v.description} |")
+    return "\n".join(lines)
+
+
+def markdown_summary(variables=VARIABLES) -> str:
+    """Every variable name with its unit, grouped by causality (the README's list)."""
+    lines = []
+    for causality, title in (("input", "Inputs"), ("output", "Outputs"), ("parameter", "Parameters")):
+        names = [f"`{v.name}` ({v.unit})" if v.unit else f"`{v.name}`"
+                 for v in variables if v.causality == causality]
+        lines.append(f"- **{title}**: " + ", ".join(names) + ".")
+    return "\n".join(lines)

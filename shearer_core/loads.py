@@ -55,14 +55,15 @@ class TraceLoads:
     which holds the first and last samples.
     """
 
-    def __init__(self, time, loads, *, hold=False, source="trace", _first_row=1):
+    def __init__(self, time, loads, *, hold=False, source="trace", _row_numbers=None):
         time = np.asarray(time, dtype=float)
         loads = np.asarray(loads, dtype=float)
         if time.ndim != 1 or time.size < 2:
             raise ValueError(f"{source}: a load trace needs at least two samples")
         if loads.shape != (time.size, 4):
             raise ValueError(f"{source}: loads must have shape ({time.size}, 4), got {loads.shape}")
-        _check_rows(time, loads, source, _first_row)
+        rows = range(1, time.size + 1) if _row_numbers is None else _row_numbers
+        _check_rows(time, loads, source, rows)
         self.time, self.loads, self.hold, self.source = time, loads, hold, source
 
     @classmethod
@@ -70,43 +71,48 @@ class TraceLoads:
         """Read a CSV with header `time,f1,f2,f3,f4` (fmpy's input format; quotes allowed)."""
         path = Path(path)
         with path.open(newline="") as stream:
-            rows = [row for row in csv.reader(stream) if row]
-        if not rows:
+            reader = csv.reader(stream)
+            # Keep each row's line number in the file: blank lines are skipped, not renumbered.
+            numbered = [(reader.line_num, row) for row in reader if row]
+        if not numbered:
             raise ValueError(f"{path}: empty load trace")
+        line_numbers, rows = zip(*numbered)
         header = [name.strip() for name in rows[0]]
         missing = [c for c in ("time",) + LOAD_COLUMNS if c not in header]
         if missing:
             raise ValueError(f"{path}: header {header} lacks column(s) {', '.join(missing)}")
         columns = [header.index(c) for c in ("time",) + LOAD_COLUMNS]
         table = np.empty((len(rows) - 1, 5))
-        for number, row in enumerate(rows[1:], start=2):   # file line numbers, header = 1
+        for index, (number, row) in enumerate(zip(line_numbers[1:], rows[1:])):
             try:
-                table[number - 2] = [float(row[i]) for i in columns]
+                table[index] = [float(row[i]) for i in columns]
             except (ValueError, IndexError):
                 raise ValueError(f"{path}: row {number} is not {len(header)} numbers: {row}") from None
-        # Data rows are reported by their line number in the file (header = line 1).
-        return cls(table[:, 0], table[:, 1:], hold=hold, source=str(path), _first_row=2)
+        # Data rows are reported by their line number in the file.
+        return cls(table[:, 0], table[:, 1:], hold=hold, source=str(path),
+                   _row_numbers=line_numbers[1:])
 
     def __call__(self, t):
         t_arr = np.asarray(t, dtype=float)
         if not self.hold:
-            low, high = np.min(t_arr), np.max(t_arr)
+            low, high = float(np.min(t_arr)), float(np.max(t_arr))
             if low < self.time[0] or high > self.time[-1]:
                 bad = low if low < self.time[0] else high
+                first, last = float(self.time[0]), float(self.time[-1])
                 raise ValueError(f"{self.source}: t = {bad!r} s is outside the recorded range "
-                                 f"[{self.time[0]!r}, {self.time[-1]!r}] s (use hold=True to hold the ends)")
+                                 f"[{first!r}, {last!r}] s (use hold=True to hold the ends)")
         columns = [np.interp(t_arr, self.time, self.loads[:, j]) for j in range(4)]
         return np.stack(columns, axis=-1)
 
 
-def _check_rows(time, loads, source, first_row):
-    for i in range(time.size):
-        row = i + first_row
+def _check_rows(time, loads, source, row_numbers):
+    time, loads = time.tolist(), loads.tolist()   # plain floats print as 0.5, not np.float64(0.5)
+    for i, row in enumerate(row_numbers):
         if not math.isfinite(time[i]):
             raise ValueError(f"{source}: row {row}: time = {time[i]!r} is not finite")
         for j in range(4):
-            if not math.isfinite(loads[i, j]):
-                raise ValueError(f"{source}: row {row}: {LOAD_COLUMNS[j]} = {loads[i, j]!r} is not finite")
+            if not math.isfinite(loads[i][j]):
+                raise ValueError(f"{source}: row {row}: {LOAD_COLUMNS[j]} = {loads[i][j]!r} is not finite")
         if i and time[i] <= time[i - 1]:
             raise ValueError(f"{source}: row {row}: time {time[i]!r} does not increase "
                              f"(previous {time[i - 1]!r}); time must be strictly increasing")

@@ -80,7 +80,7 @@ def state_problem(q, qd, params: ShearerParams) -> str | None:
     """Why a state is unusable, or None if it is finite and physically meaningful.
 
     Bounds (documented in docs/model.md): every value finite; |theta| < 45 deg;
-    each rocker stays on its own side, |alpha_i + phi_i| < 90 deg; walking units
+    each rocker stays on its own side, |alpha_i + phi_i| <= 90 deg; walking units
     between 0.1 h and 10 h long, cylinders longer than 0.1 b_i (beyond that the
     spring-damper idealisation has bottomed out or torn off); speeds below
     100 m/s and 1000 rad/s.
@@ -94,7 +94,7 @@ def state_problem(q, qd, params: ShearerParams) -> str | None:
     if abs(theta) >= math.pi / 4:
         return f"body rotation theta = {theta:.6g} rad exceeds 45 deg"
     for i, (alpha, phi) in enumerate(((params.alpha1, phi1), (params.alpha2, phi2)), start=1):
-        if abs(alpha + phi) >= math.pi / 2:
+        if abs(alpha + phi) > math.pi / 2:
             return f"rocker {i} angle alpha{i} + phi{i} = {alpha + phi:.6g} rad passes the vertical"
     obs = observables(q, qd, params)
     for j in (1, 2):

@@ -81,7 +81,8 @@ class ShearerParams:
     def __post_init__(self):
         for name in field_names():
             value = getattr(self, name)
-            if isinstance(value, bool):
+            # float() would accept True and "0.7": a flag or text here is a caller's mistake.
+            if isinstance(value, (bool, str, bytes)):
                 raise ValueError(f"parameter {name} must be a number, got {value!r}")
             try:
                 number = float(value)
@@ -139,6 +140,13 @@ def validation_errors(params) -> list:
     errors = []
     for name in field_names():
         value = getattr(params, name)
+        try:   # numpy scalars are numbers; a flag or text is a caller's mistake
+            if isinstance(value, (bool, str, bytes)):
+                raise TypeError
+            value = float(value)
+        except (TypeError, ValueError):
+            errors.append(f"parameter {name} = {value!r} is not a number")
+            continue
         if not math.isfinite(value):
             errors.append(f"parameter {name} = {value!r} is not finite")
         elif name in _POSITIVE and value <= 0.0:

@@ -103,7 +103,7 @@ def initial_state(x0=None) -> list:
 def stage_times(t_end, dt):
     """Number of steps and the 2n+1 RK4 stage times t0, t0 + dt/2, t1, ..."""
     for name, value in (("t_end", t_end), ("dt", dt)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     n_steps = round(t_end / dt)
     if n_steps < 1 or abs(n_steps * dt - t_end) > 1e-9 * t_end:

@@ -1,0 +1,111 @@
+"""Drum load sources: the paper's Eq. 8, and recorded traces with precise error messages."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from shearer_core import HarmonicLoads, TraceLoads
+from shearer_core.loads import write_trace_csv
+
+HEADER = "time,f1,f2,f3,f4"
+
+
+def eq8(t, F0, F, omega, beta):
+    """Eq. 8 written out per load: f_i(t) = F_i0 + F_i sin(omega_i t + beta_i)."""
+    return [F0[i] + F[i] * math.sin(omega[i] * t + beta[i]) for i in range(4)]
+
+
+@pytest.mark.parametrize("t", [0.0, 0.1, 0.2618, 1.0, 7.3, 29.999])
+def test_harmonic_loads_follow_eq8(t):
+    paper = HarmonicLoads()
+    beta = (0.0, math.radians(90), 0.0, math.radians(90))
+    assert paper(t) == pytest.approx(eq8(t, (800,) * 4, (500,) * 4, (6,) * 4, beta), rel=1e-14)
+    custom = HarmonicLoads(F0=(1, -2, 3, 0), F=(10, 20, 0, 40), omega=(1, 2, 3, 4), beta=(0, 1, 2, 3))
+    assert custom(t) == pytest.approx(eq8(t, (1, -2, 3, 0), (10, 20, 0, 40), (1, 2, 3, 4),
+                                          (0, 1, 2, 3)), rel=1e-14, abs=1e-12)
+
+
+def test_harmonic_loads_evaluate_arrays_of_times():
+    loads = HarmonicLoads()
+    times = np.linspace(0.0, 3.0, 7)
+    table = loads(times)
+    assert table.shape == (7, 4)
+    assert np.asarray(loads(1.5)).shape == (4,)
+    for row, t in zip(table, times):
+        assert row == pytest.approx(loads(float(t)), rel=1e-15)
+
+
+@pytest.mark.parametrize("changes, word", [
+    ({"F0": (1, 2, 3)}, "F0"), ({"F": (1, 2, 3, 4, 5)}, "F"),
+    ({"omega": (6, math.nan, 6, 6)}, "omega"), ({"beta": (0, 0, math.inf, 0)}, "beta"),
+])
+def test_harmonic_loads_reject_bad_coefficients(changes, word):
+    with pytest.raises(ValueError, match=word):
+        HarmonicLoads(**changes)
+
+
+def write(tmp_path, *lines, name="trace.csv"):
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_trace_interpolates_linearly_between_samples(tmp_path):
+    path = write(tmp_path, HEADER, "0,0,10,-4,1", "1,2,30,-4,1", "3,6,30,0,1")
+    trace = TraceLoads.from_csv(path)
+    assert trace(0.5) == pytest.approx([1.0, 20.0, -4.0, 1.0])
+    assert trace(2.0) == pytest.approx([4.0, 30.0, -2.0, 1.0])
+    assert trace(np.array([0.0, 3.0])) == pytest.approx(np.array([[0, 10, -4, 1], [6, 30, 0, 1]]))
+
+
+def test_trace_round_trips_through_fmpy_csv_format(tmp_path):
+    time = np.linspace(0.0, 2.0, 9)
+    loads = HarmonicLoads()(time)
+    write_trace_csv(tmp_path / "fmpy.csv", time, loads)
+    assert (tmp_path / "fmpy.csv").read_text().splitlines()[0] == '"time","f1","f2","f3","f4"'
+    trace = TraceLoads.from_csv(tmp_path / "fmpy.csv")
+    assert trace(time) == pytest.approx(loads, rel=1e-9)
+
+
+def test_trace_columns_are_found_by_name(tmp_path):
+    path = write(tmp_path, "f4, f3,extra,time,f2,f1", "4,3,99,0,2,1", "8,6,99,1,4,2")
+    assert TraceLoads.from_csv(path)(1.0) == pytest.approx([2, 4, 6, 8])
+
+
+@pytest.mark.parametrize("lines, words", [
+    ((HEADER, "0,1,1,1,1", "1,1,1,1,1", "1,1,1,1,1"), ("row 4", "increas")),
+    ((HEADER, "0,1,1,1,1", "2,1,1,1,1", "1,1,1,1,1"), ("row 4", "increas")),
+    ((HEADER, "0,1,1,1,1", "nan,1,1,1,1", "2,1,1,1,1"), ("row 3", "time", "nan")),
+    ((HEADER, "0,1,1,1,1", "1,1,1,nan,1", "2,1,1,1,1"), ("row 3", "f3", "nan")),
+    ((HEADER, "0,1,1,1,1", "1,1,1,1,inf"), ("row 3", "f4", "inf")),
+    ((HEADER, "0,1,1,1,1", "1,1,1,1,1", "2,1,abc,1,1"), ("row 4", "abc")),
+    ((HEADER, "0,1,1,1,1", "1,1,1,1"), ("row 3",)),
+    ((HEADER, "0,1,1,1,1", "", "1,1,1,1,1", "", "0.5,1,1,1,1"), ("row 6", "increas")),
+    (("time,f1,f2,f4", "0,1,1,1", "1,1,1,1"), ("f3",)),
+    (("t,f1,f2,f3,f4", "0,1,1,1,1", "1,1,1,1,1"), ("time",)),
+    ((HEADER, "0,1,1,1,1"), ("two samples",)),
+    ((HEADER,), ("two samples",)),
+    (("",), ("empty",)),
+])
+def test_bad_trace_file_is_refused_naming_row_or_column(tmp_path, lines, words):
+    path = write(tmp_path, *lines)
+    with pytest.raises(ValueError) as refused:
+        TraceLoads.from_csv(path)
+    message = str(refused.value)
+    assert str(path) in message
+    for word in words:
+        assert word in message, message
+
+
+def test_trace_refuses_times_outside_its_range_unless_holding(tmp_path):
+    path = write(tmp_path, HEADER, "0.5,1,2,3,4", "1.5,5,6,7,8")
+    strict = TraceLoads.from_csv(path)
+    with pytest.raises(ValueError, match=r"t = 2\.0 s .*\[0\.5, 1\.5\].*hold=True"):
+        strict(2.0)
+    with pytest.raises(ValueError, match=r"t = 0\.0 s"):
+        strict(np.array([0.0, 1.0]))
+    held = TraceLoads.from_csv(path, hold=True)
+    assert held(np.array([0.0, 1.0, 9.0])) == pytest.approx(
+        np.array([[1, 2, 3, 4], [3, 4, 5, 6], [5, 6, 7, 8]]))

@@ -1,0 +1,195 @@
+"""Physical properties of the model: the spec's sanity figures, energy
+conservation and balance, mirror symmetry, state checks, and a sympy-free runtime."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_simpson
+
+from shearer_core import HarmonicLoads, ShearerParams, accelerations, energies, simulate, state_problem
+from shearer_core.model import COORDINATES, RATES, dissipated_power
+
+# A non-trivial start: every coordinate displaced and moving.
+X0 = (0.004, -0.003, 0.002, 0.05, -0.04, 0.1, -0.05, 0.02, 0.3, -0.2)
+DRUM_VELOCITIES = ("drum1_vx", "drum1_vy", "drum2_vx", "drum2_vy")
+
+
+def zero_loads(t):
+    return np.zeros(np.shape(t) + (4,))
+
+
+def undamped(params: ShearerParams) -> ShearerParams:
+    return params.replace(c1=0.0, c2=0.0, c3=0.0, c4=0.0)
+
+
+def total_energy(result):
+    T, U = result.energies
+    return T + U
+
+
+# --- The spec's sanity figures (model-spec.md, last section) -----------------
+
+def test_accelerations_match_the_spec_sanity_figures_to_printed_digits():
+    qdd = accelerations((0.01, 0.0, 0.001, 0.002, 0.0), np.zeros(5), (800.0,) * 4, ShearerParams())
+    printed = (0.3714, -3.4383, -5.2079, -6.3188, 14.3020)
+    for name, value, expected in zip(COORDINATES, qdd, printed):
+        assert abs(value - expected) <= 0.5e-4, f"{name}_ddot = {value:.6f}, spec {expected}"
+
+
+def test_kinetic_energy_matches_the_spec_sanity_figure():
+    T, U = energies(np.zeros(5), (0.1, 0.0, 0.0, 0.0, 0.0), ShearerParams())
+    assert T == pytest.approx(16.0, rel=1e-12)
+    assert U == pytest.approx(0.0, abs=1e-20)
+
+
+# --- Energy ------------------------------------------------------------------
+
+def test_energy_is_conserved_without_damping_and_loads():
+    result = simulate(undamped(ShearerParams()), zero_loads, 10.0, 1e-4, x0=X0, every=10)
+    E = total_energy(result)
+    drift = np.max(np.abs(E - E[0])) / E[0]
+    print(f"undamped, unloaded: E(0) = {E[0]:.6g} J, max relative drift over 10 s = {drift:.3g}")
+    # The state must actually exchange energy between T and U, or this proves little.
+    T, _ = result.energies
+    assert np.ptp(T) > 0.3 * E[0]
+    assert drift < 1e-8, f"relative energy drift {drift:.3g}"
+
+
+def test_energy_with_gravity_is_conserved_with_gravity_in_the_potential():
+    params = undamped(ShearerParams(g=9.81))
+    result = simulate(params, zero_loads, 2.0, 1e-4, x0=X0, every=10)
+    E = total_energy(result)
+    _, U = result.energies
+    # Scale by the motion's energy, not by the absolute g M w offset of U.
+    scale = np.ptp(U)
+    drift = np.max(np.abs(E - E[0])) / scale
+    print(f"g = 9.81: range of U = {scale:.6g} J, max drift / range = {drift:.3g}")
+    assert drift < 1e-8, f"energy drift {drift:.3g} of the range of U"
+    # Without the gravity term in U the same run is far from conservative.
+    sag = params.g * (params.M * result.q[:, 1] + params.m1 * result["drum1_y"]
+                      + params.m2 * result["drum2_y"])
+    assert np.max(np.abs((E - sag) - (E[0] - sag[0]))) > 1e3 * drift * scale
+
+
+def test_energy_change_equals_load_work_minus_dissipation():
+    # The paper's case from rest: all the energy comes from the loads.
+    params, loads, dt = ShearerParams(), HarmonicLoads(), 1e-4
+    result = simulate(params, loads, 3.0, dt)
+    v = np.column_stack([result[name] for name in DRUM_VELOCITIES])
+    load_power = np.sum(result.loads * v, axis=1)
+    loss_power = dissipated_power(result.s_dot, params)
+    work = cumulative_simpson(load_power, x=result.t, initial=0.0)
+    dissipated = cumulative_simpson(loss_power, x=result.t, initial=0.0)
+    E = total_energy(result)
+    residual = (E - E[0]) - (work - dissipated)
+    scale = max(np.max(np.abs(work)), np.max(dissipated))
+    closure = np.max(np.abs(residual)) / scale
+    print(f"energy balance over 3 s: load work {work[-1]:.6g} J, dissipated {dissipated[-1]:.6g} J, "
+          f"max |residual| / max(|work|, dissipated) = {closure:.3g}")
+    assert dissipated[-1] > 0.1 * scale and np.ptp(E) > 0.1 * scale
+    assert closure < 1e-6, f"energy balance closes only to {closure:.3g}"
+
+
+# --- Mirror symmetry -----------------------------------------------------------
+
+def test_mirrored_machine_under_mirrored_loads_moves_as_the_mirror_image():
+    params = ShearerParams(L1=1.4, R1=0.45, alpha2=math.radians(45), b2=0.33, k1=4.5e6, k4=2.4e6,
+                           c2=1.3e4, c3=900.0, m2=240.0)
+    loads = HarmonicLoads(F0=(800, 700, 900, 600), F=(500, 400, 300, 600), omega=(6, 5, 7, 4),
+                          beta=(0.0, 1.2, 0.4, 2.0))
+
+    def mirrored_loads(t):
+        f = loads(t)
+        return np.stack([-f[..., 2], f[..., 3], -f[..., 0], f[..., 1]], axis=-1)
+
+    original = simulate(params, loads, 2.0, 1e-3)
+    image = simulate(params.mirrored(), mirrored_loads, 2.0, 1e-3)
+    expected = np.column_stack([-original.q[:, 0], original.q[:, 1], -original.q[:, 2],
+                                original.q[:, 4], original.q[:, 3]])
+    scale = np.max(np.abs(original.q), axis=0)
+    error = np.max(np.abs(image.q - expected), axis=0) / scale
+    assert np.all(error < 1e-10), dict(zip(COORDINATES, error))
+    # The case is not symmetric in itself: the two rockers move differently.
+    assert np.max(np.abs(original.q[:, 3] - original.q[:, 4])) > 0.1 * scale[3]
+
+
+# --- State checks ----------------------------------------------------------------
+
+def test_paper_trajectory_has_no_state_problem():
+    params = ShearerParams()
+    result = simulate(params, HarmonicLoads(), 30.0, 1e-3, every=20)
+    problems = [(t, state_problem(q, qd, params)) for t, q, qd in zip(result.t, result.q, result.qd)]
+    assert [p for p in problems if p[1] is not None] == []
+
+
+@pytest.mark.parametrize("index", range(10))
+def test_state_problem_names_a_non_finite_variable(index):
+    x = np.array(X0)
+    x[index] = math.nan
+    message = state_problem(x[:5], x[5:], ShearerParams())
+    assert message is not None and (COORDINATES + RATES)[index] in message and "nan" in message
+
+
+def walking_unit_2_shortened_to(fraction, theta=-0.02, p=ShearerParams()):
+    """q that puts A2 straight above its foot at fraction * h (unit 1 stays sound)."""
+    dx = p.R * math.cos(theta) + p.H / 2 * math.sin(theta) - p.R
+    dy = p.R * math.sin(theta) - p.H / 2 * math.cos(theta) + p.H / 2
+    return (-dx, -dy - (1 - fraction) * p.h, theta, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("q, qd, params, words", [
+    ((0, 0, 0.8, 0, 0), (0,) * 5, ShearerParams(), ("theta", "45")),
+    ((0, 0, -0.8, 0, 0), (0,) * 5, ShearerParams(), ("theta", "45")),
+    ((0, -0.95 * 0.05, 0, 0, 0), (0,) * 5, ShearerParams(), ("walking unit 1",)),
+    (lambda: walking_unit_2_shortened_to(0.05), (0,) * 5, ShearerParams(), ("walking unit 2",)),
+    ((0, 11 * 0.05, 0, 0, 0), (0,) * 5, ShearerParams(), ("walking unit 1",)),
+    ((0, 0, 0, math.radians(31), 0), (0,) * 5, ShearerParams(), ("rocker 1", "phi1")),
+    ((0, 0, 0, 0, -math.radians(121)), (0,) * 5, ShearerParams(), ("rocker 2", "phi2")),
+    ((0, 0, 0, -math.asin(0.1), 0), (0,) * 5, ShearerParams(R1=1.0, b1=0.1), ("cylinder 1",)),
+    ((0, 0, 0, 0, 0), (150, 0, 0, 0, 0), ShearerParams(), ("u_dot",)),
+    ((0, 0, 0, 0, 0), (0, 0, 0, 0, -2e3), ShearerParams(), ("phi2_dot",)),
+])
+def test_state_problem_names_the_violated_bound(q, qd, params, words):
+    q = q() if callable(q) else q
+    message = state_problem(q, qd, params)
+    assert message is not None
+    for word in words:
+        assert word in message, message
+
+
+def test_state_problem_accepts_states_just_inside_the_bounds():
+    params = ShearerParams()
+    assert state_problem(walking_unit_2_shortened_to(0.15), (0,) * 5, params) is None
+    assert state_problem((0, -0.85 * params.h, 0, 0, 0), (0,) * 5, params) is None
+    assert state_problem((0, 0, 0, math.radians(29), -math.radians(119)), (99, 0, 0, 0, 999), params) is None
+
+
+# --- The runtime stays free of sympy and the FMU libraries ------------------------
+
+RUNTIME_CHECK = """
+import importlib, pkgutil, sys
+import shearer_core
+dev_only = {"cli", "commands", "derivation", "codegen"}
+names = ["shearer_core"] + ["shearer_core." + m.name for m in pkgutil.iter_modules(shearer_core.__path__)
+                            if m.name not in dev_only]
+for name in names:
+    importlib.import_module(name)
+    heavy = [m for m in ("sympy", "pythonfmu", "fmpy") if m in sys.modules]
+    if heavy:
+        print(f"{name} imports {heavy}")
+        sys.exit(1)
+print(" ".join(names))
+"""
+
+
+def test_runtime_modules_do_not_import_sympy_pythonfmu_or_fmpy():
+    run = subprocess.run([sys.executable, "-c", RUNTIME_CHECK], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    imported = run.stdout.split()
+    for module in ("shearer_core.model", "shearer_core.simulation", "shearer_core._kernel",
+                   "shearer_core.integrator", "shearer_core.loads", "shearer_core.params"):
+        assert module in imported
