@@ -28,6 +28,9 @@ demo: fmu
 test: $(STAMP)
 	$(PY) -m pytest
 
+paper: fmu
+	$(PY) -m shearer_core.cli paper --out out/paper
+
 regen: $(STAMP)
 	$(PY) -m shearer_core.codegen
 

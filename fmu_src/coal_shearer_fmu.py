@@ -30,7 +30,7 @@ class CoalShearer(Fmi2Slave):
         self._stepper = None       # set by a successful exit_initialization_mode
         self._init_error = None    # why initialization failed, repeated by every doStep
         self._start_time = 0.0
-        self._outputs = dict.fromkeys((v.name for v in interface.OUTPUTS), 0.0)
+        self._outputs = [0.0] * len(interface.OUTPUTS)   # the stepper's list once initialized
         glue.register(self, interface.VARIABLES, self._get, self._set)
 
     def to_xml(self, model_options=dict()):
@@ -38,7 +38,8 @@ class CoalShearer(Fmi2Slave):
 
     # -- variable access (never raises) ---------------------------------------------
     def _get(self, name):
-        return self._outputs[name] if name in self._outputs else self._values[name]
+        index = _OUTPUT_INDEX.get(name)
+        return self._values[name] if index is None else self._outputs[index]
 
     def _set(self, name, value):
         if self._stepper is not None and name in _PARAMETERS:
@@ -54,7 +55,7 @@ class CoalShearer(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             self._stepper, self._init_error = self._new_stepper(self._values), None
-            self._outputs = self._stepper.outputs()
+            self._outputs = self._stepper.outputs
         except ValueError as error:
             self._stepper, self._init_error = None, f"initialization failed: {error}"
             self.log(self._init_error, Fmi2Status.error)
@@ -81,7 +82,6 @@ class CoalShearer(Fmi2Slave):
             v = self._values
             self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
                                (v["F_cyl1"], v["F_cyl2"]))
-            self._outputs = self._stepper.outputs()
             return True
         except StepError as error:
             self.log(str(error), Fmi2Status.error)
@@ -91,14 +91,14 @@ class CoalShearer(Fmi2Slave):
 
     # -- FMU state: a full deep copy, so a master can roll back ----------------------
     def _get_fmu_state(self):
-        return {"values": dict(self._values), "outputs": dict(self._outputs),
+        return {"values": dict(self._values), "outputs": list(self._outputs),
                 "init_error": self._init_error, "start_time": self._start_time,
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
         try:
             self._values = dict(state["values"])
-            self._outputs = dict(state["outputs"])
+            self._outputs = list(state["outputs"])
             self._init_error = state["init_error"]
             self._start_time = state["start_time"]
             if state["stepper"] is None:
@@ -106,6 +106,7 @@ class CoalShearer(Fmi2Slave):
             else:   # the parameters travel with the state, so any instance can take it
                 self._stepper = self._new_stepper(self._values)
                 self._stepper.set_state(state["stepper"])
+                self._outputs = self._stepper.outputs
         except Exception as error:
             self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
 
@@ -119,3 +120,4 @@ class CoalShearer(Fmi2Slave):
 
 
 _PARAMETERS = frozenset(v.name for v in interface.PARAMETERS)
+_OUTPUT_INDEX = {v.name: i for i, v in enumerate(interface.OUTPUTS)}

@@ -5,12 +5,12 @@ by docs/model.md. Pure Python + numpy; never imports pythonfmu or fmpy.
 """
 from .loads import HarmonicLoads, TraceLoads
 from .model import (COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES, accelerations,
-                    deformations, element_forces, energies, observables, state_problem)
+                    deformations, energies, observables, state_problem)
 from .params import ShearerParams
 from .simulation import SimulationResult, simulate
 
 __all__ = [
     "ShearerParams", "HarmonicLoads", "TraceLoads", "simulate", "SimulationResult",
-    "accelerations", "energies", "deformations", "observables", "element_forces",
+    "accelerations", "energies", "deformations", "observables",
     "state_problem", "COORDINATES", "RATES", "OBSERVABLES", "ELEMENT_FORCES",
 ]

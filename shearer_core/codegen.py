@@ -32,6 +32,7 @@ OBSERVABLES = (
     "drum1_x", "drum1_y", "drum2_x", "drum2_y",
     "drum1_vx", "drum1_vy", "drum2_vx", "drum2_vy",
     "E_kin", "E_pot",
+    "F_walk1", "F_walk2", "F_hyd1", "F_hyd2",
 )
 
 
@@ -159,7 +160,8 @@ def _observables_exprs(d):
     at_rest = {sym: 0 for sym in d.q}
     displacement = [x - x.subs(at_rest) for x in d.drum_positions]
     exprs = (list(d.deformations) + list(d.deformation_rates) + displacement
-             + list(d.drum_velocities) + [d.kinetic_energy, d.potential_energy])
+             + list(d.drum_velocities) + [d.kinetic_energy, d.potential_energy]
+             + list(d.element_forces))
     assert len(exprs) == len(OBSERVABLES)
     return exprs
 
@@ -169,7 +171,7 @@ def _observables_source(d, printer):
     lines = [
         "def observables_into(q, qd, p, out):",
         '    """Write OBSERVABLES (element deformations and rates, drum displacements',
-        '    from rest and velocities, kinetic and potential energy) into out."""',
+        '    from rest and velocities, kinetic and potential energy, element forces) into out."""',
     ]
     lines += _unpack_lines(d, with_loads=False)
     lines += _emit_assignments(printer, list(replacements))

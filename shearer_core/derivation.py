@@ -39,6 +39,7 @@ class Derivation:
     deformation_rates: list      # ds1/dt..ds4/dt (m/s)
     drum_positions: list         # world x1, y1, x2, y2 of the drums (m)
     drum_velocities: list        # their rates (m/s)
+    element_forces: list         # k_j s_j + c_j ds_j/dt (N, tension positive)
     kinetic_energy: sp.Expr      # T (J)
     potential_energy: sp.Expr    # U (J)
     dissipation: sp.Expr         # Rayleigh D (W / 2)
@@ -123,5 +124,7 @@ def derive() -> Derivation:
     return Derivation(q=q, qd=qd, f=f, F_cyl=F_cyl, params=params,
                       mass_matrix=mass_matrix, rhs=rhs, deformations=s,
                       deformation_rates=s_dot, drum_positions=drum_positions,
-                      drum_velocities=drum_velocities, kinetic_energy=T,
+                      drum_velocities=drum_velocities,
+                      element_forces=[k[j] * s[j] + c[j] * s_dot[j] for j in range(4)],
+                      kinetic_energy=T,
                       potential_energy=U, dissipation=D)

@@ -3,18 +3,22 @@
 The state is x = (q, qd), 10 values. Loads are sampled at the RK4 stage times
 t, t + dt/2 and t + dt; the caller passes them in, so the same step serves the
 simulator (loads evaluated at stage times) and the FMU (inputs held over a
-communication step). Written on plain indexable sequences with scalar loops so
-that it runs as pure Python and compiles unchanged with numba.
+communication step).
+
+Every function here works on plain indexable containers with scalar loops:
+Python lists for the pure-Python path, numpy arrays for the numba path
+(`shearer_core.backend` compiles these very functions). Callers allocate all
+buffers, so nothing here allocates per step.
 """
 from __future__ import annotations
 
-from ._kernel import accelerations_into
+from ._kernel import accelerations_into, observables_into
 
 N_STATES = 10
 
 
 def rk4_step(x, dt, f_start, f_mid, f_end, F_cyl, p, x_new, work):
-    """One RK4 step of length dt from x into x_new.
+    """One RK4 step of length dt from x into x_new (x is not changed).
 
     f_start, f_mid, f_end: drum loads (4,) at t, t + dt/2, t + dt; F_cyl (2,)
     external cylinder forces held over the step; p: parameter vector;
@@ -43,24 +47,36 @@ def _derivative(x, f, F_cyl, p, dx, acc):
         dx[5 + i] = acc[i]
 
 
-def new_work():
-    return [[0.0] * N_STATES for _ in range(6)]
+def advance_held(x, h, n, f, F_cyl, p, x_new, work):
+    """n RK4 substeps of length h with the loads f held; the result replaces x."""
+    for _ in range(n):
+        rk4_step(x, h, f, f, f, F_cyl, p, x_new, work)
+        for i in range(N_STATES):
+            x[i] = x_new[i]
 
 
-def integrate(x0, dt, n_steps, stage_loads, F_cyl, p, every=1):
-    """Run n_steps RK4 steps from x0; return the states at every `every`-th step.
+def integrate_into(x, dt, n_steps, stage_loads, F_cyl, p, every, out, x_new, work):
+    """Run n_steps RK4 steps from x, writing x0 and every `every`-th state into out.
 
     stage_loads: 2 n_steps + 1 rows of (f1..f4); row 2n is the load at t_n and
-    row 2n + 1 at t_n + dt/2. Returns a list of state lists, x0 first.
+    row 2n + 1 at t_n + dt/2. out: at least n_steps // every + 1 rows of 10.
     """
-    work = new_work()
-    x = list(x0)
-    x_new = [0.0] * N_STATES
-    states = [list(x)]
+    for i in range(N_STATES):
+        out[0][i] = x[i]
+    row = 1
     for n in range(n_steps):
         rk4_step(x, dt, stage_loads[2 * n], stage_loads[2 * n + 1], stage_loads[2 * n + 2],
                  F_cyl, p, x_new, work)
-        x, x_new = x_new, x
+        for i in range(N_STATES):
+            x[i] = x_new[i]
         if (n + 1) % every == 0:
-            states.append(list(x))
-    return states
+            for i in range(N_STATES):
+                out[row][i] = x[i]
+            row += 1
+
+
+def observe_into(states, p, out):
+    """OBSERVABLES of each state (row of 10) into the matching row of out."""
+    for k in range(len(states)):
+        x = states[k]
+        observables_into(x[0:5], x[5:10], p, out[k])

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
+from .stepper import OUTPUT_NAMES
 
 
 @dataclass(frozen=True)
@@ -72,8 +73,8 @@ def _outputs():
     out = [Variable(n, "output", _COORDINATE_UNITS[n], _COORDINATE_MEANING[n]) for n in COORDINATES]
     out += [Variable(r, "output", _RATE_UNIT[_COORDINATE_UNITS[n]], f"rate of {n}")
             for n, r in zip(COORDINATES, RATES)]
-    out += [Variable(n, "output", *_OBSERVABLE_META[n]) for n in OBSERVABLES]
-    out += [Variable(n, "output", "N", _FORCE_MEANING[n]) for n in ELEMENT_FORCES]
+    out += [Variable(n, "output", "N", _FORCE_MEANING[n]) if n in ELEMENT_FORCES
+            else Variable(n, "output", *_OBSERVABLE_META[n]) for n in OBSERVABLES]
     return out
 
 
@@ -99,6 +100,7 @@ def _parameters():
 
 INPUTS = _inputs()
 OUTPUTS = _outputs()
+assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
 ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))

@@ -16,8 +16,8 @@ COORDINATES = ("u", "w", "theta", "phi1", "phi2")
 RATES = tuple(f"{name}_dot" for name in COORDINATES)
 LOADS = ("f1", "f2", "f3", "f4")
 OBSERVABLES = _kernel.OBSERVABLES
-ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")
-_INDEX = {name: i for i, name in enumerate(OBSERVABLES)}
+ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")   # among the OBSERVABLES
+assert set(ELEMENT_FORCES) <= set(OBSERVABLES)
 _NO_CYLINDER_FORCE = (0.0, 0.0)
 
 
@@ -62,13 +62,6 @@ def deformations(q, params: ShearerParams) -> np.ndarray:
     return np.array([values[f"s{j}"] for j in range(1, 5)])
 
 
-def element_forces(s, s_dot, params: ShearerParams) -> np.ndarray:
-    """Spring-damper forces k_j s_j + c_j ds_j/dt (N, positive in tension), last axis j = 1..4."""
-    k = np.array([params.k1, params.k2, params.k3, params.k4])
-    c = np.array([params.c1, params.c2, params.c3, params.c4])
-    return np.asarray(s) * k + np.asarray(s_dot) * c
-
-
 def dissipated_power(s_dot, params: ShearerParams, hydraulics=True) -> np.ndarray:
     """2 D = sum_j c_j (ds_j/dt)^2 (W); without the cylinders when they are external."""
     c = np.array([params.c1, params.c2, params.c3 if hydraulics else 0.0,
@@ -76,35 +69,39 @@ def dissipated_power(s_dot, params: ShearerParams, hydraulics=True) -> np.ndarra
     return np.sum(np.asarray(s_dot) ** 2 * c, axis=-1)
 
 
-def state_problem(q, qd, params: ShearerParams) -> str | None:
+def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
     """Why a state is unusable, or None if it is finite and physically meaningful.
 
     Bounds (documented in docs/model.md): every value finite; |theta| < 45 deg;
     each rocker stays on its own side, |alpha_i + phi_i| <= 90 deg; walking units
     between 0.1 h and 10 h long, cylinders longer than 0.1 b_i (beyond that the
     spring-damper idealisation has bottomed out or torn off); speeds below
-    100 m/s and 1000 rad/s.
+    100 m/s and 1000 rad/s. s: the deformations s1..s4 if already known (m).
+    Plain Python on sequences: cheap enough to run after every FMU step.
     """
     names = COORDINATES + RATES
     values = list(q) + list(qd)
     for name, value in zip(names, values):
         if not math.isfinite(value):
             return f"state {name} = {value!r} is not finite"
-    u, w, theta, phi1, phi2 = q
+    u, w, theta, phi1, phi2 = values[:5]
     if abs(theta) >= math.pi / 4:
         return f"body rotation theta = {theta:.6g} rad exceeds 45 deg"
     for i, (alpha, phi) in enumerate(((params.alpha1, phi1), (params.alpha2, phi2)), start=1):
         if abs(alpha + phi) > math.pi / 2:
             return f"rocker {i} angle alpha{i} + phi{i} = {alpha + phi:.6g} rad passes the vertical"
-    obs = observables(q, qd, params)
+    if s is None:
+        out = [0.0] * len(OBSERVABLES)
+        _kernel.observables_into(values[:5], values[5:], params.as_tuple(), out)
+        s = out[0:4]
     for j in (1, 2):
-        length = params.h + obs[f"s{j}"]
+        length = params.h + s[j - 1]
         if not 0.1 * params.h < length < 10 * params.h:
-            return (f"walking unit {j} length {length:.6g} m (s{j} = {obs[f's{j}']:.6g} m) is "
+            return (f"walking unit {j} length {length:.6g} m (s{j} = {s[j - 1]:.6g} m) is "
                     f"outside (0.1 h, 10 h) = ({0.1 * params.h:.6g}, {10 * params.h:.6g}) m")
     for j, b in ((3, params.b1), (4, params.b2)):
-        if b + obs[f"s{j}"] <= 0.1 * b:
-            return f"cylinder {j - 2} length {b + obs[f's{j}']:.6g} m is below 0.1 b{j - 2}"
+        if b + s[j - 1] <= 0.1 * b:
+            return f"cylinder {j - 2} length {b + s[j - 1]:.6g} m is below 0.1 b{j - 2}"
     for name, value, limit in zip(names[5:], values[5:], (100.0, 100.0, 1e3, 1e3, 1e3)):
         if abs(value) >= limit:
             return f"state {name} = {value:.6g} exceeds {limit:g}"

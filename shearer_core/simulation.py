@@ -11,10 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _kernel
-from .integrator import integrate
+from . import backend as backends
 from .loads import LOAD_COLUMNS
-from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES, element_forces
+from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import ShearerParams
 
 
@@ -45,7 +44,7 @@ class SimulationResult:
     @property
     def element_forces(self) -> np.ndarray:
         """Walking unit and cylinder forces k s + c ds/dt (N x 4, N, tension positive)."""
-        return element_forces(self.s, self.s_dot, self.params)
+        return np.column_stack([self.observables[name] for name in ELEMENT_FORCES])
 
     @property
     def drum_positions(self) -> np.ndarray:
@@ -64,7 +63,6 @@ class SimulationResult:
         cols.update(zip(COORDINATES, self.q.T))
         cols.update(zip(RATES, self.qd.T))
         cols.update(self.observables)
-        cols.update(zip(ELEMENT_FORCES, self.element_forces.T))
         cols.update(zip(LOAD_COLUMNS, self.loads.T))
         return cols
 
@@ -127,32 +125,35 @@ def sample_loads(loads, times) -> np.ndarray:
 
 
 def simulate(params: ShearerParams, loads, t_end, dt, *, x0=None, every=1,
-             F_cyl=(0.0, 0.0)) -> SimulationResult:
+             F_cyl=(0.0, 0.0), backend=None) -> SimulationResult:
     """Integrate from x0 (rest by default) to t_end with fixed RK4 steps dt (s).
 
     loads: callable t -> (f1..f4) N, evaluated at every RK4 stage time.
     every: keep every n-th step in the result (the first and, when t_end is a
     multiple of every*dt, the last state are always kept).
+    backend: "python", "numba" or None for the default (see shearer_core.backend).
     """
     if not isinstance(params, ShearerParams):
         raise TypeError("params must be a ShearerParams")
-    if not (isinstance(every, int) and every >= 1):
+    if isinstance(every, bool) or not (isinstance(every, int) and every >= 1):
         raise ValueError(f"every must be a whole number >= 1, got {every!r}")
     n_steps, times = stage_times(t_end, dt)
     table = sample_loads(loads, times)
-    states = np.array(integrate(initial_state(x0), dt, n_steps, table.tolist(),
-                                [float(v) for v in F_cyl], params.as_tuple(), every))
-    t = np.arange(states.shape[0]) * (every * dt)
+    engine = backends.get(backend)
+    rows = n_steps // every + 1
+    out = engine.zeros(rows, 10)
+    engine.integrate_into(engine.vector(initial_state(x0)), float(dt), n_steps, engine.matrix(table),
+                          engine.vector(F_cyl), engine.params(params.as_tuple()), every, out,
+                          engine.zeros(10), engine.zeros(6, 10))
+    states = np.array(out, dtype=float)
+    t = np.arange(rows) * (every * dt)
     return SimulationResult(t=t, q=states[:, :5], qd=states[:, 5:], loads=table[::2 * every],
-                            params=params, observables=observe(states, params))
+                            params=params, observables=observe(states, params, backend))
 
 
-def observe(states, params: ShearerParams) -> dict:
+def observe(states, params: ShearerParams, backend=None) -> dict:
     """OBSERVABLES along a trajectory of states (N x 10)."""
-    p = params.as_tuple()
-    out = np.empty((states.shape[0], len(OBSERVABLES)))
-    row = [0.0] * len(OBSERVABLES)
-    for i, x in enumerate(states.tolist()):
-        _kernel.observables_into(x[:5], x[5:], p, row)
-        out[i] = row
-    return dict(zip(OBSERVABLES, out.T))
+    engine = backends.get(backend)
+    out = engine.zeros(len(states), len(OBSERVABLES))
+    engine.observe_into(engine.matrix(states), engine.params(params.as_tuple()), out)
+    return dict(zip(OBSERVABLES, np.array(out, dtype=float).T))

@@ -4,22 +4,29 @@ This is what one FMI doStep means for the shearer, free of any FMI library so
 it can be tested directly and reused by every host adapter: the inputs are
 held over the communication step H, which runs ceil(H / max_step) equal RK4
 substeps; a step that fails leaves the state exactly as it was.
+
+Hot path: a step allocates nothing but a few floats; buffers are kept between
+steps and the outputs are a flat list in OUTPUT_NAMES order that a host reads
+by index.
 """
 from __future__ import annotations
 
 import math
 
-from ._kernel import observables_into
-from .integrator import N_STATES, new_work, rk4_step
-from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES, element_forces, state_problem
+from . import backend as backends
+from .integrator import N_STATES
+from .model import COORDINATES, OBSERVABLES, RATES, state_problem
 from .params import ShearerParams, field_names
 
 # A doStep may not ask for more substeps than this (~a minute of CPU at worst):
 # a larger count is a unit slip in H or rk4_max_step, not a simulation.
 MAX_SUBSTEPS = 10_000_000
+MAX_INPUT = 1e12   # N; no drum or cylinder force comes near it
+OUTPUT_NAMES = COORDINATES + RATES + OBSERVABLES
 _LOAD_NAMES = ("f1", "f2", "f3", "f4")
 _CYLINDER_INPUTS = ("F_cyl1", "F_cyl2")
 _HYDRAULIC_FIELDS = ("k3", "k4", "c3", "c4")
+_F_HYD = OUTPUT_NAMES.index("F_hyd1")
 
 
 def substep_count(H: float, max_step: float) -> int:
@@ -36,12 +43,13 @@ class HeldInputStepper:
 
     params: ShearerParams; x0: 10 initial values (q then qd, m, rad, /s);
     max_step: largest RK4 substep (s); external_hydraulics: replace k3, c3,
-    k4, c4 by the cylinder force inputs F_cyl1, F_cyl2 (N, pushing longer).
+    k4, c4 by the cylinder force inputs F_cyl1, F_cyl2 (N, pushing longer);
+    backend: "python", "numba" or None (default, see shearer_core.backend).
     """
 
     def __init__(self, params: ShearerParams, x0=None, max_step=1e-3, *,
-                 external_hydraulics=False, start_time=0.0):
-        if not (math.isfinite(max_step) and max_step > 0):
+                 external_hydraulics=False, start_time=0.0, backend=None):
+        if isinstance(max_step, bool) or not (math.isfinite(max_step) and max_step > 0):
             raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and > 0")
         self.params = params
         self.max_step = float(max_step)
@@ -49,17 +57,26 @@ class HeldInputStepper:
         values = params.as_dict()
         if self.external_hydraulics:
             values.update(dict.fromkeys(_HYDRAULIC_FIELDS, 0.0))
-        self._p = tuple(values[name] for name in field_names())
-        self.x = [0.0] * N_STATES if x0 is None else [float(v) for v in x0]
-        problem = state_problem(self.x[:5], self.x[5:], params)
+        x0 = [0.0] * N_STATES if x0 is None else [float(v) for v in x0]
+        problem = state_problem(x0[:5], x0[5:], params)
         if problem:
             raise ValueError(f"initial {problem}")
+        self._engine = engine = backends.get(backend)
+        self._p = engine.params([values[name] for name in field_names()])
+        self._x, self._trial, self._scratch = engine.vector(x0), engine.vector(x0), engine.zeros(N_STATES)
+        self._work = engine.zeros(6, N_STATES)
+        self._f, self._F = engine.zeros(4), engine.zeros(2)
+        self._obs = engine.zeros(len(OBSERVABLES))
         self.time = float(start_time)
         self.last_substeps = 0
         self.applied_F_cyl = [0.0, 0.0]
-        self._work = new_work()
-        self._scratch = [0.0] * N_STATES
-        self._observables = [0.0] * len(OBSERVABLES)
+        self.outputs = [0.0] * len(OUTPUT_NAMES)
+        self._refresh_outputs()
+
+    @property
+    def x(self) -> list:
+        """The state (q then qd) as a list of 10 floats."""
+        return [float(v) for v in self._x]
 
     def step(self, current_time, H, loads, F_cyl=(0.0, 0.0)):
         """Advance from current_time by H with loads (f1..f4, N) and F_cyl held.
@@ -68,25 +85,27 @@ class HeldInputStepper:
         result that is not finite or not physically meaningful.
         """
         self._check_step(current_time, H)
-        f = self._checked_inputs(loads, _LOAD_NAMES)
-        F = self._checked_inputs(F_cyl, _CYLINDER_INPUTS) if self.external_hydraulics else [0.0, 0.0]
+        _fill_checked(self._f, loads, _LOAD_NAMES)
+        if self.external_hydraulics:
+            _fill_checked(self._F, F_cyl, _CYLINDER_INPUTS)
         n = substep_count(H, self.max_step)
-        h = H / n
-        x, x_new = list(self.x), self._scratch
-        for _ in range(n):
-            rk4_step(x, h, f, f, f, F, self._p, x_new, self._work)
-            x, x_new = x_new, x
-        problem = state_problem(x[:5], x[5:], self.params)
+        trial, engine = self._trial, self._engine
+        for i in range(N_STATES):
+            trial[i] = self._x[i]
+        engine.advance_held(trial, H / n, n, self._f, self._F, self._p, self._scratch, self._work)
+        engine.observables_into(trial[0:5], trial[5:10], self._p, self._obs)
+        problem = state_problem(trial[0:5], trial[5:10], self.params, s=self._obs[0:4])
         if problem:
             raise StepError(f"step from t = {current_time!r} s by {H!r} s refused, it would give {problem}; "
                             "state kept at the start of the step")
-        self.x, self._scratch = x, x_new
+        self._x, self._trial = trial, self._x
         self.time = current_time + H
         self.last_substeps = n
-        self.applied_F_cyl = list(F)
+        self.applied_F_cyl = [float(self._F[0]), float(self._F[1])]
+        self._refresh_outputs(observed=True)
 
     def _check_step(self, current_time, H):
-        if not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
+        if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
             raise StepError(f"communication step size {H!r} s must be finite and > 0")
         if substep_count(H, self.max_step) > MAX_SUBSTEPS:
             raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
@@ -94,36 +113,41 @@ class HeldInputStepper:
         if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
             raise StepError(f"doStep at t = {current_time!r} s, but the model is at t = {self.time!r} s")
 
-    @staticmethod
-    def _checked_inputs(values, names):
-        out = [float(v) for v in values]
-        for name, value in zip(names, out):
-            if not math.isfinite(value):
-                raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
-            if abs(value) > 1e12:
-                raise StepError(f"input {name} = {value!r} N is beyond any physical load (|{name}| <= 1e12 N)")
-        return out
-
-    def outputs(self) -> dict:
-        """Every FMU output by name at the current state."""
-        q, qd = self.x[:5], self.x[5:]
-        observables_into(q, qd, self._p, self._observables)
-        values = dict(zip(COORDINATES, q))
-        values.update(zip(RATES, qd))
-        values.update(zip(OBSERVABLES, self._observables))
-        forces = element_forces(self._observables[0:4], self._observables[4:8], self.params).tolist()
+    def _refresh_outputs(self, observed=False):
+        """outputs = (q, qd, observables) of the current state, F_hyd from the host when external."""
+        if not observed:
+            self._engine.observables_into(self._x[0:5], self._x[5:10], self._p, self._obs)
+        out = self.outputs
+        for i in range(N_STATES):
+            out[i] = float(self._x[i])
+        for i in range(len(OBSERVABLES)):
+            out[N_STATES + i] = float(self._obs[i])
         if self.external_hydraulics:   # the cylinders are the host's: report what it applied
-            forces[2:4] = [-self.applied_F_cyl[0], -self.applied_F_cyl[1]]
-        values.update(zip(ELEMENT_FORCES, forces))
-        return values
+            out[_F_HYD], out[_F_HYD + 1] = -self.applied_F_cyl[0], -self.applied_F_cyl[1]
+
+    def output_dict(self) -> dict:
+        return dict(zip(OUTPUT_NAMES, self.outputs))
 
     def get_state(self) -> dict:
         """A deep copy of everything a later `set_state` needs to continue bit for bit."""
-        return {"x": list(self.x), "time": self.time, "last_substeps": self.last_substeps,
+        return {"x": self.x, "time": self.time, "last_substeps": self.last_substeps,
                 "applied_F_cyl": list(self.applied_F_cyl)}
 
     def set_state(self, state: dict) -> None:
-        self.x = list(state["x"])
+        for i, value in enumerate(state["x"]):
+            self._x[i] = value
         self.time = state["time"]
         self.last_substeps = state["last_substeps"]
         self.applied_F_cyl = list(state["applied_F_cyl"])
+        self._refresh_outputs()
+
+
+def _fill_checked(target, values, names):
+    """Copy input values into a preallocated buffer, refusing non-finite or absurd ones."""
+    for i, (name, value) in enumerate(zip(names, values)):
+        value = float(value)
+        if not math.isfinite(value):
+            raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
+        if abs(value) > MAX_INPUT:
+            raise StepError(f"input {name} = {value!r} N is beyond any physical load (|{name}| <= 1e12 N)")
+        target[i] = value

@@ -13,6 +13,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .binary_patch import patch_fmu
+
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
 BUILD = ROOT / "build"
@@ -44,9 +46,12 @@ def build(name: str, dest: Path = BUILD) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="shearer_fmu_") as tmp:
         core = bundle_core(Path(tmp))
-        fmu = FmuBuilder.build_FMU(script, dest=dest, project_files=[core, FMU_SRC / _GLUE],
-                                   **_OPTIONS)
-    return Path(fmu)
+        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[core, FMU_SRC / _GLUE],
+                                        **_OPTIONS))
+    for note in patch_fmu(fmu):
+        if "made a no-op" not in note:
+            print(f"warning: {fmu.name}: {note}", file=sys.stderr)
+    return fmu
 
 
 def main(argv=None) -> int:

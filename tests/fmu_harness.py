@@ -101,6 +101,17 @@ class Harness:
     def op_deserialize(self, id, blob, slot):
         self.states[slot] = self.instances[id].deSerializeFMUstate(self.blobs[blob])
 
+    def op_jit_stats(self, id):
+        """Which backend the FMU's stepper uses, and numba's cache hits/misses per function."""
+        stepper = sys.modules.get("shearer_core.backend")
+        compiled = getattr(stepper, "_BACKENDS", {}).get("numba")
+        if compiled is None:
+            return {"backend": "python"}
+        stats = {name: {"hits": sum(getattr(compiled, name).stats.cache_hits.values()),
+                        "misses": sum(getattr(compiled, name).stats.cache_misses.values())}
+                 for name in ("advance_held", "observables_into")}
+        return {"backend": "numba", "stats": stats}
+
     def op_reset(self, id):
         self.instances[id].reset()
 

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from shearer_core.integrator import new_work, rk4_step
+from shearer_core.integrator import rk4_step
 from shearer_core.stepper import substep_count
 
 HARNESS = Path(__file__).with_name("fmu_harness.py")
@@ -26,7 +26,7 @@ def held_input_reference(params, x0, steps, loads_per_step, max_step, F_cyl=(0.0
     """States after each communication step, each step h split into
     ceil(h / max_step) RK4 substeps with the loads held: what one doStep means."""
     p = params.as_tuple() if p is None else p
-    x, x_new, work, states = list(x0), [0.0] * 10, new_work(), []
+    x, x_new, work, states = list(x0), [0.0] * 10, [[0.0] * 10 for _ in range(6)], []
     for h, f in zip(steps, loads_per_step):
         n = substep_count(h, max_step)
         for _ in range(n):

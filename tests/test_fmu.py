@@ -9,7 +9,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmu_tools import held_input_reference, run_script
-from shearer_core import ShearerParams, element_forces, observables
+from shearer_core import ShearerParams, observables
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
 
 STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
@@ -92,8 +92,8 @@ def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer
     expected = observables(reference[-1][:5], reference[-1][5:], params)
     for name, value in expected.items():
         assert last[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
-    forces = element_forces([expected[f"s{j}"] for j in range(1, 5)],
-                            [expected[f"s{j}_dot"] for j in range(1, 5)], params)
+    k, c = (params.k1, params.k2, params.k3, params.k4), (params.c1, params.c2, params.c3, params.c4)
+    forces = [k[j] * expected[f"s{j + 1}"] + c[j] * expected[f"s{j + 1}_dot"] for j in range(4)]
     assert [last[n] for n in ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")] == pytest.approx(forces, rel=1e-12)
 
 

@@ -1,0 +1,155 @@
+"""Execution backends for the generated kernel and the RK4 drivers.
+
+`python`: the code in `_kernel.py` and `integrator.py` as it is, on lists.
+`numba`: the same functions compiled with numba (when it is installed), on
+numpy arrays. Both run the identical source, so they give the same numbers
+to round-off. `get()` returns numba when available unless SHEARER_JIT=0.
+
+The JIT cache lives in a per-user directory (SHEARER_CACHE_DIR, else
+$XDG_CACHE_HOME/shearer-fmu, else ~/.cache/shearer-fmu), keyed by the content
+of the source files rather than their location: an FMU is unpacked to a new
+temporary folder by every host, and must not recompile each time.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import types
+from pathlib import Path
+
+import numpy as np
+
+from . import _kernel, integrator
+
+_OUR_FILES = {Path(_kernel.__file__).name, Path(integrator.__file__).name}
+
+
+def cache_dir() -> Path:
+    if os.environ.get("SHEARER_CACHE_DIR"):
+        return Path(os.environ["SHEARER_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "shearer-fmu"
+
+
+class PythonBackend:
+    """The kernel and drivers as plain Python on lists and tuples."""
+
+    name = "python"
+    accelerations_into = staticmethod(_kernel.accelerations_into)
+    observables_into = staticmethod(_kernel.observables_into)
+    advance_held = staticmethod(integrator.advance_held)
+    integrate_into = staticmethod(integrator.integrate_into)
+    observe_into = staticmethod(integrator.observe_into)
+
+    @staticmethod
+    def vector(values):
+        return [float(v) for v in values]
+
+    @staticmethod
+    def matrix(array):
+        return np.asarray(array, dtype=float).tolist()
+
+    @staticmethod
+    def zeros(rows, cols=None):
+        return [0.0] * rows if cols is None else [[0.0] * cols for _ in range(rows)]
+
+    @staticmethod
+    def params(values):
+        return tuple(float(v) for v in values)
+
+
+class NumbaBackend(PythonBackend):
+    """The same functions compiled by numba, on float64 numpy arrays."""
+
+    name = "numba"
+
+    def __init__(self, numba):
+        _install_cache_locator()
+        jit = numba.njit(cache=True, nogil=True)
+        acc = jit(_kernel.accelerations_into)
+        obs = jit(_kernel.observables_into)
+        derivative = _rebound(jit, integrator._derivative, accelerations_into=acc)
+        rk4 = _rebound(jit, integrator.rk4_step, _derivative=derivative)
+        self.accelerations_into = acc
+        self.observables_into = obs
+        self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4)
+        self.integrate_into = _rebound(jit, integrator.integrate_into, rk4_step=rk4)
+        self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
+
+    @staticmethod
+    def vector(values):
+        return np.array(values, dtype=float)
+
+    @staticmethod
+    def matrix(array):
+        return np.ascontiguousarray(array, dtype=float)
+
+    @staticmethod
+    def zeros(rows, cols=None):
+        return np.zeros(rows if cols is None else (rows, cols))
+
+    params = vector
+
+
+def _rebound(jit, function, **globals_):
+    """Compile `function` with some of its global names bound to compiled
+    callees (numba resolves globals at compile time)."""
+    namespace = dict(function.__globals__, **globals_)
+    clone = types.FunctionType(function.__code__, namespace, function.__name__,
+                               function.__defaults__, function.__closure__)
+    clone.__qualname__, clone.__module__ = function.__qualname__, function.__module__
+    return jit(clone)
+
+
+def _install_cache_locator():
+    """Make numba cache our functions under cache_dir(), keyed by file content."""
+    try:
+        from numba.core import caching
+        base = (caching._SourceFileBackedLocatorMixin, caching._CacheLocator)
+        registry = caching.CacheImpl._locator_classes
+    except AttributeError:      # another numba layout: fall back to numba's own locators
+        return
+    if any(getattr(cls, "_shearer", False) for cls in registry):
+        return
+
+    class ContentKeyedLocator(*base):
+        _shearer = True
+
+        def __init__(self, py_func, py_file):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            digest = hashlib.sha256(Path(py_file).read_bytes()).hexdigest()[:24]
+            self._cache_path = str(cache_dir() / "numba" / f"{Path(py_file).stem}-{digest}")
+
+        def get_cache_path(self):
+            return self._cache_path
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if Path(py_file).name not in _OUR_FILES or Path(py_file).parent.name != "shearer_core":
+                return None
+            return super().from_function(py_func, py_file)
+
+    registry.insert(0, ContentKeyedLocator)
+
+
+_BACKENDS = {}
+
+
+def get(name: str | None = None):
+    """The backend called `name`, or the default: numba if importable and
+    SHEARER_JIT is not 0, else python."""
+    if name is None:
+        name = "python" if os.environ.get("SHEARER_JIT", "1") == "0" else "numba"
+    if name not in _BACKENDS:
+        if name == "python":
+            _BACKENDS[name] = PythonBackend()
+        elif name == "numba":
+            try:
+                import numba
+            except ImportError:
+                return get("python")
+            _BACKENDS[name] = NumbaBackend(numba)
+        else:
+            raise ValueError(f"unknown backend {name!r} (python or numba)")
+    return _BACKENDS[name]
