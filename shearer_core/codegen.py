@@ -128,7 +128,9 @@ def _cse(exprs, prefix):
     return replacements, reduced
 
 
-def _accelerations_source(d, printer):
+def _accelerations_equations(d):
+    """(name, expression) assignments of M's nonzero upper triangle and rhs after
+    cse, and the names of M's entries: shared by the Python and the C kernel."""
     n = 5
     upper = [(i, j) for i in range(n) for j in range(i, n)]
     nonzero = [(i, j) for (i, j) in upper if d.mass_matrix[i, j] != 0]
@@ -138,6 +140,18 @@ def _accelerations_source(d, printer):
     pairs = list(replacements)
     pairs += [(names[ij], e) for ij, e in zip(nonzero, reduced[:len(nonzero)])]
     pairs += [(f"r{i}", e) for i, e in enumerate(reduced[len(nonzero):])]
+    return pairs, names
+
+
+def _solve_lines(names, n=5):
+    return _ldlt_solve_lines(
+        n, entry=lambda i, j: names[(min(i, j), max(i, j))],
+        zero=lambda i, j: (min(i, j), max(i, j)) not in names,
+        rhs_names=[f"r{i}" for i in range(n)])
+
+
+def _accelerations_source(d, printer):
+    pairs, names = _accelerations_equations(d)
     lines = [
         "def accelerations_into(q, qd, f, F_cyl, p, out):",
         '    """Write qdd = M(q)^-1 rhs(q, qd, f, F_cyl) into out[0:5].',
@@ -149,10 +163,7 @@ def _accelerations_source(d, printer):
     ]
     lines += _unpack_lines(d, with_loads=True)
     lines += _emit_assignments(printer, pairs)
-    lines += _ldlt_solve_lines(
-        n, entry=lambda i, j: names[(min(i, j), max(i, j))],
-        zero=lambda i, j: (min(i, j), max(i, j)) not in names,
-        rhs_names=[f"r{i}" for i in range(n)])
+    lines += _solve_lines(names)
     return lines
 
 
@@ -179,6 +190,21 @@ def _observables_source(d, printer):
     return lines
 
 
+def _points_source(d, printer):
+    names = list(d.points)
+    exprs = [c for name in names for c in d.points[name]]
+    replacements, reduced = _cse(exprs, "t")
+    lines = [
+        "def points_into(q, p, out):",
+        '    """Write the world (x, y) of each POINTS entry into out[2k], out[2k + 1] (m)."""',
+    ]
+    lines += [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
+    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines += _emit_assignments(printer, list(replacements))
+    lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
+    return names, lines
+
+
 def generate() -> str:
     """The full text of the kernel module."""
     d = derivation.derive()
@@ -196,7 +222,10 @@ def generate() -> str:
         "",
         "",
     ]
-    body = _accelerations_source(d, printer) + ["", ""] + _observables_source(d, printer)
+    point_names, point_lines = _points_source(d, printer)
+    header.insert(-2, f"POINTS = {tuple(point_names)!r}")
+    body = (_accelerations_source(d, printer) + ["", ""] + _observables_source(d, printer)
+            + ["", ""] + point_lines)
     return "\n".join(header + body) + "\n"
 
 

@@ -42,6 +42,7 @@ class Derivation:
     element_forces: list         # k_j s_j + c_j ds_j/dt (N, tension positive)
     kinetic_energy: sp.Expr      # T (J)
     potential_energy: sp.Expr    # U (J)
+    points: dict                 # name -> world (x, y) of the points a drawing needs (m)
     dissipation: sp.Expr         # Rayleigh D (W / 2)
 
 
@@ -92,6 +93,22 @@ def derive() -> Derivation:
     s = s_walk + s_cyl
     s_dot = [rate(s_j) for s_j in s]
 
+    # Points for drawing the machine (not used by the dynamics). The cylinder's
+    # body-fixed base is b_i behind its rocker end at phi_i = 0, along the
+    # direction that end moves when phi_i grows, so that |end - base| - b_i is Eq. 3.
+    points = {f"corner{k}": world(sp.Matrix([sx * L / 2, sy * H / 2]))
+              for k, (sx, sy) in enumerate(((-1, -1), (1, -1), (1, 1), (-1, 1)), start=1)}
+    for i, (Ri, bi, alpha, sign) in enumerate(((P["R1"], P["b1"], P["alpha1"], -1),
+                                                (P["R2"], P["b2"], P["alpha2"], 1)), start=1):
+        e0 = sp.Matrix([sign * sp.cos(alpha), sp.sin(alpha)])
+        t0 = sp.Matrix([-sp.sin(alpha) * sign, sp.cos(alpha)])
+        points[f"hinge{i}"] = world(O[i - 1])
+        points[f"drum{i}"] = drums[i - 1]
+        points[f"cylinder{i}_end"] = world(O[i - 1] + Ri * e[i - 1])
+        points[f"cylinder{i}_base"] = world(O[i - 1] + Ri * e0 - bi * t0)
+        points[f"walking{i}_top"] = world(A[i - 1])
+        points[f"walking{i}_ground"] = A[i - 1] - sp.Matrix([0, h])
+
     # Eqs. 4-7: energies.
     M_body = P["rho"] * L * H
     J_body = M_body * (L ** 2 + H ** 2) / 12
@@ -127,4 +144,4 @@ def derive() -> Derivation:
                       drum_velocities=drum_velocities,
                       element_forces=[k[j] * s[j] + c[j] * s_dot[j] for j in range(4)],
                       kinetic_energy=T,
-                      potential_energy=U, dissipation=D)
+                      potential_energy=U, dissipation=D, points=points)

@@ -62,6 +62,14 @@ def deformations(q, params: ShearerParams) -> np.ndarray:
     return np.array([values[f"s{j}"] for j in range(1, 5)])
 
 
+def points(q, params: ShearerParams) -> dict:
+    """World (x, y) in m of the points that draw the machine (kernel POINTS):
+    body corners, hinges, drums, cylinder ends and bases, walking unit ends."""
+    out = [0.0] * (2 * len(_kernel.POINTS))
+    _kernel.points_into(_vector(q, 5, "q").tolist(), params.as_tuple(), out)
+    return {name: (out[2 * i], out[2 * i + 1]) for i, name in enumerate(_kernel.POINTS)}
+
+
 def dissipated_power(s_dot, params: ShearerParams, hydraulics=True) -> np.ndarray:
     """2 D = sum_j c_j (ds_j/dt)^2 (W); without the cylinders when they are external."""
     c = np.array([params.c1, params.c2, params.c3 if hydraulics else 0.0,
