@@ -22,6 +22,10 @@ build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard shearer_c
 
 fmu: build/CoalShearer.fmu
 
+ssp: $(STAMP)
+	$(PY) -m shearer_fmu.build
+	$(PY) -m shearer_fmu.ssp
+
 demo: fmu
 	$(PY) -m shearer_core.cli demo --out out
 
@@ -30,6 +34,10 @@ test: $(STAMP)
 
 paper: fmu
 	$(PY) -m shearer_core.cli paper --out out/paper
+
+# Figures and ratios measured side by side in one run (bench/README.md); never asserts a time.
+bench: fmu
+	$(PY) bench/run_all.py --out out/bench
 
 regen: $(STAMP)
 	$(PY) -m shearer_core.codegen

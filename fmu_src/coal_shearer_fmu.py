@@ -29,6 +29,7 @@ class CoalShearer(Fmi2Slave):
         self._values = {v.name: v.start for v in interface.INPUTS + interface.PARAMETERS}
         self._stepper = None       # set by a successful exit_initialization_mode
         self._init_error = None    # why initialization failed, repeated by every doStep
+        self._provisional = (None, None)   # (start values, their outputs) before initialization
         self._start_time = 0.0
         self._outputs = [0.0] * len(interface.OUTPUTS)   # the stepper's list once initialized
         glue.register(self, interface.VARIABLES, self._get, self._set)
@@ -39,7 +40,23 @@ class CoalShearer(Fmi2Slave):
     # -- variable access (never raises) ---------------------------------------------
     def _get(self, name):
         index = _OUTPUT_INDEX.get(name)
-        return self._values[name] if index is None else self._outputs[index]
+        if index is None:
+            return self._values[name]
+        if self._stepper is None and self._init_error is None:
+            return self._provisional_outputs()[index]
+        return self._outputs[index]
+
+    def _provisional_outputs(self):
+        """Outputs of the start values, for masters that read them (and pass them
+        on to other FMUs) before exitInitializationMode; zeros while invalid."""
+        key = tuple(self._values.values())
+        if self._provisional[0] != key:
+            try:
+                outputs = self._new_stepper(self._values).outputs
+            except Exception:
+                outputs = [0.0] * len(interface.OUTPUTS)
+            self._provisional = (key, outputs)
+        return self._provisional[1]
 
     def _set(self, name, value):
         if self._stepper is not None and name in _PARAMETERS:

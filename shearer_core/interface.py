@@ -107,10 +107,17 @@ ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))
 
 
 def markdown_table(variables=VARIABLES) -> str:
-    """The variable table of docs/fmu.md and the README (kept in sync by a test)."""
+    """A variable table for the docs (docs/fmu.md, docs/cosimulation.md; kept in sync by tests)."""
     lines = ["| name | causality | unit | start | meaning |", "| --- | --- | --- | --- | --- |"]
     for v in variables:
-        start = "" if v.start is None else (str(v.start).lower() if v.type == "Boolean" else f"{v.start:.6g}")
+        if v.start is None:
+            start = ""
+        elif v.type == "Boolean":
+            start = str(v.start).lower()
+        elif v.type == "String":
+            start = f'"{v.start}"'
+        else:
+            start = f"{v.start:.6g}"
         lines.append(f"| `{v.name}` | {v.causality} | {v.unit or '-'} | {start} | {v.description} |")
     return "\n".join(lines)
 

@@ -23,9 +23,11 @@ BUILD = ROOT / "build"
 # a host process that loads two FMUs imports each module name only once).
 FMUS = {
     "CoalShearer": "coal_shearer_fmu.py",
+    "CuttingLoad": "cutting_load_fmu.py",
+    "HydraulicCylinder": "hydraulic_cylinder_fmu.py",
 }
 _GLUE = "shearer_fmi_glue.py"
-_DEV_ONLY = ("derivation.py", "codegen.py", "commands", "cli.py", "__pycache__")
+_DEV_ONLY = ("derivation.py", "codegen.py", "codegen_c.py", "commands", "cli.py", "__pycache__")
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
@@ -38,11 +40,12 @@ def bundle_core(dest: Path) -> Path:
     return target
 
 
-def build(name: str, dest: Path = BUILD) -> Path:
-    """Build one FMU; returns the path of the .fmu file."""
+def build(name: str, dest: Path = BUILD, script: Path | None = None) -> Path:
+    """Build one FMU; returns the path of the .fmu file. script: a slave script
+    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch."""
     from pythonfmu.builder import FmuBuilder
 
-    script = FMU_SRC / FMUS[name]
+    script = FMU_SRC / FMUS[name] if script is None else Path(script)
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="shearer_fmu_") as tmp:
         core = bundle_core(Path(tmp))

@@ -68,6 +68,14 @@ class Harness:
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
 
+    def op_enter_init(self, id, start_time=0.0):
+        fmu = self.instances[id]
+        fmu.setupExperiment(startTime=start_time)
+        fmu.enterInitializationMode()
+
+    def op_exit_init(self, id):
+        self.instances[id].exitInitializationMode()
+
     def op_step(self, id, t, h):
         self.instances[id].doStep(currentCommunicationPoint=t, communicationStepSize=h)
 

@@ -258,3 +258,21 @@ def test_calls_out_of_order_are_refused_without_crashing(coal_shearer_fmu):
     assert results[3]["status"] == DISCARD and "t = 0.5" in _logs(results[3])
     assert "k1" in _logs(results[4]) and results[5]["values"]["k1"] == 5e6
     assert results[-1]["status"] == 0
+
+
+def test_outputs_follow_the_start_values_during_initialization_mode(coal_shearer_fmu):
+    # Masters pass outputs on to other FMUs before exitInitializationMode.
+    start = {"phi1_0": 0.01, "u0": 0.002, "phi2_dot0": 0.05}
+    names = ["u", "phi1", "s3", "F_hyd1", "s4_dot", "E_kin"]
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_real", "id": "a", "values": start},
+           {"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": names},
+           {"op": "exit_init", "id": "a"}, {"op": "get", "id": "a", "names": names}]
+    results = run_script(coal_shearer_fmu, ops)
+    during, after = results[3]["values"], results[5]["values"]
+    assert during == after
+    q = [start["u0"], 0.0, 0.0, start["phi1_0"], 0.0]
+    qd = [0.0, 0.0, 0.0, 0.0, start["phi2_dot0"]]
+    expected = observables(q, qd, ShearerParams())
+    assert during["u"] == 0.002 and during["phi1"] == 0.01
+    for name in ("s3", "F_hyd1", "s4_dot", "E_kin"):
+        assert during[name] == pytest.approx(expected[name], rel=1e-12) and during[name] != 0.0

@@ -1,0 +1,120 @@
+"""CuttingLoad: FMI 2.0 co-simulation slave giving the drum loads f1..f4 (pythonfmu 0.7).
+
+A thin adapter over shearer_core.loads: the paper's Eq. 8 (HarmonicLoads) or,
+when the String parameter trace_file names a CSV, that recorded trace
+(TraceLoads, linear interpolation, the first and last samples held outside
+the recorded range, with a warning). The output at communication point t is
+f(t): a fixed-step master hands it to the shearer, which holds it over
+[t, t + H], exactly as fmpy holds an input table's sample at t. Nothing raises
+out of a slave method; a bad trace file is logged at initialization and every
+doStep is refused.
+"""
+import pickle
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+import shearer_fmi_glue as glue
+from shearer_core.cosim_interfaces import CUTTING_LOAD
+from shearer_core.loads import HarmonicLoads, TraceLoads
+
+
+class CuttingLoad(Fmi2Slave):
+    author = "shearer-fmu"
+    description = "drum cutting loads f1..f4: the paper's Eq. 8 or a recorded trace"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._values = {v.name: v.start for v in CUTTING_LOAD if v.causality == "parameter"}
+        self._source = None        # set by a successful exit_initialization_mode
+        self._init_error = None
+        self._time = 0.0
+        self._warned = False       # the trace's end has been reported once
+        self._outputs = [0.0] * 4
+        glue.register(self, CUTTING_LOAD, self._get, self._set)
+
+    def to_xml(self, model_options=dict()):
+        return glue.complete_model_description(super().to_xml(model_options), CUTTING_LOAD)
+
+    def _get(self, name):
+        index = _OUTPUT_INDEX.get(name)
+        return self._values[name] if index is None else self._outputs[index]
+
+    def _set(self, name, value):
+        if self._source is not None:
+            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
+                     Fmi2Status.error)
+            return
+        self._values[name] = value
+
+    # -- FMI life cycle ---------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self._source, self._init_error = self._new_source(), None
+            self._update(self._time)
+        except Exception as error:   # a bad file or parameter: never let pythonfmu see it
+            self._source, self._init_error = None, f"initialization failed: {error}"
+            self.log(self._init_error, Fmi2Status.error)
+
+    def _new_source(self):
+        path = self._values["trace_file"]
+        if path:
+            try:
+                return TraceLoads.from_csv(path, hold=True)
+            except OSError as error:
+                raise ValueError(f"trace_file {path!r} cannot be read: {error.strerror or error}") from None
+        v = self._values
+        return HarmonicLoads(**{name: [v[f"{name}_{i}"] for i in range(1, 5)]
+                                for name in ("F0", "F", "omega", "beta")})
+
+    def _update(self, t):
+        loads = self._source(t)
+        self._outputs = [float(x) for x in loads]
+        if isinstance(self._source, TraceLoads) and not self._warned and \
+                not self._source.time[0] <= t <= self._source.time[-1]:
+            self._warned = True
+            self.log(f"t = {t!r} s is outside the trace {self._source.source} "
+                     f"[{float(self._source.time[0])!r}, {float(self._source.time[-1])!r}] s: "
+                     "holding its end values", Fmi2Status.warning)
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._source is None:
+                self.log(self._init_error or "doStep called before initialization finished",
+                         Fmi2Status.error)
+                return False
+            self._update(current_time + step_size)
+            self._time = current_time + step_size
+            return True
+        except Exception as error:
+            self.log(f"doStep at t = {current_time!r} s failed: {error!r}", Fmi2Status.error)
+        return False
+
+    # -- FMU state ----------------------------------------------------------------------
+    def _get_fmu_state(self):
+        return {"values": dict(self._values), "source": self._source, "init_error": self._init_error,
+                "time": self._time, "warned": self._warned, "outputs": list(self._outputs)}
+
+    def _set_fmu_state(self, state):
+        try:
+            self._values, self._source = dict(state["values"]), state["source"]
+            self._init_error, self._time = state["init_error"], state["time"]
+            self._warned, self._outputs = state["warned"], list(state["outputs"])
+        except Exception as error:
+            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state, protocol=4)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return pickle.loads(data)
+
+
+_OUTPUT_INDEX = {v.name: i for i, v in enumerate(v for v in CUTTING_LOAD if v.causality == "output")}

@@ -1,0 +1,116 @@
+"""HydraulicCylinder: FMI 2.0 co-simulation slave for the shearer's hydraulic port (pythonfmu 0.7).
+
+A thin adapter over shearer_core.hydraulics.CylinderStepper: inputs the stroke
+deviation s and rate s_dot (connect shearer.s3, s3_dot or s4, s4_dot), output
+F_cyl (connect to shearer.F_cyl1 or F_cyl2). Mode 1 (pressure_dynamics =
+false) is the spring-damper -(k s + c s_dot); mode 2 an oil chamber with a
+supply orifice. Outputs change only at initialization and in doStep (F_cyl
+at the end of the step, s extrapolated with the held s_dot), so none depends
+directly on an input. Nothing raises out of a slave method.
+"""
+import math
+import pickle
+from dataclasses import fields
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+import shearer_fmi_glue as glue
+from shearer_core.cosim_interfaces import HYDRAULIC_CYLINDER
+from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
+from shearer_core.stepper import StepError
+
+
+class HydraulicCylinder(Fmi2Slave):
+    author = "shearer-fmu"
+    description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._values = {v.name: v.start for v in HYDRAULIC_CYLINDER if v.causality != "output"}
+        self._stepper = None
+        self._init_error = None
+        self._start_time = 0.0
+        self._outputs = {"F_cyl": 0.0, "p": self._values["p_s"]}
+        glue.register(self, HYDRAULIC_CYLINDER, self._get, self._set)
+
+    def to_xml(self, model_options=dict()):
+        return glue.complete_model_description(super().to_xml(model_options), HYDRAULIC_CYLINDER)
+
+    def _get(self, name):
+        return self._outputs[name] if name in self._outputs else self._values[name]
+
+    def _set(self, name, value):
+        if self._stepper is not None and name in _PARAMETERS:
+            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
+                     Fmi2Status.error)
+            return
+        self._values[name] = value
+
+    # -- FMI life cycle ---------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self._stepper, self._init_error = self._new_stepper(self._values["s"], self._values["s_dot"]), None
+            self._publish()
+        except Exception as error:   # invalid parameters: logged, every doStep refused
+            self._stepper, self._init_error = None, f"initialization failed: {error}"
+            self.log(self._init_error, Fmi2Status.error)
+
+    def _new_stepper(self, s=0.0, s_dot=0.0):
+        v = self._values
+        law_class = Chamber if v["pressure_dynamics"] else SpringDamper
+        law = law_class(**{f.name: v[f.name] for f in fields(law_class)})
+        return CylinderStepper(law, max_step=v["rk4_max_step"], start_time=self._start_time,
+                               s=s, s_dot=s_dot)
+
+    def _publish(self):
+        p = self._stepper.p
+        self._outputs = {"F_cyl": self._stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._stepper is None:
+                self.log(self._init_error or "doStep called before initialization finished",
+                         Fmi2Status.error)
+                return False
+            self._stepper.step(current_time, step_size, self._values["s"], self._values["s_dot"])
+            self._publish()
+            return True
+        except StepError as error:
+            self.log(str(error), Fmi2Status.error)
+        except Exception as error:
+            self.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
+        return False
+
+    # -- FMU state ----------------------------------------------------------------------
+    def _get_fmu_state(self):
+        return {"values": dict(self._values), "outputs": dict(self._outputs), "init_error": self._init_error,
+                "start_time": self._start_time,
+                "stepper": None if self._stepper is None else self._stepper.get_state()}
+
+    def _set_fmu_state(self, state):
+        try:
+            self._values, self._outputs = dict(state["values"]), dict(state["outputs"])
+            self._init_error, self._start_time = state["init_error"], state["start_time"]
+            self._stepper = None
+            if state["stepper"] is not None:
+                self._stepper = self._new_stepper()
+                self._stepper.set_state(state["stepper"])
+        except Exception as error:
+            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state, protocol=4)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return pickle.loads(data)
+
+
+_PARAMETERS = frozenset(v.name for v in HYDRAULIC_CYLINDER if v.causality == "parameter")

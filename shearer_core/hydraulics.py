@@ -1,0 +1,223 @@
+"""Hydraulic cylinder laws for the shearer's external hydraulic port (pure Python, no FMI).
+
+The shearer (with external_hydraulics) hands a cylinder its stroke deviation
+s (m, positive: longer than at rest) and stroke rate s_dot (m/s) at each
+communication point, and takes back F_cyl (N, along the cylinder, positive
+pushing it longer). Two laws:
+
+- `SpringDamper` (mode 1): F_cyl = -(k s + c s_dot), the paper's k3, c3 element.
+- `Chamber` (mode 2): one oil chamber of piston area A, volume V = V0 + A s,
+  effective bulk modulus beta_e, fed through a linear supply orifice from a
+  supply at the equilibrium pressure p_s:
+
+      dp/dt = beta_e / V * (G (p_s - p) - A s_dot),   G = lambda_s V0 / beta_e
+      F_cyl = A (p - p_s) - c_v s_dot
+
+  (the static force A p_s balances the machine's weight, which the model's
+  motion about static equilibrium leaves out). For small s and lambda_s = 0
+  it is the spring-damper with k = beta_e A^2 / V0 and c = c_v.
+
+  The state is not p but z = p + beta_e ln(V / V0), the pressure the chamber's
+  oil would have at V0: dz/dt = beta_e G (p_s - p) / V, and p follows from
+  the stroke itself, p = z - beta_e ln(V(s) / V0). Integrating p from a held
+  s_dot would let the chamber's idea of the stroke drift from the shearer's
+  s by O(H); this way a closed chamber is an exact function of s.
+
+`CylinderStepper` advances a law over one communication step [t, t + H]: s_dot
+is held and s is extrapolated linearly, s(t + tau) = s + tau s_dot (the
+inputs a fixed-step master hands over); z is integrated with
+ceil(H / max_step) classical RK4 substeps. The output after the step is
+F_cyl at t + H for the extrapolated stroke s + H s_dot. A step that fails
+leaves the state as it was.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .stepper import MAX_SUBSTEPS, StepError, substep_count
+
+MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
+
+
+def _check(owner, positive=(), non_negative=()):
+    for f in fields(owner):
+        value = getattr(owner, f.name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"parameter {f.name} = {value!r} must be a finite number")
+        if f.name in positive and not value > 0:
+            raise ValueError(f"parameter {f.name} = {value!r} must be > 0")
+        if f.name in non_negative and value < 0:
+            raise ValueError(f"parameter {f.name} = {value!r} must be >= 0")
+
+
+@dataclass(frozen=True)
+class SpringDamper:
+    """Mode 1: F_cyl = -(k s + c s_dot). k in N/m, c in N.s/m (paper: k3, c3)."""
+
+    k: float = 2e6
+    c: float = 1000.0
+
+    def __post_init__(self):
+        _check(self, non_negative=("k", "c"))
+
+    def initial_state(self) -> tuple:
+        return ()
+
+    def advance(self, state, s, s_dot, H, n):
+        return state
+
+    def force(self, state, s, s_dot) -> float:
+        return -(self.k * s + self.c * s_dot)
+
+    def problem(self, state, s):
+        return None
+
+    def pressure(self, state, s) -> float:
+        return math.nan            # no chamber
+
+
+@dataclass(frozen=True)
+class Chamber:
+    """Mode 2: a single oil chamber with a supply orifice (see the module docstring).
+
+    A (m^2) piston area; V0 (m^3) chamber volume at s = 0, hoses and
+    accumulator included; beta_e (Pa) effective bulk modulus; p_s (Pa) supply
+    (equilibrium) pressure; lambda_s (1/s) supply rate beta_e G / V0, 0 for a
+    closed (locked) chamber; c_v (N.s/m) viscous seal friction. The defaults
+    give beta_e A^2 / V0 = 2e6 N/m and c_v = 1000 N.s/m, the paper's k3 and c3.
+    """
+
+    A: float = 0.03
+    V0: float = 0.009
+    beta_e: float = 2e7
+    p_s: float = 1e7
+    lambda_s: float = 0.1
+    c_v: float = 1000.0
+
+    def __post_init__(self):
+        _check(self, positive=("A", "V0", "beta_e", "p_s"), non_negative=("lambda_s", "c_v"))
+
+    @property
+    def k_linear(self) -> float:
+        """Small-signal stiffness of the closed chamber, beta_e A^2 / V0 (N/m)."""
+        return self.beta_e * self.A ** 2 / self.V0
+
+    @property
+    def G(self) -> float:
+        """Supply orifice conductance (m^3/(s.Pa))."""
+        return self.lambda_s * self.V0 / self.beta_e
+
+    def initial_state(self) -> tuple:
+        """z = p_s: the oil that gives the supply pressure at s = 0."""
+        return (self.p_s,)
+
+    def volume(self, s) -> float:
+        return self.V0 + self.A * s
+
+    def pressure(self, state, s) -> float:
+        """Chamber pressure p (Pa) for state (z,) at stroke s (m)."""
+        return state[0] - self.beta_e * math.log(self.volume(s) / self.V0)
+
+    def p_dot(self, p, s, s_dot) -> float:
+        """dp/dt in Pa/s at pressure p (Pa), stroke s (m) and rate s_dot (m/s)."""
+        return self.beta_e / self.volume(s) * (self.G * (self.p_s - p) - self.A * s_dot)
+
+    def z_dot(self, z, s) -> float:
+        """dz/dt in Pa/s: the supply flow's share of dp/dt."""
+        V = self.volume(s)
+        return self.beta_e * self.G * (self.p_s - z + self.beta_e * math.log(V / self.V0)) / V
+
+    def advance(self, state, s, s_dot, H, n):
+        """State after H with s(tau) = s + tau s_dot, by n RK4 substeps."""
+        (z,), h = state, H / n
+        if self.lambda_s == 0.0:         # closed chamber: z is constant
+            return (z,)
+        for i in range(n):
+            s0 = s + i * h * s_dot
+            k1 = self.z_dot(z, s0)
+            k2 = self.z_dot(z + 0.5 * h * k1, s0 + 0.5 * h * s_dot)
+            k3 = self.z_dot(z + 0.5 * h * k2, s0 + 0.5 * h * s_dot)
+            k4 = self.z_dot(z + h * k3, s0 + h * s_dot)
+            z = z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return (z,)
+
+    def force(self, state, s, s_dot) -> float:
+        return self.A * (self.pressure(state, s) - self.p_s) - self.c_v * s_dot
+
+    def problem(self, state, s) -> str | None:
+        """Why a state is outside the model (empty chamber, cavitation), or None."""
+        if not self.volume(s) > 0:
+            return f"chamber volume V0 + A s = {self.volume(s)!r} m^3 <= 0 (s = {s!r} m)"
+        p = self.pressure(state, s)
+        if not (math.isfinite(p) and p > 0):
+            return f"chamber pressure p = {p!r} Pa (cavitation or divergence)"
+        return None
+
+
+class CylinderStepper:
+    """One cylinder advanced over communication steps (see the module docstring).
+
+    law: SpringDamper or Chamber; max_step (s): largest RK4 substep;
+    s, s_dot: the inputs at the start time, for the initial output.
+    Attributes after each step: F_cyl (N), p (Pa, Chamber only, else nan), time (s).
+    """
+
+    def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
+        if isinstance(max_step, bool) or not (math.isfinite(max_step) and max_step > 0):
+            raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and > 0")
+        self.law, self.max_step = law, float(max_step)
+        self.state = law.initial_state()
+        self.time = float(start_time)
+        s, s_dot = _checked_inputs(s, s_dot)
+        problem = law.problem(self.state, s)
+        if problem:
+            raise ValueError(f"initial stroke s = {s!r} m gives {problem}")
+        self.F_cyl = law.force(self.state, s, s_dot)
+        self.p = law.pressure(self.state, s)
+
+    def step(self, current_time, H, s, s_dot) -> None:
+        """Advance from current_time by H with s_dot held, s extrapolated. Raises StepError."""
+        if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
+            raise StepError(f"communication step size {H!r} s must be finite and > 0")
+        if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
+            raise StepError(f"doStep at t = {current_time!r} s, but the cylinder is at t = {self.time!r} s")
+        n = substep_count(H, self.max_step)
+        if n > MAX_SUBSTEPS:
+            raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
+                            f"of rk4_max_step = {self.max_step!r} s")
+        s, s_dot = _checked_inputs(s, s_dot)
+        s_end = s + H * s_dot
+        # V is linear in s along the step: checking both ends keeps it > 0 throughout
+        problem = self.law.problem(self.state, s) or self.law.problem(self.state, s_end)
+        if not problem:
+            try:
+                state = self.law.advance(self.state, s, s_dot, H, n)
+            except ArithmeticError as error:
+                problem = f"an arithmetic error ({error})"
+            else:
+                problem = self.law.problem(state, s_end)
+        if problem:
+            raise StepError(f"cylinder step from t = {current_time!r} s by {H!r} s refused, it would give "
+                            f"{problem}; state kept at the start of the step")
+        self.state, self.time = state, current_time + H
+        self.F_cyl = self.law.force(state, s_end, s_dot)
+        self.p = self.law.pressure(state, s_end)
+
+    def get_state(self) -> dict:
+        return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p}
+
+    def set_state(self, saved: dict) -> None:
+        self.state, self.time = tuple(saved["state"]), saved["time"]
+        self.F_cyl, self.p = saved["F_cyl"], saved["p"]
+
+
+def _checked_inputs(s, s_dot):
+    s, s_dot = float(s), float(s_dot)
+    for name, value, unit in (("s", s, "m"), ("s_dot", s_dot, "m/s")):
+        if not math.isfinite(value):
+            raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
+        if abs(value) > MAX_STROKE:
+            raise StepError(f"input {name} = {value!r} {unit} is beyond any cylinder stroke "
+                            f"(|{name}| <= {MAX_STROKE})")
+    return s, s_dot

@@ -1,0 +1,131 @@
+"""The same systems in four independent engines: fmpy (simulate_fmu, our Jacobi master,
+fmpy.ssp), libcosim and ecos, each run in its own process."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim_tools import COORDINATES, ROOT, build_all, fmpy_input_run, relative_difference, run_parallel
+from shearer_core import HarmonicLoads
+
+T, DT = 1.0, 1e-3
+N = round(T / DT)
+TRACE = ROOT / "examples" / "traces" / "cutting_load_trace.csv"
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
+SHEARER = [f"shearer.{n}" for n in COORDINATES] + ["shearer.F_hyd1", "shearer.F_hyd2"]
+LOADS = [f"cutting_load.f{i}" for i in range(1, 5)]
+RECORD = {"ShearerWithCuttingLoad": SHEARER + LOADS,
+          "ShearerWithHydraulics": SHEARER + LOADS + ["cylinder_left.F_cyl", "cylinder_right.F_cyl",
+                                                      "cylinder_left.p"]}
+ENGINES = ("fmpy_master", "libcosim_ssp", "ecos_ssp")
+AGREE = 1e-9            # relative to each signal's peak
+# fmpy.ssp feeds 0 to every input during the first step (the loads are missing for 1 ms):
+# measured 1.5e-2 (cutting load) and 1.3e-2 (hydraulics) at 1 ms over 1 s; see docs/cosimulation.md
+FMPY_SSP_TOLERANCE = 3e-2
+
+
+@pytest.fixture(scope="module")
+def paths(tmp_path_factory):
+    return build_all(tmp_path_factory.mktemp("cosim"))
+
+
+@pytest.fixture(scope="module")
+def runs(paths):
+    t = np.arange(N + 1) * DT
+    loads = HarmonicLoads()(t)
+    single = {"start_values": {"alpha2": math.radians(45), "c3": 1500.0},
+              "inputs": {f"f{j + 1}": loads[:, j].tolist() for j in range(4)}}
+    jobs = {("fmu", e): (e, (paths["CoalShearer"], T, DT, COORDINATES + ["F_hyd1"]), single)
+            for e in ("fmpy_fmu", "libcosim_fmu", "ecos_fmu")}
+    for system in SYSTEMS:
+        for engine in ENGINES + ("fmpy_ssp",):
+            jobs[system, engine] = (engine, (paths[system], T, DT, RECORD[system]), {})
+        jobs[system, "zero_first_step"] = ("fmpy_master", (paths[system], T, DT, RECORD[system]),
+                                           {"zero_first_step": True})
+    jobs["trace", "fmpy_master"] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, DT, SHEARER),
+                                    {"parameters": {"cutting_load.trace_file": str(TRACE)}})
+    trace = f"TraceLoads.from_csv({str(TRACE)!r})"
+    jobs["trace", "input"] = (fmpy_input_run, (paths["CoalShearer"], trace, T, DT), {})
+    jobs["harmonic", "input"] = (fmpy_input_run, (paths["CoalShearer"], "HarmonicLoads()", T, DT), {})
+    return run_parallel(jobs)
+
+
+def _shearer(run, prefix="shearer."):
+    return {name: run[prefix + name] for name in COORDINATES}
+
+
+def _rows_at_steps(run):
+    """A result without fmpy.ssp's missing t_0 row: rows 1..n."""
+    return {k: v[1:] for k, v in run.items()}
+
+
+def test_every_engine_steps_on_the_same_communication_points(runs):
+    for key, run in runs.items():
+        if key[1] == "fmpy_ssp":
+            assert run["time"] == pytest.approx([(k + 1) * DT for k in range(N)], abs=1e-12), key
+        else:
+            assert run["time"] == pytest.approx([k * DT for k in range(N + 1)], abs=1e-12), key
+
+
+def test_engines_run_the_shearer_fmu_alone_identically(runs):
+    fmpy = runs["fmu", "fmpy_fmu"]
+    names = COORDINATES + ["F_hyd1"]
+    for engine in ("libcosim_fmu", "ecos_fmu"):
+        assert relative_difference(runs["fmu", engine], fmpy, names) < AGREE, engine
+    # the start values took effect (alpha2 = 45 deg, c3 = 1500 instead of the paper's)
+    assert relative_difference(fmpy, runs["harmonic", "input"], names) > 1e-2
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cutting_load_cosimulation_equals_the_shearer_fed_input_arrays(runs, engine):
+    """The load FMU's output at t_k is f(t_k), held by the shearer over the step: exactly what
+    fmpy does with an input table sampled at the communication points."""
+    run = runs["ShearerWithCuttingLoad", engine]
+    reference = runs["harmonic", "input"]
+    assert relative_difference(_shearer(run), reference, COORDINATES) < AGREE
+    t = np.arange(N + 1) * DT
+    eq8 = [[800 + 500 * math.sin(6 * tk + beta) for beta in (0, math.pi / 2, 0, math.pi / 2)] for tk in t]
+    assert np.allclose(np.column_stack([run[name] for name in LOADS]), eq8, rtol=1e-13, atol=0)
+
+
+def test_recorded_trace_cosimulation_equals_the_trace_as_fmpy_input(runs):
+    run, reference = runs["trace", "fmpy_master"], runs["trace", "input"]
+    assert relative_difference(_shearer(run), reference, COORDINATES) < AGREE
+    assert relative_difference(_shearer(run), runs["harmonic", "input"], COORDINATES) > 1e-2
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_libcosim_and_ecos_agree_with_the_fmpy_master(runs, system):
+    master = runs[system, "fmpy_master"]
+    names = [n for n in RECORD[system] if n != "shearer.F_hyd1" or system != "ShearerWithCuttingLoad"]
+    for engine in ("libcosim_ssp", "ecos_ssp"):
+        assert relative_difference(runs[system, engine], master, names) < AGREE, engine
+    assert relative_difference(runs[system, "libcosim_ssp"], runs[system, "ecos_ssp"], names) < AGREE
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_fmpy_ssp_differs_only_by_its_zero_first_step(runs, system):
+    """fmpy.ssp equals the Jacobi master when that master zeroes every input in step 0; the
+    missing first-step loads are its whole offset from the other engines."""
+    fmpy_ssp, names = runs[system, "fmpy_ssp"], RECORD[system]
+    zeroed = _rows_at_steps(runs[system, "zero_first_step"])
+    assert relative_difference(fmpy_ssp, zeroed, names) < AGREE
+    offset = relative_difference(fmpy_ssp, _rows_at_steps(runs[system, "fmpy_master"]), SHEARER[:5])
+    assert 1e-4 < offset < FMPY_SSP_TOLERANCE
+
+
+@pytest.mark.parametrize("engine", ENGINES + ("fmpy_ssp",))
+def test_hydraulic_port_is_coupled_the_jacobi_way_in_every_engine(runs, engine):
+    """shearer.F_hyd1 at t_{k+1} reports -F_cyl1 applied over step k, which must be the
+    cylinder's output at t_k; it also shows external_hydraulics = true was bound (else
+    F_hyd1 would be k3 s3 + c3 s3_dot)."""
+    run = runs["ShearerWithHydraulics", engine]
+    for j, side in ((1, "left"), (2, "right")):
+        applied = -np.asarray(run[f"shearer.F_hyd{j}"][1:])
+        given = np.asarray(run[f"cylinder_{side}.F_cyl"][:-1])
+        if engine == "fmpy_ssp":       # its rows start at t_1, and step 0 got F_cyl = 0
+            assert run[f"shearer.F_hyd{j}"][0] == 0.0
+        assert np.max(np.abs(applied - given)) <= 1e-12 * np.max(np.abs(given))
+        assert np.max(np.abs(given)) > 1e3
