@@ -21,7 +21,16 @@ import numpy as np
 
 from . import _kernel, integrator
 
-_OUR_FILES = {Path(_kernel.__file__).name, Path(integrator.__file__).name}
+_OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__))
+_OUR_FILES = {path.name for path in _OUR_PATHS}
+
+
+def _sources_digest() -> str:
+    """One key for all compiled functions: a callee's code is compiled into its callers."""
+    digest = hashlib.sha256()
+    for path in _OUR_PATHS:
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:24]
 
 
 def cache_dir() -> Path:
@@ -57,6 +66,8 @@ class PythonBackend:
     def params(values):
         return tuple(float(v) for v in values)
 
+    tolist = staticmethod(list)   # a buffer's values as Python floats
+
 
 class NumbaBackend(PythonBackend):
     """The same functions compiled by numba, on float64 numpy arrays."""
@@ -66,10 +77,13 @@ class NumbaBackend(PythonBackend):
     def __init__(self, numba):
         _install_cache_locator()
         jit = numba.njit(cache=True, nogil=True)
+        # Inlined into their callers at numba IR level, the small drivers' array
+        # views need no reference counting: 1150 -> 850 ns per RK4 step, same bits.
+        inline = numba.njit(cache=True, nogil=True, inline="always")
         acc = jit(_kernel.accelerations_into)
         obs = jit(_kernel.observables_into)
-        derivative = _rebound(jit, integrator._derivative, accelerations_into=acc)
-        rk4 = _rebound(jit, integrator.rk4_step, _derivative=derivative)
+        derivative = _rebound(inline, integrator._derivative, accelerations_into=acc)
+        rk4 = _rebound(inline, integrator.rk4_step, _derivative=derivative)
         self.accelerations_into = acc
         self.observables_into = obs
         self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4)
@@ -89,6 +103,7 @@ class NumbaBackend(PythonBackend):
         return np.zeros(rows if cols is None else (rows, cols))
 
     params = vector
+    tolist = staticmethod(np.ndarray.tolist)
 
 
 def _rebound(jit, function, **globals_):
@@ -118,7 +133,7 @@ def _install_cache_locator():
         def __init__(self, py_func, py_file):
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
-            digest = hashlib.sha256(Path(py_file).read_bytes()).hexdigest()[:24]
+            digest = _sources_digest()
             self._cache_path = str(cache_dir() / "numba" / f"{Path(py_file).stem}-{digest}")
 
         def get_cache_path(self):

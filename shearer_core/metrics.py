@@ -100,7 +100,7 @@ def dominant_frequency(t, x) -> float:
         return float(omega[k])
     a, b, c = amplitude[k - 1], amplitude[k], amplitude[k + 1]
     shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c else 0.0
-    return float(omega[k] + shift * (omega[1] - omega[0]))
+    return max(0.0, float(omega[k] + shift * (omega[1] - omega[0])))   # a peak next to DC can refine below 0
 
 
 def response_metrics(t, x, period=PAPER_PERIOD, fraction=STEADY_FRACTION, tol=SETTLING_TOL,

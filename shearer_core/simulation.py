@@ -30,7 +30,16 @@ class SimulationResult:
     qd: np.ndarray
     loads: np.ndarray
     params: ShearerParams
-    observables: dict = field(repr=False)
+    backend: str | None = field(default=None, repr=False)
+    _observables: dict | None = field(default=None, repr=False)
+
+    @property
+    def observables(self) -> dict:
+        """name -> (N,) for every model OBSERVABLE, computed from q, qd on first use
+        (a caller that reads only q and qd, e.g. a sweep, never pays for them)."""
+        if self._observables is None:
+            self._observables = observe(np.hstack([self.q, self.qd]), self.params, self.backend)
+        return self._observables
 
     @property
     def s(self) -> np.ndarray:
@@ -145,10 +154,10 @@ def simulate(params: ShearerParams, loads, t_end, dt, *, x0=None, every=1,
     engine.integrate_into(engine.vector(initial_state(x0)), float(dt), n_steps, engine.matrix(table),
                           engine.vector(F_cyl), engine.params(params.as_tuple()), every, out,
                           engine.zeros(10), engine.zeros(6, 10))
-    states = np.array(out, dtype=float)
+    states = np.asarray(out, dtype=float)
     t = np.arange(rows) * (every * dt)
     return SimulationResult(t=t, q=states[:, :5], qd=states[:, 5:], loads=table[::2 * every],
-                            params=params, observables=observe(states, params, backend))
+                            params=params, backend=backend)
 
 
 def observe(states, params: ShearerParams, backend=None) -> dict:
@@ -156,4 +165,4 @@ def observe(states, params: ShearerParams, backend=None) -> dict:
     engine = backends.get(backend)
     out = engine.zeros(len(states), len(OBSERVABLES))
     engine.observe_into(engine.matrix(states), engine.params(params.as_tuple()), out)
-    return dict(zip(OBSERVABLES, np.array(out, dtype=float).T))
+    return dict(zip(OBSERVABLES, np.asarray(out, dtype=float).T))

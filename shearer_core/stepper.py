@@ -90,11 +90,11 @@ class HeldInputStepper:
             _fill_checked(self._F, F_cyl, _CYLINDER_INPUTS)
         n = substep_count(H, self.max_step)
         trial, engine = self._trial, self._engine
-        for i in range(N_STATES):
-            trial[i] = self._x[i]
+        trial[:] = self._x
         engine.advance_held(trial, H / n, n, self._f, self._F, self._p, self._scratch, self._work)
         engine.observables_into(trial[0:5], trial[5:10], self._p, self._obs)
-        problem = state_problem(trial[0:5], trial[5:10], self.params, s=self._obs[0:4])
+        x, obs = engine.tolist(trial), engine.tolist(self._obs)   # Python floats, once
+        problem = state_problem(x[0:5], x[5:10], self.params, s=obs[0:4])
         if problem:
             raise StepError(f"step from t = {current_time!r} s by {H!r} s refused, it would give {problem}; "
                             "state kept at the start of the step")
@@ -102,7 +102,7 @@ class HeldInputStepper:
         self.time = current_time + H
         self.last_substeps = n
         self.applied_F_cyl = [float(self._F[0]), float(self._F[1])]
-        self._refresh_outputs(observed=True)
+        self._refresh_outputs(x, obs)
 
     def _check_step(self, current_time, H):
         if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
@@ -113,15 +113,16 @@ class HeldInputStepper:
         if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
             raise StepError(f"doStep at t = {current_time!r} s, but the model is at t = {self.time!r} s")
 
-    def _refresh_outputs(self, observed=False):
-        """outputs = (q, qd, observables) of the current state, F_hyd from the host when external."""
-        if not observed:
+    def _refresh_outputs(self, x=None, obs=None):
+        """outputs = (q, qd, observables) of the current state, F_hyd from the host when external.
+
+        x, obs: the state and its observables as lists of floats, if already at hand."""
+        if x is None:
             self._engine.observables_into(self._x[0:5], self._x[5:10], self._p, self._obs)
-        out = self.outputs
-        for i in range(N_STATES):
-            out[i] = float(self._x[i])
-        for i in range(len(OBSERVABLES)):
-            out[N_STATES + i] = float(self._obs[i])
+            x, obs = self._engine.tolist(self._x), self._engine.tolist(self._obs)
+        out = self.outputs          # filled in place: the FMU holds this very list
+        out[0:N_STATES] = x
+        out[N_STATES:] = obs
         if self.external_hydraulics:   # the cylinders are the host's: report what it applied
             out[_F_HYD], out[_F_HYD + 1] = -self.applied_F_cyl[0], -self.applied_F_cyl[1]
 

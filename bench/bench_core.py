@@ -1,0 +1,136 @@
+"""Core speed: ns per RK4 step, python and numba backends against a C build of the same equations.
+
+    .venv/bin/python bench/bench_core.py [--full]
+
+The paper's case, 30 s at dt = 1e-4 s (300k steps). `simulate` includes the
+load sampling and the observables of every state; `integrate_into` is the RK4
+loop alone, which is what the C build (shearer_core.codegen_c) compares with.
+The python backend runs 3 s (30k steps) unless --full. Also measured: numba
+with `inline="always"` on the driver functions, the change proposed for
+shearer_core/backend.py (see bench/README.md).
+"""
+from __future__ import annotations
+
+import sys
+import tempfile
+
+import numpy as np
+
+from common import best_of, show
+
+T_END, DT = 30.0, 1e-4
+
+
+def _problem(t_end):
+    from shearer_core import HarmonicLoads, ShearerParams
+    from shearer_core.simulation import sample_loads, stage_times
+
+    params = ShearerParams()
+    n_steps, times = stage_times(t_end, DT)
+    return params, n_steps, sample_loads(HarmonicLoads(), times)
+
+
+def _integrate_with(engine, params, n_steps, table):
+    out = engine.zeros(n_steps + 1, 10)
+    engine.integrate_into(engine.vector([0.0] * 10), DT, n_steps, engine.matrix(table),
+                          engine.vector((0.0, 0.0)), engine.params(params.as_tuple()), 1, out,
+                          engine.zeros(10), engine.zeros(6, 10))
+    return np.asarray(out)
+
+
+class _Inlined:
+    """The numba backend's functions with inline="always" on some callees (not cached)."""
+
+    def __init__(self, inline_kernel):
+        import numba
+
+        from shearer_core import _kernel, backend, integrator
+
+        plain, inline = numba.njit(nogil=True), numba.njit(nogil=True, inline="always")
+        acc = (inline if inline_kernel else plain)(_kernel.accelerations_into)
+        derivative = backend._rebound(inline, integrator._derivative, accelerations_into=acc)
+        rk4 = backend._rebound(inline, integrator.rk4_step, _derivative=derivative)
+        self.integrate_into = backend._rebound(plain, integrator.integrate_into, rk4_step=rk4)
+        numba_backend = backend.get("numba")
+        self.vector, self.matrix, self.zeros, self.params = (
+            numba_backend.vector, numba_backend.matrix, numba_backend.zeros, numba_backend.params)
+
+
+def _c_kernel():
+    from shearer_core import codegen_c
+
+    try:
+        return codegen_c.CKernel(codegen_c.build(tempfile.mkdtemp(prefix="shearer_c_")))
+    except codegen_c.CompilerUnavailable as error:
+        print(f"  C build skipped: {error}")
+        return None
+
+
+def main(full=False) -> dict:
+    from shearer_core import HarmonicLoads, ShearerParams, backend, simulate
+    from shearer_core.model import OBSERVABLES
+
+    params, n, table = _problem(T_END)
+    figures = {"steps": n, "dt": DT}
+    rows = []
+    c = _c_kernel()
+    if c is not None:
+        p = np.array(params.as_tuple())
+        figures["c_integrate_ns"] = best_of(lambda: c.integrate(np.zeros(10), DT, n, table, (0, 0), p), 5)[0] / n * 1e9
+
+        def c_simulate():
+            _, states = c.integrate(np.zeros(10), DT, n, table, (0, 0), p)
+            return c.observe(states, p, len(OBSERVABLES))
+        figures["c_simulate_ns"] = best_of(c_simulate, 3)[0] / n * 1e9
+        rows += [("C (cc -O2): integrate, RK4 loop", figures["c_integrate_ns"], "ns/step"),
+                 ("C: integrate + observe (what simulate computes)", figures["c_simulate_ns"], "ns/step")]
+    numba_engine = backend.get("numba")
+    if numba_engine.name == "numba":
+        _integrate_with(numba_engine, params, 10, table[:21])   # JIT cache load / compile
+        simulate(params, HarmonicLoads(), 0.01, DT, backend="numba")
+        t, states = best_of(lambda: _integrate_with(numba_engine, params, n, table), 5)
+        figures["numba_integrate_ns"] = t / n * 1e9
+        figures["numba_simulate_ns"] = best_of(
+            lambda: simulate(params, HarmonicLoads(), T_END, DT, backend="numba"), 3)[0] / n * 1e9
+        rows += [("numba: integrate_into, RK4 loop", figures["numba_integrate_ns"], "ns/step"),
+                 ("numba: simulate()", figures["numba_simulate_ns"], "ns/step")]
+        # simulate() copies its numba result buffers with np.array (np.asarray would not).
+        buffers = np.ones((n + 1, 10)), np.ones((n + 1, len(OBSERVABLES)))
+        figures["simulate_copies_ns"] = best_of(
+            lambda: [np.array(b, dtype=float) for b in buffers], 3)[0] / n * 1e9
+        rows.append(("  of which: copying states and observables (np.array)", figures["simulate_copies_ns"],
+                     "ns/step"))
+        if c is not None:
+            _, c_states = c.integrate(np.zeros(10), DT, n, table, (0, 0), p)
+            figures["numba_equals_c_bitwise"] = bool(np.array_equal(states, c_states))
+            figures["ratio_numba_c_integrate"] = figures["numba_integrate_ns"] / figures["c_integrate_ns"]
+            figures["ratio_numba_c_simulate"] = figures["numba_simulate_ns"] / figures["c_simulate_ns"]
+            rows += [("numba / C, RK4 loop (target <= 1.3)", figures["ratio_numba_c_integrate"], "x"),
+                     ("numba / C, simulate vs integrate + observe", figures["ratio_numba_c_simulate"], "x"),
+                     ("numba and C states bit-identical", figures["numba_equals_c_bitwise"], "")]
+        for label, key, inline_kernel in (("inline='always' on _derivative, rk4_step", "inline_drivers", False),
+                                          ("... and on accelerations_into", "inline_all", True)):
+            engine = _Inlined(inline_kernel)
+            compile_time, _ = best_of(lambda: _integrate_with(engine, params, 10, table[:21]), 1)
+            t, inlined = best_of(lambda: _integrate_with(engine, params, n, table), 5)
+            figures[f"{key}_ns"], figures[f"{key}_compile_s"] = t / n * 1e9, compile_time
+            figures[f"{key}_bitwise_same"] = bool(np.array_equal(inlined, states))
+            rows.append((f"proposal: {label}", figures[f"{key}_ns"],
+                         f"ns/step (compile {compile_time:.1f} s, same bits: {figures[f'{key}_bitwise_same']})"))
+            if c is not None:
+                figures[f"ratio_{key}_c"] = figures[f"{key}_ns"] / figures["c_integrate_ns"]
+                rows.append(("  / C", figures[f"ratio_{key}_c"], "x"))
+    python_t_end = T_END if full else 3.0
+    python_steps = round(python_t_end / DT)
+    figures["python_simulate_ns"] = best_of(
+        lambda: simulate(params, HarmonicLoads(), python_t_end, DT, backend="python"), 1)[0] / python_steps * 1e9
+    rows.append((f"python: simulate() over {python_t_end:g} s", figures["python_simulate_ns"], "ns/step"))
+    if "numba_simulate_ns" in figures:
+        figures["ratio_python_numba"] = figures["python_simulate_ns"] / figures["numba_simulate_ns"]
+        rows.append(("python / numba, simulate()", figures["ratio_python_numba"], "x"))
+    show(f"core: the paper's case, {T_END:g} s at dt = {DT:g} s ({n:,} RK4 steps)", rows)
+    return figures
+
+
+if __name__ == "__main__":
+    main(full="--full" in sys.argv)
