@@ -94,12 +94,6 @@ def main(full=False) -> dict:
             lambda: simulate(params, HarmonicLoads(), T_END, DT, backend="numba"), 3)[0] / n * 1e9
         rows += [("numba: integrate_into, RK4 loop", figures["numba_integrate_ns"], "ns/step"),
                  ("numba: simulate()", figures["numba_simulate_ns"], "ns/step")]
-        # simulate() copies its numba result buffers with np.array (np.asarray would not).
-        buffers = np.ones((n + 1, 10)), np.ones((n + 1, len(OBSERVABLES)))
-        figures["simulate_copies_ns"] = best_of(
-            lambda: [np.array(b, dtype=float) for b in buffers], 3)[0] / n * 1e9
-        rows.append(("  of which: copying states and observables (np.array)", figures["simulate_copies_ns"],
-                     "ns/step"))
         if c is not None:
             _, c_states = c.integrate(np.zeros(10), DT, n, table, (0, 0), p)
             figures["numba_equals_c_bitwise"] = bool(np.array_equal(states, c_states))
@@ -108,14 +102,15 @@ def main(full=False) -> dict:
             rows += [("numba / C, RK4 loop (target <= 1.3)", figures["ratio_numba_c_integrate"], "x"),
                      ("numba / C, simulate vs integrate + observe", figures["ratio_numba_c_simulate"], "x"),
                      ("numba and C states bit-identical", figures["numba_equals_c_bitwise"], "")]
-        for label, key, inline_kernel in (("inline='always' on _derivative, rk4_step", "inline_drivers", False),
-                                          ("... and on accelerations_into", "inline_all", True)):
+        # The backend already inlines _derivative and rk4_step; this variant inlines the kernel too.
+        for label, key, inline_kernel in (("kernel inlined too (inline='always' on accelerations_into)",
+                                           "inline_all", True),):
             engine = _Inlined(inline_kernel)
             compile_time, _ = best_of(lambda: _integrate_with(engine, params, 10, table[:21]), 1)
             t, inlined = best_of(lambda: _integrate_with(engine, params, n, table), 5)
             figures[f"{key}_ns"], figures[f"{key}_compile_s"] = t / n * 1e9, compile_time
             figures[f"{key}_bitwise_same"] = bool(np.array_equal(inlined, states))
-            rows.append((f"proposal: {label}", figures[f"{key}_ns"],
+            rows.append((f"variant: {label}", figures[f"{key}_ns"],
                          f"ns/step (compile {compile_time:.1f} s, same bits: {figures[f'{key}_bitwise_same']})"))
             if c is not None:
                 figures[f"ratio_{key}_c"] = figures[f"{key}_ns"] / figures["c_integrate_ns"]
