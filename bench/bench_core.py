@@ -5,9 +5,7 @@
 The paper's case, 30 s at dt = 1e-4 s (300k steps). `simulate` includes the
 load sampling and the observables of every state; `integrate_into` is the RK4
 loop alone, which is what the C build (shearer_core.codegen_c) compares with.
-The python backend runs 3 s (30k steps) unless --full. Also measured: numba
-with `inline="always"` on the driver functions, the change proposed for
-shearer_core/backend.py (see bench/README.md).
+The python backend runs 3 s (30k steps) unless --full.
 """
 from __future__ import annotations
 
@@ -36,24 +34,6 @@ def _integrate_with(engine, params, n_steps, table):
                           engine.vector((0.0, 0.0)), engine.params(params.as_tuple()), 1, out,
                           engine.zeros(10), engine.zeros(6, 10))
     return np.asarray(out)
-
-
-class _Inlined:
-    """The numba backend's functions with inline="always" on some callees (not cached)."""
-
-    def __init__(self, inline_kernel):
-        import numba
-
-        from shearer_core import _kernel, backend, integrator
-
-        plain, inline = numba.njit(nogil=True), numba.njit(nogil=True, inline="always")
-        acc = (inline if inline_kernel else plain)(_kernel.accelerations_into)
-        derivative = backend._rebound(inline, integrator._derivative, accelerations_into=acc)
-        rk4 = backend._rebound(inline, integrator.rk4_step, _derivative=derivative)
-        self.integrate_into = backend._rebound(plain, integrator.integrate_into, rk4_step=rk4)
-        numba_backend = backend.get("numba")
-        self.vector, self.matrix, self.zeros, self.params = (
-            numba_backend.vector, numba_backend.matrix, numba_backend.zeros, numba_backend.params)
 
 
 def _c_kernel():
@@ -102,19 +82,6 @@ def main(full=False) -> dict:
             rows += [("numba / C, RK4 loop (target <= 1.3)", figures["ratio_numba_c_integrate"], "x"),
                      ("numba / C, simulate vs integrate + observe", figures["ratio_numba_c_simulate"], "x"),
                      ("numba and C states bit-identical", figures["numba_equals_c_bitwise"], "")]
-        # The backend already inlines _derivative and rk4_step; this variant inlines the kernel too.
-        for label, key, inline_kernel in (("kernel inlined too (inline='always' on accelerations_into)",
-                                           "inline_all", True),):
-            engine = _Inlined(inline_kernel)
-            compile_time, _ = best_of(lambda: _integrate_with(engine, params, 10, table[:21]), 1)
-            t, inlined = best_of(lambda: _integrate_with(engine, params, n, table), 5)
-            figures[f"{key}_ns"], figures[f"{key}_compile_s"] = t / n * 1e9, compile_time
-            figures[f"{key}_bitwise_same"] = bool(np.array_equal(inlined, states))
-            rows.append((f"variant: {label}", figures[f"{key}_ns"],
-                         f"ns/step (compile {compile_time:.1f} s, same bits: {figures[f'{key}_bitwise_same']})"))
-            if c is not None:
-                figures[f"ratio_{key}_c"] = figures[f"{key}_ns"] / figures["c_integrate_ns"]
-                rows.append(("  / C", figures[f"ratio_{key}_c"], "x"))
     python_t_end = T_END if full else 3.0
     python_steps = round(python_t_end / DT)
     figures["python_simulate_ns"] = best_of(

@@ -24,17 +24,19 @@ def rk4_step(x, dt, f_start, f_mid, f_end, F_cyl, p, x_new, work):
     external cylinder forces held over the step; p: parameter vector;
     work: scratch, 6 x 10 (stage derivatives k1..k4, a stage state, accelerations).
     """
-    k1, k2, k3, k4, stage, acc = work[0], work[1], work[2], work[3], work[4], work[5]
-    _derivative(x, f_start, F_cyl, p, k1, acc)
+    # One call site for the derivative, so that a compiler inlining it does so once.
+    stage, acc = work[4], work[5]
     for i in range(N_STATES):
-        stage[i] = x[i] + 0.5 * dt * k1[i]
-    _derivative(stage, f_mid, F_cyl, p, k2, acc)
-    for i in range(N_STATES):
-        stage[i] = x[i] + 0.5 * dt * k2[i]
-    _derivative(stage, f_mid, F_cyl, p, k3, acc)
-    for i in range(N_STATES):
-        stage[i] = x[i] + dt * k3[i]
-    _derivative(stage, f_end, F_cyl, p, k4, acc)
+        stage[i] = x[i]
+    for k in range(4):
+        f = f_start if k == 0 else (f_end if k == 3 else f_mid)
+        _derivative(stage, f, F_cyl, p, work[k], acc)
+        if k < 3:
+            c = dt if k == 2 else 0.5 * dt
+            dx = work[k]
+            for i in range(N_STATES):
+                stage[i] = x[i] + c * dx[i]
+    k1, k2, k3, k4 = work[0], work[1], work[2], work[3]
     for i in range(N_STATES):
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
