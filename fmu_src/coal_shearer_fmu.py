@@ -6,7 +6,6 @@ out of a slave method: errors are logged with fmi2Error status and doStep
 returns False (fmi2Discard), leaving the state as it was.
 """
 import math
-import pickle
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
@@ -59,11 +58,7 @@ class CoalShearer(Fmi2Slave):
         return self._provisional[1]
 
     def _set(self, name, value):
-        if self._stepper is not None and name in _PARAMETERS:
-            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
-                     Fmi2Status.error)
-            return
-        self._values[name] = value
+        glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -127,13 +122,8 @@ class CoalShearer(Fmi2Slave):
         except Exception as error:
             self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=4)
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        return pickle.loads(data)
+    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
+    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _PARAMETERS = frozenset(v.name for v in interface.PARAMETERS)

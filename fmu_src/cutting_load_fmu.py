@@ -9,7 +9,6 @@ f(t): a fixed-step master hands it to the shearer, which holds it over
 out of a slave method; a bad trace file is logged at initialization and every
 doStep is refused.
 """
-import pickle
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
@@ -43,11 +42,7 @@ class CuttingLoad(Fmi2Slave):
         return self._values[name] if index is None else self._outputs[index]
 
     def _set(self, name, value):
-        if self._source is not None:
-            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
-                     Fmi2Status.error)
-            return
-        self._values[name] = value
+        glue.store(self, name, value, fixed=self._source is not None)
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -108,13 +103,8 @@ class CuttingLoad(Fmi2Slave):
         except Exception as error:
             self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=4)
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        return pickle.loads(data)
+    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
+    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _OUTPUT_INDEX = {v.name: i for i, v in enumerate(v for v in CUTTING_LOAD if v.causality == "output")}

@@ -9,7 +9,6 @@ at the end of the step, s extrapolated with the held s_dot), so none depends
 directly on an input. Nothing raises out of a slave method.
 """
 import math
-import pickle
 from dataclasses import fields
 
 from pythonfmu import Fmi2Slave
@@ -43,11 +42,7 @@ class HydraulicCylinder(Fmi2Slave):
         return self._outputs[name] if name in self._outputs else self._values[name]
 
     def _set(self, name, value):
-        if self._stepper is not None and name in _PARAMETERS:
-            self.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
-                     Fmi2Status.error)
-            return
-        self._values[name] = value
+        glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -104,13 +99,8 @@ class HydraulicCylinder(Fmi2Slave):
         except Exception as error:
             self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=4)
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        return pickle.loads(data)
+    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
+    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _PARAMETERS = frozenset(v.name for v in HYDRAULIC_CYLINDER if v.causality == "parameter")

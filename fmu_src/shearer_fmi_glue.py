@@ -9,9 +9,11 @@ exception escaping a slave method is fmi2Fatal and kills the instance).
 from __future__ import annotations
 
 import math
+import pickle
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
 
 # unit -> SI base-unit exponents (FMI 2.0 BaseUnit attributes) and an optional display unit.
 _UNITS = {
@@ -41,6 +43,25 @@ def register(slave, variables, get_value, set_value):
         slave.register_variable(kinds[var.type](
             var.name, causality=_CAUSALITY[var.causality], variability=_VARIABILITY[var.causality],
             description=var.description, getter=lambda n=var.name: get_value(n), setter=setter))
+
+
+def store(slave, name, value, fixed):
+    """Keep a value the host set in slave._values; a fixed parameter set after
+    initialization is refused with an error in the log (never an exception)."""
+    if fixed:
+        slave.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
+                  Fmi2Status.error)
+    else:
+        slave._values[name] = value
+
+
+def state_to_bytes(state) -> bytes:
+    """fmi2SerializeFMUstate: the slaves' states are plain dicts and lists."""
+    return pickle.dumps(state, protocol=4)
+
+
+def state_from_bytes(data: bytes):
+    return pickle.loads(data)
 
 
 def complete_model_description(root: Element, variables) -> Element:
