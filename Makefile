@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard shearer_core/*.py)
+build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
+		$(wildcard shearer_core/*.py) $(wildcard shearer_fmu/*.py)
 	$(PY) -m shearer_fmu.build CoalShearer
 
 fmu: build/CoalShearer.fmu

@@ -75,7 +75,7 @@ class CoalShearer(Fmi2Slave):
             self._stepper, self._init_error = None, f"initialization failed: internal error {error!r}"
             self.log(self._init_error, Fmi2Status.error)
 
-    def _new_stepper(self, values):
+    def _new_stepper(self, values, start_time=None):
         params = ShearerParams(**{name: values[name] for name in field_names()})
         x0 = [values[name] for name in interface.INITIAL_STATE]
         for name, value in zip(interface.INITIAL_STATE, x0):
@@ -83,7 +83,7 @@ class CoalShearer(Fmi2Slave):
                 raise ValueError(f"parameter {name} = {value!r} is not finite")
         return HeldInputStepper(params, x0, values["rk4_max_step"],
                                 external_hydraulics=values["external_hydraulics"],
-                                start_time=self._start_time)
+                                start_time=self._start_time if start_time is None else start_time)
 
     def do_step(self, current_time, step_size):
         try:
@@ -108,19 +108,18 @@ class CoalShearer(Fmi2Slave):
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
-        try:
-            self._values = dict(state["values"])
-            self._outputs = list(state["outputs"])
-            self._init_error = state["init_error"]
-            self._start_time = state["start_time"]
-            if state["stepper"] is None:
-                self._stepper = None
-            else:   # the parameters travel with the state, so any instance can take it
-                self._stepper = self._new_stepper(self._values)
-                self._stepper.set_state(state["stepper"])
-                self._outputs = self._stepper.outputs
+        try:   # build everything first: a state that cannot be applied changes nothing
+            values, start_time = dict(state["values"]), state["start_time"]
+            outputs, stepper, init_error = list(state["outputs"]), None, state["init_error"]
+            if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
+                stepper = self._new_stepper(values, start_time)
+                stepper.set_state(state["stepper"])
+                outputs = stepper.outputs
         except Exception as error:
-            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            return
+        self._values, self._start_time, self._outputs = values, start_time, outputs
+        self._stepper, self._init_error = stepper, init_error
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)

@@ -17,6 +17,7 @@ from pythonfmu.enums import Fmi2Status
 import shearer_fmi_glue as glue
 from shearer_core.cosim_interfaces import CUTTING_LOAD
 from shearer_core.loads import HarmonicLoads, TraceLoads
+from shearer_core.stepper import StepError, checked_step
 
 
 class CuttingLoad(Fmi2Slave):
@@ -83,9 +84,12 @@ class CuttingLoad(Fmi2Slave):
                 self.log(self._init_error or "doStep called before initialization finished",
                          Fmi2Status.error)
                 return False
+            checked_step(current_time, step_size, self._time, what="load source")
             self._update(current_time + step_size)
             self._time = current_time + step_size
             return True
+        except StepError as error:
+            self.log(str(error), Fmi2Status.error)
         except Exception as error:
             self.log(f"doStep at t = {current_time!r} s failed: {error!r}", Fmi2Status.error)
         return False
@@ -96,12 +100,14 @@ class CuttingLoad(Fmi2Slave):
                 "time": self._time, "warned": self._warned, "outputs": list(self._outputs)}
 
     def _set_fmu_state(self, state):
-        try:
-            self._values, self._source = dict(state["values"]), state["source"]
-            self._init_error, self._time = state["init_error"], state["time"]
-            self._warned, self._outputs = state["warned"], list(state["outputs"])
+        try:   # read everything first: a state that cannot be applied changes nothing
+            values, source, init_error = dict(state["values"]), state["source"], state["init_error"]
+            time, warned, outputs = state["time"], state["warned"], list(state["outputs"])
         except Exception as error:
-            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            return
+        self._values, self._source, self._init_error = values, source, init_error
+        self._time, self._warned, self._outputs = time, warned, outputs
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)

@@ -56,12 +56,12 @@ class HydraulicCylinder(Fmi2Slave):
             self._stepper, self._init_error = None, f"initialization failed: {error}"
             self.log(self._init_error, Fmi2Status.error)
 
-    def _new_stepper(self, s=0.0, s_dot=0.0):
-        v = self._values
+    def _new_stepper(self, s=0.0, s_dot=0.0, values=None, start_time=None):
+        v = self._values if values is None else values
         law_class = Chamber if v["pressure_dynamics"] else SpringDamper
         law = law_class(**{f.name: v[f.name] for f in fields(law_class)})
-        return CylinderStepper(law, max_step=v["rk4_max_step"], start_time=self._start_time,
-                               s=s, s_dot=s_dot)
+        return CylinderStepper(law, max_step=v["rk4_max_step"], s=s, s_dot=s_dot,
+                               start_time=self._start_time if start_time is None else start_time)
 
     def _publish(self):
         p = self._stepper.p
@@ -89,15 +89,17 @@ class HydraulicCylinder(Fmi2Slave):
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
-        try:
-            self._values, self._outputs = dict(state["values"]), dict(state["outputs"])
-            self._init_error, self._start_time = state["init_error"], state["start_time"]
-            self._stepper = None
+        try:   # build everything first: a state that cannot be applied changes nothing
+            values, outputs = dict(state["values"]), dict(state["outputs"])
+            init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
-                self._stepper = self._new_stepper()
-                self._stepper.set_state(state["stepper"])
+                stepper = self._new_stepper(values=values, start_time=start_time)
+                stepper.set_state(state["stepper"])
         except Exception as error:
-            self.log(f"setting the FMU state failed: {error!r}", Fmi2Status.error)
+            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            return
+        self._values, self._outputs, self._init_error = values, outputs, init_error
+        self._start_time, self._stepper = start_time, stepper
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)

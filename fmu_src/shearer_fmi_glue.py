@@ -61,7 +61,12 @@ def state_to_bytes(state) -> bytes:
 
 
 def state_from_bytes(data: bytes):
-    return pickle.loads(data)
+    """fmi2DeSerializeFMUstate. Bytes that are no state of ours give a dict that
+    the slave's _set_fmu_state refuses (logged): an exception here is fmi2Fatal."""
+    try:
+        return pickle.loads(data)
+    except Exception as error:
+        return {"not_a_state": repr(error)}
 
 
 def complete_model_description(root: Element, variables) -> Element:

@@ -21,7 +21,8 @@ import numpy as np
 
 from . import _kernel, integrator
 
-_OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__))
+# The wiring and inlining below shape the compiled code too, so this file is in the key.
+_OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__), Path(__file__))
 _OUR_FILES = {path.name for path in _OUR_PATHS}
 
 

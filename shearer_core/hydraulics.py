@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from .stepper import MAX_SUBSTEPS, StepError, substep_count
+from .stepper import StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
 
@@ -164,9 +164,7 @@ class CylinderStepper:
     """
 
     def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
-        if isinstance(max_step, bool) or not (math.isfinite(max_step) and max_step > 0):
-            raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and > 0")
-        self.law, self.max_step = law, float(max_step)
+        self.law, self.max_step = law, checked_max_step(max_step)
         self.state = law.initial_state()
         self.time = float(start_time)
         s, s_dot = _checked_inputs(s, s_dot)
@@ -178,14 +176,7 @@ class CylinderStepper:
 
     def step(self, current_time, H, s, s_dot) -> None:
         """Advance from current_time by H with s_dot held, s extrapolated. Raises StepError."""
-        if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-            raise StepError(f"communication step size {H!r} s must be finite and > 0")
-        if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
-            raise StepError(f"doStep at t = {current_time!r} s, but the cylinder is at t = {self.time!r} s")
-        n = substep_count(H, self.max_step)
-        if n > MAX_SUBSTEPS:
-            raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
-                            f"of rk4_max_step = {self.max_step!r} s")
+        n = checked_step(current_time, H, self.time, self.max_step, what="cylinder")
         s, s_dot = _checked_inputs(s, s_dot)
         s_end = s + H * s_dot
         # V is linear in s along the step: checking both ends keeps it > 0 throughout
@@ -213,11 +204,4 @@ class CylinderStepper:
 
 
 def _checked_inputs(s, s_dot):
-    s, s_dot = float(s), float(s_dot)
-    for name, value, unit in (("s", s, "m"), ("s_dot", s_dot, "m/s")):
-        if not math.isfinite(value):
-            raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
-        if abs(value) > MAX_STROKE:
-            raise StepError(f"input {name} = {value!r} {unit} is beyond any cylinder stroke "
-                            f"(|{name}| <= {MAX_STROKE})")
-    return s, s_dot
+    return checked_input("s", s, MAX_STROKE, "m"), checked_input("s_dot", s_dot, MAX_STROKE, "m/s")

@@ -29,6 +29,9 @@ _HYDRAULIC_FIELDS = ("k3", "k4", "c3", "c4")
 _F_HYD = OUTPUT_NAMES.index("F_hyd1")
 
 
+MIN_STEP = 1e-12   # s; a smaller RK4 substep is a unit slip, and H / max_step would overflow
+
+
 def substep_count(H: float, max_step: float) -> int:
     """ceil(H / max_step), robust to round-off (1e-3 / 1e-4 is 10, not 11)."""
     return max(1, math.ceil(H / max_step * (1.0 - 1e-12)))
@@ -36,6 +39,41 @@ def substep_count(H: float, max_step: float) -> int:
 
 class StepError(ValueError):
     """A doStep that was refused; the state is unchanged."""
+
+
+def checked_max_step(max_step) -> float:
+    """The parameter rk4_max_step (s) as a float; ValueError naming it if unusable."""
+    if isinstance(max_step, bool) or not (isinstance(max_step, (int, float)) and math.isfinite(max_step)
+                                          and max_step >= MIN_STEP):
+        raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and >= {MIN_STEP:g}")
+    return float(max_step)
+
+
+def checked_step(current_time, H, model_time, max_step=None, what="model") -> int:
+    """Refuse (StepError) a doStep whose size or time is unusable; returns the
+    substep count when max_step is given (else 1). Shared by every FMU's stepper."""
+    if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
+        raise StepError(f"communication step size {H!r} s must be finite and > 0")
+    if not (isinstance(current_time, (int, float)) and math.isfinite(current_time)) or \
+            abs(current_time - model_time) > 1e-9 * max(1.0, abs(model_time)):
+        raise StepError(f"doStep at t = {current_time!r} s, but the {what} is at t = {model_time!r} s")
+    if max_step is None:
+        return 1
+    n = substep_count(H, max_step)
+    if n > MAX_SUBSTEPS:
+        raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
+                        f"of rk4_max_step = {max_step!r} s")
+    return n
+
+
+def checked_input(name, value, limit, unit) -> float:
+    """An input value as a float; StepError naming it if not finite or beyond limit."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
+    if abs(value) > limit:
+        raise StepError(f"input {name} = {value!r} {unit} is beyond any physical value (|{name}| <= {limit:g})")
+    return value
 
 
 class HeldInputStepper:
@@ -49,10 +87,8 @@ class HeldInputStepper:
 
     def __init__(self, params: ShearerParams, x0=None, max_step=1e-3, *,
                  external_hydraulics=False, start_time=0.0, backend=None):
-        if isinstance(max_step, bool) or not (math.isfinite(max_step) and max_step > 0):
-            raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and > 0")
         self.params = params
-        self.max_step = float(max_step)
+        self.max_step = checked_max_step(max_step)
         self.external_hydraulics = bool(external_hydraulics)
         values = params.as_dict()
         if self.external_hydraulics:
@@ -84,11 +120,10 @@ class HeldInputStepper:
         Raises StepError (state untouched) on a bad step size, time, input, or a
         result that is not finite or not physically meaningful.
         """
-        self._check_step(current_time, H)
+        n = checked_step(current_time, H, self.time, self.max_step)
         _fill_checked(self._f, loads, _LOAD_NAMES)
         if self.external_hydraulics:
             _fill_checked(self._F, F_cyl, _CYLINDER_INPUTS)
-        n = substep_count(H, self.max_step)
         trial, engine = self._trial, self._engine
         trial[:] = self._x
         engine.advance_held(trial, H / n, n, self._f, self._F, self._p, self._scratch, self._work)
@@ -103,15 +138,6 @@ class HeldInputStepper:
         self.last_substeps = n
         self.applied_F_cyl = [float(self._F[0]), float(self._F[1])]
         self._refresh_outputs(x, obs)
-
-    def _check_step(self, current_time, H):
-        if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-            raise StepError(f"communication step size {H!r} s must be finite and > 0")
-        if substep_count(H, self.max_step) > MAX_SUBSTEPS:
-            raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
-                            f"of rk4_max_step = {self.max_step!r} s")
-        if not math.isfinite(current_time) or abs(current_time - self.time) > 1e-9 * max(1.0, abs(self.time)):
-            raise StepError(f"doStep at t = {current_time!r} s, but the model is at t = {self.time!r} s")
 
     def _refresh_outputs(self, x=None, obs=None):
         """outputs = (q, qd, observables) of the current state, F_hyd from the host when external.
@@ -146,9 +172,4 @@ class HeldInputStepper:
 def _fill_checked(target, values, names):
     """Copy input values into a preallocated buffer, refusing non-finite or absurd ones."""
     for i, (name, value) in enumerate(zip(names, values)):
-        value = float(value)
-        if not math.isfinite(value):
-            raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
-        if abs(value) > MAX_INPUT:
-            raise StepError(f"input {name} = {value!r} N is beyond any physical load (|{name}| <= 1e12 N)")
-        target[i] = value
+        target[i] = checked_input(name, value, MAX_INPUT, "N")

@@ -106,6 +106,9 @@ class Harness:
         self.blobs[blob] = self.instances[id].serializeFMUstate(self.states[slot])
         return {"size": len(self.blobs[blob])}
 
+    def op_deserialize_raw(self, id, hex, slot):
+        self.states[slot] = self.instances[id].deSerializeFMUstate(bytes.fromhex(hex))
+
     def op_deserialize(self, id, blob, slot):
         self.states[slot] = self.instances[id].deSerializeFMUstate(self.blobs[blob])
 

@@ -6,7 +6,7 @@ element acts through point forces (no potentials, no Rayleigh function), so
 the generalized forces come from LagrangesMethod's partial velocities rather
 than from dU/dq and dD/dqd. The hydraulic cylinders are real geometry (a
 body-fixed base point and a rocker point), not the spec's s3/s4 formula.
-Conventions: docs/model-spec.md ("the spec").
+Conventions: shared/model-spec.md ("the spec").
 """
 from __future__ import annotations
 

@@ -193,3 +193,31 @@ def test_cylinder_state_rollback_replays_bit_for_bit(cylinder_fmu):
     first, replay, restored = _runs(results)[1:]
     assert first == replay == restored
     assert first[0] != first[-1]
+
+
+@pytest.mark.parametrize("fixture, id", [("cutting_load_fmu", "load"), ("cylinder_fmu", "cyl")])
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan")])
+def test_bad_step_size_is_refused_and_the_outputs_kept(request, fixture, id, h):
+    ops = _start(id) + [{"op": "step", "id": id, "t": 0.0, "h": 1e-3},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": h},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
+    results = run_script(request.getfixturevalue(fixture), ops)
+    assert results[5]["status"] == DISCARD and "step size" in _messages(results[5])
+    assert results[6]["values"] == results[4]["values"]
+    assert results[-1]["status"] == 0
+
+
+@pytest.mark.parametrize("fixture, id", [("cutting_load_fmu", "load"), ("cylinder_fmu", "cyl")])
+def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(request, fixture, id):
+    ops = _start(id) + [{"op": "step", "id": id, "t": 0.0, "h": 1e-3},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "deserialize_raw", "id": id, "hex": b"junk".hex(), "slot": "bad"},
+                        {"op": "set_state", "id": id, "slot": "bad"},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
+    results = run_script(request.getfixturevalue(fixture), ops)
+    assert "setting the FMU state failed" in _messages(results[6])
+    assert results[7]["values"] == results[4]["values"]
+    assert results[-1]["status"] == 0

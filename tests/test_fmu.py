@@ -224,6 +224,7 @@ def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(coal_shearer_f
     ({"k1": -1.0}, "k1"), ({"L": 0.0}, "L"), ({"alpha1": 2.0}, "alpha1"),
     ({"rho": float("nan")}, "rho"), ({"m2": 1e30}, "m2"), ({"c3": -5.0}, "c3"),
     ({"rk4_max_step": 0.0}, "rk4_max_step"), ({"rk4_max_step": float("nan")}, "rk4_max_step"),
+    ({"rk4_max_step": 1e-320}, "rk4_max_step"),
     ({"u0": float("inf")}, "u0"), ({"theta0": 1.0}, "theta"),
 ])
 def test_invalid_parameters_fail_initialization_and_no_step_runs(coal_shearer_fmu, values, named):
@@ -276,3 +277,15 @@ def test_outputs_follow_the_start_values_during_initialization_mode(coal_shearer
     assert during["u"] == 0.002 and during["phi1"] == 0.01
     for name in ("s3", "F_hyd1", "s4_dot", "E_kin"):
         assert during[name] == pytest.approx(expected[name], rel=1e-12) and during[name] != 0.0
+
+
+def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(coal_shearer_fmu):
+    get = {"op": "get", "id": "a", "names": STATE_NAMES}
+    ops = _stepped() + [get, {"op": "deserialize_raw", "id": "a", "hex": b"not a state".hex(), "slot": "bad"},
+                        {"op": "set_state", "id": "a", "slot": "bad"}, get,
+                        {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
+    results = run_script(coal_shearer_fmu, ops)
+    refused = results[5]
+    assert "setting the FMU state failed" in _logs(refused) and refused["log"][0]["status"] == 3
+    assert results[6]["values"] == results[3]["values"]
+    assert results[-1]["status"] == 0
