@@ -46,16 +46,8 @@ class CoalShearer(Fmi2Slave):
         return self._outputs[index]
 
     def _provisional_outputs(self):
-        """Outputs of the start values, for masters that read them (and pass them
-        on to other FMUs) before exitInitializationMode; zeros while invalid."""
-        key = tuple(self._values.values())
-        if self._provisional[0] != key:
-            try:
-                outputs = self._new_stepper(self._values).outputs
-            except Exception:
-                outputs = [0.0] * len(interface.OUTPUTS)
-            self._provisional = (key, outputs)
-        return self._provisional[1]
+        return glue.provisional_outputs(self, lambda: self._new_stepper(self._values).outputs,
+                                        [0.0] * len(interface.OUTPUTS))
 
     def _set(self, name, value):
         glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)

@@ -33,13 +33,20 @@ class HydraulicCylinder(Fmi2Slave):
         self._init_error = None
         self._start_time = 0.0
         self._outputs = {"F_cyl": 0.0, "p": self._values["p_s"]}
+        self._provisional = (None, None)   # (start values, their outputs) before initialization
         glue.register(self, HYDRAULIC_CYLINDER, self._get, self._set)
 
     def to_xml(self, model_options=dict()):
         return glue.complete_model_description(super().to_xml(model_options), HYDRAULIC_CYLINDER)
 
     def _get(self, name):
-        return self._outputs[name] if name in self._outputs else self._values[name]
+        if name not in self._outputs:
+            return self._values[name]
+        if self._stepper is None and self._init_error is None:
+            return glue.provisional_outputs(
+                self, lambda: self._outputs_of(self._new_stepper(self._values["s"], self._values["s_dot"])),
+                dict(self._outputs))[name]
+        return self._outputs[name]
 
     def _set(self, name, value):
         glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
@@ -64,8 +71,11 @@ class HydraulicCylinder(Fmi2Slave):
                                start_time=self._start_time if start_time is None else start_time)
 
     def _publish(self):
-        p = self._stepper.p
-        self._outputs = {"F_cyl": self._stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
+        self._outputs = self._outputs_of(self._stepper)
+
+    def _outputs_of(self, stepper):
+        p = stepper.p
+        return {"F_cyl": stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
 
     def do_step(self, current_time, step_size):
         try:

@@ -55,6 +55,20 @@ def store(slave, name, value, fixed):
         slave._values[name] = value
 
 
+def provisional_outputs(slave, make_outputs, fallback):
+    """Outputs of the current start values, for masters that read outputs (and pass
+    them on to other FMUs) before exitInitializationMode. Cached on slave._values;
+    `fallback` while the values are invalid (initialization will say why)."""
+    key = tuple(slave._values.values())
+    if slave._provisional[0] != key:
+        try:
+            outputs = make_outputs()
+        except Exception:
+            outputs = fallback
+        slave._provisional = (key, outputs)
+    return slave._provisional[1]
+
+
 def state_to_bytes(state) -> bytes:
     """fmi2SerializeFMUstate: the slaves' states are plain dicts and lists."""
     return pickle.dumps(state, protocol=4)

@@ -221,3 +221,14 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(request, fixtur
     assert "setting the FMU state failed" in _messages(results[6])
     assert results[7]["values"] == results[4]["values"]
     assert results[-1]["status"] == 0
+
+
+def test_cylinder_outputs_follow_the_inputs_during_initialization_mode(cylinder_fmu):
+    # Engines pass the shearer's initial strokes in before exitInitializationMode.
+    ops = [{"op": "instantiate", "id": "cyl"},
+           {"op": "set_real", "id": "cyl", "values": {"s": 1e-4, "s_dot": 2e-3}},
+           {"op": "enter_init", "id": "cyl"}, {"op": "get", "id": "cyl", "names": ["F_cyl"]},
+           {"op": "exit_init", "id": "cyl"}, {"op": "get", "id": "cyl", "names": ["F_cyl"]}]
+    results = run_script(cylinder_fmu, ops)
+    during, after = results[3]["values"]["F_cyl"], results[5]["values"]["F_cyl"]
+    assert during == after == pytest.approx(-(2e6 * 1e-4 + 1000.0 * 2e-3))   # mode 1 defaults
