@@ -79,19 +79,10 @@ class ShearerParams:
     g: float = 0.0
 
     def __post_init__(self):
-        for name in field_names():
-            value = getattr(self, name)
-            # float() would accept True and "0.7": a flag or text here is a caller's mistake.
-            if isinstance(value, (bool, str, bytes)):
-                raise ValueError(f"parameter {name} must be a number, got {value!r}")
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"parameter {name} must be a number, got {value!r}") from None
-            # Store plain floats so numpy scalars and ints behave identically downstream.
-            object.__setattr__(self, name, number)
         for message in validation_errors(self):
             raise ValueError(message)
+        for name in field_names():   # plain floats, so numpy scalars and ints behave alike downstream
+            object.__setattr__(self, name, float(getattr(self, name)))
 
     def replace(self, **changes) -> "ShearerParams":
         """A copy with some fields changed (validated again)."""
@@ -140,7 +131,7 @@ def validation_errors(params) -> list:
     errors = []
     for name in field_names():
         value = getattr(params, name)
-        try:   # numpy scalars are numbers; a flag or text is a caller's mistake
+        try:   # numpy scalars are numbers; float() would take True and "0.7", a caller's mistake
             if isinstance(value, (bool, str, bytes)):
                 raise TypeError
             value = float(value)
