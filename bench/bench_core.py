@@ -47,7 +47,7 @@ def _c_kernel():
 
 
 def main(full=False) -> dict:
-    from shearer_core import HarmonicLoads, ShearerParams, backend, simulate
+    from shearer_core import HarmonicLoads, backend, simulate
     from shearer_core.model import OBSERVABLES
 
     params, n, table = _problem(T_END)

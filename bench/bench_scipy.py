@@ -13,8 +13,6 @@ as a user would.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from common import best_of, show

@@ -14,7 +14,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 import shearer_fmi_glue as glue
 from shearer_core import interface
 from shearer_core.params import ShearerParams, field_names
-from shearer_core.stepper import HeldInputStepper, StepError
+from shearer_core.stepper import HeldInputStepper
 
 
 class CoalShearer(Fmi2Slave):
@@ -78,20 +78,13 @@ class CoalShearer(Fmi2Slave):
                                 start_time=self._start_time if start_time is None else start_time)
 
     def do_step(self, current_time, step_size):
-        try:
-            if self._stepper is None:
-                self.log(self._init_error or "doStep called before initialization finished "
-                         "(call exitInitializationMode first)", Fmi2Status.error)
-                return False
-            v = self._values
-            self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
-                               (v["F_cyl1"], v["F_cyl2"]))
-            return True
-        except StepError as error:
-            self.log(str(error), Fmi2Status.error)
-        except Exception as error:
-            self.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
-        return False
+        return glue.guarded_step(self, self._stepper is not None,
+                                 lambda: self._advance(current_time, step_size), current_time)
+
+    def _advance(self, current_time, step_size):
+        v = self._values
+        self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
+                           (v["F_cyl1"], v["F_cyl2"]))
 
     # -- FMU state: a full deep copy, so a master can roll back ----------------------
     def _get_fmu_state(self):

@@ -17,7 +17,7 @@ from pythonfmu.enums import Fmi2Status
 import shearer_fmi_glue as glue
 from shearer_core.cosim_interfaces import CUTTING_LOAD
 from shearer_core.loads import HarmonicLoads, TraceLoads
-from shearer_core.stepper import StepError, checked_step
+from shearer_core.stepper import checked_step
 
 
 class CuttingLoad(Fmi2Slave):
@@ -79,20 +79,13 @@ class CuttingLoad(Fmi2Slave):
                      "holding its end values", Fmi2Status.warning)
 
     def do_step(self, current_time, step_size):
-        try:
-            if self._source is None:
-                self.log(self._init_error or "doStep called before initialization finished",
-                         Fmi2Status.error)
-                return False
-            checked_step(current_time, step_size, self._time, what="load source")
-            self._update(current_time + step_size)
-            self._time = current_time + step_size
-            return True
-        except StepError as error:
-            self.log(str(error), Fmi2Status.error)
-        except Exception as error:
-            self.log(f"doStep at t = {current_time!r} s failed: {error!r}", Fmi2Status.error)
-        return False
+        return glue.guarded_step(self, self._source is not None,
+                                 lambda: self._advance(current_time, step_size), current_time)
+
+    def _advance(self, current_time, step_size):
+        checked_step(current_time, step_size, self._time, what="load source")
+        self._update(current_time + step_size)
+        self._time = current_time + step_size
 
     # -- FMU state ----------------------------------------------------------------------
     def _get_fmu_state(self):

@@ -18,7 +18,6 @@ from pythonfmu.enums import Fmi2Status
 import shearer_fmi_glue as glue
 from shearer_core.cosim_interfaces import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
-from shearer_core.stepper import StepError
 
 
 class HydraulicCylinder(Fmi2Slave):
@@ -78,19 +77,12 @@ class HydraulicCylinder(Fmi2Slave):
         return {"F_cyl": stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
 
     def do_step(self, current_time, step_size):
-        try:
-            if self._stepper is None:
-                self.log(self._init_error or "doStep called before initialization finished",
-                         Fmi2Status.error)
-                return False
-            self._stepper.step(current_time, step_size, self._values["s"], self._values["s_dot"])
-            self._publish()
-            return True
-        except StepError as error:
-            self.log(str(error), Fmi2Status.error)
-        except Exception as error:
-            self.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
-        return False
+        return glue.guarded_step(self, self._stepper is not None,
+                                 lambda: self._advance(current_time, step_size), current_time)
+
+    def _advance(self, current_time, step_size):
+        self._stepper.step(current_time, step_size, self._values["s"], self._values["s_dot"])
+        self._publish()
 
     # -- FMU state ----------------------------------------------------------------------
     def _get_fmu_state(self):

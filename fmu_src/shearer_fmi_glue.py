@@ -15,6 +15,8 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from shearer_core.stepper import StepError
+
 # unit -> SI base-unit exponents (FMI 2.0 BaseUnit attributes) and an optional display unit.
 _UNITS = {
     "m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "N": {"kg": 1, "m": 1, "s": -2},
@@ -67,6 +69,25 @@ def provisional_outputs(slave, make_outputs, fallback):
             outputs = fallback
         slave._provisional = (key, outputs)
     return slave._provisional[1]
+
+
+def guarded_step(slave, initialized, advance, current_time) -> bool:
+    """One doStep that never raises. Refused before (or after a failed)
+    initialization; a StepError or any other exception from advance() is logged
+    with fmi2Error status and answered with False (fmi2Discard). advance() must
+    leave the state as it was when it fails."""
+    try:
+        if not initialized:
+            slave.log(slave._init_error or "doStep called before initialization finished "
+                      "(call exitInitializationMode first)", Fmi2Status.error)
+            return False
+        advance()
+        return True
+    except StepError as error:
+        slave.log(str(error), Fmi2Status.error)
+    except Exception as error:
+        slave.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
+    return False
 
 
 def state_to_bytes(state) -> bytes:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .loads import LOAD_COLUMNS, HarmonicLoads
-from .metrics import METRIC_COLUMNS, PAPER_PERIOD, response_metrics
+from .metrics import METRIC_COLUMNS, response_metrics
 from .model import COORDINATES, OBSERVABLES, RATES
 from .params import ShearerParams, field_names
 from .simulation import simulate, stage_times
