@@ -12,6 +12,12 @@ Lagrange's equation d/dt(dT/dqd) - dT/dq + dU/dq + dD/dqd = Q is put in the form
     M(q) qdd = rhs(q, qd, f, F_cyl),
 with M = d^2 T / dqd^2 and
     rhs = Q - dU/dq - dD/dqd - (d(M qd)/dq) qd + dT/dq.
+
+The traction element (the spec's "Traction element", beyond the paper) adds
+U_trac and D_trac. Its part of rhs, -dU_trac/dq - dD_trac/dqd, is kept apart
+(`rhs_traction`, `potential_energy_traction`) so that the generated kernel can
+evaluate it as a separate group added last: with k5 = k6 = c5 = c6 = 0 it
+adds exactly 0.0, and the kernel computes the paper's model bit for bit.
 """
 from __future__ import annotations
 
@@ -34,24 +40,35 @@ class Derivation:
     F_cyl: list        # external cylinder forces (N), along the cylinder, pushing it longer
     params: list       # parameter symbols in ShearerParams field order
     mass_matrix: sp.Matrix       # M(q), 5 x 5, symmetric
-    rhs: sp.Matrix               # 5 x 1
+    rhs: sp.Matrix               # 5 x 1, all of it: rhs_paper + rhs_traction
     deformations: list           # s1..s4 (m)
     deformation_rates: list      # ds1/dt..ds4/dt (m/s)
     drum_positions: list         # world x1, y1, x2, y2 of the drums (m)
     drum_velocities: list        # their rates (m/s)
-    element_forces: list         # k_j s_j + c_j ds_j/dt (N, tension positive)
+    element_forces: list         # k_j s_j + c_j ds_j/dt, j = 1..4 (N, tension positive)
     kinetic_energy: sp.Expr      # T (J)
-    potential_energy: sp.Expr    # U (J)
+    potential_energy: sp.Expr    # U (J), all of it: potential_energy_paper + potential_energy_traction
     points: dict                 # name -> world (x, y) of the points a drawing needs (m)
-    dissipation: sp.Expr         # Rayleigh D (W / 2)
+    dissipation: sp.Expr         # Rayleigh D (W / 2), all of it
+    # The paper's model and the traction element's additions to it (zero without the element):
+    rhs_paper: sp.Matrix                 # 5 x 1
+    rhs_traction: sp.Matrix              # 5 x 1: -dU_trac/dq - dD_trac/dqd
+    potential_energy_paper: sp.Expr      # U without the traction springs (J)
+    potential_energy_traction: sp.Expr   # k5 s5^2 / 2 + k6 s6^2 / 2 (J)
+    traction_deformations: list          # s5, s6 (m): horizontal displacements of A1, A2
+    traction_rates: list                 # ds5/dt, ds6/dt (m/s)
+    traction_forces: list                # k5 s5 + c5 ds5/dt, k6 s6 + c6 ds6/dt (N)
 
 
 def rotation(angle):
     return sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
 
 
-def derive() -> Derivation:
-    """Derive the model from its energies (takes a few seconds)."""
+def derive(traction: bool = True) -> Derivation:
+    """Derive the model from its energies (takes a few seconds).
+
+    traction=False leaves the traction element out (the paper's model whatever
+    k5, k6, c5, c6 are): the reference the tests compare the kernel with."""
     q = list(sp.symbols("u w theta phi1 phi2", real=True))
     qd = list(sp.symbols("u_dot w_dot theta_dot phi1_dot phi2_dot", real=True))
     f = list(sp.symbols("f1 f2 f3 f4", real=True))
@@ -118,9 +135,22 @@ def derive() -> Derivation:
                for i in range(2)))
     k = [P["k1"], P["k2"], P["k3"], P["k4"]]
     c = [P["c1"], P["c2"], P["c3"], P["c4"]]
-    U = (sum(k[j] * s[j] ** 2 / 2 for j in range(4))
-         + P["g"] * (M_body * w + m[0] * drum_positions[1] + m[1] * drum_positions[3]))
-    D = sum(c[j] * s_dot[j] ** 2 / 2 for j in range(4))
+    U_paper = (sum(k[j] * s[j] ** 2 / 2 for j in range(4))
+               + P["g"] * (M_body * w + m[0] * drum_positions[1] + m[1] * drum_positions[3]))
+    D_paper = sum(c[j] * s_dot[j] ** 2 / 2 for j in range(4))
+
+    # Traction element (spec, "Traction element"): horizontal spring-dampers k5, c5
+    # and k6, c6 at A1, A2, deformed by those points' horizontal displacements.
+    s_trac = [u + R * (1 - sp.cos(theta)) + H / 2 * sp.sin(theta),
+              u - R * (1 - sp.cos(theta)) + H / 2 * sp.sin(theta)]
+    s_trac_dot = [rate(s_j) for s_j in s_trac]
+    k_trac, c_trac = [P["k5"], P["k6"]], [P["c5"], P["c6"]]
+    if traction:
+        U_trac = sum(k_trac[j] * s_trac[j] ** 2 / 2 for j in range(2))
+        D_trac = sum(c_trac[j] * s_trac_dot[j] ** 2 / 2 for j in range(2))
+        F_trac = [k_trac[j] * s_trac[j] + c_trac[j] * s_trac_dot[j] for j in range(2)]
+    else:
+        U_trac, D_trac, F_trac = sp.S.Zero, sp.S.Zero, [sp.S.Zero, sp.S.Zero]
 
     # Eqs. 9-13: generalized forces by virtual work of the drum loads, plus the
     # external cylinder forces (zero unless the hydraulics are coupled from outside).
@@ -132,16 +162,22 @@ def derive() -> Derivation:
     dT_dqd = [sp.diff(T, v) for v in qd]
     mass_matrix = sp.Matrix(5, 5, lambda a, b: sp.expand(sp.diff(dT_dqd[a], qd[b])))
     momentum = mass_matrix * sp.Matrix(qd)   # = dT/dqd, T being quadratic in qd
-    rhs = sp.Matrix([
-        Q[a] - sp.diff(U, q[a]) - sp.diff(D, qd[a])
+    rhs_paper = sp.Matrix([
+        Q[a] - sp.diff(U_paper, q[a]) - sp.diff(D_paper, qd[a])
         - sum(sp.diff(momentum[a], q[b]) * qd[b] for b in range(5))
         + sp.diff(T, q[a])
         for a in range(5)])
+    # The traction element's part of -dU/dq - dD/dqd (U, D are sums over elements).
+    rhs_traction = sp.Matrix([-sp.diff(U_trac, q[a]) - sp.diff(D_trac, qd[a]) for a in range(5)])
 
     return Derivation(q=q, qd=qd, f=f, F_cyl=F_cyl, params=params,
-                      mass_matrix=mass_matrix, rhs=rhs, deformations=s,
+                      mass_matrix=mass_matrix, rhs=rhs_paper + rhs_traction, deformations=s,
                       deformation_rates=s_dot, drum_positions=drum_positions,
                       drum_velocities=drum_velocities,
                       element_forces=[k[j] * s[j] + c[j] * s_dot[j] for j in range(4)],
-                      kinetic_energy=T,
-                      potential_energy=U, dissipation=D, points=points)
+                      kinetic_energy=T, potential_energy=U_paper + U_trac,
+                      dissipation=D_paper + D_trac, points=points,
+                      rhs_paper=rhs_paper, rhs_traction=rhs_traction,
+                      potential_energy_paper=U_paper, potential_energy_traction=U_trac,
+                      traction_deformations=s_trac, traction_rates=s_trac_dot,
+                      traction_forces=F_trac)

@@ -56,6 +56,10 @@ _FORCE_MEANING = {
     "F_walk2": "right walking unit force k2 s2 + c2 s2_dot (tension positive)",
     "F_hyd1": "left cylinder force, tension positive: k3 s3 + c3 s3_dot, or -F_cyl1 with external hydraulics",
     "F_hyd2": "right cylinder force, tension positive: k4 s4 + c4 s4_dot, or -F_cyl2 with external hydraulics",
+    "F_trac1": "left traction force k5 s5 + c5 s5_dot, s5 the horizontal displacement of walking unit 1's "
+               "attachment (0 unless k5 or c5 is set)",
+    "F_trac2": "right traction force k6 s6 + c6 s6_dot, s6 the horizontal displacement of walking unit 2's "
+               "attachment (0 unless k6 or c6 is set)",
 }
 INITIAL_STATE = tuple(f"{n}0" if n in ("u", "w", "theta") else f"{n}_0" for n in COORDINATES) + \
     tuple(f"{n}0" for n in RATES)

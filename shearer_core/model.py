@@ -16,7 +16,8 @@ COORDINATES = ("u", "w", "theta", "phi1", "phi2")
 RATES = tuple(f"{name}_dot" for name in COORDINATES)
 LOADS = ("f1", "f2", "f3", "f4")
 OBSERVABLES = _kernel.OBSERVABLES
-ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")   # among the OBSERVABLES
+# Among the OBSERVABLES: walking units, cylinders, traction element (spec "Traction element").
+ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2", "F_trac1", "F_trac2")
 assert set(ELEMENT_FORCES) <= set(OBSERVABLES)
 _NO_CYLINDER_FORCE = (0.0, 0.0)
 
@@ -71,10 +72,19 @@ def points(q, params: ShearerParams) -> dict:
 
 
 def dissipated_power(s_dot, params: ShearerParams, hydraulics=True) -> np.ndarray:
-    """2 D = sum_j c_j (ds_j/dt)^2 (W); without the cylinders when they are external."""
-    c = np.array([params.c1, params.c2, params.c3 if hydraulics else 0.0,
-                  params.c4 if hydraulics else 0.0])
-    return np.sum(np.asarray(s_dot) ** 2 * c, axis=-1)
+    """2 D = sum_j c_j (ds_j/dt)^2 (W); without the cylinders when they are external.
+
+    s_dot: the element deformation rates (m/s), (..., 4) for s1..s4, or (..., 6)
+    for s1..s6 with the traction element's; with 4 the element must be undamped
+    (c5 = c6 = 0), else its share would be silently missing."""
+    s_dot = np.asarray(s_dot, dtype=float)
+    c = [params.c1, params.c2, params.c3 if hydraulics else 0.0, params.c4 if hydraulics else 0.0]
+    if s_dot.shape[-1] == 6:
+        c += [params.c5, params.c6]
+    elif s_dot.shape[-1] != 4 or params.c5 or params.c6:
+        raise ValueError(f"s_dot must hold the rates of s1..s4, or of s1..s6 when c5 or c6 != 0; "
+                         f"got {s_dot.shape[-1]} per row")
+    return np.sum(s_dot ** 2 * np.array(c), axis=-1)
 
 
 def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:

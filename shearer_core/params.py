@@ -11,7 +11,7 @@ from dataclasses import dataclass
 # Field groups drive validation; every field belongs to exactly one group.
 _POSITIVE = ("H", "L", "L1", "L2", "R1", "R2", "h", "R", "b1", "b2",
              "k1", "k2", "k3", "k4", "m1", "m2", "rho")
-_NON_NEGATIVE = ("c1", "c2", "c3", "c4")
+_NON_NEGATIVE = ("c1", "c2", "c3", "c4", "k5", "k6", "c5", "c6")
 _ANGLES = ("alpha1", "alpha2")
 _FREE = ("g",)
 
@@ -20,6 +20,7 @@ UNITS = {
     "h": "m", "R": "m", "alpha1": "rad", "alpha2": "rad", "b1": "m", "b2": "m",
     "k1": "N/m", "k2": "N/m", "k3": "N/m", "k4": "N/m",
     "c1": "N.s/m", "c2": "N.s/m", "c3": "N.s/m", "c4": "N.s/m",
+    "k5": "N/m", "k6": "N/m", "c5": "N.s/m", "c6": "N.s/m",
     "m1": "kg", "m2": "kg", "rho": "kg/m2", "g": "m/s2",
 }
 
@@ -36,6 +37,10 @@ DESCRIPTIONS = {
     "k3": "left hydraulic cylinder stiffness", "k4": "right hydraulic cylinder stiffness",
     "c1": "left walking unit damping", "c2": "right walking unit damping",
     "c3": "left hydraulic cylinder damping", "c4": "right hydraulic cylinder damping",
+    "k5": "left traction (haulage) stiffness, horizontal at walking unit 1",
+    "k6": "right traction (haulage) stiffness, horizontal at walking unit 2",
+    "c5": "left traction damping, horizontal at walking unit 1",
+    "c6": "right traction damping, horizontal at walking unit 2",
     "m1": "left drum (and rocker) mass", "m2": "right drum (and rocker) mass",
     "rho": "body areal density (the paper's m)", "g": "gravity (0: motion about static equilibrium)",
 }
@@ -49,7 +54,8 @@ _ABSURD = {"m": 1e3, "N/m": 1e12, "N.s/m": 1e10, "kg": 1e7, "kg/m2": 1e6, "m/s2"
 class ShearerParams:
     """Parameters of the 5-DOF shearer model; validated on construction.
 
-    Lengths in m, angles in rad, stiffnesses k in N/m, dampings c in N s/m,
+    Lengths in m, angles in rad, stiffnesses k in N/m, dampings c in N s/m
+    (k5, k6, c5, c6: the traction element, default 0 = the paper's model),
     drum masses m1, m2 in kg, rho in kg/m^2 (body mass M = rho L H), g in m/s^2.
     """
 
@@ -73,6 +79,11 @@ class ShearerParams:
     c2: float = 1e4
     c3: float = 1e3
     c4: float = 1e3
+    # Traction element (model-spec.md "Traction element"; beyond the paper, 0 = the paper).
+    k5: float = 0.0
+    k6: float = 0.0
+    c5: float = 0.0
+    c6: float = 0.0
     m1: float = 200.0
     m2: float = 200.0
     rho: float = 1000.0
@@ -112,7 +123,8 @@ class ShearerParams:
         """The machine mirrored about its vertical centre line (left and right swapped)."""
         swap = {}
         for left, right in (("L1", "L2"), ("R1", "R2"), ("alpha1", "alpha2"), ("b1", "b2"),
-                            ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"), ("m1", "m2")):
+                            ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"),
+                            ("k5", "k6"), ("c5", "c6"), ("m1", "m2")):
             swap[left], swap[right] = getattr(self, right), getattr(self, left)
         return self.replace(**swap)
 

@@ -52,7 +52,8 @@ class SimulationResult:
 
     @property
     def element_forces(self) -> np.ndarray:
-        """Walking unit and cylinder forces k s + c ds/dt (N x 4, N, tension positive)."""
+        """Element forces k s + c ds/dt in ELEMENT_FORCES order (N x 6, N): walking units,
+        cylinders (tension positive), traction element (pulling A_i back: positive for s5 > 0)."""
         return np.column_stack([self.observables[name] for name in ELEMENT_FORCES])
 
     @property

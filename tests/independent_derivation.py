@@ -5,7 +5,10 @@ model is built from frames, points, a rigid body and two particles, and every
 element acts through point forces (no potentials, no Rayleigh function), so
 the generalized forces come from LagrangesMethod's partial velocities rather
 than from dU/dq and dD/dqd. The hydraulic cylinders are real geometry (a
-body-fixed base point and a rocker point), not the spec's s3/s4 formula.
+body-fixed base point and a rocker point), not the spec's s3/s4 formula; the
+traction element is a horizontal spring-damper from each walking unit's body
+point A_i to a ground point that follows nothing (its deformation is the world
+x of A_i minus its rest x, not the spec's s5/s6 formula).
 Conventions: shared/model-spec.md ("the spec").
 """
 from __future__ import annotations
@@ -18,7 +21,8 @@ from sympy.physics import mechanics as me
 
 # The spec's parameter names; values are looked up by name, never by position.
 PARAMETER_NAMES = ("H", "L", "L1", "L2", "R1", "R2", "h", "R", "alpha1", "alpha2", "b1", "b2",
-                   "k1", "k2", "k3", "k4", "c1", "c2", "c3", "c4", "m1", "m2", "rho", "g")
+                   "k1", "k2", "k3", "k4", "c1", "c2", "c3", "c4", "k5", "k6", "c5", "c6",
+                   "m1", "m2", "rho", "g")
 
 
 @dataclass
@@ -32,12 +36,12 @@ class Mechanics:
     params: list
     mass_matrix: sp.Matrix     # 5 x 5
     forcing: sp.Matrix         # 5 x 1: mass_matrix qdd = forcing
-    deformations: list         # s1..s4 (m)
-    deformation_rates: list    # ds/dt (m/s)
+    deformations: list         # s1..s4, then traction s5, s6 (m)
+    deformation_rates: list    # ds/dt (m/s), same order
     drum_positions: list       # world x1, y1, x2, y2 (m), absolute
     drum_velocities: list      # their rates (m/s)
     kinetic_energy: sp.Expr    # T (J)
-    potential_energy: sp.Expr  # U (J), springs plus gravity (reference: world y = 0)
+    potential_energy: sp.Expr  # U (J), springs (traction too) plus gravity (reference: world y = 0)
     cylinder_base: list        # body-frame (x, y) of the cylinder base points (m)
 
 
@@ -63,8 +67,8 @@ def derive() -> Mechanics:
     P = {name: sp.Symbol(name, real=True) for name in PARAMETER_NAMES}
     H, L, L1, L2, R1, R2 = (P[n] for n in ("H", "L", "L1", "L2", "R1", "R2"))
     h, R, a1, a2, b1, b2 = (P[n] for n in ("h", "R", "alpha1", "alpha2", "b1", "b2"))
-    k = [P[f"k{j}"] for j in range(1, 5)]
-    c = [P[f"c{j}"] for j in range(1, 5)]
+    k = [P[f"k{j}"] for j in range(1, 7)]
+    c = [P[f"c{j}"] for j in range(1, 7)]
     m1, m2, rho, g = P["m1"], P["m2"], P["rho"], P["g"]
 
     N = me.ReferenceFrame("N")
@@ -119,6 +123,14 @@ def derive() -> Mechanics:
         s.append(s_j)
         s_dot.append(s_dot_j)
         axes.append(axis)
+    # Traction: a horizontal spring-damper at A_i, force -(k s + c sdot) N.x on A_i with
+    # s the world x of A_i from its rest x (-R or +R), held by the ground.
+    for j, (point, rest_x) in enumerate(((walk1, -R), (walk2, R)), start=4):
+        s_j = point.pos_from(origin).dot(N.x) - rest_x
+        s_dot_j = point.vel(N).dot(N.x)
+        forces.append((point, -(k[j] * s_j + c[j] * s_dot_j) * N.x))
+        s.append(s_j)
+        s_dot.append(s_dot_j)
     # External cylinder forces, pushing the cylinder longer: equal and opposite at its ends.
     for (end, anchor, _), axis, F in zip(elements[2:], axes[2:], F_cyl):
         forces += [(end, F * axis), (anchor, -F * axis)]
@@ -138,7 +150,7 @@ def derive() -> Mechanics:
     drum_v = [drum1.vel(N).dot(N.x), drum1.vel(N).dot(N.y),
               drum2.vel(N).dot(N.x), drum2.vel(N).dot(N.y)]
     T = body.kinetic_energy(N) + sum(p.kinetic_energy(N) for p in drums)
-    U = (sum(k[j] * s[j] ** 2 / 2 for j in range(4))
+    U = (sum(k[j] * s[j] ** 2 / 2 for j in range(6))
          + g * (M * w + m1 * drum_xy[1] + m2 * drum_xy[3]))
 
     # Plain symbols for q and qd so that lambdify sees ordinary arguments.
@@ -184,11 +196,12 @@ class NumericModel:
         return np.linalg.solve(*self.mass_matrix_and_forcing(q, qd, f, params, F_cyl))
 
     def observables(self, q, qd, params):
-        """s (4), s_dot (4), absolute drum positions (4), drum velocities (4), T, U."""
+        """s (6: s1..s4, traction s5, s6), s_dot (6), absolute drum positions (4),
+        drum velocities (4), T, U."""
         values = self._observed(*self._values(q, qd, (0.0,) * 4, params, (0.0, 0.0)))
         values = np.asarray(values, dtype=float)
-        return {"s": values[0:4], "s_dot": values[4:8], "drum_xy": values[8:12],
-                "drum_v": values[12:16], "T": values[16], "U": values[17]}
+        return {"s": values[0:6], "s_dot": values[6:12], "drum_xy": values[12:16],
+                "drum_v": values[16:20], "T": values[20], "U": values[21]}
 
 
 class CommittedDerivation:

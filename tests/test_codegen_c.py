@@ -32,7 +32,7 @@ def random_states(count, seed=6):
 
 
 def test_c_accelerations_equal_the_python_kernel_at_random_states(c_kernel):
-    p = ShearerParams().replace(k3=2.3e6, c4=870.0, alpha2=0.7, g=9.81).as_tuple()
+    p = ShearerParams().replace(k3=2.3e6, c4=870.0, alpha2=0.7, g=9.81, k5=1e8, c6=2e5).as_tuple()
     worst = 0.0
     for q, qd, f, F_cyl in random_states(200):
         python = [0.0] * 5
@@ -45,7 +45,7 @@ def test_c_accelerations_equal_the_python_kernel_at_random_states(c_kernel):
 
 
 def test_c_observables_equal_the_python_kernel_at_random_states(c_kernel):
-    p = ShearerParams().replace(g=9.81).as_tuple()
+    p = ShearerParams().replace(g=9.81, k6=3e7, c5=1e5).as_tuple()
     states = random_states(50, seed=7)
     x = np.array([np.concatenate([q, qd]) for q, qd, _, _ in states])
     c = c_kernel.observe(x, p, len(OBSERVABLES))

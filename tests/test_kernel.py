@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import independent_derivation as independent
-from shearer_core import ShearerParams, accelerations, observables
+from shearer_core import OBSERVABLES, ShearerParams, accelerations, observables
 from shearer_core import codegen
 
 N_CASES = 20
@@ -39,6 +39,10 @@ def random_params(rng, gravity=True) -> ShearerParams:
             changes[name] = rng.uniform(0.1, 1.4)
         elif name == "g":
             changes[name] = rng.choice([0.0, 9.81, rng.uniform(-20.0, 20.0)]) if gravity else 0.0
+        elif name in ("k5", "k6"):      # the traction element, default 0: around its guided 1e8
+            changes[name] = rng.choice([0.0, rng.uniform(1e5, 3e8)])
+        elif name in ("c5", "c6"):
+            changes[name] = rng.choice([0.0, rng.uniform(1e3, 5e5)])
         elif name.startswith("c"):
             changes[name] = value * rng.uniform(0.0, 5.0)
         else:
@@ -117,8 +121,11 @@ def test_observables_equal_independent_derivation(numeric):
         ref = numeric.observables(q, qd, params)
         rest = numeric.observables(np.zeros(5), np.zeros(5), params)["drum_xy"]
         named = {
-            "s": ([ours[f"s{j}"] for j in range(1, 5)], ref["s"]),
-            "s_dot": ([ours[f"s{j}_dot"] for j in range(1, 5)], ref["s_dot"]),
+            "s": ([ours[f"s{j}"] for j in range(1, 5)], ref["s"][:4]),
+            "s_dot": ([ours[f"s{j}_dot"] for j in range(1, 5)], ref["s_dot"][:4]),
+            "traction forces": ([ours["F_trac1"], ours["F_trac2"]],
+                                [params.k5 * ref["s"][4] + params.c5 * ref["s_dot"][4],
+                                 params.k6 * ref["s"][5] + params.c6 * ref["s_dot"][5]]),
             "drum displacement": ([ours[n] for n in ("drum1_x", "drum1_y", "drum2_x", "drum2_y")],
                                   ref["drum_xy"] - rest),
             "drum velocity": ([ours[n] for n in ("drum1_vx", "drum1_vy", "drum2_vx", "drum2_vy")],
@@ -127,8 +134,72 @@ def test_observables_equal_independent_derivation(numeric):
             "U": (ours["E_pot"], ref["U"]),
         }
         for what, (value, expected) in named.items():
+            if what == "traction forces" and not np.any(expected):
+                assert value == [0.0, 0.0]
+                continue
             error = relative_error(value, expected)
             assert error < TOLERANCE, f"{what} at q={q}, qd={qd}: relative error {error:.3g}"
+
+
+def test_random_cases_exercise_the_traction_element():
+    """Else the comparisons above would say nothing about it."""
+    with_traction = [p for p, *_ in cases(seed=1) if p.k5 and p.c5] + [p for p, *_ in cases(seed=5) if p.k6]
+    assert len(with_traction) >= 5
+
+
+# --- Without the traction element the kernel is the paper's, bit for bit -----------
+
+@pytest.fixture(scope="module")
+def paper_kernel():
+    """A kernel generated from the derivation without the traction element, as a module."""
+    import types
+    from shearer_core import derivation
+    module = types.ModuleType("paper_kernel")
+    exec(compile(codegen.generate(derivation.derive(traction=False)), "paper_kernel", "exec"), module.__dict__)
+    return module
+
+
+def test_without_traction_the_kernel_is_the_papers_bit_for_bit_at_random_states(paper_kernel):
+    from shearer_core import _kernel
+    rng, mismatches, n = np.random.default_rng(8), 0, 0
+    for params, q, qd, f in cases(seed=8, n=200):
+        p = params.replace(k5=0.0, k6=0.0, c5=0.0, c6=0.0).as_tuple()
+        args = (q.tolist(), qd.tolist(), f.tolist(), rng.normal(0.0, 1e4, 2).tolist(), p)
+        ours, paper = [0.0] * 5, [0.0] * 5
+        _kernel.accelerations_into(*args, ours)
+        paper_kernel.accelerations_into(*args, paper)
+        obs, paper_obs = [0.0] * len(OBSERVABLES), [0.0] * len(OBSERVABLES)
+        _kernel.observables_into(*args[:2], p, obs)
+        paper_kernel.observables_into(*args[:2], p, paper_obs)
+        mismatches += (ours != paper) + (obs != paper_obs)
+        n += 1
+    assert mismatches == 0, f"{mismatches} of {n} states differ"
+    # ...and the element is not zero when it is set (the comparison could pass vacuously otherwise).
+    q, qd, f = (0.01, 0.0, 0.001, 0.002, 0.0), (0.1, 0, 0, 0, 0), (800.0,) * 4
+    guided = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5).as_tuple()
+    ours, paper = [0.0] * 5, [0.0] * 5
+    _kernel.accelerations_into(q, qd, f, (0.0, 0.0), guided, ours)
+    paper_kernel.accelerations_into(q, qd, f, (0.0, 0.0), guided, paper)
+    assert abs(ours[0] - paper[0]) > 100.0
+
+
+def test_without_traction_the_30_s_paper_trajectory_is_the_papers_bit_for_bit(paper_kernel):
+    """The committed kernel vs the paper kernel through the very same RK4 code."""
+    from shearer_core import HarmonicLoads, backend, integrator, simulate
+    ident = lambda function: function   # noqa: E731 - _rebound's "compiler": none
+    derivative = backend._rebound(ident, integrator._derivative,
+                                  accelerations_into=paper_kernel.accelerations_into)
+    rk4 = backend._rebound(ident, integrator.rk4_step, _derivative=derivative)
+    paper_integrate = backend._rebound(ident, integrator.integrate_into, rk4_step=rk4)
+    params, dt = ShearerParams(), 1e-3
+    ours = simulate(params, HarmonicLoads(), 30.0, dt, backend="python")
+    from shearer_core.simulation import sample_loads, stage_times
+    n, times = stage_times(30.0, dt)
+    out = [[0.0] * 10 for _ in range(n + 1)]
+    paper_integrate([0.0] * 10, dt, n, sample_loads(HarmonicLoads(), times).tolist(), [0.0, 0.0],
+                    params.as_tuple(), 1, out, [0.0] * 10, [[0.0] * 10 for _ in range(6)])
+    assert np.max(np.abs(ours.q[:, 3])) > 1e-4          # it moved
+    np.testing.assert_array_equal(np.hstack([ours.q, ours.qd]), np.array(out))
 
 
 def test_committed_kernel_hash_matches_its_sources():

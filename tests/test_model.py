@@ -22,8 +22,21 @@ def zero_loads(t):
     return np.zeros(np.shape(t) + (4,))
 
 
+GUIDED = dict(k5=1e8, k6=1e8, c5=2e5, c6=2e5)    # the spec's "guided" traction values
+
+
 def undamped(params: ShearerParams) -> ShearerParams:
-    return params.replace(c1=0.0, c2=0.0, c3=0.0, c4=0.0)
+    return params.replace(c1=0.0, c2=0.0, c3=0.0, c4=0.0, c5=0.0, c6=0.0)
+
+
+def traction_rates(result):
+    """ds5/dt, ds6/dt (N x 2, m/s), differentiated by hand from the spec's
+    s5 = u + R (1 - cos theta) + (H/2) sin theta, s6 = u - R (1 - cos theta) + (H/2) sin theta."""
+    p, theta = result.params, result.q[:, 2]
+    u_dot, theta_dot = result.qd[:, 0], result.qd[:, 2]
+    common = u_dot + p.H / 2 * np.cos(theta) * theta_dot
+    return np.column_stack([common + p.R * np.sin(theta) * theta_dot,
+                            common - p.R * np.sin(theta) * theta_dot])
 
 
 def total_energy(result):
@@ -40,6 +53,17 @@ def test_accelerations_match_the_spec_sanity_figures_to_printed_digits():
         assert abs(value - expected) <= 0.5e-4, f"{name}_ddot = {value:.6f}, spec {expected}"
 
 
+@pytest.mark.parametrize("du, printed", [
+    (0.0, (-677.513, -10.4485, -110.867, 211.7621, 19.6579)),
+    (0.1, (-690.6389, -10.7168, -112.9152, 216.0251, 19.8429)),
+], ids=["at-rest", "du=0.1"])
+def test_accelerations_with_the_guided_traction_match_the_spec_sanity_figures(du, printed):
+    qdd = accelerations((0.01, 0.0, 0.001, 0.002, 0.0), (du, 0, 0, 0, 0), (800.0,) * 4, ShearerParams(**GUIDED))
+    for name, value, expected in zip(COORDINATES, qdd, printed):
+        digits = len(str(expected).split(".")[1])
+        assert abs(value - expected) <= 0.5 * 10.0 ** -digits, f"{name}_ddot = {value:.6f}, spec {expected}"
+
+
 def test_kinetic_energy_matches_the_spec_sanity_figure():
     T, U = energies(np.zeros(5), (0.1, 0.0, 0.0, 0.0, 0.0), ShearerParams())
     assert T == pytest.approx(16.0, rel=1e-12)
@@ -48,14 +72,20 @@ def test_kinetic_energy_matches_the_spec_sanity_figure():
 
 # --- Energy ------------------------------------------------------------------
 
-def test_energy_is_conserved_without_damping_and_loads():
-    result = simulate(undamped(ShearerParams()), zero_loads, 10.0, 1e-4, x0=X0, every=10)
+@pytest.mark.parametrize("traction", [{}, dict(k5=1e8, k6=3e7)], ids=["paper", "traction"])
+def test_energy_is_conserved_without_damping_and_loads(traction):
+    t_end, dt = (10.0, 1e-4) if not traction else (2.0, 2e-5)   # the traction springs are stiff
+    result = simulate(undamped(ShearerParams(**traction)), zero_loads, t_end, dt, x0=X0,
+                      every=round(1e-3 / dt))
     E = total_energy(result)
     drift = np.max(np.abs(E - E[0])) / E[0]
-    print(f"undamped, unloaded: E(0) = {E[0]:.6g} J, max relative drift over 10 s = {drift:.3g}")
+    print(f"undamped, unloaded {traction}: E(0) = {E[0]:.6g} J, max relative drift over {t_end} s = {drift:.3g}")
     # The state must actually exchange energy between T and U, or this proves little.
     T, _ = result.energies
     assert np.ptp(T) > 0.3 * E[0]
+    if traction:    # ...and the traction springs must hold some of it
+        spring = np.asarray(result["F_trac1"]) ** 2 / (2 * traction["k5"])   # k5 s5^2 / 2, c5 = 0
+        assert np.max(spring) > 0.05 * E[0]
     assert drift < 1e-8, f"relative energy drift {drift:.3g}"
 
 
@@ -75,13 +105,17 @@ def test_energy_with_gravity_is_conserved_with_gravity_in_the_potential():
     assert np.max(np.abs((E - sag) - (E[0] - sag[0]))) > 1e3 * drift * scale
 
 
-def test_energy_change_equals_load_work_minus_dissipation():
+@pytest.mark.parametrize("traction", [{}, GUIDED], ids=["paper", "guided-traction"])
+def test_energy_change_equals_load_work_minus_dissipation(traction):
     # The paper's case from rest: all the energy comes from the loads.
-    params, loads, dt = ShearerParams(), HarmonicLoads(), 1e-4
+    params, loads, dt = ShearerParams(**traction), HarmonicLoads(), 1e-4
     result = simulate(params, loads, 3.0, dt)
     v = np.column_stack([result[name] for name in DRUM_VELOCITIES])
     load_power = np.sum(result.loads * v, axis=1)
-    loss_power = dissipated_power(result.s_dot, params)
+    loss_power = dissipated_power(np.hstack([result.s_dot, traction_rates(result)]), params)
+    if traction:   # leaving out the traction dampers must break the balance 100 times over
+        share = params.c5 * traction_rates(result)[:, 0] ** 2
+        assert cumulative_simpson(share, x=result.t)[-1] > 1e-4 * cumulative_simpson(loss_power, x=result.t)[-1]
     work = cumulative_simpson(load_power, x=result.t, initial=0.0)
     dissipated = cumulative_simpson(loss_power, x=result.t, initial=0.0)
     E = total_energy(result)
@@ -98,7 +132,7 @@ def test_energy_change_equals_load_work_minus_dissipation():
 
 def test_mirrored_machine_under_mirrored_loads_moves_as_the_mirror_image():
     params = ShearerParams(L1=1.4, R1=0.45, alpha2=math.radians(45), b2=0.33, k1=4.5e6, k4=2.4e6,
-                           c2=1.3e4, c3=900.0, m2=240.0)
+                           c2=1.3e4, c3=900.0, m2=240.0, k5=2e6, k6=5e5, c5=3e3, c6=1e4)
     loads = HarmonicLoads(F0=(800, 700, 900, 600), F=(500, 400, 300, 600), omega=(6, 5, 7, 4),
                           beta=(0.0, 1.2, 0.4, 2.0))
 

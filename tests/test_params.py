@@ -13,7 +13,7 @@ from shearer_core.params import field_names, validation_errors
 
 DEFAULTS = ShearerParams()
 ANGLES = ("alpha1", "alpha2")
-DAMPINGS = ("c1", "c2", "c3", "c4")
+DAMPINGS = ("c1", "c2", "c3", "c4", "k5", "k6", "c5", "c6")   # >= 0 (k5, k6 too: 0 = no traction)
 SIGNED = ("g",)
 POSITIVE = tuple(n for n in field_names() if n not in ANGLES + DAMPINGS + SIGNED)
 # Magnitudes far beyond anything physical for each kind of field (SI).
@@ -66,13 +66,13 @@ def test_replace_validates_again(name, value, why):
 
 def test_every_field_is_covered_by_a_validation_group():
     assert set(POSITIVE + ANGLES + DAMPINGS + SIGNED) == set(field_names())
-    assert len(field_names()) == 24
+    assert len(field_names()) == 28
 
 
 @pytest.mark.parametrize("changes", [
     {"alpha1": math.pi / 2}, {"alpha2": -math.pi / 2}, {"alpha1": 0.0},
     {"c1": 0.0, "c2": 0.0, "c3": 0.0, "c4": 0.0}, {"g": 9.81}, {"g": -9.81}, {"g": 0.0},
-    {"H": 1e-6}, {"k3": 1e11}, {"rho": 1},
+    {"H": 1e-6}, {"k3": 1e11}, {"rho": 1}, {"k5": 0.0, "k6": 1e8, "c5": 0.0, "c6": 2e5},
 ])
 def test_edge_values_inside_the_bounds_are_accepted(changes):
     params = DEFAULTS.replace(**changes)
@@ -106,8 +106,10 @@ def test_defaults_are_the_papers_figure6_case():
     expected = dict(H=0.7, L=4.0, L1=1.5, L2=1.5, R1=0.5, R2=0.5, h=0.05, R=1.5,
                     alpha1=math.radians(60), alpha2=math.radians(30), b1=0.3, b2=0.3,
                     k1=5e6, k2=5e6, k3=2e6, k4=2e6, c1=1e4, c2=1e4, c3=1e3, c4=1e3,
+                    k5=0.0, k6=0.0, c5=0.0, c6=0.0,   # no traction element: the paper's model
                     m1=200.0, m2=200.0, rho=1000.0, g=0.0)
     assert DEFAULTS.as_dict() == pytest.approx(expected, rel=1e-15)
+    assert list(DEFAULTS.as_dict()) == list(expected)   # the kernel's parameter order (CONTRACT.md)
 
 
 def test_body_mass_and_inertia_follow_the_spec():
@@ -118,10 +120,11 @@ def test_body_mass_and_inertia_follow_the_spec():
 
 def test_mirroring_swaps_left_and_right_and_is_an_involution():
     params = ShearerParams(L1=1.4, R2=0.45, alpha1=0.9, b2=0.33, k1=4e6, k4=2.4e6, c2=9e3,
-                           c3=800.0, m1=210.0, h=0.06, R=1.4)
+                           c3=800.0, m1=210.0, h=0.06, R=1.4, k5=1e8, c6=2e5)
     image = params.mirrored()
     for left, right in (("L1", "L2"), ("R1", "R2"), ("alpha1", "alpha2"), ("b1", "b2"),
-                        ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"), ("m1", "m2")):
+                        ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"),
+                        ("k5", "k6"), ("c5", "c6"), ("m1", "m2")):
         assert (getattr(image, left), getattr(image, right)) == (getattr(params, right),
                                                                  getattr(params, left))
     for shared in ("H", "L", "h", "R", "rho", "g"):
