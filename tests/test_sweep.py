@@ -157,7 +157,7 @@ def test_cli_writes_the_table_and_the_plot(tmp_path):
     (("[same]", "[plot]\nx = \"k4\"\n[same]"), "x = 'k4'"),
     (("[same]", "[plot]\ncoordinate = \"theta\"\n[same]"), "theta"),
     (("k4 = \"k3\"", "k4 = \"c4\""), "c4 is not swept"),
-    (("[run]", "[base]\nk5 = 1.0\n[run]"), "k5"),
+    (("[run]", "[base]\nk7 = 1.0\n[run]"), "k7"),
     (("[run]", "[loads]\nF1 = 3.0\n[run]"), "F1"),
     (("dt = 1e-3", "dt = 1e-3\nbackend = \"jit\""), "backend"),
 ])
