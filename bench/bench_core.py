@@ -31,7 +31,7 @@ def _problem(t_end):
 def _integrate_with(engine, params, n_steps, table):
     out = engine.zeros(n_steps + 1, 10)
     engine.integrate_into(engine.vector([0.0] * 10), DT, n_steps, engine.matrix(table),
-                          engine.vector((0.0, 0.0)), engine.params(params.as_tuple()), 1, out,
+                          engine.vector([0.0] * 10), engine.params(params.as_tuple()), 1, out,
                           engine.zeros(10), engine.zeros(6, 10))
     return np.asarray(out)
 
@@ -56,10 +56,10 @@ def main(full=False) -> dict:
     c = _c_kernel()
     if c is not None:
         p = np.array(params.as_tuple())
-        figures["c_integrate_ns"] = best_of(lambda: c.integrate(np.zeros(10), DT, n, table, (0, 0), p), 5)[0] / n * 1e9
+        figures["c_integrate_ns"] = best_of(lambda: c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p), 5)[0] / n * 1e9
 
         def c_simulate():
-            _, states = c.integrate(np.zeros(10), DT, n, table, (0, 0), p)
+            _, states = c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p)
             return c.observe(states, p, len(OBSERVABLES))
         figures["c_simulate_ns"] = best_of(c_simulate, 3)[0] / n * 1e9
         rows += [("C (cc -O2): integrate, RK4 loop", figures["c_integrate_ns"], "ns/step"),
@@ -75,7 +75,7 @@ def main(full=False) -> dict:
         rows += [("numba: integrate_into, RK4 loop", figures["numba_integrate_ns"], "ns/step"),
                  ("numba: simulate()", figures["numba_simulate_ns"], "ns/step")]
         if c is not None:
-            _, c_states = c.integrate(np.zeros(10), DT, n, table, (0, 0), p)
+            _, c_states = c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p)
             figures["numba_equals_c_bitwise"] = bool(np.array_equal(states, c_states))
             figures["ratio_numba_c_integrate"] = figures["numba_integrate_ns"] / figures["c_integrate_ns"]
             figures["ratio_numba_c_simulate"] = figures["numba_simulate_ns"] / figures["c_simulate_ns"]

@@ -26,7 +26,7 @@ def _setup():
     from shearer_core.simulation import sample_loads, stage_times
 
     params, loads, engine = ShearerParams(), HarmonicLoads(), backend.get("numba")
-    p, F, acc = engine.params(params.as_tuple()), engine.vector((0.0, 0.0)), engine.zeros(5)
+    p, F, acc = engine.params(params.as_tuple()), engine.vector([0.0] * 10), engine.zeros(5)   # no port
 
     def rhs(t, x):
         engine.accelerations_into(x[:5], x[5:], loads(t), F, p, acc)

@@ -47,6 +47,8 @@ class PythonBackend:
     name = "python"
     accelerations_into = staticmethod(_kernel.accelerations_into)
     observables_into = staticmethod(_kernel.observables_into)
+    port_strokes_into = staticmethod(_kernel.port_strokes_into)
+    port_forces_into = staticmethod(_kernel.port_forces_into)
     advance_held = staticmethod(integrator.advance_held)
     integrate_into = staticmethod(integrator.integrate_into)
     observe_into = staticmethod(integrator.observe_into)
@@ -85,11 +87,14 @@ class NumbaBackend(PythonBackend):
         inline = numba.njit(cache=True, nogil=True, inline="always")
         acc = inline(_kernel.accelerations_into)
         obs = jit(_kernel.observables_into)
+        strokes = inline(_kernel.port_strokes_into)
         derivative = _rebound(inline, integrator._derivative, accelerations_into=acc)
         rk4 = _rebound(inline, integrator.rk4_step, _derivative=derivative)
         self.accelerations_into = acc
         self.observables_into = obs
-        self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4)
+        self.port_strokes_into = strokes
+        self.port_forces_into = jit(_kernel.port_forces_into)
+        self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4, port_strokes_into=strokes)
         self.integrate_into = _rebound(jit, integrator.integrate_into, rk4_step=rk4)
         self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
 

@@ -119,7 +119,7 @@ def _unpack_lines(d, with_loads):
     lines += [f"    {sym} = qd[{i}]" for i, sym in enumerate(d.qd)]
     if with_loads:
         lines += [f"    {sym} = f[{i}]" for i, sym in enumerate(d.f)]
-        lines += [f"    {sym} = F_cyl[{i}]" for i, sym in enumerate(d.F_cyl)]
+        lines += [f"    {sym} = port[{i}]" for i, sym in enumerate(d.port)]
     lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
     return lines
 
@@ -129,9 +129,21 @@ def _cse(exprs, prefix):
     return replacements, reduced
 
 
+def _stroke_pairs(d):
+    """Assignments of the cylinder strokes and rates s3, s3_dot, s4, s4_dot (one cse group)."""
+    replacements, reduced = _cse(d.strokes, "ts")
+    return list(replacements) + list(zip(d.stroke_symbols, reduced))
+
+
 def _accelerations_equations(d):
-    """(name, expression) assignments of M's nonzero upper triangle and rhs after
-    cse, and the names of M's entries: shared by the Python and the C kernel.
+    """(name, expression) assignments of the port forces, M's nonzero upper
+    triangle and rhs after cse, and the names of M's entries: shared by the
+    Python and the C kernel.
+
+    The port forces F_port come first, from the strokes (the same assignments as
+    port_strokes_into, so s3 - s_k1 is exactly 0.0 at the step's start); rhs
+    takes them as plain values, so K_cyl = C_cyl = 0 gives F_port = F_cyl and
+    the held-force kernel's bits.
 
     The paper's model is one cse group, exactly as without the traction element;
     the element's part of rhs is a second group added last (r_i = rp_i + rq_i),
@@ -142,7 +154,9 @@ def _accelerations_equations(d):
     exprs = [d.mass_matrix[i, j] for (i, j) in nonzero] + list(d.rhs_paper)
     replacements, reduced = _cse(exprs, "t")
     names = {ij: f"M{ij[0]}{ij[1]}" for ij in nonzero}
-    pairs = list(replacements)
+    pairs = (_stroke_pairs(d) if any(e.free_symbols & set(d.stroke_symbols) for e in d.port_forces) else [])
+    pairs += list(zip(d.F_port, d.port_forces))
+    pairs += list(replacements)
     pairs += [(names[ij], e) for ij, e in zip(nonzero, reduced[:len(nonzero)])]
     traction = list(d.rhs_traction)
     if all(e == 0 for e in traction):
@@ -167,11 +181,14 @@ def _solve_lines(names, n=5):
 def _accelerations_source(d, printer):
     pairs, names = _accelerations_equations(d)
     lines = [
-        "def accelerations_into(q, qd, f, F_cyl, p, out):",
-        '    """Write qdd = M(q)^-1 rhs(q, qd, f, F_cyl) into out[0:5].',
+        "def accelerations_into(q, qd, f, port, p, out):",
+        '    """Write qdd = M(q)^-1 rhs(q, qd, f, port) into out[0:5].',
         "",
         "    q, qd: u, w, theta, phi1, phi2 (m, rad) and rates; f: drum loads f1..f4 (N);",
-        "    F_cyl: external cylinder forces (N, zero for the internal hydraulics);",
+        "    port: the hydraulic port, 10 values (all zero for the internal hydraulics):",
+        "    F_cyl1 F_cyl2 (N), K_cyl1 C_cyl1 K_cyl2 C_cyl2 (N/m, N.s/m), s_k1 s_dot_k1",
+        "    s_k2 s_dot_k2 (m, m/s, the strokes at the step's start); the force along",
+        "    cylinder i is F_cyl_i + K_cyl_i (s - s_k_i) + C_cyl_i (s_dot - s_dot_k_i).",
         "    p: parameters in ShearerParams field order.",
         '    """',
     ]
@@ -179,6 +196,39 @@ def _accelerations_source(d, printer):
     lines += _emit_assignments(printer, pairs)
     lines += _solve_lines(names)
     return lines
+
+
+def _strokes_source(d, printer):
+    lines = [
+        "def port_strokes_into(q, qd, p, out):",
+        '    """Write the cylinder strokes and rates s3, s3_dot, s4, s4_dot (m, m/s) into out[0:4]',
+        '    (computed exactly as accelerations_into computes them for the port)."""',
+    ]
+    return lines + _port_strokes_lines(d, printer)
+
+
+def _port_strokes_lines(d, printer):
+    lines = _unpack_lines(d, with_loads=False)
+    lines += _emit_assignments(printer, _stroke_pairs(d))
+    return lines + [f"    out[{i}] = {sym}" for i, sym in enumerate(d.stroke_symbols)]
+
+
+def _port_forces_source(d, printer):
+    lines = [
+        "def port_forces_into(q, qd, port, p, out):",
+        '    """Write the forces F_port1, F_port2 (N, along the cylinders, pushing them longer) that',
+        '    the port applies at state (q, qd), as accelerations_into applies them, into out[0:2]."""',
+    ]
+    return lines + _port_forces_lines(d, printer)
+
+
+def _port_forces_lines(d, printer):
+    lines = [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
+    lines += [f"    {sym} = qd[{i}]" for i, sym in enumerate(d.qd)]
+    lines += [f"    {sym} = port[{i}]" for i, sym in enumerate(d.port)]
+    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines += _emit_assignments(printer, _stroke_pairs(d) + list(zip(d.F_port, d.port_forces)))
+    return lines + [f"    out[{i}] = {sym}" for i, sym in enumerate(d.F_port)]
 
 
 def _observables_exprs(d):
@@ -251,14 +301,16 @@ def generate(d=None) -> str:
         "from math import cos, sin, sqrt",
         "",
         f"PARAMETERS = {tuple(field_names())!r}",
+        f"PORT = {tuple(str(sym) for sym in d.port)!r}",
         f"OBSERVABLES = {OBSERVABLES!r}",
         "",
         "",
     ]
     point_names, point_lines = _points_source(d, printer)
     header.insert(-2, f"POINTS = {tuple(point_names)!r}")
-    body = (_accelerations_source(d, printer) + ["", ""] + _observables_source(d, printer)
-            + ["", ""] + point_lines)
+    body = (_accelerations_source(d, printer) + ["", ""] + _strokes_source(d, printer)
+            + ["", ""] + _port_forces_source(d, printer)
+            + ["", ""] + _observables_source(d, printer) + ["", ""] + point_lines)
     return "\n".join(header + body) + "\n"
 
 

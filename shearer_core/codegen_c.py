@@ -28,15 +28,16 @@ from pathlib import Path
 import numpy as np
 
 N_STATES = 10
+N_PORT = 10     # the kernel's hydraulic port vector (_kernel.PORT)
 CFLAGS = ("-O2", "-shared", "-fPIC")
 _C_FUNCTIONS = {"sin", "cos", "sqrt", "pow"}
 _STATEMENT = re.compile(r"^    (\w+(?:\[\d+\])?) = (.+)$")
 
 _DRIVERS = """
-static void derivative(const double *x, const double *f, const double *F_cyl, const double *p,
+static void derivative(const double *x, const double *f, const double *port, const double *p,
                        double *dx, double *acc)
 {
-    accelerations_into(x, x + 5, f, F_cyl, p, acc);
+    accelerations_into(x, x + 5, f, port, p, acc);
     for (int i = 0; i < 5; i++) {
         dx[i] = x[5 + i];
         dx[5 + i] = acc[i];
@@ -45,16 +46,16 @@ static void derivative(const double *x, const double *f, const double *F_cyl, co
 
 /* One RK4 step from x into x_new, as shearer_core.integrator.rk4_step. */
 static void rk4_step(const double *x, double dt, const double *f_start, const double *f_mid,
-                     const double *f_end, const double *F_cyl, const double *p, double *x_new)
+                     const double *f_end, const double *port, const double *p, double *x_new)
 {
     double k1[10], k2[10], k3[10], k4[10], stage[10], acc[5];
-    derivative(x, f_start, F_cyl, p, k1, acc);
+    derivative(x, f_start, port, p, k1, acc);
     for (int i = 0; i < 10; i++) stage[i] = x[i] + 0.5 * dt * k1[i];
-    derivative(stage, f_mid, F_cyl, p, k2, acc);
+    derivative(stage, f_mid, port, p, k2, acc);
     for (int i = 0; i < 10; i++) stage[i] = x[i] + 0.5 * dt * k2[i];
-    derivative(stage, f_mid, F_cyl, p, k3, acc);
+    derivative(stage, f_mid, port, p, k3, acc);
     for (int i = 0; i < 10; i++) stage[i] = x[i] + dt * k3[i];
-    derivative(stage, f_end, F_cyl, p, k4, acc);
+    derivative(stage, f_end, port, p, k4, acc);
     for (int i = 0; i < 10; i++)
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
@@ -62,7 +63,7 @@ static void rk4_step(const double *x, double dt, const double *f_start, const do
 /* As shearer_core.integrator.integrate_into: n_steps RK4 steps from x (updated
    in place), x0 and every `every`-th state into out (rows of 10); stage_loads
    has 2 n_steps + 1 rows of 4 (t_0, t_0 + dt/2, t_1, ...). */
-void integrate(double *x, double dt, long n_steps, const double *stage_loads, const double *F_cyl,
+void integrate(double *x, double dt, long n_steps, const double *stage_loads, const double *port,
                const double *p, long every, double *out)
 {
     double x_new[10];
@@ -70,7 +71,7 @@ void integrate(double *x, double dt, long n_steps, const double *stage_loads, co
     for (int i = 0; i < 10; i++) out[i] = x[i];
     for (long n = 0; n < n_steps; n++) {
         rk4_step(x, dt, stage_loads + 8 * n, stage_loads + 8 * n + 4, stage_loads + 8 * n + 8,
-                 F_cyl, p, x_new);
+                 port, p, x_new);
         for (int i = 0; i < 10; i++) x[i] = x_new[i];
         if ((n + 1) % every == 0) {
             for (int i = 0; i < 10; i++) out[10 * row + i] = x[i];
@@ -139,7 +140,7 @@ def generate_c() -> str:
         "",
     ]
     body = _function("void accelerations_into(const double *q, const double *qd, const double *f, "
-                     "const double *F_cyl, const double *p, double *out)", accelerations)
+                     "const double *port, const double *p, double *out)", accelerations)
     body += _function("void observables_into(const double *q, const double *qd, const double *p, "
                       "double *out)", observables)
     return "\n".join(header + body) + _DRIVERS
@@ -197,19 +198,19 @@ class CKernel:
     def _p(self, array):
         return array.ctypes.data_as(self._ptr)
 
-    def accelerations(self, q, qd, f, F_cyl, p) -> np.ndarray:
-        args = [_doubles(q, 5), _doubles(qd, 5), _doubles(f, 4), _doubles(F_cyl, 2), _doubles(p, -1)]
+    def accelerations(self, q, qd, f, port, p) -> np.ndarray:
+        args = [_doubles(q, 5), _doubles(qd, 5), _doubles(f, 4), _doubles(port, N_PORT), _doubles(p, -1)]
         out = np.zeros(5)
         self._lib.accelerations_into(*map(self._p, args), self._p(out))
         return out
 
-    def integrate(self, x0, dt, n_steps, stage_loads, F_cyl, p, every=1):
+    def integrate(self, x0, dt, n_steps, stage_loads, port, p, every=1):
         """(final state, states: n_steps // every + 1 rows of 10), as integrate_into."""
         x = _doubles(x0, N_STATES).copy()
         loads = _doubles(stage_loads, (2 * n_steps + 1, 4))
         out = np.zeros((n_steps // every + 1, N_STATES))
         self._lib.integrate(self._p(x), float(dt), int(n_steps), self._p(loads),
-                            self._p(_doubles(F_cyl, 2)), self._p(_doubles(p, -1)), int(every), self._p(out))
+                            self._p(_doubles(port, N_PORT)), self._p(_doubles(p, -1)), int(every), self._p(out))
         return x, out
 
     def observe(self, states, p, n_observables) -> np.ndarray:

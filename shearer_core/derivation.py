@@ -9,9 +9,18 @@ approximation. `shearer_core.codegen` turns the result into the plain-Python
 kernel that the runtime uses; the runtime never imports sympy.
 
 Lagrange's equation d/dt(dT/dqd) - dT/dq + dU/dq + dD/dqd = Q is put in the form
-    M(q) qdd = rhs(q, qd, f, F_cyl),
+    M(q) qdd = rhs(q, qd, f, F_port),
 with M = d^2 T / dqd^2 and
     rhs = Q - dU/dq - dD/dqd - (d(M qd)/dq) qd + dT/dq.
+
+F_port are the forces along the cylinders from the hydraulic port (zero with
+the internal hydraulics): an impedance port, whose force over a communication
+step starting at strokes s_k, rates s_dot_k is
+    F_port_i = F_cyl_i + K_cyl_i (s_{i+2} - s_k_i) + C_cyl_i (ds_{i+2}/dt - s_dot_k_i)
+(`port_forces`; K_cyl = C_cyl = 0 is a held force), applied by virtual work as
+F_port_i ds_{i+2}/dq like the loads. The generated kernel evaluates it first and
+rhs with F_port as a plain value, so K_cyl = C_cyl = 0 gives the held-force
+kernel's bits.
 
 The traction element (the spec's "Traction element", beyond the paper) adds
 U_trac and D_trac. Its part of rhs, -dU_trac/dq - dD_trac/dqd, is kept apart
@@ -37,7 +46,12 @@ class Derivation:
     q: list            # generalized coordinates u, w, theta, phi1, phi2
     qd: list           # their rates
     f: list            # drum loads f1..f4 (N), world components
-    F_cyl: list        # external cylinder forces (N), along the cylinder, pushing it longer
+    F_cyl: list        # external cylinder forces held over the step (N), along the cylinder, pushing it longer
+    port: list         # the port vector: F_cyl1 F_cyl2 K_cyl1 C_cyl1 K_cyl2 C_cyl2 s_k1 s_dot_k1 s_k2 s_dot_k2
+    F_port: list       # the forces along the cylinders the port applies (N): symbols in rhs
+    port_forces: list  # F_port in terms of port and stroke_symbols (the impedance law above)
+    stroke_symbols: list  # s3 s3_dot s4 s4_dot as symbols, standing for `strokes`
+    strokes: list      # s3, ds3/dt, s4, ds4/dt in q, qd (m, m/s): also what s_k, s_dot_k are taken from
     params: list       # parameter symbols in ShearerParams field order
     mass_matrix: sp.Matrix       # M(q), 5 x 5, symmetric
     rhs: sp.Matrix               # 5 x 1, all of it: rhs_paper + rhs_traction
@@ -64,15 +78,24 @@ def rotation(angle):
     return sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
 
 
-def derive(traction: bool = True) -> Derivation:
+def derive(traction: bool = True, impedance: bool = True) -> Derivation:
     """Derive the model from its energies (takes a few seconds).
 
     traction=False leaves the traction element out (the paper's model whatever
-    k5, k6, c5, c6 are): the reference the tests compare the kernel with."""
+    k5, k6, c5, c6 are); impedance=False makes the port a held force
+    (F_port = F_cyl whatever K_cyl, C_cyl are): references the tests compare
+    the kernel with."""
     q = list(sp.symbols("u w theta phi1 phi2", real=True))
     qd = list(sp.symbols("u_dot w_dot theta_dot phi1_dot phi2_dot", real=True))
     f = list(sp.symbols("f1 f2 f3 f4", real=True))
     F_cyl = list(sp.symbols("F_cyl1 F_cyl2", real=True))
+    K_cyl = list(sp.symbols("K_cyl1 K_cyl2", real=True))
+    C_cyl = list(sp.symbols("C_cyl1 C_cyl2", real=True))
+    s_k = list(sp.symbols("s_k1 s_k2", real=True))
+    s_dot_k = list(sp.symbols("s_dot_k1 s_dot_k2", real=True))
+    port = [F_cyl[0], F_cyl[1], K_cyl[0], C_cyl[0], K_cyl[1], C_cyl[1],
+            s_k[0], s_dot_k[0], s_k[1], s_dot_k[1]]
+    F_port = list(sp.symbols("F_port1 F_port2", real=True))
     params = list(sp.symbols(" ".join(field_names()), real=True))
     P = dict(zip(field_names(), params))
     u, w, theta, phi1, phi2 = q
@@ -109,6 +132,16 @@ def derive(traction: bool = True) -> Derivation:
         s_cyl.append(sp.sqrt(Ri ** 2 * (1 - sp.cos(phi)) ** 2 + (bi + Ri * sp.sin(phi)) ** 2) - bi)
     s = s_walk + s_cyl
     s_dot = [rate(s_j) for s_j in s]
+
+    # The hydraulic port (issue 14): an impedance about the step's starting stroke,
+    # in the strokes' symbols (the kernel evaluates the strokes once, as values).
+    strokes = [s[2], s_dot[2], s[3], s_dot[3]]
+    stroke_symbols = list(sp.symbols("s3 s3_dot s4 s4_dot", real=True))
+    if impedance:
+        port_forces = [F_cyl[i] + K_cyl[i] * (stroke_symbols[2 * i] - s_k[i])
+                       + C_cyl[i] * (stroke_symbols[2 * i + 1] - s_dot_k[i]) for i in range(2)]
+    else:
+        port_forces = list(F_cyl)
 
     # Points for drawing the machine (not used by the dynamics). The cylinder's
     # body-fixed base is b_i behind its rocker end at phi_i = 0, along the
@@ -153,9 +186,9 @@ def derive(traction: bool = True) -> Derivation:
         U_trac, D_trac, F_trac = sp.S.Zero, sp.S.Zero, [sp.S.Zero, sp.S.Zero]
 
     # Eqs. 9-13: generalized forces by virtual work of the drum loads, plus the
-    # external cylinder forces (zero unless the hydraulics are coupled from outside).
+    # port's forces along the cylinders (zero unless the hydraulics are coupled from outside).
     Q = [sum(f[j] * sp.diff(drum_positions[j], q[kq]) for j in range(4))
-         + F_cyl[0] * sp.diff(s_cyl[0], q[kq]) + F_cyl[1] * sp.diff(s_cyl[1], q[kq])
+         + F_port[0] * sp.diff(s_cyl[0], q[kq]) + F_port[1] * sp.diff(s_cyl[1], q[kq])
          for kq in range(5)]
 
     # Eq. 14: Lagrange's equation, M(q) qdd = rhs.
@@ -170,7 +203,8 @@ def derive(traction: bool = True) -> Derivation:
     # The traction element's part of -dU/dq - dD/dqd (U, D are sums over elements).
     rhs_traction = sp.Matrix([-sp.diff(U_trac, q[a]) - sp.diff(D_trac, qd[a]) for a in range(5)])
 
-    return Derivation(q=q, qd=qd, f=f, F_cyl=F_cyl, params=params,
+    return Derivation(q=q, qd=qd, f=f, F_cyl=F_cyl, port=port, F_port=F_port,
+                      port_forces=port_forces, stroke_symbols=stroke_symbols, strokes=strokes, params=params,
                       mass_matrix=mass_matrix, rhs=rhs_paper + rhs_traction, deformations=s,
                       deformation_rates=s_dot, drum_positions=drum_positions,
                       drum_velocities=drum_velocities,

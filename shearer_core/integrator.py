@@ -3,7 +3,10 @@
 The state is x = (q, qd), 10 values. Loads are sampled at the RK4 stage times
 t, t + dt/2 and t + dt; the caller passes them in, so the same step serves the
 simulator (loads evaluated at stage times) and the FMU (inputs held over a
-communication step).
+communication step). The hydraulic port (`port`, 10 values, see
+`_kernel.accelerations_into`) is held over a step like the loads; its
+impedance acts about the strokes at the start of the communication step,
+which `advance_held` takes from the state.
 
 Every function here works on plain indexable containers with scalar loops:
 Python lists for the pure-Python path, numpy arrays for the numba path
@@ -12,16 +15,16 @@ buffers, so nothing here allocates per step.
 """
 from __future__ import annotations
 
-from ._kernel import accelerations_into, observables_into
+from ._kernel import accelerations_into, observables_into, port_strokes_into
 
 N_STATES = 10
 
 
-def rk4_step(x, dt, f_start, f_mid, f_end, F_cyl, p, x_new, work):
+def rk4_step(x, dt, f_start, f_mid, f_end, port, p, x_new, work):
     """One RK4 step of length dt from x into x_new (x is not changed).
 
-    f_start, f_mid, f_end: drum loads (4,) at t, t + dt/2, t + dt; F_cyl (2,)
-    external cylinder forces held over the step; p: parameter vector;
+    f_start, f_mid, f_end: drum loads (4,) at t, t + dt/2, t + dt; port (10,):
+    the hydraulic port held over the step (zeros: none); p: parameter vector;
     work: scratch, 6 x 10 (stage derivatives k1..k4, a stage state, accelerations).
     """
     # One call site for the derivative, so that a compiler inlining it does so once.
@@ -30,7 +33,7 @@ def rk4_step(x, dt, f_start, f_mid, f_end, F_cyl, p, x_new, work):
         stage[i] = x[i]
     for k in range(4):
         f = f_start if k == 0 else (f_end if k == 3 else f_mid)
-        _derivative(stage, f, F_cyl, p, work[k], acc)
+        _derivative(stage, f, port, p, work[k], acc)
         if k < 3:
             c = dt if k == 2 else 0.5 * dt
             dx = work[k]
@@ -41,25 +44,34 @@ def rk4_step(x, dt, f_start, f_mid, f_end, F_cyl, p, x_new, work):
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-def _derivative(x, f, F_cyl, p, dx, acc):
+def _derivative(x, f, port, p, dx, acc):
     """dx = (qd, qdd) at state x."""
-    accelerations_into(x[0:5], x[5:10], f, F_cyl, p, acc)
+    accelerations_into(x[0:5], x[5:10], f, port, p, acc)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
 
 
-def advance_held(x, h, n, f, F_cyl, p, x_new, work):
-    """n RK4 substeps of length h with the loads f held; the result replaces x."""
+def advance_held(x, h, n, f, port, p, x_new, work):
+    """One communication step: n RK4 substeps of length h with the loads f and
+    the port held; the result replaces x.
+
+    port[6:10] (s_k1, s_dot_k1, s_k2, s_dot_k2) is overwritten with the strokes
+    at x, the start of the step, about which the port's impedance acts."""
+    strokes = work[4]
+    port_strokes_into(x[0:5], x[5:10], p, strokes)
+    for i in range(4):
+        port[6 + i] = strokes[i]
     for _ in range(n):
-        rk4_step(x, h, f, f, f, F_cyl, p, x_new, work)
+        rk4_step(x, h, f, f, f, port, p, x_new, work)
         for i in range(N_STATES):
             x[i] = x_new[i]
 
 
-def integrate_into(x, dt, n_steps, stage_loads, F_cyl, p, every, out, x_new, work):
+def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work):
     """Run n_steps RK4 steps from x, writing x0 and every `every`-th state into out.
 
+    port (10,) is held, as given, over the whole run (simulate: a constant F_cyl).
     stage_loads: 2 n_steps + 1 rows of (f1..f4); row 2n is the load at t_n and
     row 2n + 1 at t_n + dt/2. out: at least n_steps // every + 1 rows of 10.
     """
@@ -68,7 +80,7 @@ def integrate_into(x, dt, n_steps, stage_loads, F_cyl, p, every, out, x_new, wor
     row = 1
     for n in range(n_steps):
         rk4_step(x, dt, stage_loads[2 * n], stage_loads[2 * n + 1], stage_loads[2 * n + 2],
-                 F_cyl, p, x_new, work)
+                 port, p, x_new, work)
         for i in range(N_STATES):
             x[i] = x_new[i]
         if (n + 1) % every == 0:

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import backend as backends
 from .loads import LOAD_COLUMNS
-from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
+from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES, port_vector
 from .params import ShearerParams
 
 
@@ -139,6 +139,8 @@ def simulate(params: ShearerParams, loads, t_end, dt, *, x0=None, every=1,
     """Integrate from x0 (rest by default) to t_end with fixed RK4 steps dt (s).
 
     loads: callable t -> (f1..f4) N, evaluated at every RK4 stage time.
+    F_cyl: constant forces along the cylinders (N, pushing longer), on top of
+    k3, c3, k4, c4 (zero them to drive the cylinders from outside).
     every: keep every n-th step in the result (the first and, when t_end is a
     multiple of every*dt, the last state are always kept).
     backend: "python", "numba" or None for the default (see shearer_core.backend).
@@ -153,7 +155,7 @@ def simulate(params: ShearerParams, loads, t_end, dt, *, x0=None, every=1,
     rows = n_steps // every + 1
     out = engine.zeros(rows, 10)
     engine.integrate_into(engine.vector(initial_state(x0)), float(dt), n_steps, engine.matrix(table),
-                          engine.vector(F_cyl), engine.params(params.as_tuple()), every, out,
+                          engine.vector(port_vector(F_cyl)), engine.params(params.as_tuple()), every, out,
                           engine.zeros(10), engine.zeros(6, 10))
     states = np.asarray(out, dtype=float)
     t = np.arange(rows) * (every * dt)

@@ -24,7 +24,9 @@ MAX_SUBSTEPS = 10_000_000
 MAX_INPUT = 1e12   # N; no drum or cylinder force comes near it
 OUTPUT_NAMES = COORDINATES + RATES + OBSERVABLES
 _LOAD_NAMES = ("f1", "f2", "f3", "f4")
-_CYLINDER_INPUTS = ("F_cyl1", "F_cyl2")
+# The hydraulic port's inputs in the kernel's port order (_kernel.PORT[0:6]), with units.
+PORT_INPUTS = (("F_cyl1", "N"), ("F_cyl2", "N"), ("K_cyl1", "N/m"), ("C_cyl1", "N.s/m"),
+               ("K_cyl2", "N/m"), ("C_cyl2", "N.s/m"))
 _HYDRAULIC_FIELDS = ("k3", "k4", "c3", "c4")
 _F_HYD = OUTPUT_NAMES.index("F_hyd1")
 
@@ -81,7 +83,9 @@ class HeldInputStepper:
 
     params: ShearerParams; x0: 10 initial values (q then qd, m, rad, /s);
     max_step: largest RK4 substep (s); external_hydraulics: replace k3, c3,
-    k4, c4 by the cylinder force inputs F_cyl1, F_cyl2 (N, pushing longer);
+    k4, c4 by the hydraulic port: over a step from strokes s_k, rates s_dot_k,
+    cylinder i pushes with F_cyl_i + K_cyl_i (s - s_k) + C_cyl_i (s_dot - s_dot_k)
+    (N, pushing longer; K_cyl = C_cyl = 0: a held force);
     backend: "python", "numba" or None (default, see shearer_core.backend).
     """
 
@@ -101,7 +105,7 @@ class HeldInputStepper:
         self._p = engine.params([values[name] for name in field_names()])
         self._x, self._trial, self._scratch = engine.vector(x0), engine.vector(x0), engine.zeros(N_STATES)
         self._work = engine.zeros(6, N_STATES)
-        self._f, self._F = engine.zeros(4), engine.zeros(2)
+        self._f, self._port, self._end = engine.zeros(4), engine.zeros(10), engine.zeros(2)
         self._obs = engine.zeros(len(OBSERVABLES))
         self.time = float(start_time)
         self.last_substeps = 0
@@ -114,19 +118,24 @@ class HeldInputStepper:
         """The state (q then qd) as a list of 10 floats."""
         return [float(v) for v in self._x]
 
-    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0)):
-        """Advance from current_time by H with loads (f1..f4, N) and F_cyl held.
+    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0), K_cyl=(0.0, 0.0), C_cyl=(0.0, 0.0)):
+        """Advance from current_time by H with loads (f1..f4, N) and the port held.
 
-        Raises StepError (state untouched) on a bad step size, time, input, or a
-        result that is not finite or not physically meaningful.
+        F_cyl (N), K_cyl (N/m), C_cyl (N.s/m): the hydraulic port of cylinders 1, 2,
+        used only with external_hydraulics. Raises StepError (state untouched) on
+        a bad step size, time, input, or a result that is not finite or not
+        physically meaningful.
         """
         n = checked_step(current_time, H, self.time, self.max_step)
-        _fill_checked(self._f, loads, _LOAD_NAMES)
+        _fill_checked(self._f, loads, _LOAD_NAMES, "N")
+        port = self._port
         if self.external_hydraulics:
-            _fill_checked(self._F, F_cyl, _CYLINDER_INPUTS)
+            values = (F_cyl[0], F_cyl[1], K_cyl[0], C_cyl[0], K_cyl[1], C_cyl[1])
+            for i, ((name, unit), value) in enumerate(zip(PORT_INPUTS, values)):
+                port[i] = checked_input(name, value, MAX_INPUT, unit)
         trial, engine = self._trial, self._engine
         trial[:] = self._x
-        engine.advance_held(trial, H / n, n, self._f, self._F, self._p, self._scratch, self._work)
+        engine.advance_held(trial, H / n, n, self._f, port, self._p, self._scratch, self._work)
         engine.observables_into(trial[0:5], trial[5:10], self._p, self._obs)
         x, obs = engine.tolist(trial), engine.tolist(self._obs)   # Python floats, once
         problem = state_problem(x[0:5], x[5:10], self.params, s=obs[0:4])
@@ -136,7 +145,9 @@ class HeldInputStepper:
         self._x, self._trial = trial, self._x
         self.time = current_time + H
         self.last_substeps = n
-        self.applied_F_cyl = [float(self._F[0]), float(self._F[1])]
+        if self.external_hydraulics:   # the port's force at the end of the step
+            engine.port_forces_into(trial[0:5], trial[5:10], port, self._p, self._end)
+            self.applied_F_cyl = [float(self._end[0]), float(self._end[1])]
         self._refresh_outputs(x, obs)
 
     def _refresh_outputs(self, x=None, obs=None):
@@ -149,7 +160,7 @@ class HeldInputStepper:
         out = self.outputs          # filled in place: the FMU holds this very list
         out[0:N_STATES] = x
         out[N_STATES:] = obs
-        if self.external_hydraulics:   # the cylinders are the host's: report what it applied
+        if self.external_hydraulics:   # the cylinders are the host's: report what the port applied
             out[_F_HYD], out[_F_HYD + 1] = -self.applied_F_cyl[0], -self.applied_F_cyl[1]
 
     def output_dict(self) -> dict:
@@ -169,7 +180,7 @@ class HeldInputStepper:
         self._refresh_outputs()
 
 
-def _fill_checked(target, values, names):
+def _fill_checked(target, values, names, unit):
     """Copy input values into a preallocated buffer, refusing non-finite or absurd ones."""
     for i, (name, value) in enumerate(zip(names, values)):
-        target[i] = checked_input(name, value, MAX_INPUT, "N")
+        target[i] = checked_input(name, value, MAX_INPUT, unit)

@@ -30,7 +30,7 @@ def held_input_reference(params, x0, steps, loads_per_step, max_step, F_cyl=(0.0
     for h, f in zip(steps, loads_per_step):
         n = substep_count(h, max_step)
         for _ in range(n):
-            rk4_step(x, h / n, f, f, f, list(F_cyl), p, x_new, work)
+            rk4_step(x, h / n, f, f, f, list(F_cyl) + [0.0] * 8, p, x_new, work)   # held forces only
             x, x_new = x_new, x
         states.append(list(x))
     return states

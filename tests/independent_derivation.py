@@ -205,17 +205,22 @@ class NumericModel:
 
 
 class CommittedDerivation:
-    """shearer_core.derivation.derive(), freshly run and lambdified (mass matrix, rhs)."""
+    """shearer_core.derivation.derive(), freshly run and lambdified (mass matrix, rhs,
+    the port forces substituted into rhs)."""
 
     def __init__(self):
         from shearer_core import derivation
         d = derivation.derive()
         self._names = [str(p) for p in d.params]
-        args = d.q + d.qd + d.f + d.F_cyl + d.params
-        self._dynamics = sp.lambdify(args, [d.mass_matrix, d.rhs], "numpy", cse=True)
+        strokes = dict(zip(d.stroke_symbols, d.strokes))
+        rhs = d.rhs.subs({F: law.subs(strokes) for F, law in zip(d.F_port, d.port_forces)})
+        args = d.q + d.qd + d.f + d.port + d.params
+        self._dynamics = sp.lambdify(args, [d.mass_matrix, rhs], "numpy", cse=True)
 
-    def accelerations(self, q, qd, f, params, F_cyl=(0.0, 0.0)):
+    def accelerations(self, q, qd, f, params, port=(0.0, 0.0)):
+        """port: 2 held cylinder forces, or the kernel's 10-value port."""
         named = params.as_dict()
+        port = list(port) + [0.0] * (10 - len(port))
         mass, rhs = self._dynamics(*map(float, q), *map(float, qd), *map(float, f),
-                                   *map(float, F_cyl), *(named[n] for n in self._names))
+                                   *map(float, port), *(named[n] for n in self._names))
         return np.linalg.solve(np.asarray(mass, float), np.asarray(rhs, float).reshape(5))

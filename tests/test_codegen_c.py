@@ -27,7 +27,9 @@ def random_states(count, seed=6):
         q = rng.normal(0.0, [0.02, 0.02, 0.05, 0.2, 0.2])
         qd = rng.normal(0.0, [0.5, 0.5, 0.5, 2.0, 2.0])
         if state_problem(q, qd, params) is None:
-            states.append((q, qd, rng.normal(800.0, 500.0, 4), rng.normal(0.0, 1e4, 2)))
+            port = np.concatenate([rng.normal(0.0, 1e4, 2), rng.normal(0.0, [2e6, 1e3, 2e6, 1e3]),
+                                   rng.normal(0.0, [0.01, 0.1, 0.01, 0.1])])   # F, K/C, s_k/s_dot_k
+            states.append((q, qd, rng.normal(800.0, 500.0, 4), port))
     return states
 
 
@@ -59,7 +61,7 @@ def test_c_rk4_over_one_second_equals_simulate(c_kernel):
     """Same steps, same stage loads: the states agree to 1e-10 relative (in practice bit for bit)."""
     params, loads, dt = ShearerParams(), HarmonicLoads(), 1e-4
     n, times = stage_times(1.0, dt)
-    x_end, states = c_kernel.integrate(np.zeros(10), dt, n, sample_loads(loads, times), (0.0, 0.0),
+    x_end, states = c_kernel.integrate(np.zeros(10), dt, n, sample_loads(loads, times), np.zeros(10),
                                        params.as_tuple(), every=10)
     result = simulate(params, loads, 1.0, dt, every=10, backend="python")
     reference = np.hstack([result.q, result.qd])
@@ -77,7 +79,7 @@ def test_the_c_source_is_the_kernel_translated_not_a_second_derivation():
     the C source with the same right-hand side (the C is printed from the same cse)."""
     c_lines = {line.strip().removeprefix("const double ").rstrip(";")
                for line in codegen_c.generate_c().splitlines()}
-    for function in (_kernel.accelerations_into, _kernel.observables_into):
+    for function in (_kernel.accelerations_into, _kernel.observables_into):   # the port's lines are in the first
         body = inspect.getsource(function).split('"""')[-1]
         python = [line.strip() for line in body.splitlines() if " = " in line]
         missing = [line for line in python if line not in c_lines]

@@ -82,10 +82,11 @@ def test_kernel_accelerations_equal_independent_lagrangian_mechanics(numeric):
 
 
 def test_kernel_accelerations_equal_fresh_derivation():
-    committed = independent.CommittedDerivation()
+    committed, rng = independent.CommittedDerivation(), np.random.default_rng(2)
     for params, q, qd, f in cases(seed=2):
-        expected = committed.accelerations(q, qd, f, params, (150.0, -40.0))
-        error = relative_error(accelerations(q, qd, f, params, (150.0, -40.0)), expected)
+        port = random_port(rng)
+        expected = committed.accelerations(q, qd, f, params, port)
+        error = relative_error(accelerations(q, qd, f, params, port), expected)
         assert error < TOLERANCE, f"q={q}, qd={qd}, {params}: relative error {error:.3g}"
 
 
@@ -100,6 +101,29 @@ def test_external_cylinder_force_is_a_force_along_the_cylinder(numeric):
         change = with_force - accelerations(q, qd, f, params)
         expected_change = expected - numeric.accelerations(q, qd, f, params)
         assert relative_error(change, expected_change) < 1e-9
+
+
+def random_port(rng):
+    """F_cyl1 F_cyl2, K_cyl1 C_cyl1 K_cyl2 C_cyl2, s_k1 s_dot_k1 s_k2 s_dot_k2."""
+    return np.concatenate([rng.uniform(-5e4, 5e4, 2), rng.uniform(-3e6, 3e6, 4) * (1, 1e-3, 1, 1e-3),
+                           rng.uniform(-0.02, 0.02, 4) * (1, 10, 1, 10)])
+
+
+def test_impedance_port_is_its_force_law_along_the_cylinder(numeric):
+    """F_i = F_cyl_i + K_cyl_i (s - s_k_i) + C_cyl_i (s_dot - s_dot_k_i) along cylinder i, with
+    s, s_dot the independent model's cylinder length change and rate, as a point force pair."""
+    rng = np.random.default_rng(9)
+    for params, q, qd, f in cases(seed=9, n=10):
+        port = random_port(rng)
+        ref = numeric.observables(q, qd, params)
+        F = [port[i] + port[2 + 2 * i] * (ref["s"][2 + i] - port[6 + 2 * i])
+             + port[3 + 2 * i] * (ref["s_dot"][2 + i] - port[7 + 2 * i]) for i in range(2)]
+        expected = numeric.accelerations(q, qd, f, params, F)
+        ours = accelerations(q, qd, f, params, port)
+        assert relative_error(ours, expected) < TOLERANCE
+        # The impedance terms must matter, or this proves nothing about them.
+        held = accelerations(q, qd, f, params, port[:2])
+        assert relative_error(held, ours) > 1e-6
 
 
 def test_cylinder_geometry_reproduces_spec_deformation(numeric):
@@ -147,59 +171,118 @@ def test_random_cases_exercise_the_traction_element():
     assert len(with_traction) >= 5
 
 
-# --- Without the traction element the kernel is the paper's, bit for bit -----------
+# --- Without the traction element and the port's impedance: today's kernel, bit for bit ----
 
-@pytest.fixture(scope="module")
-def paper_kernel():
-    """A kernel generated from the derivation without the traction element, as a module."""
+def _kernel_module(name, **flags):
     import types
     from shearer_core import derivation
-    module = types.ModuleType("paper_kernel")
-    exec(compile(codegen.generate(derivation.derive(traction=False)), "paper_kernel", "exec"), module.__dict__)
+    module = types.ModuleType(name)
+    exec(compile(codegen.generate(derivation.derive(**flags)), name, "exec"), module.__dict__)
     return module
 
 
-def test_without_traction_the_kernel_is_the_papers_bit_for_bit_at_random_states(paper_kernel):
+@pytest.fixture(scope="module")
+def paper_kernel():
+    """The kernel of the paper's model with a held-force port (no traction element, no impedance)."""
+    return _kernel_module("paper_kernel", traction=False, impedance=False)
+
+
+@pytest.fixture(scope="module")
+def held_force_kernel():
+    """The kernel with the traction element and a held-force port (no impedance)."""
+    return _kernel_module("held_force_kernel", impedance=False)
+
+
+def _same_bits(kernel, reference, params, rng, n=200, seed=8):
+    """Count the states at which kernel and reference differ in any bit (accelerations
+    with a held-force port, K_cyl = C_cyl = 0 but arbitrary s_k, and observables)."""
     from shearer_core import _kernel
-    rng, mismatches, n = np.random.default_rng(8), 0, 0
-    for params, q, qd, f in cases(seed=8, n=200):
-        p = params.replace(k5=0.0, k6=0.0, c5=0.0, c6=0.0).as_tuple()
-        args = (q.tolist(), qd.tolist(), f.tolist(), rng.normal(0.0, 1e4, 2).tolist(), p)
-        ours, paper = [0.0] * 5, [0.0] * 5
-        _kernel.accelerations_into(*args, ours)
-        paper_kernel.accelerations_into(*args, paper)
-        obs, paper_obs = [0.0] * len(OBSERVABLES), [0.0] * len(OBSERVABLES)
-        _kernel.observables_into(*args[:2], p, obs)
-        paper_kernel.observables_into(*args[:2], p, paper_obs)
-        mismatches += (ours != paper) + (obs != paper_obs)
-        n += 1
-    assert mismatches == 0, f"{mismatches} of {n} states differ"
+    mismatches = 0
+    for _, q, qd, f in cases(seed=seed, n=n):
+        port = random_port(rng)
+        port[2:6] = 0.0
+        p = params.as_tuple()
+        ours, ref = [0.0] * 5, [0.0] * 5
+        kernel.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), port.tolist(), p, ours)
+        reference.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), port.tolist(), p, ref)
+        obs, ref_obs = [0.0] * len(OBSERVABLES), [0.0] * len(OBSERVABLES)
+        _kernel.observables_into(q.tolist(), qd.tolist(), p, obs)
+        reference.observables_into(q.tolist(), qd.tolist(), p, ref_obs)
+        mismatches += (ours != ref) + (obs != ref_obs)
+    return mismatches
+
+
+def test_without_traction_and_impedance_the_kernel_is_the_papers_bit_for_bit(paper_kernel):
+    from shearer_core import _kernel
+    rng = np.random.default_rng(8)
+    for params, *_ in cases(seed=18, n=5):
+        paper = params.replace(k5=0.0, k6=0.0, c5=0.0, c6=0.0)
+        assert _same_bits(_kernel, paper_kernel, paper, rng, n=40) == 0
     # ...and the element is not zero when it is set (the comparison could pass vacuously otherwise).
     q, qd, f = (0.01, 0.0, 0.001, 0.002, 0.0), (0.1, 0, 0, 0, 0), (800.0,) * 4
     guided = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5).as_tuple()
     ours, paper = [0.0] * 5, [0.0] * 5
-    _kernel.accelerations_into(q, qd, f, (0.0, 0.0), guided, ours)
-    paper_kernel.accelerations_into(q, qd, f, (0.0, 0.0), guided, paper)
+    _kernel.accelerations_into(q, qd, f, [0.0] * 10, guided, ours)
+    paper_kernel.accelerations_into(q, qd, f, [0.0] * 10, guided, paper)
     assert abs(ours[0] - paper[0]) > 100.0
+
+
+def test_with_K_and_C_zero_the_port_is_the_held_force_bit_for_bit(held_force_kernel):
+    from shearer_core import _kernel
+    rng = np.random.default_rng(10)
+    for params, *_ in cases(seed=19, n=5):   # traction element on in most
+        assert _same_bits(_kernel, held_force_kernel, params, rng, n=40) == 0
+    # ...and K, C do act in the committed kernel (else the comparison is vacuous).
+    port = random_port(rng)
+    q, qd, f = (0.01, 0.0, 0.001, 0.2, -0.1), (0.1, 0, 0, 0.3, 0.2), (800.0,) * 4
+    ours, held = [0.0] * 5, [0.0] * 5
+    _kernel.accelerations_into(q, qd, f, port.tolist(), ShearerParams().as_tuple(), ours)
+    held_force_kernel.accelerations_into(q, qd, f, port.tolist(), ShearerParams().as_tuple(), held)
+    assert ours[3] != held[3] and ours[4] != held[4]
+
+
+def _integrate_with(kernel):
+    from shearer_core import backend, integrator
+    ident = lambda function: function   # noqa: E731 - _rebound's "compiler": none
+    derivative = backend._rebound(ident, integrator._derivative, accelerations_into=kernel.accelerations_into)
+    rk4 = backend._rebound(ident, integrator.rk4_step, _derivative=derivative)
+    return (backend._rebound(ident, integrator.integrate_into, rk4_step=rk4),
+            backend._rebound(ident, integrator.advance_held, rk4_step=rk4,
+                             port_strokes_into=kernel.port_strokes_into))
 
 
 def test_without_traction_the_30_s_paper_trajectory_is_the_papers_bit_for_bit(paper_kernel):
     """The committed kernel vs the paper kernel through the very same RK4 code."""
-    from shearer_core import HarmonicLoads, backend, integrator, simulate
-    ident = lambda function: function   # noqa: E731 - _rebound's "compiler": none
-    derivative = backend._rebound(ident, integrator._derivative,
-                                  accelerations_into=paper_kernel.accelerations_into)
-    rk4 = backend._rebound(ident, integrator.rk4_step, _derivative=derivative)
-    paper_integrate = backend._rebound(ident, integrator.integrate_into, rk4_step=rk4)
+    from shearer_core import HarmonicLoads, simulate
+    from shearer_core.simulation import sample_loads, stage_times
+    paper_integrate, _ = _integrate_with(paper_kernel)
     params, dt = ShearerParams(), 1e-3
     ours = simulate(params, HarmonicLoads(), 30.0, dt, backend="python")
-    from shearer_core.simulation import sample_loads, stage_times
     n, times = stage_times(30.0, dt)
     out = [[0.0] * 10 for _ in range(n + 1)]
-    paper_integrate([0.0] * 10, dt, n, sample_loads(HarmonicLoads(), times).tolist(), [0.0, 0.0],
+    paper_integrate([0.0] * 10, dt, n, sample_loads(HarmonicLoads(), times).tolist(), [0.0] * 10,
                     params.as_tuple(), 1, out, [0.0] * 10, [[0.0] * 10 for _ in range(6)])
     assert np.max(np.abs(ours.q[:, 3])) > 1e-4          # it moved
     np.testing.assert_array_equal(np.hstack([ours.q, ours.qd]), np.array(out))
+
+
+def test_a_held_force_stepper_run_is_the_held_force_kernels_bit_for_bit(held_force_kernel):
+    """External hydraulics with K_cyl = C_cyl = 0 over 1 s of 1 ms steps (traction on)."""
+    from shearer_core.stepper import HeldInputStepper
+    _, advance = _integrate_with(held_force_kernel)
+    params = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5)
+    stepper = HeldInputStepper(params, None, 5e-4, external_hydraulics=True, backend="python")
+    values = dict(params.as_dict(), k3=0.0, k4=0.0, c3=0.0, c4=0.0)    # the cylinders are outside
+    x, port, p = [0.0] * 10, [0.0] * 10, tuple(values.values())
+    x_new, work = [0.0] * 10, [[0.0] * 10 for _ in range(6)]
+    for k in range(1000):
+        loads = (800.0 + 500.0 * math.sin(6e-3 * k), 800.0, 800.0, 800.0 + 500.0 * math.cos(6e-3 * k))
+        F = (-(2e6 * stepper.outputs[12] + 1e3 * stepper.outputs[16]), 3e3 * math.sin(1e-2 * k))
+        stepper.step(k * 1e-3, 1e-3, loads, F)
+        port[0], port[1] = F
+        advance(x, 5e-4, 2, list(loads), port, p, x_new, work)
+        assert stepper.x == x, k
+    assert max(abs(v) for v in x[3:5]) > 1e-4
 
 
 def test_committed_kernel_hash_matches_its_sources():
