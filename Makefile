@@ -18,30 +18,30 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
-		$(wildcard shearer_core/*.py) $(wildcard shearer_fmu/*.py)
-	$(PY) -m shearer_fmu.build CoalShearer
+		$(wildcard shearer_core/*.py) $(wildcard shearer_host/*.py)
+	$(PY) -m shearer_host.build CoalShearer
 
 fmu: build/CoalShearer.fmu
 
 ssp: $(STAMP)
-	$(PY) -m shearer_fmu.build
-	$(PY) -m shearer_fmu.ssp
+	$(PY) -m shearer_host.build
+	$(PY) -m shearer_host.ssp
 
 demo: fmu
-	$(PY) -m shearer_core.cli demo --out out
+	$(PY) -m shearer_cli.cli demo --out out
 
 test: $(STAMP)
 	$(PY) -m pytest
 
 paper: fmu
-	$(PY) -m shearer_core.cli paper --out out/paper
+	$(PY) -m shearer_cli.cli paper --out out/paper
 
 # Figures and ratios measured side by side in one run (bench/README.md); never asserts a time.
 bench: fmu
 	$(PY) bench/run_all.py --out out/bench
 
 regen: $(STAMP)
-	$(PY) -m shearer_core.codegen
+	$(PY) -m shearer_codegen.codegen
 
 clean:
 	rm -rf build out

@@ -4,7 +4,7 @@
 
 The paper's case, 30 s at dt = 1e-4 s (300k steps). `simulate` includes the
 load sampling and the observables of every state; `integrate_into` is the RK4
-loop alone, which is what the C build (shearer_core.codegen_c) compares with.
+loop alone, which is what the C build (shearer_codegen.codegen_c) compares with.
 The python backend runs 3 s (30k steps) unless --full.
 """
 from __future__ import annotations
@@ -37,7 +37,7 @@ def _integrate_with(engine, params, n_steps, table):
 
 
 def _c_kernel():
-    from shearer_core import codegen_c
+    from shearer_codegen import codegen_c
 
     try:
         return codegen_c.CKernel(codegen_c.build(tempfile.mkdtemp(prefix="shearer_c_")))

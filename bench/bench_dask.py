@@ -8,7 +8,7 @@ metrics of the five coordinates (what a sweep computes per member).
 dask: a 4 x 4 grid of 30 s runs at dt = 1e-4 s on a LocalCluster of 1 and
 of 2 single-threaded worker processes; the cluster is started and its workers
 warmed (JIT cache loaded) before the clock starts; it is the cluster that
---workers starts (shearer_core.sweep.local_cluster). Best of 2 runs each.
+--workers starts (shearer_studies.sweep.local_cluster). Best of 2 runs each.
 """
 from __future__ import annotations
 
@@ -23,9 +23,9 @@ def _grid(n):
 
 def overhead(members=16, t_end=30.0, dt=1e-3) -> dict:
     from shearer_core import HarmonicLoads, ShearerParams, simulate
-    from shearer_core.metrics import response_metrics
+    from shearer_studies.metrics import response_metrics
     from shearer_core.model import COORDINATES
-    from shearer_core.sweep import members_of, sweep
+    from shearer_studies.sweep import members_of, sweep
 
     base, loads = ShearerParams(), HarmonicLoads()
     spec = _grid(int(round(members ** 0.5)))
@@ -67,7 +67,7 @@ def _spectrum_lengths(columns) -> dict:
     """What metrics.amplitude_spectrum's FFT costs at its length and at the next fast length."""
     from scipy.fft import next_fast_len
 
-    from shearer_core.metrics import steady_window
+    from shearer_studies.metrics import steady_window
 
     x = np.asarray(columns["u"])[steady_window(columns["time"])]
     n, fast = 8 * x.size, next_fast_len(8 * x.size, real=True)
@@ -80,7 +80,7 @@ def scaling(n=4, t_end=30.0, dt=1e-4) -> dict:
     from distributed import Client
 
     from shearer_core import HarmonicLoads, ShearerParams
-    from shearer_core.sweep import local_cluster, sweep
+    from shearer_studies.sweep import local_cluster, sweep
 
     base, loads, spec = ShearerParams(), HarmonicLoads(), _grid(n)
     sweep(base, {"k3": [2e6]}, loads, 0.01, dt)

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/bench_fmu.py
 
-shearer_fmu.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
+shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
 loads), each run in a fresh process (bench/fmu_probe.py), the median of 3.
 NullShearer has CoalShearer's variables and does nothing in doStep: what is
 left is the cost of fmpy, pythonfmu and variable access. Start-up (to the end

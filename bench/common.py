@@ -66,7 +66,7 @@ def coal_shearer_fmu() -> Path:
     """build/CoalShearer.fmu (what `make fmu` builds); built here if missing."""
     fmu = BUILD / "CoalShearer.fmu"
     if not fmu.exists():
-        from shearer_fmu.build import build
+        from shearer_host.build import build
         build("CoalShearer", BUILD)
     return fmu
 
@@ -75,7 +75,7 @@ def null_fmu() -> Path:
     """The no-physics NullShearer FMU, rebuilt when its script is newer."""
     fmu = BENCH_BUILD / "NullShearer.fmu"
     if not fmu.exists() or fmu.stat().st_mtime < NULL_SCRIPT.stat().st_mtime:
-        from shearer_fmu.build import FMU_SRC, build
+        from shearer_host.build import FMU_SRC, build
         # pythonfmu imports the script to find its class: the glue must be importable
         # (in the FMU it is bundled next to the script, as for CoalShearer).
         if str(FMU_SRC) not in sys.path:

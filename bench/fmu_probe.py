@@ -1,6 +1,6 @@
 """One FMU measurement in this (fresh) process; prints one line of JSON.
 
-    python bench/fmu_probe.py simulate FMU T_END DT   # shearer_fmu.run.simulate_fmu, timed
+    python bench/fmu_probe.py simulate FMU T_END DT   # shearer_host.run.simulate_fmu, timed
     python bench/fmu_probe.py startup FMU             # instantiate .. first doStep, timed
     python bench/fmu_probe.py memory FMU N_STEPS      # N doSteps through FMU2Slave, peak RSS
     python bench/fmu_probe.py calls FMU               # us per setReal, doStep, getReal
@@ -33,7 +33,7 @@ def _backend_in_fmu():
 
 def simulate(fmu, t_end, dt):
     from shearer_core import HarmonicLoads, ShearerParams
-    from shearer_fmu.run import simulate_fmu
+    from shearer_host.run import simulate_fmu
 
     first_step = []
 

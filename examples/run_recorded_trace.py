@@ -15,7 +15,7 @@ from pathlib import Path
 import fmpy
 from fmpy.util import read_csv, write_csv
 
-from shearer_core.plots import plot_coordinates
+from shearer_studies.plots import plot_coordinates
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent

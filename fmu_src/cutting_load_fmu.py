@@ -15,7 +15,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 import shearer_fmi_glue as glue
-from shearer_core.cosim_interfaces import CUTTING_LOAD
+from shearer_core.interface import CUTTING_LOAD
 from shearer_core.loads import HarmonicLoads, TraceLoads
 from shearer_core.stepper import checked_step
 

@@ -16,7 +16,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 import shearer_fmi_glue as glue
-from shearer_core.cosim_interfaces import HYDRAULIC_CYLINDER
+from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
 
 

@@ -80,8 +80,8 @@ class NumbaBackend(PythonBackend):
         jit = numba.njit(cache=True, nogil=True)
         # The kernel and the small drivers are inlined at numba IR level into the
         # two loops that call them (rk4_step has one derivative call site), so
-        # their array views need no reference counting: 1,180 -> 640 ns per RK4
-        # step, same bits, cold compile about 2 s.
+        # their array views need no reference counting: about half the time per
+        # RK4 step, same bits (bench/README.md has the measured figures).
         inline = numba.njit(cache=True, nogil=True, inline="always")
         acc = inline(_kernel.accelerations_into)
         obs = jit(_kernel.observables_into)

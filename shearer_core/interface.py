@@ -1,13 +1,19 @@
-"""The CoalShearer FMU's variables as data: name, causality, unit, meaning.
+"""The FMUs' variables as data: name, causality, unit, meaning.
 
-Pure data, no FMI library: the FMU (fmu_src), the docs table and the tests all
-read this one list, so a variable is named and described in one place.
+Pure data, no FMI library: the FMUs (fmu_src), the docs tables and the tests all
+read these lists, so a variable is named and described in one place.
+`VARIABLES` is CoalShearer's (inputs, outputs, parameters: the value-reference
+order), `CUTTING_LOAD` and `HYDRAULIC_CYLINDER` the co-simulation FMUs'; their
+defaults come from the physics classes (`loads.HarmonicLoads`,
+`hydraulics.SpringDamper`, `hydraulics.Chamber`).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
+from .hydraulics import Chamber, SpringDamper
+from .loads import LOAD_COLUMNS, HarmonicLoads
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
 from .stepper import OUTPUT_NAMES
@@ -103,7 +109,63 @@ OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
-ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))
+
+
+
+# -- CuttingLoad and HydraulicCylinder -------------------------------------------------
+
+_LOAD_MEANING = ("horizontal load on the left drum", "vertical load on the left drum",
+                 "horizontal load on the right drum", "vertical load on the right drum")
+
+
+def _cutting_load():
+    harmonic = HarmonicLoads()
+    out = [Variable(name, "output", "N", f"{meaning}, f{i}(t) at the communication point t")
+           for i, (name, meaning) in enumerate(zip(LOAD_COLUMNS, _LOAD_MEANING), start=1)]
+    groups = (("F0", "N", "mean load F0_{i} of f{i} (Eq. 8)"),
+              ("F", "N", "amplitude F_{i} of f{i} (Eq. 8)"),
+              ("omega", "rad/s", "angular frequency omega_{i} of f{i} (Eq. 8)"),
+              ("beta", "rad", "phase beta_{i} of f{i} (Eq. 8)"))
+    for attribute, unit, text in groups:
+        for i, value in enumerate(getattr(harmonic, attribute), start=1):
+            out.append(Variable(f"{attribute}_{i}", "parameter", unit, text.format(i=i), value))
+    out.append(Variable("trace_file", "parameter", "",
+                        "load-trace CSV (time,f1,f2,f3,f4; absolute or relative to the host's working "
+                        "directory) played instead of Eq. 8; empty: Eq. 8", "", type="String"))
+    return out
+
+
+def _hydraulic_cylinder():
+    spring, chamber = SpringDamper(), Chamber()
+    out = [Variable("s", "input", "m", "stroke deviation (positive: longer than at rest), e.g. shearer.s3", 0.0),
+           Variable("s_dot", "input", "m/s", "stroke rate, e.g. shearer.s3_dot", 0.0),
+           Variable("F_cyl", "output", "N",
+                    "force along the cylinder, positive pushing it longer, at the communication point"),
+           Variable("p", "output", "Pa", "chamber pressure (mode 2); p_s in mode 1"),
+           Variable("pressure_dynamics", "parameter", "",
+                    "false: mode 1, F_cyl = -(k s + c s_dot); true: mode 2, the oil chamber", False,
+                    type="Boolean")]
+    meaning = {
+        "k": ("N/m", "mode 1 stiffness (paper: k3, k4)"),
+        "c": ("N.s/m", "mode 1 damping (paper: c3, c4)"),
+        "A": ("m2", "mode 2 piston area"),
+        "V0": ("m3", "mode 2 chamber volume at s = 0 (hoses and accumulator included)"),
+        "beta_e": ("Pa", "mode 2 effective bulk modulus"),
+        "p_s": ("Pa", "mode 2 supply pressure, the static equilibrium pressure"),
+        "lambda_s": ("1/s", "mode 2 supply rate beta_e G / V0 of the orifice (0: closed chamber)"),
+        "c_v": ("N.s/m", "mode 2 viscous friction"),
+    }
+    for law in (spring, chamber):
+        for f in fields(law):
+            unit, text = meaning[f.name]
+            out.append(Variable(f.name, "parameter", unit, text, getattr(law, f.name), 0.0))
+    out.append(Variable("rk4_max_step", "parameter", "s",
+                        "largest RK4 substep of the mode 2 chamber state", 1e-3, 0.0))
+    return out
+
+
+CUTTING_LOAD = _cutting_load()
+HYDRAULIC_CYLINDER = _hydraulic_cylinder()
 
 
 def markdown_table(variables=VARIABLES) -> str:

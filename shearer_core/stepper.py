@@ -5,9 +5,10 @@ it can be tested directly and reused by every host adapter: the inputs are
 held over the communication step H, which runs ceil(H / max_step) equal RK4
 substeps; a step that fails leaves the state exactly as it was.
 
-Hot path: a step allocates nothing but a few floats; buffers are kept between
-steps and the outputs are a flat list in OUTPUT_NAMES order that a host reads
-by index.
+Hot path: the state, trial state, scratch and output buffers are kept between
+steps; a step builds only the Python floats of the new state and observables
+(for the bounds check) and refills the flat output list, in OUTPUT_NAMES
+order, that a host reads by index.
 """
 from __future__ import annotations
 

@@ -4,5 +4,5 @@ import pytest
 
 @pytest.fixture(scope="session")
 def coal_shearer_fmu(tmp_path_factory):
-    from shearer_fmu.build import build
+    from shearer_host.build import build
     return build("CoalShearer", tmp_path_factory.mktemp("fmus"))

@@ -13,8 +13,8 @@ import numpy as np
 from shearer_core import HarmonicLoads, ShearerParams
 from shearer_core.hydraulics import CylinderStepper, SpringDamper
 from shearer_core.stepper import HeldInputStepper
-from shearer_fmu import engines, ssp
-from shearer_fmu.build import FMUS, build
+from shearer_host import engines, ssp
+from shearer_host.build import FMUS, build
 
 ROOT = Path(__file__).resolve().parent.parent
 COORDINATES = ["u", "w", "theta", "phi1", "phi2"]
@@ -31,10 +31,10 @@ def build_all(dest: Path) -> dict:
 
 
 def fmpy_input_run(fmu, loads_code, t_end, dt):
-    """shearer_fmu.run.simulate_fmu(ShearerParams(), <loads_code>, t_end, dt) in a fresh
+    """shearer_host.run.simulate_fmu(ShearerParams(), <loads_code>, t_end, dt) in a fresh
     process: the CoalShearer fed the loads as an fmpy input table."""
     code = ("import json, sys\nfrom shearer_core import ShearerParams, HarmonicLoads, TraceLoads\n"
-            "from shearer_fmu.run import simulate_fmu\n"
+            "from shearer_host.run import simulate_fmu\n"
             f"r = simulate_fmu(ShearerParams(), {loads_code}, {t_end!r}, {dt!r}, fmu={str(fmu)!r})\n"
             "sys.stdout.write('\\n@@' + json.dumps({k: v.tolist() for k, v in r.items()}))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=ROOT)

@@ -1,4 +1,4 @@
-"""Test helpers for built FMUs: build once per session, play FMI scripts in a
+"""Test helpers for built FMUs (conftest.py builds them): play FMI scripts in a
 fresh process (tests/fmu_harness.py), and a held-input reference from the core."""
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """An independent derivation of the shearer model with sympy.physics.mechanics.
 
-Test helper, deliberately sharing nothing with `shearer_core.derivation`: the
+Test helper, deliberately sharing nothing with `shearer_codegen.derivation`: the
 model is built from frames, points, a rigid body and two particles, and every
 element acts through point forces (no potentials, no Rayleigh function), so
 the generalized forces come from LagrangesMethod's partial velocities rather
@@ -192,10 +192,10 @@ class NumericModel:
 
 
 class CommittedDerivation:
-    """shearer_core.derivation.derive(), freshly run and lambdified (mass matrix, rhs)."""
+    """shearer_codegen.derivation.derive(), freshly run and lambdified (mass matrix, rhs)."""
 
     def __init__(self):
-        from shearer_core import derivation
+        from shearer_codegen import derivation
         d = derivation.derive()
         self._names = [str(p) for p in d.params]
         args = d.q + d.qd + d.f + d.F_cyl + d.params

@@ -1,9 +1,9 @@
 """docs/cosimulation.md states what the code does: its tables come from the code."""
 from pathlib import Path
 
-from shearer_core.cosim_interfaces import CUTTING_LOAD, HYDRAULIC_CYLINDER
+from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
 from shearer_core.interface import markdown_table
-from shearer_fmu import engines
+from shearer_host import engines
 
 DOC = (Path(__file__).resolve().parent.parent / "docs" / "cosimulation.md").read_text()
 

@@ -1,7 +1,7 @@
 """NullShearer: the CoalShearer FMU's interface with no physics (benchmark baseline).
 
 Same inputs, outputs and parameters (shearer_core.interface), same glue and
-build (shearer_fmu.build with this script). doStep only advances time and
+build (shearer_host.build with this script). doStep only advances time and
 reports the held input f1 as output u, so a host still sees outputs change;
 what a run of it costs is what the FMI host, pythonfmu and the variable
 access cost, without the model.

@@ -1,0 +1,46 @@
+"""`shearer demo`: the paper's Figure 6 case through the built FMU with fmpy."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="out", help="output folder (default: out)")
+    parser.add_argument("--fmu", default=None, help="FMU to run (default: build/CoalShearer.fmu)")
+    parser.add_argument("--t-end", type=float, default=30.0, help="end time, s (default 30)")
+    parser.add_argument("--dt", type=float, default=1e-3,
+                        help="communication step = RK4 step, s (default 1e-3)")
+
+
+def run(args) -> int:
+    import time
+
+    from fmpy.util import write_csv   # host side: the FMU is run by fmpy
+    from shearer_host.run import DEFAULT_FMU, simulate_fmu
+
+    from shearer_core.loads import HarmonicLoads
+    from shearer_core.params import ShearerParams
+    from shearer_studies.plots import plot_coordinates
+    from .summary import print_summary
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu = Path(args.fmu) if args.fmu else DEFAULT_FMU
+    print(f"running {fmu} with fmpy: paper Figure 6 case, {args.t_end:g} s, step {args.dt:g} s")
+    started = time.perf_counter()
+    columns = simulate_fmu(ShearerParams(), HarmonicLoads(), args.t_end, args.dt, fmu=fmu)
+    elapsed = time.perf_counter() - started
+    structured = _structured(columns)
+    write_csv(str(out / "paper_case.csv"), structured)
+    plot_coordinates(columns, out / "paper_case.png", "CoalShearer FMU (fmpy): paper Figure 6 case")
+    print(f"wrote {out / 'paper_case.csv'} and {out / 'paper_case.png'} ({elapsed:.1f} s)")
+    print_summary(columns)
+    return 0
+
+
+def _structured(columns):
+    import numpy as np
+    out = np.empty(len(columns["time"]), dtype=[(n, float) for n in columns])
+    for name, values in columns.items():
+        out[name] = values
+    return out

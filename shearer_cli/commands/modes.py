@@ -1,0 +1,135 @@
+"""`shearer modes`: static equilibrium, natural frequencies, damping ratios, mode shapes.
+
+Under constant drum loads (default: the paper's static loads F_i0 = 800 N)
+and without load, plus the walking units' swing mode against the load scale.
+With --out, also writes modes.md and the figures modes.png,
+modes_unloaded.png and walking_mode.png.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+SHAPE_HEADER = ("u", "w", "θ·L/2", "φ1·L1", "φ2·L2")
+
+
+def _floats(text, count=None):
+    values = tuple(float(v) for v in text.split(","))
+    if count is not None and len(values) != count:
+        raise ValueError(f"expected {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+def add_arguments(parser):
+    parser.add_argument("--loads", default="800,800,800,800",
+                        help="constant drum loads f1,f2,f3,f4 in N (default: the paper's F_i0 = 800)")
+    parser.add_argument("--scales", default="0,0.05,0.25,0.5,1,2",
+                        help="load scales for the walking-mode table (default 0,0.05,0.25,0.5,1,2)")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="change a ShearerParams field (SI units, angles in rad); repeatable")
+    parser.add_argument("--out", help="folder for modes.md and the figures (optional)")
+
+
+def _params(settings):
+    from shearer_core.params import ShearerParams
+
+    changes = {}
+    for setting in settings:
+        name, sep, value = setting.partition("=")
+        if not sep:
+            raise ValueError(f"--param needs NAME=VALUE, got {setting!r}")
+        changes[name.strip()] = float(value)
+    return ShearerParams().replace(**changes)
+
+
+def run(args) -> int:
+    try:
+        loads, scales = _floats(args.loads, 4), _floats(args.scales)
+        params = _params(args.param)
+    except ValueError as error:
+        print(f"shearer modes: {error}", file=sys.stderr)
+        return 2
+    lines = []
+    for title, f in ((f"Under loads f = {loads} N", loads), ("Without load", (0.0,) * 4)):
+        lines += _section(params, f, title)
+    lines += _walking_table(params, loads, scales)
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        for path in _write(params, loads, scales, Path(args.out), text):
+            print(f"wrote {path}")
+    return 0
+
+
+def _section(params, f, title) -> list:
+    from shearer_studies.analysis import find_equilibria
+
+    report = find_equilibria(params, f)
+    lines = [f"## {title}", "", f"Static equilibrium: {report.message}.", ""]
+    if not report.found:
+        return lines
+    lines += ["| # | u (m) | w (m) | θ (rad) | φ1 (rad) | φ2 (rad) | max abs(qdd) | stable | isolated |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for i, (q, res, stab, iso) in enumerate(zip(report.solutions, report.residuals,
+                                                  report.stable, report.isolated), start=1):
+        cells = [f"{v:.6g}" if abs(v) > 1e-12 else "0" for v in q]   # round-off shown as 0
+        cells += [f"{res:.1e}", "yes" if stab else "no", "yes" if iso else "no"]
+        lines.append(f"| {i} | " + " | ".join(cells) + " |")
+    lines += ["", "Modes about equilibrium #1 (shape: equivalent displacements, largest = 1):", ""]
+    return lines + _mode_table(params, report.q, f) + [""]
+
+
+def _mode_table(params, q, f) -> list:
+    from shearer_studies.analysis import levers, linearize, modes
+
+    lin = linearize(params, q, f)
+    lines = ["| kind | ω_n (rad/s) | f (Hz) | ζ | σ = -Re λ (1/s) | 5 % decay (s) | dominant | "
+             + " | ".join(SHAPE_HEADER) + " |", "|---|---|---|---|---|---|---|" + "---|" * len(SHAPE_HEADER)]
+    for mode in modes(lin, params):
+        shape = mode.shape.real * levers(params)
+        sigma = -mode.eigenvalue.real
+        zeta = "-" if mode.kind == "zero" else f"{mode.zeta:.4g}"
+        decay = f"{math.log(20.0) / sigma:.4g}" if mode.kind != "zero" and sigma > 0 else "-"
+        lines.append(f"| {mode.kind} | {mode.omega_n:.4g} | {mode.frequency_hz:.4g} | {zeta} | {sigma:.4g} | "
+                     f"{decay} | {mode.dominant} | " + " | ".join(f"{v:+.3f}" for v in shape) + " |")
+    lines.append(f"\n(finite-difference error estimate of the Jacobian: {lin.error:.1e} relative)")
+    return lines
+
+
+def _walking_table(params, loads, scales) -> list:
+    from shearer_studies.analysis import pendulum_frequency, walking_mode_vs_load
+
+    lines = ["## Walking-unit swing mode against the load scale s (loads = s × f)", "",
+             "| s | equilibrium | slowest mode | ω_n (rad/s) | ζ | pendulum estimate (rad/s) |",
+             "|---|---|---|---|---|---|"]
+    for scale, report, mode in walking_mode_vs_load(params, loads, scales):
+        estimate = pendulum_frequency(params, [scale * v for v in loads])
+        if mode is None:
+            lines.append(f"| {scale:g} | {report.message} | - | - | - | {estimate:.4g} |")
+            continue
+        zeta = "-" if mode.kind == "zero" else f"{mode.zeta:.3g}"
+        lines.append(f"| {scale:g} | {report.message} | {mode.kind} | {mode.omega_n:.4g} | {zeta} | "
+                     f"{estimate:.4g} |")
+    return lines
+
+
+def _write(params, loads, scales, out, text) -> list:
+    from shearer_studies.analysis import (find_equilibria, levers, linearize, modes, pendulum_frequency,
+                            walking_mode_vs_load)
+    from shearer_studies.paper_figures import figure_modes, figure_walking_mode
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "modes.md").write_text("# Equilibrium and modes (shearer modes)\n\n" + text + "\n")
+    paths = [out / "modes.md"]
+    for name, f, title in (("modes.png", loads, f"Mode shapes under loads {loads} N"),
+                           ("modes_unloaded.png", (0.0,) * 4, "Mode shapes without load (q = 0)")):
+        report = find_equilibria(params, f)
+        if report.found:
+            paths.append(figure_modes(modes(linearize(params, report.q, f), params), levers(params),
+                                      out / name, title))
+    rows = [(s, m) for s, _, m in walking_mode_vs_load(params, loads, scales) if m is not None]
+    paths.append(figure_walking_mode([s for s, _ in rows], [m.omega_n for _, m in rows],
+                                     [pendulum_frequency(params, [s * v for v in loads]) for s, _ in rows],
+                                     out / "walking_mode.png", f"{loads} N"))
+    return paths

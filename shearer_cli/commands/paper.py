@@ -1,0 +1,157 @@
+"""`shearer paper`: the paper's Figure 6 case and its three studies (Figs 6-16).
+
+Writes into --out: fig06.png .. fig16.png, metrics.csv and metrics.md (the
+definitions are in docs/analysis.md), comparison.md (the paper's numbers
+beside ours), sensitivity.png/.md, spectra.png and load_spectrum.png.
+"""
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+METRIC_HEADER = ("case", "coordinate", "max_abs", "ss_center", "ss_amplitude",
+                 "settling_time_s", "dominant_freq_rad_s")
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
+    parser.add_argument("--engine", choices=("core", "fmu"), default="fmu",
+                        help="core: shearer_core.simulate; fmu: build/CoalShearer.fmu via fmpy (default)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="RK4 step, s (default 1e-3)")
+    parser.add_argument("--t-end", type=float, default=30.0,
+                        help="Figure 6's duration, s (default 30; the 60 s studies run twice this)")
+    parser.add_argument("--trace", help="a load trace CSV (time,f1..f4) for the Fig. 5b-like spectrum")
+
+
+def run(args) -> int:
+    from tqdm import tqdm
+
+    from shearer_studies.studies import ENGINES, EngineUnavailable, paper_setup, run_cases
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases, studies, metric_cases, pairs = paper_setup(args.t_end)
+    try:
+        runs = run_cases(list(cases.values()), ENGINES[args.engine], args.dt,
+                         progress=lambda items: tqdm(items, desc=f"runs ({args.engine})", unit="run"))
+    except EngineUnavailable as error:
+        print(f"shearer paper: {error}", file=sys.stderr)
+        return 2
+    written = _figures(runs, studies, out)
+    written += _metrics(runs, metric_cases, out)
+    written += _comparison(runs, out)
+    written += _sensitivity(runs, pairs, out)
+    written += _spectra(runs, out, args.trace)
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _figures(runs, studies, out) -> list:
+    from shearer_studies import paper_figures as pf
+    from shearer_studies.metrics import steady_window
+
+    base = runs["base"]
+    paths = [pf.figure_response(base, out / "fig06.png", "Fig. 6: displacement responses, paper's case"),
+             pf.figure_zoom(base, "u", steady_window(base["time"]), out / "fig07.png",
+                            "Fig. 7: u over the steady window (local amplification)")]
+    for study in studies:
+        ref, var = runs[study.reference.name], runs[study.varied.name]
+        for number, coordinate in study.figures:
+            paths.append(pf.figure_comparison(
+                ref, study.reference.label, var, study.varied.label, coordinate,
+                out / f"fig{number:02d}.png", f"Fig. {number}: {coordinate} for {study.title}"))
+    return paths
+
+
+def _value(value, missing=""):
+    if value is None:
+        return missing
+    return f"{value:.6g}"
+
+
+def _metrics(runs, names, out) -> list:
+    from shearer_studies.studies import metrics_rows
+
+    rows = metrics_rows(runs, names)
+    with open(out / "metrics.csv", "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(METRIC_HEADER)
+        for row in rows:
+            writer.writerow([row["case"], row["coordinate"]] + [_value(row[k]) for k in METRIC_HEADER[2:]])
+    lines = ["# Response metrics", "",
+             "Definitions (steady window, settling criterion): docs/analysis.md. "
+             "Units: m for u, w; rad for θ, φ1, φ2.", "",
+             "| " + " | ".join(METRIC_HEADER) + " |", "|" + "---|" * len(METRIC_HEADER)]
+    for row in rows:
+        cells = [row["case"], row["coordinate"]] + [_value(row[k], "not settled") for k in METRIC_HEADER[2:]]
+        lines.append("| " + " | ".join(cells) + " |")
+    (out / "metrics.md").write_text("\n".join(lines) + "\n")
+    return [out / "metrics.csv", out / "metrics.md"]
+
+
+def _project(value):
+    if isinstance(value, tuple):
+        return " / ".join(_project(v) for v in value)
+    return "not settled" if value is None else f"{value:.4g}"
+
+
+def _comparison(runs, out) -> list:
+    from shearer_studies.studies import paper_comparison
+
+    lines = ["# The paper's Section 3 numbers beside the project's", "",
+             "A/B: one value per coordinate or per case, in the order named. "
+             "'not settled': no settling within the run (docs/analysis.md).", "",
+             "| quantity | paper | project | unit |", "|---|---|---|---|"]
+    for row in paper_comparison(runs):
+        lines.append(f"| {row['quantity']} | {row['paper']} | {_project(row['project'])} | {row['unit']} |")
+    (out / "comparison.md").write_text("\n".join(lines) + "\n")
+    return [out / "comparison.md"]
+
+
+def _sensitivity(runs, pairs, out) -> list:
+    from shearer_studies.paper_figures import figure_sensitivity
+    from shearer_studies.studies import sensitivity
+
+    results = sensitivity(runs, pairs)
+    lines = ["# Sensitivity: separation from the reference run (c3 = c4 = 1000 N·s/m)", "",
+             "d(t) = |(u, w, θ·L/2, φ1·L1, φ2·L2)_a - (...)_b| in m; growth rate: least-squares slope "
+             "of ln(per-period max of d) over the growth phase (docs/analysis.md).", "",
+             "| pair | u parts at (s) | growth rate (1/s) | e-folding (s) | fit over (s) | R² |",
+             "|---|---|---|---|---|---|"]
+    for r in results:
+        fit = r.fit
+        cells = ([f"{fit.rate:.3g}", f"{fit.e_folding_time:.3g}", f"{fit.t_start:.3g}-{fit.t_end:.3g}",
+                  f"{fit.r_squared:.3f}"] if fit else ["-"] * 4)
+        lines.append(f"| {r.label} | {_value(r.u_parting_time, 'never')} | " + " | ".join(cells) + " |")
+        if fit:
+            print(f"sensitivity, {r.label}: growth rate {fit.rate:.3g} 1/s "
+                  f"(e-folding {fit.e_folding_time:.3g} s) over {fit.t_start:.3g}-{fit.t_end:.3g} s, "
+                  f"R^2 = {fit.r_squared:.3f}")
+    (out / "sensitivity.md").write_text("\n".join(lines) + "\n")
+    return [out / "sensitivity.md", figure_sensitivity(results, out / "sensitivity.png")]
+
+
+def _spectra(runs, out, trace) -> list:
+    import numpy as np
+
+    from shearer_core.loads import LOAD_COLUMNS, TraceLoads
+    from shearer_studies.metrics import amplitude_spectrum, load_spectra, steady_window
+    from shearer_core.model import COORDINATES
+    from shearer_studies.paper_figures import figure_spectra
+
+    base = runs["base"]
+    window = steady_window(base["time"])
+    coords = {c: amplitude_spectrum(base["time"][window], base[c][window]) for c in COORDINATES}
+    paths = [figure_spectra(coords, out / "spectra.png",
+                            "Amplitude spectra over the steady window, paper's case")]
+    if trace:
+        source = TraceLoads.from_csv(trace)
+        spectra = load_spectra(source.time, source.loads)
+        title, omega_max = f"Load trace spectrum ({Path(trace).name})", None
+    else:
+        spectra = load_spectra(base["time"], np.column_stack([base[n] for n in LOAD_COLUMNS]))
+        title, omega_max = "Load spectrum, paper's harmonic loads (Eq. 8)", 40.0
+    paths.append(figure_spectra(spectra, out / "load_spectrum.png", title, omega_max=omega_max))
+    return paths

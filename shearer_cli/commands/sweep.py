@@ -1,0 +1,212 @@
+"""`shearer sweep SPEC.toml --out DIR`: a parameter sweep from a TOML spec (format: docs/scale.md).
+
+Writes DIR/sweep.csv (and sweep.parquet with pyarrow), DIR/summary.png (a
+metric over two swept parameters), DIR/trajectories.npz with keep_every, and
+a copy of the spec. --workers N runs on a LocalCluster of N processes,
+--scheduler tcp://HOST:PORT on an existing dask cluster.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+_TABLES = {"run", "base", "loads", "grid", "samples", "same", "plot"}
+_RUN_KEYS = {"t_end", "dt", "backend", "keep_every", "coordinates", "chunk_size"}
+
+
+def add_arguments(parser):
+    parser.add_argument("spec", help="sweep spec, TOML (see docs/scale.md)")
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--workers", type=int, help="run on a LocalCluster of this many worker processes")
+    parser.add_argument("--scheduler", help="address of a running dask scheduler, tcp://HOST:PORT")
+    parser.add_argument("--no-plot", action="store_true", help="skip summary.png")
+
+
+def _read_toml(path: Path) -> dict:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:   # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    with path.open("rb") as stream:
+        return tomllib.load(stream)
+
+
+def _values(name, spec):
+    """A grid axis: a list of numbers, or {start, stop, num} (inclusive, like numpy.linspace)."""
+    import numpy as np
+
+    if isinstance(spec, dict):
+        if set(spec) != {"start", "stop", "num"}:
+            raise ValueError(f"[grid] {name}: give a list of values or {{start, stop, num}}, got {spec}")
+        return [float(v) for v in np.linspace(spec["start"], spec["stop"], int(spec["num"]))]
+    if not isinstance(spec, list) or not spec:
+        raise ValueError(f"[grid] {name}: expected a non-empty list of values, got {spec!r}")
+    return [float(v) for v in spec]
+
+
+def _members(spec):
+    from shearer_studies.sweep import grid, latin_hypercube
+
+    if ("grid" in spec) == ("samples" in spec):
+        raise ValueError("a sweep spec needs exactly one of [grid] and [samples]")
+    if "grid" in spec:
+        members = grid({name: _values(name, values) for name, values in spec["grid"].items()})
+    else:
+        samples = spec["samples"]
+        unknown = set(samples) - {"n", "seed", "bounds"}
+        if unknown or "bounds" not in samples or "n" not in samples:
+            raise ValueError("[samples] needs n and bounds = {name = [low, high], ...} (and optional seed)")
+        members = latin_hypercube(samples["bounds"], int(samples["n"]), samples.get("seed"))
+    for follower, leader in spec.get("same", {}).items():
+        for member in members:
+            if leader not in member:
+                raise ValueError(f"[same] {follower} = {leader!r}: {leader} is not swept")
+            member[follower] = member[leader]
+    return members
+
+
+def _loads(spec, folder: Path):
+    from shearer_core.loads import HarmonicLoads, TraceLoads
+
+    loads = dict(spec.get("loads", {}))
+    if "trace" in loads:
+        extra = set(loads) - {"trace", "hold"}
+        if extra:
+            raise ValueError(f"[loads] with a trace takes only trace and hold, not {sorted(extra)}")
+        return TraceLoads.from_csv(folder / loads["trace"], hold=bool(loads.get("hold", False)))
+    return HarmonicLoads(**loads)
+
+
+def load_spec(path) -> dict:
+    """sweep() arguments from a TOML spec: base_params, grid_or_samples, loads, t_end, dt, ...;
+    plus 'plot' (metric, coordinate, x, y). Unknown tables or keys are errors."""
+    from shearer_core.params import ShearerParams
+
+    path = Path(path)
+    spec = _read_toml(path)
+    unknown = set(spec) - _TABLES
+    run = spec.get("run", {})
+    unknown |= {f"run.{key}" for key in set(run) - _RUN_KEYS}
+    if unknown:
+        raise ValueError(f"{path}: unknown table(s) or key(s) {sorted(unknown)}; see docs/scale.md")
+    missing = [key for key in ("t_end", "dt") if key not in run]
+    if missing:
+        raise ValueError(f"{path}: [run] needs {' and '.join(missing)}")
+    members = _members(spec)
+    swept = [name for name in members[0] if name not in spec.get("same", {})]
+    kwargs = {key: run[key] for key in ("backend", "keep_every", "chunk_size") if key in run}
+    if kwargs.get("backend", "python") not in ("python", "numba"):
+        raise ValueError(f"{path}: [run] backend must be \"python\" or \"numba\", got {kwargs['backend']!r}")
+    if "coordinates" in run:
+        kwargs["coordinates"] = tuple(run["coordinates"])
+    plot = _plot(spec.get("plot", {}), swept, kwargs.get("coordinates"), path)
+    return dict(base_params=ShearerParams().replace(**spec.get("base", {})), grid_or_samples=members,
+                loads=_loads(spec, path.parent), t_end=float(run["t_end"]), dt=float(run["dt"]),
+                plot=plot, **kwargs)
+
+
+def _plot(given, swept, coordinates, path) -> dict:
+    """The [plot] table with its defaults, each entry checked against what the sweep makes."""
+    from shearer_studies.metrics import METRIC_COLUMNS
+    from shearer_core.model import COORDINATES
+
+    coordinates = list(coordinates or COORDINATES)
+    plot = {"metric": "ss_amplitude", "coordinate": "u" if "u" in coordinates else coordinates[0],
+            "x": swept[0], "y": swept[1] if len(swept) > 1 else None}
+    unknown = set(given) - set(plot)
+    if unknown:
+        raise ValueError(f"{path}: unknown [plot] key(s) {sorted(unknown)}")
+    plot.update(given)
+    checks = ((plot["metric"], METRIC_COLUMNS, "metric"), (plot["coordinate"], coordinates, "coordinate"),
+              (plot["x"], swept, "x"), (plot["y"], swept + [None], "y"))
+    for value, allowed, key in checks:
+        if value not in allowed:
+            raise ValueError(f"{path}: [plot] {key} = {value!r} is not one of {list(allowed)}")
+    return plot
+
+
+def plot_summary(table, plot, path):
+    """plot['metric'] of plot['coordinate'] over plot['x'] and plot['y']: a colour map on a
+    full grid, else coloured points; a line over x when only one parameter is swept."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from shearer_studies.sweep import table_columns
+
+    c = table_columns(table)
+    rows = c["coordinate"] == plot["coordinate"]
+    z, x = c[plot["metric"]][rows], c[plot["x"]][rows]
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), layout="constrained")
+    label = f"{plot['metric']} of {plot['coordinate']}"
+    if plot.get("y") is None:
+        order = np.argsort(x)
+        ax.plot(x[order], z[order], "o-")
+        ax.set_ylabel(label)
+    else:
+        y = c[plot["y"]][rows]
+        xs, ys = np.unique(x), np.unique(y)
+        if xs.size * ys.size == x.size:   # a full grid: a colour map
+            cells = np.full((ys.size, xs.size), np.nan)
+            cells[np.searchsorted(ys, y), np.searchsorted(xs, x)] = z
+            shading = ax.pcolormesh(xs, ys, cells, shading="nearest")
+        else:
+            shading = ax.scatter(x, y, c=z, s=40)
+        fig.colorbar(shading, ax=ax, label=label)
+        ax.set_ylabel(plot["y"])
+    ax.set_xlabel(plot["x"])
+    ax.set_title(f"sweep: {label}")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _write(result, out: Path, plot, no_plot):
+    import numpy as np
+
+    from shearer_studies.sweep import write_csv
+
+    write_csv(result.table, out / "sweep.csv")
+    written = [out / "sweep.csv"]
+    try:
+        import pyarrow  # noqa: F401  (pandas needs it for Parquet)
+        result.table.to_parquet(out / "sweep.parquet", index=False)
+        written.append(out / "sweep.parquet")
+    except (ImportError, AttributeError):   # no pyarrow, or a structured array without pandas
+        pass
+    if result.trajectories is not None:
+        np.savez_compressed(out / "trajectories.npz", time=result.time, trajectories=result.trajectories,
+                            coordinates=np.array(result.coordinates))
+        written.append(out / "trajectories.npz")
+    if not no_plot:
+        written.append(plot_summary(result.table, plot, out / "summary.png"))
+    return written
+
+
+def run(args) -> int:
+    from tqdm import tqdm
+
+    from shearer_studies.sweep import sweep
+
+    if args.scheduler and args.workers:
+        print("shearer sweep: give --scheduler or --workers, not both", file=sys.stderr)
+        return 2
+    try:
+        spec = load_spec(args.spec)
+    except (OSError, ValueError, TypeError) as error:
+        print(f"shearer sweep: {error}", file=sys.stderr)
+        return 2
+    plot = spec.pop("plot")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "spec.toml").write_bytes(Path(args.spec).read_bytes())
+    n = len(spec["grid_or_samples"])
+    steps = n * math.ceil(spec["t_end"] / spec["dt"])
+    with tqdm(total=n, unit="member", desc=f"sweep ({steps:,} RK4 steps)") as bar:
+        result = sweep(**spec, scheduler=args.scheduler, workers=args.workers,
+                       progress=lambda done: bar.update(done - bar.n))
+    for path in _write(result, out, plot, args.no_plot):
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,251 @@
+"""Generate the numeric kernel from the symbolic derivation (development only).
+
+    python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py
+    python -m shearer_codegen.codegen --check  # exit 1 if the committed file is stale
+
+The kernel is plain Python on scalars (`math` functions, common subexpressions
+eliminated, an unrolled LDL^T solve of the symmetric positive-definite mass
+matrix), so it runs without numpy per call and compiles unchanged with numba.
+Its header records a hash of the derivation's sources: a test fails when the
+committed kernel no longer matches them.
+"""
+from __future__ import annotations
+
+import hashlib
+import sys
+from pathlib import Path
+
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+from . import derivation
+from shearer_core.params import field_names
+
+KERNEL_PATH = Path(__file__).resolve().parent.parent / "shearer_core" / "_kernel.py"
+_SOURCES = (Path(derivation.__file__), Path(__file__))
+
+# Order of the values that `observables_into` writes; result columns and FMU
+# outputs use these names.
+OBSERVABLES = (
+    "s1", "s2", "s3", "s4",
+    "s1_dot", "s2_dot", "s3_dot", "s4_dot",
+    "drum1_x", "drum1_y", "drum2_x", "drum2_y",
+    "drum1_vx", "drum1_vy", "drum2_vx", "drum2_vy",
+    "E_kin", "E_pot",
+    "F_walk1", "F_walk2", "F_hyd1", "F_hyd2",
+)
+
+
+class _KernelPrinter(PythonCodePrinter):
+    """Python printer with bare `sqrt/sin/cos` names and multiplications for small powers."""
+
+    def __init__(self):
+        super().__init__({"fully_qualified_modules": False, "standard": "python3"})
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.base, expr.exp
+        b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Mul"] + 1)
+        if exp == 2:
+            return f"{b}*{b}"
+        if exp == 3:
+            return f"{b}*{b}*{b}"
+        if exp == -1:
+            return f"1.0/{b}"
+        if exp == -2:
+            return f"1.0/({b}*{b})"
+        if exp == sp.Rational(1, 2):
+            return f"sqrt({self._print(base)})"
+        if exp == sp.Rational(-1, 2):
+            return f"1.0/sqrt({self._print(base)})"
+        if exp == sp.Rational(3, 2):
+            return f"{b}*sqrt({self._print(base)})"
+        if exp == sp.Rational(-3, 2):
+            return f"1.0/({b}*sqrt({self._print(base)}))"
+        return super()._print_Pow(expr, rational)
+
+    def _print_Rational(self, expr):
+        return f"{float(expr.p) / float(expr.q)!r}"
+
+    def _print_Integer(self, expr):
+        return f"{float(expr.p)!r}"
+
+
+def source_hash() -> str:
+    """Hash of what the kernel is made from: the derivation, this generator and
+    the parameter order (the rest of params.py does not shape the kernel)."""
+    digest = hashlib.sha256()
+    for path in _SOURCES:
+        digest.update(path.read_bytes())
+    digest.update(repr(field_names()).encode())
+    return digest.hexdigest()[:16]
+
+
+def _emit_assignments(printer, pairs, indent="    "):
+    return [f"{indent}{name} = {printer.doprint(expr)}" for name, expr in pairs]
+
+
+def _ldlt_solve_lines(n, entry, zero, rhs_names, out="out", indent="    "):
+    """Unrolled LDL^T factorization and solve of a symmetric n x n system.
+
+    entry(i, j) -> name of matrix entry (i >= j); zero(i, j) -> True where the
+    entry is structurally zero, so its terms are skipped.
+    """
+    lines = []
+    lzero = {}
+    for j in range(n):
+        terms = [f"l{j}{k}*l{j}{k}*d{k}" for k in range(j) if not lzero[(j, k)]]
+        lines.append(f"{indent}d{j} = {entry(j, j)}" + "".join(f" - {t}" for t in terms))
+        for i in range(j + 1, n):
+            terms = [f"l{i}{k}*l{j}{k}*d{k}" for k in range(j)
+                     if not lzero[(i, k)] and not lzero[(j, k)]]
+            lzero[(i, j)] = zero(i, j) and not terms
+            if lzero[(i, j)]:
+                continue
+            a = "0.0" if zero(i, j) else entry(i, j)
+            lines.append(f"{indent}l{i}{j} = ({a}" + "".join(f" - {t}" for t in terms) + f")/d{j}")
+    for i in range(n):
+        terms = [f"l{i}{k}*y{k}" for k in range(i) if not lzero[(i, k)]]
+        lines.append(f"{indent}y{i} = {rhs_names[i]}" + "".join(f" - {t}" for t in terms))
+    for i in reversed(range(n)):
+        terms = [f"l{k}{i}*x{k}" for k in range(i + 1, n) if not lzero[(k, i)]]
+        lines.append(f"{indent}x{i} = y{i}/d{i}" + "".join(f" - {t}" for t in terms))
+    lines += [f"{indent}{out}[{i}] = x{i}" for i in range(n)]
+    return lines
+
+
+def _unpack_lines(d, with_loads):
+    lines = [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
+    lines += [f"    {sym} = qd[{i}]" for i, sym in enumerate(d.qd)]
+    if with_loads:
+        lines += [f"    {sym} = f[{i}]" for i, sym in enumerate(d.f)]
+        lines += [f"    {sym} = F_cyl[{i}]" for i, sym in enumerate(d.F_cyl)]
+    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    return lines
+
+
+def _cse(exprs, prefix):
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order="canonical")
+    return replacements, reduced
+
+
+def _accelerations_equations(d):
+    """(name, expression) assignments of M's nonzero upper triangle and rhs after
+    cse, and the names of M's entries: shared by the Python and the C kernel."""
+    n = 5
+    upper = [(i, j) for i in range(n) for j in range(i, n)]
+    nonzero = [(i, j) for (i, j) in upper if d.mass_matrix[i, j] != 0]
+    exprs = [d.mass_matrix[i, j] for (i, j) in nonzero] + list(d.rhs)
+    replacements, reduced = _cse(exprs, "t")
+    names = {ij: f"M{ij[0]}{ij[1]}" for ij in nonzero}
+    pairs = list(replacements)
+    pairs += [(names[ij], e) for ij, e in zip(nonzero, reduced[:len(nonzero)])]
+    pairs += [(f"r{i}", e) for i, e in enumerate(reduced[len(nonzero):])]
+    return pairs, names
+
+
+def _solve_lines(names, n=5):
+    return _ldlt_solve_lines(
+        n, entry=lambda i, j: names[(min(i, j), max(i, j))],
+        zero=lambda i, j: (min(i, j), max(i, j)) not in names,
+        rhs_names=[f"r{i}" for i in range(n)])
+
+
+def _accelerations_source(d, printer):
+    pairs, names = _accelerations_equations(d)
+    lines = [
+        "def accelerations_into(q, qd, f, F_cyl, p, out):",
+        '    """Write qdd = M(q)^-1 rhs(q, qd, f, F_cyl) into out[0:5].',
+        "",
+        "    q, qd: u, w, theta, phi1, phi2 (m, rad) and rates; f: drum loads f1..f4 (N);",
+        "    F_cyl: external cylinder forces (N, zero for the internal hydraulics);",
+        "    p: parameters in ShearerParams field order.",
+        '    """',
+    ]
+    lines += _unpack_lines(d, with_loads=True)
+    lines += _emit_assignments(printer, pairs)
+    lines += _solve_lines(names)
+    return lines
+
+
+def _observables_exprs(d):
+    at_rest = {sym: 0 for sym in d.q}
+    displacement = [x - x.subs(at_rest) for x in d.drum_positions]
+    exprs = (list(d.deformations) + list(d.deformation_rates) + displacement
+             + list(d.drum_velocities) + [d.kinetic_energy, d.potential_energy]
+             + list(d.element_forces))
+    assert len(exprs) == len(OBSERVABLES)
+    return exprs
+
+
+def _observables_source(d, printer):
+    replacements, reduced = _cse(_observables_exprs(d), "t")
+    lines = [
+        "def observables_into(q, qd, p, out):",
+        '    """Write OBSERVABLES (element deformations and rates, drum displacements',
+        '    from rest and velocities, kinetic and potential energy, element forces) into out."""',
+    ]
+    lines += _unpack_lines(d, with_loads=False)
+    lines += _emit_assignments(printer, list(replacements))
+    lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
+    return lines
+
+
+def _points_source(d, printer):
+    names = list(d.points)
+    exprs = [c for name in names for c in d.points[name]]
+    replacements, reduced = _cse(exprs, "t")
+    lines = [
+        "def points_into(q, p, out):",
+        '    """Write the world (x, y) of each POINTS entry into out[2k], out[2k + 1] (m)."""',
+    ]
+    lines += [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
+    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines += _emit_assignments(printer, list(replacements))
+    lines += [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
+    return names, lines
+
+
+def generate() -> str:
+    """The full text of the kernel module."""
+    d = derivation.derive()
+    printer = _KernelPrinter()
+    header = [
+        "# GENERATED by shearer_codegen.codegen from shearer_codegen/derivation.py: do not edit.",
+        "# Regenerate with:  python -m shearer_codegen.codegen",
+        f"# source-hash: {source_hash()}",
+        f"# sympy-version: {sp.__version__}",
+        '"""Numeric kernel of the 5-DOF shearer model (generated; see shearer_codegen.derivation)."""',
+        "from math import cos, sin, sqrt",
+        "",
+        f"PARAMETERS = {tuple(field_names())!r}",
+        f"OBSERVABLES = {OBSERVABLES!r}",
+        "",
+        "",
+    ]
+    point_names, point_lines = _points_source(d, printer)
+    header.insert(-2, f"POINTS = {tuple(point_names)!r}")
+    body = (_accelerations_source(d, printer) + ["", ""] + _observables_source(d, printer)
+            + ["", ""] + point_lines)
+    return "\n".join(header + body) + "\n"
+
+
+def committed_header_hash(path: Path = KERNEL_PATH) -> str | None:
+    for line in path.read_text().splitlines()[:5]:
+        if line.startswith("# source-hash: "):
+            return line.split(": ", 1)[1].strip()
+    return None
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if "--check" in argv:
+        fresh = committed_header_hash() == source_hash() and KERNEL_PATH.read_text() == generate()
+        print("kernel is fresh" if fresh else f"{KERNEL_PATH} is stale: regenerate it")
+        return 0 if fresh else 1
+    KERNEL_PATH.write_text(generate())
+    print(f"wrote {KERNEL_PATH}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,147 @@
+"""Symbolic derivation of the shearer's equations of motion (development only).
+
+This module is the model's single source of truth. It states, in the order of
+the paper's Section 2, the kinematics, the element deformations (Eqs. 2-3), the
+energies T and U and Rayleigh's dissipation D (Eqs. 4-7), the generalized
+forces of the drum loads by virtual work (Eqs. 9-13) and Lagrange's equation
+(Eq. 14), exactly as `shared/model-spec.md` fixes them, with no small-angle
+approximation. `shearer_codegen.codegen` turns the result into the plain-Python
+kernel that the runtime uses; the runtime never imports sympy.
+
+Lagrange's equation d/dt(dT/dqd) - dT/dq + dU/dq + dD/dqd = Q is put in the form
+    M(q) qdd = rhs(q, qd, f, F_cyl),
+with M = d^2 T / dqd^2 and
+    rhs = Q - dU/dq - dD/dqd - (d(M qd)/dq) qd + dT/dq.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from shearer_core.params import field_names
+
+COORDINATES = ("u", "w", "theta", "phi1", "phi2")
+
+
+@dataclass
+class Derivation:
+    """Symbols and derived expressions; all lists are in a fixed order."""
+
+    q: list            # generalized coordinates u, w, theta, phi1, phi2
+    qd: list           # their rates
+    f: list            # drum loads f1..f4 (N), world components
+    F_cyl: list        # external cylinder forces (N), along the cylinder, pushing it longer
+    params: list       # parameter symbols in ShearerParams field order
+    mass_matrix: sp.Matrix       # M(q), 5 x 5, symmetric
+    rhs: sp.Matrix               # 5 x 1
+    deformations: list           # s1..s4 (m)
+    deformation_rates: list      # ds1/dt..ds4/dt (m/s)
+    drum_positions: list         # world x1, y1, x2, y2 of the drums (m)
+    drum_velocities: list        # their rates (m/s)
+    element_forces: list         # k_j s_j + c_j ds_j/dt (N, tension positive)
+    kinetic_energy: sp.Expr      # T (J)
+    potential_energy: sp.Expr    # U (J)
+    points: dict                 # name -> world (x, y) of the points a drawing needs (m)
+    dissipation: sp.Expr         # Rayleigh D (W / 2)
+
+
+def rotation(angle):
+    return sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
+
+
+def derive() -> Derivation:
+    """Derive the model from its energies (takes a few seconds)."""
+    q = list(sp.symbols("u w theta phi1 phi2", real=True))
+    qd = list(sp.symbols("u_dot w_dot theta_dot phi1_dot phi2_dot", real=True))
+    f = list(sp.symbols("f1 f2 f3 f4", real=True))
+    F_cyl = list(sp.symbols("F_cyl1 F_cyl2", real=True))
+    params = list(sp.symbols(" ".join(field_names()), real=True))
+    P = dict(zip(field_names(), params))
+    u, w, theta, phi1, phi2 = q
+    H, L, h, R = P["H"], P["L"], P["h"], P["R"]
+
+    # Kinematics: a body-frame point r is at world position c + Rot(theta) r.
+    centre = sp.Matrix([u, w])
+    def world(r):
+        return centre + rotation(theta) * r
+
+    # Rockers are massless links hinged at O1, O2; the drums are point masses at
+    # the tips. Positive phi_i raises drum i.
+    O = [sp.Matrix([-L / 2, 0]), sp.Matrix([L / 2, 0])]
+    e = [sp.Matrix([-sp.cos(P["alpha1"] + phi1), sp.sin(P["alpha1"] + phi1)]),
+         sp.Matrix([sp.cos(P["alpha2"] + phi2), sp.sin(P["alpha2"] + phi2)])]
+    rocker_length = [P["L1"], P["L2"]]
+    drums = [world(O[i] + rocker_length[i] * e[i]) for i in range(2)]
+    drum_positions = [drums[0][0], drums[0][1], drums[1][0], drums[1][1]]
+
+    def rate(expr):
+        return sum(sp.diff(expr, q[k]) * qd[k] for k in range(5))
+    drum_velocities = [rate(x) for x in drum_positions]
+
+    # Eq. 2: walking units, vertical spring-dampers of free length h under A_i,
+    # lower ends fixed to the ground; deformation by Pythagoras.
+    A = [sp.Matrix([-R, -H / 2]), sp.Matrix([R, -H / 2])]
+    s_walk = []
+    for A_i in A:
+        dx, dy = world(A_i) - A_i
+        s_walk.append(sp.sqrt(dx ** 2 + (h + dy) ** 2) - h)
+    # Eq. 3: hydraulic cylinders, perpendicular to the rocker at phi_i = 0.
+    s_cyl = []
+    for Ri, bi, phi in ((P["R1"], P["b1"], phi1), (P["R2"], P["b2"], phi2)):
+        s_cyl.append(sp.sqrt(Ri ** 2 * (1 - sp.cos(phi)) ** 2 + (bi + Ri * sp.sin(phi)) ** 2) - bi)
+    s = s_walk + s_cyl
+    s_dot = [rate(s_j) for s_j in s]
+
+    # Points for drawing the machine (not used by the dynamics). The cylinder's
+    # body-fixed base is b_i behind its rocker end at phi_i = 0, along the
+    # direction that end moves when phi_i grows, so that |end - base| - b_i is Eq. 3.
+    points = {f"corner{k}": world(sp.Matrix([sx * L / 2, sy * H / 2]))
+              for k, (sx, sy) in enumerate(((-1, -1), (1, -1), (1, 1), (-1, 1)), start=1)}
+    for i, (Ri, bi, alpha, sign) in enumerate(((P["R1"], P["b1"], P["alpha1"], -1),
+                                                (P["R2"], P["b2"], P["alpha2"], 1)), start=1):
+        e0 = sp.Matrix([sign * sp.cos(alpha), sp.sin(alpha)])
+        t0 = sp.Matrix([-sp.sin(alpha) * sign, sp.cos(alpha)])
+        points[f"hinge{i}"] = world(O[i - 1])
+        points[f"drum{i}"] = drums[i - 1]
+        points[f"cylinder{i}_end"] = world(O[i - 1] + Ri * e[i - 1])
+        points[f"cylinder{i}_base"] = world(O[i - 1] + Ri * e0 - bi * t0)
+        points[f"walking{i}_top"] = world(A[i - 1])
+        points[f"walking{i}_ground"] = A[i - 1] - sp.Matrix([0, h])
+
+    # Eqs. 4-7: energies.
+    M_body = P["rho"] * L * H
+    J_body = M_body * (L ** 2 + H ** 2) / 12
+    m = [P["m1"], P["m2"]]
+    T = (M_body / 2 * (qd[0] ** 2 + qd[1] ** 2) + J_body / 2 * qd[2] ** 2
+         + sum(m[i] / 2 * (drum_velocities[2 * i] ** 2 + drum_velocities[2 * i + 1] ** 2)
+               for i in range(2)))
+    k = [P["k1"], P["k2"], P["k3"], P["k4"]]
+    c = [P["c1"], P["c2"], P["c3"], P["c4"]]
+    U = (sum(k[j] * s[j] ** 2 / 2 for j in range(4))
+         + P["g"] * (M_body * w + m[0] * drum_positions[1] + m[1] * drum_positions[3]))
+    D = sum(c[j] * s_dot[j] ** 2 / 2 for j in range(4))
+
+    # Eqs. 9-13: generalized forces by virtual work of the drum loads, plus the
+    # external cylinder forces (zero unless the hydraulics are coupled from outside).
+    Q = [sum(f[j] * sp.diff(drum_positions[j], q[kq]) for j in range(4))
+         + F_cyl[0] * sp.diff(s_cyl[0], q[kq]) + F_cyl[1] * sp.diff(s_cyl[1], q[kq])
+         for kq in range(5)]
+
+    # Eq. 14: Lagrange's equation, M(q) qdd = rhs.
+    dT_dqd = [sp.diff(T, v) for v in qd]
+    mass_matrix = sp.Matrix(5, 5, lambda a, b: sp.expand(sp.diff(dT_dqd[a], qd[b])))
+    momentum = mass_matrix * sp.Matrix(qd)   # = dT/dqd, T being quadratic in qd
+    rhs = sp.Matrix([
+        Q[a] - sp.diff(U, q[a]) - sp.diff(D, qd[a])
+        - sum(sp.diff(momentum[a], q[b]) * qd[b] for b in range(5))
+        + sp.diff(T, q[a])
+        for a in range(5)])
+
+    return Derivation(q=q, qd=qd, f=f, F_cyl=F_cyl, params=params,
+                      mass_matrix=mass_matrix, rhs=rhs, deformations=s,
+                      deformation_rates=s_dot, drum_positions=drum_positions,
+                      drum_velocities=drum_velocities,
+                      element_forces=[k[j] * s[j] + c[j] * s_dot[j] for j in range(4)],
+                      kinetic_energy=T,
+                      potential_energy=U, dissipation=D, points=points)

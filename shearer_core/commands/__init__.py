@@ -1,1 +1,0 @@
-"""Subcommands of the `shearer` CLI, one module each (see shearer_core.cli)."""

@@ -1,0 +1,170 @@
+"""Write the project's SSP 1.0 systems (SystemStructure.ssd + FMUs under resources/).
+
+    python -m shearer_host.ssp        # build/*.fmu -> build/*.ssp (`shearer ssp` takes folders)
+
+- ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
+  `shearer` (CoalShearer.fmu) through f1..f4.
+- ShearerWithHydraulics.ssp: the same plus `shearer.external_hydraulics =
+  true` and two HydraulicCylinder.fmu instances, `cylinder_left` (s3, s3_dot
+  -> F_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2), in mode 2 (oil
+  chamber) unless written with `pressure_dynamics=False`.
+
+The SSD is the form that fmpy.ssp, libcosim and ecos all accept: the ssd,
+ssc, ssv prefixes exactly, version="1.0", a type element (<ssc:Real/> ...) in
+every connector, parameter sets inline (named `initialValues`, the name ecos
+must be told), and the OSP fixed-step annotation.
+"""
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from shearer_core import interface
+from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
+from shearer_core.loads import LOAD_COLUMNS
+from shearer_core.model import COORDINATES, RATES
+from shearer_core.params import ShearerParams
+
+from .build import BUILD
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+PARAMETER_SET = "initialValues"
+VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
+             "HydraulicCylinder": HYDRAULIC_CYLINDER}
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
+
+
+@dataclass
+class Component:
+    name: str
+    fmu: str                                        # a key of VARIABLES
+    parameters: dict = field(default_factory=dict)  # bound in the SSD's parameter set
+    observed: tuple = ()    # unconnected outputs declared as connectors (fmpy.ssp records only those)
+
+
+@dataclass
+class System:
+    name: str
+    components: list
+    connections: list          # (start element, start connector, end element, end connector)
+    step: float = 1e-3         # s, the OSP base step size
+    stop: float = 30.0         # s
+
+
+OBSERVED = COORDINATES + RATES + ("s3", "s4", "F_hyd1", "F_hyd2")
+
+
+def shearer_with_cutting_load() -> System:
+    components = [Component("cutting_load", "CuttingLoad"),
+                  Component("shearer", "CoalShearer", observed=OBSERVED)]
+    return System("ShearerWithCuttingLoad", components,
+                  [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
+
+
+def shearer_with_hydraulics(pressure_dynamics=True) -> System:
+    params = ShearerParams()
+    sides = (("cylinder_left", "3", "1", params.k3, params.c3),
+             ("cylinder_right", "4", "2", params.k4, params.c4))
+    components = [Component("cutting_load", "CuttingLoad"),
+                  Component("shearer", "CoalShearer", {"external_hydraulics": True}, OBSERVED)]
+    connections = [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS]
+    for name, j, side, k, c in sides:
+        components.append(Component(name, "HydraulicCylinder",
+                                    {"pressure_dynamics": pressure_dynamics, "k": k, "c": c}, ("p",)))
+        connections += [("shearer", f"s{j}", name, "s"), ("shearer", f"s{j}_dot", name, "s_dot"),
+                        (name, "F_cyl", "shearer", f"F_cyl{side}")]
+    return System("ShearerWithHydraulics", components, connections)
+
+
+def ssd_xml(system: System) -> bytes:
+    for prefix, uri in NS.items():
+        ET.register_namespace(prefix, uri)
+    root = _el("ssd:SystemStructureDescription", name=system.name, version="1.0")
+    body = ET.SubElement(root, _q("ssd:System"), name=system.name)
+    elements = ET.SubElement(body, _q("ssd:Elements"))
+    for component in system.components:
+        _component(elements, component, system.connections)
+    connections = ET.SubElement(body, _q("ssd:Connections"))
+    for a, ao, b, bi in system.connections:
+        ET.SubElement(connections, _q("ssd:Connection"),
+                      startElement=a, startConnector=ao, endElement=b, endConnector=bi)
+    experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime="0.0", stopTime=repr(system.stop))
+    annotation = ET.SubElement(ET.SubElement(experiment, _q("ssd:Annotations")), _q("ssc:Annotation"),
+                               type="com.opensimulationplatform")
+    algorithm = ET.SubElement(annotation, _q("osp:Algorithm"))
+    ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), baseStepSize=repr(system.step))
+    ET.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode").encode() + b"\n"
+
+
+def _component(parent, component, connections):
+    table = {v.name: v for v in VARIABLES[component.fmu]}
+    node = ET.SubElement(parent, _q("ssd:Component"), name=component.name,
+                         source=f"resources/{component.fmu}.fmu", type="application/x-fmu-sharedlibrary")
+    used = [ao for a, ao, _, _ in connections if a == component.name]
+    used += [bi for _, _, b, bi in connections if b == component.name]
+    used += [n for n in component.observed if n not in used]
+    connectors = ET.SubElement(node, _q("ssd:Connectors"))
+    for name in used + [n for n in component.parameters if n not in used]:
+        variable = table[name]      # a KeyError here is a typo in a system above
+        connector = ET.SubElement(connectors, _q("ssd:Connector"), name=name, kind=variable.causality)
+        ET.SubElement(connector, _q(f"ssc:{variable.type}"))
+    if component.parameters:
+        values = ET.SubElement(ET.SubElement(ET.SubElement(node, _q("ssd:ParameterBindings")),
+                                             _q("ssd:ParameterBinding")), _q("ssd:ParameterValues"))
+        pset = ET.SubElement(values, _q("ssv:ParameterSet"), version="1.0", name=PARAMETER_SET)
+        parameters = ET.SubElement(pset, _q("ssv:Parameters"))
+        for name, value in component.parameters.items():
+            typed = ET.SubElement(ET.SubElement(parameters, _q("ssv:Parameter"), name=name),
+                                  _q(f"ssv:{table[name].type}"))
+            typed.set("value", _literal(value))
+
+
+def _literal(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return value if isinstance(value, str) else repr(float(value))
+
+
+def _q(tag):
+    prefix, local = tag.split(":")
+    return f"{{{NS[prefix]}}}{local}"
+
+
+def _el(tag, **attributes):
+    return ET.Element(_q(tag), attributes)
+
+
+def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
+    """Zip the SSD and each FMU the system uses (once) into path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", ssd_xml(system))
+        for fmu in dict.fromkeys(c.fmu for c in system.components):
+            source = Path(fmu_dir) / f"{fmu}.fmu"
+            if not source.exists():
+                raise FileNotFoundError(f"{source} not found: build it with `python -m shearer_host.build {fmu}`")
+            archive.write(source, f"resources/{fmu}.fmu")
+    return path
+
+
+def build_all(out=BUILD, fmu_dir=BUILD) -> list:
+    """Write both systems into out; returns their paths."""
+    return [write_ssp(shearer_with_cutting_load(), Path(out) / "ShearerWithCuttingLoad.ssp", fmu_dir),
+            write_ssp(shearer_with_hydraulics(), Path(out) / "ShearerWithHydraulics.ssp", fmu_dir)]
+
+
+def main() -> int:
+    for path in build_all():
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

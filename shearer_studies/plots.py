@@ -1,0 +1,63 @@
+"""Matplotlib figures of shearer results (matplotlib is imported on use)."""
+from __future__ import annotations
+
+from shearer_core.model import COORDINATES, points
+
+AXIS_LABELS = {
+    "u": "u (m)", "w": "w (m)", "theta": "θ (rad)", "phi1": "φ1 (rad)", "phi2": "φ2 (rad)",
+}
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_coordinates(columns, path, title="Displacement responses"):
+    """Five stacked time histories u, w, theta, phi1, phi2 (columns: name -> array,
+    including 'time'; an fmpy result or SimulationResult.columns() both work)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(COORDINATES), 1, figsize=(8, 10), sharex=True)
+    for ax, name in zip(axes, COORDINATES):
+        ax.plot(columns["time"], columns[name], lw=0.8)
+        ax.set_ylabel(AXIS_LABELS[name])
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_geometry(params, states, path, labels=None, title="Shearer geometry"):
+    """Draw the machine at one or more configurations q (5 values each), to scale."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4.8))
+    for k, q in enumerate(states):
+        P = points(q, params)
+        style = dict(color=f"C{k}", lw=1.6 if k == 0 else 1.0, alpha=1.0 if k == 0 else 0.8)
+        body = [P[f"corner{j}"] for j in (1, 2, 3, 4, 1)]
+        ax.plot(*zip(*body), label=None if labels is None else labels[k], **style)
+        for i in (1, 2):
+            ax.plot(*zip(P[f"hinge{i}"], P[f"drum{i}"]), **style)
+            ax.plot(*zip(P[f"cylinder{i}_base"], P[f"cylinder{i}_end"]), ls="--", **style)
+            ax.plot(*zip(P[f"walking{i}_ground"], P[f"walking{i}_top"]), ls=":", **style)
+            ax.plot(*P[f"drum{i}"], "o", ms=9, color=style["color"])
+            if k == 0:
+                ax.annotate(f"drum {i}", P[f"drum{i}"], textcoords="offset points", xytext=(6, 6))
+                ax.annotate(f"O{i}", P[f"hinge{i}"], textcoords="offset points", xytext=(-14, -12))
+                ax.plot(*P[f"walking{i}_ground"], "k^", ms=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    if labels:
+        ax.legend(loc="upper center", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,91 @@
+"""The C build of the kernel (shearer_codegen.codegen_c) computes what the Python kernel does:
+accelerations and observables at random states, and a whole RK4 run against simulate()."""
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+import pytest
+
+from shearer_core import HarmonicLoads, ShearerParams, simulate
+from shearer_codegen import codegen_c
+from shearer_core import _kernel
+from shearer_core.model import OBSERVABLES, state_problem
+from shearer_core.simulation import sample_loads, stage_times
+
+
+@pytest.fixture(scope="module")
+def c_kernel(tmp_path_factory):
+    if codegen_c.compiler() is None:
+        pytest.skip("no C compiler (cc, gcc or clang, or $CC) on this machine: the C build is not tested")
+    return codegen_c.CKernel(codegen_c.build(tmp_path_factory.mktemp("c_kernel")))
+
+
+def random_states(count, seed=6):
+    """Physically meaningful states (state_problem is None) spread over the model's range."""
+    rng, params, states = np.random.default_rng(seed), ShearerParams(), []
+    while len(states) < count:
+        q = rng.normal(0.0, [0.02, 0.02, 0.05, 0.2, 0.2])
+        qd = rng.normal(0.0, [0.5, 0.5, 0.5, 2.0, 2.0])
+        if state_problem(q, qd, params) is None:
+            states.append((q, qd, rng.normal(800.0, 500.0, 4), rng.normal(0.0, 1e4, 2)))
+    return states
+
+
+def test_c_accelerations_equal_the_python_kernel_at_random_states(c_kernel):
+    p = ShearerParams().replace(k3=2.3e6, c4=870.0, alpha2=0.7, g=9.81).as_tuple()
+    worst = 0.0
+    for q, qd, f, F_cyl in random_states(200):
+        python = [0.0] * 5
+        _kernel.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), F_cyl.tolist(), p, python)
+        c = c_kernel.accelerations(q, qd, f, F_cyl, p)
+        scale = np.max(np.abs(python))
+        worst = max(worst, float(np.max(np.abs(c - python)) / scale))
+    print(f"C vs Python accelerations, max |difference| / max |qdd| over 200 states: {worst:.3g}")
+    assert worst <= 1e-12
+
+
+def test_c_observables_equal_the_python_kernel_at_random_states(c_kernel):
+    p = ShearerParams().replace(g=9.81).as_tuple()
+    states = random_states(50, seed=7)
+    x = np.array([np.concatenate([q, qd]) for q, qd, _, _ in states])
+    c = c_kernel.observe(x, p, len(OBSERVABLES))
+    for row, (q, qd, _, _) in zip(c, states):
+        python = [0.0] * len(OBSERVABLES)
+        _kernel.observables_into(q.tolist(), qd.tolist(), p, python)
+        np.testing.assert_allclose(row, python, rtol=1e-12, atol=1e-12 * np.max(np.abs(python)))
+
+
+def test_c_rk4_over_one_second_equals_simulate(c_kernel):
+    """Same steps, same stage loads: the states agree to 1e-10 relative (in practice bit for bit)."""
+    params, loads, dt = ShearerParams(), HarmonicLoads(), 1e-4
+    n, times = stage_times(1.0, dt)
+    x_end, states = c_kernel.integrate(np.zeros(10), dt, n, sample_loads(loads, times), (0.0, 0.0),
+                                       params.as_tuple(), every=10)
+    result = simulate(params, loads, 1.0, dt, every=10, backend="python")
+    reference = np.hstack([result.q, result.qd])
+    scale = np.max(np.abs(reference), axis=0)
+    error = np.max(np.abs(states - reference), axis=0) / scale
+    print(f"C RK4 vs simulate over 1 s, max relative difference {error.max():.3g}, "
+          f"bit-identical: {np.array_equal(states, reference)}")
+    assert states.shape == reference.shape
+    assert np.all(error <= 1e-10), error
+    np.testing.assert_array_equal(x_end, states[-1])
+
+
+def test_the_c_source_is_the_kernel_translated_not_a_second_derivation():
+    """Every assignment of the committed accelerations_into and observables_into appears in
+    the C source with the same right-hand side (the C is printed from the same cse)."""
+    c_lines = {line.strip().removeprefix("const double ").rstrip(";")
+               for line in codegen_c.generate_c().splitlines()}
+    for function in (_kernel.accelerations_into, _kernel.observables_into):
+        body = inspect.getsource(function).split('"""')[-1]
+        python = [line.strip() for line in body.splitlines() if " = " in line]
+        missing = [line for line in python if line not in c_lines]
+        assert len(python) > 100 and not missing, (function.__name__, missing[:5])
+
+
+def test_the_translation_refuses_what_c_would_read_differently():
+    for line in ("    t1 = x**2", "    t1 = abs(x)", "    t1 = a if b else c", "    t1 = x % 2"):
+        with pytest.raises(ValueError, match="C"):
+            codegen_c._c_statement(line)

@@ -1,0 +1,151 @@
+"""The generated kernel against an independent re-derivation and against its own source.
+
+The independent model (tests/independent_derivation.py) is built with
+sympy.physics.mechanics from frames, bodies and point forces; agreement to
+rounding error at random states, loads and parameter sets means the committed
+kernel implements the spec's model, not merely that it was generated faithfully.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import independent_derivation as independent
+from shearer_core import ShearerParams, accelerations, observables
+from shearer_codegen import codegen
+
+N_CASES = 20
+TOLERANCE = 1e-12
+
+
+@pytest.fixture(scope="module")
+def mechanics():
+    return independent.derive()
+
+
+@pytest.fixture(scope="module")
+def numeric(mechanics):
+    return independent.NumericModel(mechanics)
+
+
+def random_params(rng, gravity=True) -> ShearerParams:
+    """A valid, deliberately asymmetric parameter set around the paper's values."""
+    base = ShearerParams()
+    changes = {}
+    for name, value in base.as_dict().items():
+        if name in ("alpha1", "alpha2"):
+            changes[name] = rng.uniform(0.1, 1.4)
+        elif name == "g":
+            changes[name] = rng.choice([0.0, 9.81, rng.uniform(-20.0, 20.0)]) if gravity else 0.0
+        elif name.startswith("c"):
+            changes[name] = value * rng.uniform(0.0, 5.0)
+        else:
+            changes[name] = value * rng.uniform(0.5, 1.5)
+    return base.replace(**changes)
+
+
+def random_state(rng, params):
+    """q, qd and loads with both walking units well clear of collapse."""
+    h, R = params.h, params.R
+    q = np.array([rng.uniform(-0.3, 0.3) * h, rng.uniform(-0.2, 0.2) * h,
+                  rng.uniform(-0.2, 0.2) * h / R, rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)])
+    qd = rng.uniform(-1.0, 1.0, 5)
+    f = rng.uniform(-3000.0, 3000.0, 4)
+    return q, qd, f
+
+
+def relative_error(value, reference):
+    return np.linalg.norm(np.asarray(value) - reference) / np.linalg.norm(reference)
+
+
+def cases(seed, n=N_CASES):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        params = random_params(rng)
+        yield (params, *random_state(rng, params))
+
+
+def test_kernel_accelerations_equal_independent_lagrangian_mechanics(numeric):
+    worst = 0.0
+    for params, q, qd, f in cases(seed=1):
+        expected = numeric.accelerations(q, qd, f, params)
+        error = relative_error(accelerations(q, qd, f, params), expected)
+        worst = max(worst, error)
+        assert error < TOLERANCE, f"q={q}, qd={qd}, f={f}, {params}: relative error {error:.3g}"
+    print(f"worst relative acceleration error vs independent derivation: {worst:.3g}")
+
+
+def test_kernel_accelerations_equal_fresh_derivation():
+    committed = independent.CommittedDerivation()
+    for params, q, qd, f in cases(seed=2):
+        expected = committed.accelerations(q, qd, f, params, (150.0, -40.0))
+        error = relative_error(accelerations(q, qd, f, params, (150.0, -40.0)), expected)
+        assert error < TOLERANCE, f"q={q}, qd={qd}, {params}: relative error {error:.3g}"
+
+
+def test_external_cylinder_force_is_a_force_along_the_cylinder(numeric):
+    rng = np.random.default_rng(3)
+    for params, q, qd, f in cases(seed=3, n=8):
+        F_cyl = rng.uniform(-5e4, 5e4, 2)
+        with_force = accelerations(q, qd, f, params, F_cyl)
+        expected = numeric.accelerations(q, qd, f, params, F_cyl)
+        assert relative_error(with_force, expected) < TOLERANCE
+        # The input must matter, or the comparison above proves nothing about it.
+        change = with_force - accelerations(q, qd, f, params)
+        expected_change = expected - numeric.accelerations(q, qd, f, params)
+        assert relative_error(change, expected_change) < 1e-9
+
+
+def test_cylinder_geometry_reproduces_spec_deformation(numeric):
+    """The base point (rocker point at phi = 0) - b t gives the spec's s3, s4 formula."""
+    rng = np.random.default_rng(4)
+    for params, q, qd, _ in cases(seed=4, n=10):
+        q = q.copy()
+        q[3:] = rng.uniform(-1.0, 1.0, 2)
+        s = numeric.observables(q, qd, params)["s"]
+        for s_j, phi, R_i, b_i in ((s[2], q[3], params.R1, params.b1),
+                                   (s[3], q[4], params.R2, params.b2)):
+            spec = math.sqrt(R_i ** 2 * (1 - math.cos(phi)) ** 2 + (b_i + R_i * math.sin(phi)) ** 2) - b_i
+            assert s_j == pytest.approx(spec, rel=1e-12, abs=1e-14 * b_i)
+
+
+def test_observables_equal_independent_derivation(numeric):
+    for params, q, qd, _ in cases(seed=5):
+        ours = observables(q, qd, params)
+        ref = numeric.observables(q, qd, params)
+        rest = numeric.observables(np.zeros(5), np.zeros(5), params)["drum_xy"]
+        named = {
+            "s": ([ours[f"s{j}"] for j in range(1, 5)], ref["s"]),
+            "s_dot": ([ours[f"s{j}_dot"] for j in range(1, 5)], ref["s_dot"]),
+            "drum displacement": ([ours[n] for n in ("drum1_x", "drum1_y", "drum2_x", "drum2_y")],
+                                  ref["drum_xy"] - rest),
+            "drum velocity": ([ours[n] for n in ("drum1_vx", "drum1_vy", "drum2_vx", "drum2_vy")],
+                              ref["drum_v"]),
+            "T": (ours["E_kin"], ref["T"]),
+            "U": (ours["E_pot"], ref["U"]),
+        }
+        for what, (value, expected) in named.items():
+            error = relative_error(value, expected)
+            assert error < TOLERANCE, f"{what} at q={q}, qd={qd}: relative error {error:.3g}"
+
+
+def test_committed_kernel_hash_matches_its_sources():
+    assert codegen.committed_header_hash() == codegen.source_hash(), \
+        "shearer_core/_kernel.py is stale: run python -m shearer_codegen.codegen"
+
+
+def _kernel_sympy_version():
+    for line in codegen.KERNEL_PATH.read_text().splitlines()[:6]:
+        if line.startswith("# sympy-version: "):
+            return line.split(": ", 1)[1].strip()
+    return None
+
+
+def test_regenerating_the_kernel_reproduces_the_committed_text():
+    import sympy
+    version = _kernel_sympy_version()
+    if version != sympy.__version__:
+        pytest.skip(f"kernel generated with sympy {version}, installed {sympy.__version__}")
+    assert codegen.generate() == codegen.KERNEL_PATH.read_text()

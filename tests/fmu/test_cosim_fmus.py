@@ -1,0 +1,234 @@
+"""The CuttingLoad and HydraulicCylinder FMUs, driven through FMI in fresh processes."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from fmu_tools import run_script
+from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
+from shearer_core.hydraulics import Chamber, CylinderStepper
+from shearer_host.build import build
+
+ROOT = Path(__file__).resolve().parents[2]
+TRACE = ROOT / "examples" / "traces" / "cutting_load_trace.csv"
+DISCARD = 2
+LOADS = ["f1", "f2", "f3", "f4"]
+
+
+@pytest.fixture(scope="module")
+def cutting_load_fmu(tmp_path_factory):
+    return build("CuttingLoad", tmp_path_factory.mktemp("cosim_fmus"))
+
+
+@pytest.fixture(scope="module")
+def cylinder_fmu(tmp_path_factory):
+    return build("HydraulicCylinder", tmp_path_factory.mktemp("cosim_fmus"))
+
+
+def _messages(result):
+    return " | ".join(entry["message"] for entry in result["log"])
+
+
+def _start(id, fmu_values=None, strings=None, start_time=0.0, booleans=None):
+    ops = [{"op": "instantiate", "id": id}]
+    for op, values in (("set_real", fmu_values), ("set_string", strings), ("set_boolean", booleans)):
+        if values:
+            ops.append({"op": op, "id": id, "values": values})
+    return ops + [{"op": "init", "id": id, "start_time": start_time},
+                  {"op": "get", "id": id, "names": _outputs(id)}]
+
+
+def _runs(results):
+    """The rows of every "run" op, in order."""
+    return [r["rows"] for r in results if "rows" in r]
+
+
+def _outputs(id):
+    return LOADS if id.startswith("load") else ["F_cyl", "p"]
+
+
+# -- model descriptions ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("fixture, table", [("cutting_load_fmu", CUTTING_LOAD),
+                                            ("cylinder_fmu", HYDRAULIC_CYLINDER)])
+def test_model_description_is_valid_and_lists_the_interface(request, fixture, table):
+    fmu = str(request.getfixturevalue(fixture))
+    assert validate_fmu(fmu) == []
+    md = read_model_description(fmu)
+    assert md.coSimulation.needsExecutionTool is False
+    by_name = {v.name: v for v in md.modelVariables}
+    assert list(by_name) == [v.name for v in table]
+    for v in table:
+        assert by_name[v.name].causality == v.causality
+        assert by_name[v.name].type == v.type
+        if v.type == "Real":
+            assert by_name[v.name].unit == v.unit
+    assert {u.variable.name for u in md.outputs} == {v.name for v in table if v.causality == "output"}
+
+
+# -- CuttingLoad ----------------------------------------------------------------------------
+
+def test_harmonic_loads_are_eq8_at_each_communication_point(cutting_load_fmu):
+    """Non-default parameters, a start time and variable steps:
+    f_i(t) = F0_i + F_i sin(omega_i t + beta_i)."""
+    F0, F = [700.0, 900.0, 650.0, 1000.0], [400.0, 300.0, 200.0, 100.0]
+    omega, beta = [5.0, 6.5, 7.0, 2.0], [0.3, 1.0, -0.5, 2.0]
+    groups = (("F0", F0), ("F", F), ("omega", omega), ("beta", beta))
+    values = {f"{name}_{i + 1}": x[i] for name, x in groups for i in range(4)}
+    steps = [1e-3, 2.5e-3, 0.1, 7e-4] * 5
+    ops = _start("load", values, start_time=2.0) + [
+        {"op": "run", "id": "load", "t": 2.0, "steps": steps, "record": LOADS}]
+    results = run_script(cutting_load_fmu, ops)
+    times = 2.0 + np.cumsum([0.0] + steps)
+    expected = [[F0[i] + F[i] * math.sin(omega[i] * t + beta[i]) for i in range(4)] for t in times]
+    got = [[results[3]["values"][n] for n in LOADS]] + results[4]["rows"]
+    assert np.allclose(got, expected, rtol=1e-13, atol=0.0)
+
+
+def test_trace_is_interpolated_and_its_end_values_held_with_one_warning(cutting_load_fmu):
+    table = np.loadtxt(TRACE, delimiter=",", skiprows=1)
+    t_last = table[-1, 0]
+    steps = [0.0037] * 10 + [t_last - 10 * 0.0037 - 0.5] + [0.25] * 4     # past the end by 0.5 s
+    ops = _start("load", strings={"trace_file": str(TRACE)}) + [
+        {"op": "run", "id": "load", "t": 0.0, "steps": steps, "record": LOADS}]
+    results = run_script(cutting_load_fmu, ops)
+    times = np.cumsum(steps)
+    expected = np.column_stack([np.interp(times, table[:, 0], table[:, j]) for j in range(1, 5)])
+    assert np.allclose(results[-1]["rows"], expected, rtol=1e-12, atol=0.0)
+    assert results[-1]["rows"][-1] == list(table[-1, 1:])
+    warnings = [e for e in results[-1]["log"] if "outside the trace" in e["message"]]
+    assert len(warnings) == 1 and str(TRACE) in warnings[0]["message"] and warnings[0]["status"] == 1
+
+
+@pytest.mark.parametrize("content, problem", [
+    (None, "cannot be read"),
+    ("time,f1,f2,f3\n0,1,2,3\n1,1,2,3\n", "lacks column(s) f4"),
+    ('"time","f1","f2","f3","f4"\n0,1,2,3,4\n0.5,1,two,3,4\n', "row 3 is not 5 numbers"),
+    ("time,f1,f2,f3,f4\n0,1,2,3,4\n0,1,2,3,4\n", "does not increase"),
+])
+def test_a_bad_trace_file_is_named_and_refuses_every_step(cutting_load_fmu, tmp_path, content, problem):
+    path = tmp_path / "trace.csv"
+    if content is not None:
+        path.write_text(content)
+    ops = _start("load", strings={"trace_file": str(path)}) + [
+        {"op": "step", "id": "load", "t": 0.0, "h": 1e-3}, {"op": "step", "id": "load", "t": 0.0, "h": 1e-3}]
+    results = run_script(cutting_load_fmu, ops)
+    init_log = _messages(results[2])
+    assert str(path) in init_log and problem in init_log
+    for refused in results[4:]:
+        assert refused["status"] == DISCARD
+        assert str(path) in _messages(refused) and problem in _messages(refused)
+
+
+# -- HydraulicCylinder ----------------------------------------------------------------------
+
+def _stroke(k):
+    return {"s": 2e-3 * math.sin(0.05 * k), "s_dot": 0.1 * math.cos(0.05 * k)}
+
+
+def test_spring_damper_mode_gives_the_force_at_the_end_of_each_step(cylinder_fmu):
+    inputs = [_stroke(k) for k in range(50)]
+    ops = _start("cyl", {"k": 3e6, "c": 500.0, **inputs[0]}) + [
+        {"op": "run", "id": "cyl", "t": 0.0, "steps": [1e-3] * 50, "inputs_per_step": inputs,
+         "record": ["F_cyl", "p"]}]
+    results = run_script(cylinder_fmu, ops)
+    assert results[-2]["values"]["F_cyl"] == -(3e6 * inputs[0]["s"] + 500.0 * inputs[0]["s_dot"])
+    for row, x in zip(results[-1]["rows"], inputs):
+        s_end = x["s"] + 1e-3 * x["s_dot"]      # the stroke extrapolated to the step's end
+        assert row[0] == pytest.approx(-(3e6 * s_end + 500.0 * x["s_dot"]), rel=1e-14)
+        assert row[1] == 1e7                     # no chamber: p stays at p_s
+
+
+def test_chamber_mode_is_the_core_cylinder_stepper(cylinder_fmu):
+    law = Chamber(A=0.025, lambda_s=3.0)
+    inputs = [_stroke(k) for k in range(60)]
+    ops = _start("cyl", {"A": 0.025, "lambda_s": 3.0, "rk4_max_step": 4e-4}, booleans={"pressure_dynamics": True})
+    ops.append({"op": "run", "id": "cyl", "t": 0.0, "steps": [1e-3] * 60, "inputs_per_step": inputs,
+                "record": ["F_cyl", "p"]})
+    rows = run_script(cylinder_fmu, ops)[-1]["rows"]
+    core = CylinderStepper(law, max_step=4e-4)
+    expected = []
+    for k, x in enumerate(inputs):
+        core.step(k * 1e-3, 1e-3, x["s"], x["s_dot"])
+        expected.append([core.F_cyl, core.p])
+    assert rows == expected
+
+
+def test_invalid_chamber_parameter_is_named_and_every_step_refused(cylinder_fmu):
+    ops = _start("cyl", {"V0": -0.01}, booleans={"pressure_dynamics": True}) + [
+        {"op": "step", "id": "cyl", "t": 0.0, "h": 1e-3}]
+    results = run_script(cylinder_fmu, ops)
+    assert "parameter V0 = -0.01 must be > 0" in _messages(results[3])
+    assert results[-1]["status"] == DISCARD and "V0" in _messages(results[-1])
+
+
+def test_bad_stroke_input_is_refused_and_the_state_kept(cylinder_fmu):
+    good = [_stroke(k) for k in range(10)]
+    ops = _start("cyl", booleans={"pressure_dynamics": True}) + [
+        {"op": "run", "id": "cyl", "t": 0.0, "steps": [1e-3] * 10, "inputs_per_step": good, "record": ["p"]},
+        {"op": "set_real", "id": "cyl", "values": {"s": math.nan}},
+        {"op": "step", "id": "cyl", "t": 0.01, "h": 1e-3},
+        {"op": "get", "id": "cyl", "names": ["p"]}]
+    results = run_script(cylinder_fmu, ops)
+    assert results[-2]["status"] == DISCARD and "input s = nan" in _messages(results[-2])
+    assert results[-1]["values"]["p"] == _runs(results)[0][-1][0]
+
+
+def test_cylinder_state_rollback_replays_bit_for_bit(cylinder_fmu):
+    inputs = [_stroke(k) for k in range(40)]
+    run = lambda t, part: {"op": "run", "id": "cyl", "t": t, "steps": [1e-3] * 20,
+                           "inputs_per_step": part, "record": ["F_cyl", "p"]}
+    ops = _start("cyl", {"lambda_s": 4.0}, booleans={"pressure_dynamics": True}) + [
+        run(0.0, inputs[:20]), {"op": "get_state", "id": "cyl", "slot": "a"},
+        {"op": "serialize", "id": "cyl", "slot": "a", "blob": "b"},
+        run(0.02, inputs[20:]), {"op": "set_state", "id": "cyl", "slot": "a"}, run(0.02, inputs[20:]),
+        {"op": "deserialize", "id": "cyl", "blob": "b", "slot": "c"},
+        {"op": "set_state", "id": "cyl", "slot": "c"}, run(0.02, inputs[20:])]
+    results = run_script(cylinder_fmu, ops)
+    first, replay, restored = _runs(results)[1:]
+    assert first == replay == restored
+    assert first[0] != first[-1]
+
+
+@pytest.mark.parametrize("fixture, id", [("cutting_load_fmu", "load"), ("cylinder_fmu", "cyl")])
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan")])
+def test_bad_step_size_is_refused_and_the_outputs_kept(request, fixture, id, h):
+    ops = _start(id) + [{"op": "step", "id": id, "t": 0.0, "h": 1e-3},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": h},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
+    results = run_script(request.getfixturevalue(fixture), ops)
+    assert results[5]["status"] == DISCARD and "step size" in _messages(results[5])
+    assert results[6]["values"] == results[4]["values"]
+    assert results[-1]["status"] == 0
+
+
+@pytest.mark.parametrize("fixture, id", [("cutting_load_fmu", "load"), ("cylinder_fmu", "cyl")])
+def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(request, fixture, id):
+    ops = _start(id) + [{"op": "step", "id": id, "t": 0.0, "h": 1e-3},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "deserialize_raw", "id": id, "hex": b"junk".hex(), "slot": "bad"},
+                        {"op": "set_state", "id": id, "slot": "bad"},
+                        {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
+    results = run_script(request.getfixturevalue(fixture), ops)
+    assert "setting the FMU state failed" in _messages(results[6])
+    assert results[7]["values"] == results[4]["values"]
+    assert results[-1]["status"] == 0
+
+
+def test_cylinder_outputs_follow_the_inputs_during_initialization_mode(cylinder_fmu):
+    # Engines pass the shearer's initial strokes in before exitInitializationMode.
+    ops = [{"op": "instantiate", "id": "cyl"},
+           {"op": "set_real", "id": "cyl", "values": {"s": 1e-4, "s_dot": 2e-3}},
+           {"op": "enter_init", "id": "cyl"}, {"op": "get", "id": "cyl", "names": ["F_cyl"]},
+           {"op": "exit_init", "id": "cyl"}, {"op": "get", "id": "cyl", "names": ["F_cyl"]}]
+    results = run_script(cylinder_fmu, ops)
+    during, after = results[3]["values"]["F_cyl"], results[5]["values"]["F_cyl"]
+    assert during == after == pytest.approx(-(2e6 * 1e-4 + 1000.0 * 2e-3))   # mode 1 defaults

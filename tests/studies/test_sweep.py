@@ -1,0 +1,190 @@
+"""Sweeps (shearer_studies.sweep, `shearer sweep`): each row is the metrics of that member's own
+run, grids and Latin hypercubes cover what they claim, and a sweep on a dask cluster
+gives the local table bit for bit."""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shearer_core import HarmonicLoads, ShearerParams, simulate
+from shearer_cli.cli import main as cli_main
+from shearer_cli.commands.sweep import load_spec
+from shearer_studies.metrics import METRIC_COLUMNS, response_metrics
+from shearer_studies.sweep import grid, latin_hypercube, sweep, table_columns
+
+ROOT = Path(__file__).resolve().parents[2]
+T_END, DT = 2.0, 1e-3
+GRID = {"k3": [1.8e6, 2.4e6], "c3": [900.0, 1100.0]}
+needs_dask = pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
+                                reason="dask.distributed is not installed (the 'scale' extra)")
+
+
+def bits(values):
+    """A float column as its raw 64-bit patterns: equal means bit for bit, NaN included."""
+    return np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+
+
+def assert_same_tables(a, b):
+    a, b = table_columns(a), table_columns(b)
+    assert list(a) == list(b)
+    for name in a:
+        if a[name].dtype.kind == "f":
+            assert np.array_equal(bits(a[name]), bits(b[name])), name
+        else:
+            assert np.array_equal(a[name], b[name]), name
+
+
+@pytest.fixture(scope="module")
+def local():
+    return sweep(ShearerParams(), GRID, HarmonicLoads(), T_END, DT, keep_every=50, coordinates=("u", "theta"))
+
+
+def test_each_row_is_the_metrics_of_that_members_own_run(local):
+    columns = table_columns(local.table)
+    assert len(columns["member"]) == 4 * 2
+    for row in range(len(columns["member"])):
+        changes = {name: columns[name][row] for name in ("k3", "c3")}
+        run = simulate(ShearerParams().replace(**changes), HarmonicLoads(), T_END, DT)
+        expected = response_metrics(run.t, run[columns["coordinate"][row]]).as_dict()
+        for name in METRIC_COLUMNS:
+            value = math.nan if expected[name] is None else expected[name]
+            assert bits([columns[name][row]]) == bits([value]), (row, name)
+
+
+def test_kept_trajectories_are_the_runs_decimated(local):
+    member = local.members[3]
+    run = simulate(ShearerParams().replace(**member), HarmonicLoads(), T_END, DT)
+    assert local.trajectories.shape == (4, round(T_END / DT) // 50 + 1, 2)
+    np.testing.assert_array_equal(local.time, run.t[::50])
+    np.testing.assert_array_equal(local.trajectories[3], np.column_stack([run["u"], run["theta"]])[::50])
+
+
+def test_a_grid_is_every_combination_last_name_fastest():
+    members = grid({"k3": [1, 2, 3], "c3": [10, 20]})
+    assert members == [{"k3": k, "c3": c} for k in (1, 2, 3) for c in (10, 20)]
+
+
+def test_latin_hypercube_puts_one_sample_in_each_stratum_of_each_parameter():
+    bounds = {"k3": (1.5e6, 2.5e6), "c3": (800.0, 1200.0), "alpha2": (0.3, 0.7)}
+    samples = latin_hypercube(bounds, 16, seed=4)
+    assert samples == latin_hypercube(bounds, 16, seed=4)
+    assert samples != latin_hypercube(bounds, 16, seed=5)
+    for name, (low, high) in bounds.items():
+        values = np.array([s[name] for s in samples])
+        assert np.all((values >= low) & (values <= high))
+        strata = np.floor((values - low) / (high - low) * 16).astype(int)
+        assert sorted(strata) == list(range(16)), name
+
+
+def test_invalid_members_are_all_reported_before_anything_runs():
+    with pytest.raises(ValueError) as error:
+        sweep(ShearerParams(), [{"k3": 2e6}, {"k3": -1.0}, {"kk": 1.0}], HarmonicLoads(), 1.0, DT)
+    message = str(error.value)
+    assert "member 1" in message and "k3" in message and "member 2" in message and "kk" in message
+
+
+@pytest.mark.parametrize("changes, word", [
+    ({"coordinates": ("u", "uu")}, "'uu'"), ({"keep_every": 0}, "keep_every"),
+    ({"dt": 3e-3}, "whole number of steps"), ({"dt": -1.0}, "dt"),
+])
+def test_bad_run_settings_are_refused(changes, word):
+    arguments = dict(dt=DT) | changes
+    dt = arguments.pop("dt")
+    with pytest.raises(ValueError, match=word):
+        sweep(ShearerParams(), GRID, HarmonicLoads(), 1.0, dt, **arguments)
+
+
+def test_without_pandas_the_table_is_a_structured_array_with_the_same_values(local, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pandas", None)   # import pandas now raises ImportError
+    result = sweep(ShearerParams(), GRID, HarmonicLoads(), T_END, DT, coordinates=("u", "theta"))
+    assert isinstance(result.table, np.ndarray) and result.table.dtype.names
+    assert_same_tables(result.table, local.table)
+
+
+def test_the_example_spec_ties_the_right_cylinder_to_the_left():
+    spec = load_spec(ROOT / "examples" / "sweep_k34_c34.toml")
+    members = spec["grid_or_samples"]
+    assert len(members) == 25 and len({(m["k3"], m["c3"]) for m in members}) == 25
+    assert all(m["k4"] == m["k3"] and m["c4"] == m["c3"] for m in members)
+    assert (spec["t_end"], spec["dt"], spec["plot"]["x"], spec["plot"]["y"]) == (30.0, 1e-3, "k3", "c3")
+
+
+SPEC = """
+[run]
+t_end = 1.0
+dt = 1e-3
+coordinates = ["u", "w"]
+[grid]
+k3 = { start = 1.8e6, stop = 2.2e6, num = 3 }
+c3 = [950.0, 1050.0]
+[same]
+k4 = "k3"
+"""
+
+
+def read_csv(path):
+    with open(path, newline="") as stream:
+        rows = list(csv.reader(stream))
+    return rows[0], rows[1:]
+
+
+def test_cli_writes_the_table_and_the_plot(tmp_path):
+    (tmp_path / "spec.toml").write_text(SPEC)
+    out = tmp_path / "out"
+    assert cli_main(["sweep", str(tmp_path / "spec.toml"), "--out", str(out)]) == 0
+    header, rows = read_csv(out / "sweep.csv")
+    members = [{"k3": k, "k4": k, "c3": c} for k in (1.8e6, 2.0e6, 2.2e6) for c in (950.0, 1050.0)]
+    expected = table_columns(sweep(ShearerParams(), members, HarmonicLoads(), 1.0, 1e-3, coordinates=("u", "w")).table)
+    assert header == list(expected)
+    for j, name in enumerate(header):
+        if expected[name].dtype.kind == "f":   # written with repr precision: reads back exactly
+            assert np.array_equal(bits([float(r[j]) for r in rows]), bits(expected[name])), name
+    assert (out / "summary.png").stat().st_size > 1000
+    if importlib.util.find_spec("pyarrow"):
+        import pandas as pd
+        assert_same_tables(pd.read_parquet(out / "sweep.parquet"), pd.DataFrame(expected))
+
+
+@pytest.mark.parametrize("change, word", [
+    (("dt = 1e-3", "dt = 1e-3\ntend = 3"), "run.tend"),
+    (("[same]", "[plot]\nmetric = \"ss_amp\"\n[same]"), "ss_amp"),
+    (("[same]", "[plot]\nx = \"k4\"\n[same]"), "x = 'k4'"),
+    (("[same]", "[plot]\ncoordinate = \"theta\"\n[same]"), "theta"),
+    (("k4 = \"k3\"", "k4 = \"c4\""), "c4 is not swept"),
+    (("[run]", "[base]\nk5 = 1.0\n[run]"), "k5"),
+    (("[run]", "[loads]\nF1 = 3.0\n[run]"), "F1"),
+    (("dt = 1e-3", "dt = 1e-3\nbackend = \"jit\""), "backend"),
+])
+def test_cli_refuses_a_bad_spec_and_says_why(tmp_path, capsys, change, word):
+    (tmp_path / "bad.toml").write_text(SPEC.replace(*change))
+    assert cli_main(["sweep", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")]) == 2
+    assert word in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+@needs_dask
+def test_a_sweep_on_a_dask_cluster_gives_the_local_table_bit_for_bit(local):
+    from distributed import LocalCluster
+
+    # A plain LocalCluster (dask's default worker environment), reached by its address.
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = sweep(ShearerParams(), GRID, HarmonicLoads(), T_END, DT, keep_every=50,
+                       coordinates=("u", "theta"), scheduler=cluster.scheduler_address, chunk_size=1)
+    assert_same_tables(remote.table, local.table)
+    assert np.array_equal(remote.trajectories, local.trajectories)
+
+
+@needs_dask
+def test_cli_workers_option_runs_on_a_local_cluster_with_the_same_result(tmp_path):
+    (tmp_path / "spec.toml").write_text(SPEC)
+    here, there = tmp_path / "here", tmp_path / "there"
+    assert cli_main(["sweep", str(tmp_path / "spec.toml"), "--out", str(here), "--no-plot"]) == 0
+    assert cli_main(["sweep", str(tmp_path / "spec.toml"), "--out", str(there), "--no-plot",
+                     "--workers", "2"]) == 0
+    assert (here / "sweep.csv").read_bytes() == (there / "sweep.csv").read_bytes()
