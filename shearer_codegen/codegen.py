@@ -1,7 +1,7 @@
 """Generate the numeric kernel from the symbolic derivation (development only).
 
-    python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py
-    python -m shearer_codegen.codegen --check  # exit 1 if the committed file is stale
+    python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py, _dostep.c, _dostep.h
+    python -m shearer_codegen.codegen --check  # exit 1 if a committed file is stale
 
 The kernel is plain Python on scalars (`math` functions, common subexpressions
 eliminated, an unrolled LDL^T solve of the symmetric positive-definite mass
@@ -322,13 +322,20 @@ def committed_header_hash(path: Path = KERNEL_PATH) -> str | None:
 
 
 def main(argv=None) -> int:
+    """Regenerate (or with --check, verify) _kernel.py and the doStep C, _dostep.c/.h."""
+    from . import codegen_c
+
     argv = sys.argv[1:] if argv is None else argv
     if "--check" in argv:
         fresh = committed_header_hash() == source_hash() and KERNEL_PATH.read_text() == generate()
         print("kernel is fresh" if fresh else f"{KERNEL_PATH} is stale: regenerate it")
-        return 0 if fresh else 1
+        c_fresh = codegen_c.dostep_is_fresh()
+        print("doStep C is fresh" if c_fresh else f"{codegen_c.DOSTEP_C} / .h are stale: regenerate them")
+        return 0 if fresh and c_fresh else 1
     KERNEL_PATH.write_text(generate())
     print(f"wrote {KERNEL_PATH}")
+    for path in codegen_c.write_dostep():
+        print(f"wrote {path}")
     return 0
 
 

@@ -1,6 +1,14 @@
-"""A C build of the generated kernel and the RK4 driver, for benchmarks (development only).
+"""The kernel and the one-call doStep as C, printed from the same cse (development only).
 
-    python -m shearer_codegen.codegen_c OUT.c    # write the C source
+    python -m shearer_codegen.codegen          # also rewrites shearer_core/_dostep.c, _dostep.h
+    python -m shearer_codegen.codegen_c OUT.c  # write the benchmark C source
+
+`generate_dostep_c()` / `generate_dostep_h()` print the committed, generated
+`shearer_core/_dostep.c` and `_dostep.h`: the kernel functions (static) and
+`shearer_do_step` / `shearer_outputs`, which mirror shearer_core.dostep
+operation for operation (input checks, integrator.advance_held's RK4,
+model.state_problem's bounds, the outputs), API in CONTRACT.md and the
+header. shearer_core.compiled builds and loads them.
 
 `generate_c()` prints the very assignments `codegen` writes into _kernel.py
 (the same derivation, the same cse, the same LDL^T solve, the same printer),
@@ -10,68 +18,97 @@ refused rather than mistranslated. The RK4 step and drivers mirror
 shearer_core.integrator operation for operation, so results agree with the
 Python and numba backends to round-off.
 
-`build(directory)` compiles it with the system's C compiler (-O2, no
--ffast-math, so IEEE arithmetic as in Python) into a shared library and
-`CKernel` calls it with ctypes. sympy is imported only when generating, so
-importing this module stays light.
+`build(directory)` compiles the benchmark C with shearer_core.compiled's
+compiler and flags (-O2, no -ffast-math, -ffp-contract=off: IEEE arithmetic
+as in Python) into a shared library and `CKernel` calls it with ctypes.
+sympy is imported only when generating, so importing this module stays light.
 """
 from __future__ import annotations
 
 import ctypes
-import os
+import hashlib
 import re
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from shearer_core import compiled, dostep, model
+from shearer_core.compiled import CompilerUnavailable, compiler  # noqa: F401 - this module's API
+
+DOSTEP_C, DOSTEP_H = compiled.SOURCE, compiled.HEADER
+
 N_STATES = 10
 N_PORT = 10     # the kernel's hydraulic port vector (_kernel.PORT)
-CFLAGS = ("-O2", "-shared", "-fPIC")
+CFLAGS = compiled.CFLAGS
 _C_FUNCTIONS = {"sin", "cos", "sqrt", "pow"}
 _STATEMENT = re.compile(r"^    (\w+(?:\[\d+\])?) = (.+)$")
 
-_DRIVERS = """
+# integrator.py as C: _derivative, rk4_step (work rows 0..3: stage derivatives,
+# 4: the stage state, 5: accelerations, rows of WORK_COLS doubles) and advance_held.
+_RK4 = """
+#define COLS {cols}
+#define ROW(r) (work + (r) * COLS)
+
 static void derivative(const double *x, const double *f, const double *port, const double *p,
                        double *dx, double *acc)
-{
+{{
     accelerations_into(x, x + 5, f, port, p, acc);
-    for (int i = 0; i < 5; i++) {
+    for (int i = 0; i < 5; i++) {{
         dx[i] = x[5 + i];
         dx[5 + i] = acc[i];
-    }
-}
+    }}
+}}
 
 /* One RK4 step from x into x_new, as shearer_core.integrator.rk4_step. */
 static void rk4_step(const double *x, double dt, const double *f_start, const double *f_mid,
-                     const double *f_end, const double *port, const double *p, double *x_new)
-{
-    double k1[10], k2[10], k3[10], k4[10], stage[10], acc[5];
-    derivative(x, f_start, port, p, k1, acc);
-    for (int i = 0; i < 10; i++) stage[i] = x[i] + 0.5 * dt * k1[i];
-    derivative(stage, f_mid, port, p, k2, acc);
-    for (int i = 0; i < 10; i++) stage[i] = x[i] + 0.5 * dt * k2[i];
-    derivative(stage, f_mid, port, p, k3, acc);
-    for (int i = 0; i < 10; i++) stage[i] = x[i] + dt * k3[i];
-    derivative(stage, f_end, port, p, k4, acc);
+                     const double *f_end, const double *port, const double *p, double *x_new,
+                     double *work)
+{{
+    double *stage = ROW(4), *acc = ROW(5);
+    for (int i = 0; i < 10; i++) stage[i] = x[i];
+    for (int k = 0; k < 4; k++) {{
+        const double *f = k == 0 ? f_start : (k == 3 ? f_end : f_mid);
+        derivative(stage, f, port, p, ROW(k), acc);
+        if (k < 3) {{
+            const double c = k == 2 ? dt : 0.5 * dt;
+            const double *dx = ROW(k);
+            for (int i = 0; i < 10; i++) stage[i] = x[i] + c * dx[i];
+        }}
+    }}
+    const double *k1 = ROW(0), *k2 = ROW(1), *k3 = ROW(2), *k4 = ROW(3);
     for (int i = 0; i < 10; i++)
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-}
+}}
 
+/* As integrator.advance_held: port[6..9] = the strokes at x, then n substeps of h. */
+static void advance_held(double *x, double h, long n, const double *f, double *port,
+                         const double *p, double *x_new, double *work)
+{{
+    double *strokes = ROW(4);
+    port_strokes_into(x, x + 5, p, strokes);
+    for (int i = 0; i < 4; i++) port[6 + i] = strokes[i];
+    for (long k = 0; k < n; k++) {{
+        rk4_step(x, h, f, f, f, port, p, x_new, work);
+        for (int i = 0; i < 10; i++) x[i] = x_new[i];
+    }}
+}}
+"""
+
+# The benchmark library's entry points (on top of _RK4).
+_DRIVERS = """
 /* As shearer_core.integrator.integrate_into: n_steps RK4 steps from x (updated
    in place), x0 and every `every`-th state into out (rows of 10); stage_loads
    has 2 n_steps + 1 rows of 4 (t_0, t_0 + dt/2, t_1, ...). */
 void integrate(double *x, double dt, long n_steps, const double *stage_loads, const double *port,
                const double *p, long every, double *out)
 {
-    double x_new[10];
+    double x_new[10], work[6 * COLS];
     long row = 1;
     for (int i = 0; i < 10; i++) out[i] = x[i];
     for (long n = 0; n < n_steps; n++) {
         rk4_step(x, dt, stage_loads + 8 * n, stage_loads + 8 * n + 4, stage_loads + 8 * n + 8,
-                 port, p, x_new);
+                 port, p, x_new, work);
         for (int i = 0; i < 10; i++) x[i] = x_new[i];
         if ((n + 1) % every == 0) {
             for (int i = 0; i < 10; i++) out[10 * row + i] = x[i];
@@ -86,6 +123,108 @@ void observe(const double *states, long n, const double *p, long n_observables, 
     for (long k = 0; k < n; k++)
         observables_into(states + 10 * k, states + 10 * k + 5, p, out + n_observables * k);
 }
+"""
+
+# shearer_core/dostep.py as C (on top of _RK4); {names} are dostep's constants.
+_DOSTEP = """
+/* dostep._effective_params: q = p, with the external cylinders' k3 k4 c3 c4 zeroed. */
+static void effective_params(const double *p, int external, double *q)
+{{
+    for (int i = 0; i < {n_params}; i++) q[i] = p[i];
+    if (external) {{
+        q[{k3}] = 0.0;
+        q[{k4}] = 0.0;
+        q[{c3}] = 0.0;
+        q[{c4}] = 0.0;
+    }}
+}}
+
+/* dostep.state_code: -1, or the first of model.state_problem's checks that x fails. */
+static long state_code(const double *x, const double *p, double *obs)
+{{
+    static const double rate_limits[5] = {{{rate_limits}}};
+    for (int i = 0; i < 10; i++)
+        if (!isfinite(x[i])) return i;
+    if (fabs(x[2]) >= {theta_limit}) return 10;
+    for (int i = 0; i < 2; i++)
+        if (fabs(p[{alpha1} + i] + x[3 + i]) > {rocker_limit}) return 11 + i;
+    observables_into(x, x + 5, p, obs);
+    const double h = p[{h}];
+    for (int i = 0; i < 2; i++) {{
+        const double length = h + obs[i];
+        if (!({walk_low} * h < length && length < {walk_high} * h)) return 13 + i;
+    }}
+    for (int i = 0; i < 2; i++) {{
+        const double b = p[{b1} + i];
+        if (b + obs[2 + i] <= {cylinder_min} * b) return 15 + i;
+    }}
+    for (int i = 0; i < 5; i++)
+        if (fabs(x[5 + i]) >= rate_limits[i]) return 17 + i;
+    return -1;
+}}
+
+int shearer_do_step(double *x, double H, long n, const double *inputs, const double *p,
+                    int external_hydraulics, double *outputs, double *work, long *where)
+{{
+    const int n_used = external_hydraulics ? {n_inputs} : {n_loads};
+    for (int i = 0; i < n_used; i++) {{
+        const double value = inputs[i];
+        if (!isfinite(value)) {{
+            *where = i;
+            return SHEARER_INPUT_NOT_FINITE;
+        }}
+        if (fabs(value) > SHEARER_MAX_INPUT) {{
+            *where = i;
+            return SHEARER_INPUT_TOO_LARGE;
+        }}
+    }}
+    double *q = ROW({row_params});
+    effective_params(p, external_hydraulics, q);
+    double *port = ROW({row_port});
+    for (int i = 0; i < {n_port_inputs}; i++) port[i] = external_hydraulics ? inputs[{n_loads} + i] : 0.0;
+    double *trial = ROW({row_trial});
+    for (int i = 0; i < 10; i++) trial[i] = x[i];
+    advance_held(trial, H / n, n, inputs, port, q, ROW({row_new}), work);
+    double *obs = ROW({row_obs});
+    const long code = state_code(trial, q, obs);
+    if (code >= 0) {{
+        *where = code;
+        return SHEARER_STATE_REFUSED;
+    }}
+    for (int i = 0; i < 10; i++) {{
+        x[i] = trial[i];
+        outputs[i] = trial[i];
+    }}
+    for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
+    if (external_hydraulics) {{
+        double *end = ROW({row_end});
+        port_forces_into(trial, trial + 5, port, q, end);
+        outputs[{f_hyd}] = -end[0];
+        outputs[{f_hyd} + 1] = -end[1];
+    }}
+    return SHEARER_OK;
+}}
+
+void shearer_outputs(const double *x, const double *inputs, const double *p, int external_hydraulics,
+                     double *outputs)
+{{
+    double work[SHEARER_WORK_SIZE];
+    double *q = ROW({row_params});
+    effective_params(p, external_hydraulics, q);
+    double *obs = ROW({row_obs});
+    observables_into(x, x + 5, q, obs);
+    for (int i = 0; i < 10; i++) outputs[i] = x[i];
+    for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
+    if (external_hydraulics) {{
+        double *port = ROW({row_port}), *end = ROW({row_end});
+        for (int i = 0; i < {n_port_inputs}; i++) port[i] = inputs[{n_loads} + i];
+        port_strokes_into(x, x + 5, q, end);
+        for (int i = 0; i < 4; i++) port[{n_port_inputs} + i] = end[i];
+        port_forces_into(x, x + 5, port, q, end);
+        outputs[{f_hyd}] = -end[0];
+        outputs[{f_hyd} + 1] = -end[1];
+    }}
+}}
 """
 
 
@@ -120,18 +259,32 @@ def _function(signature, python_lines):
     return [signature, "{"] + [_c_statement(line) for line in python_lines] + ["}", ""]
 
 
+def _kernel_functions(d, storage=""):
+    """The kernel's functions as C lines (storage: "" or "static ")."""
+    from . import codegen
+
+    printer = _c_printer()
+    pairs, names = codegen._accelerations_equations(d)
+    accelerations = (codegen._unpack_lines(d, with_loads=True)
+                     + codegen._emit_assignments(printer, pairs) + codegen._solve_lines(names))
+    body = _function(f"{storage}void accelerations_into(const double *q, const double *qd, const double *f, "
+                     "const double *port, const double *p, double *out)", accelerations)
+    body += _function(f"{storage}void port_strokes_into(const double *q, const double *qd, const double *p, "
+                      "double *out)", codegen._port_strokes_lines(d, printer))
+    body += _function(f"{storage}void port_forces_into(const double *q, const double *qd, const double *port, "
+                      "const double *p, double *out)", codegen._port_forces_lines(d, printer))
+    body += _function(f"{storage}void observables_into(const double *q, const double *qd, const double *p, "
+                      "double *out)", codegen._observables_lines(d, printer))
+    return body
+
+
 def generate_c() -> str:
-    """C source of accelerations_into, observables_into, integrate and observe."""
+    """Benchmark C source: the kernel functions, integrate and observe."""
     import sympy as sp
 
     from . import codegen, derivation
 
     d = derivation.derive()
-    printer = _c_printer()
-    pairs, names = codegen._accelerations_equations(d)
-    accelerations = (codegen._unpack_lines(d, with_loads=True)
-                     + codegen._emit_assignments(printer, pairs) + codegen._solve_lines(names))
-    observables = codegen._observables_lines(d, printer)
     header = [
         "/* GENERATED by shearer_codegen.codegen_c from shearer_codegen/derivation.py: do not edit.",
         f"   source-hash: {codegen.source_hash()}  sympy-version: {sp.__version__}",
@@ -139,40 +292,141 @@ def generate_c() -> str:
         "#include <math.h>",
         "",
     ]
-    body = _function("void accelerations_into(const double *q, const double *qd, const double *f, "
-                     "const double *port, const double *p, double *out)", accelerations)
-    body += _function("void observables_into(const double *q, const double *qd, const double *p, "
-                      "double *out)", observables)
-    return "\n".join(header + body) + _DRIVERS
+    return "\n".join(header + _kernel_functions(d)) + _RK4.format(cols=dostep.WORK_COLS) + _DRIVERS
 
 
-def compiler() -> str | None:
-    """The C compiler to use: $CC, else cc, gcc or clang on PATH; None if there is none."""
-    for name in filter(None, (os.environ.get("CC"), "cc", "gcc", "clang")):
-        path = shutil.which(name)
-        if path:
-            return path
+# What shapes the generated doStep C besides the derivation: its mirrors and their constants.
+_DOSTEP_SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/codegen.py", "shearer_codegen/codegen_c.py",
+                   "shearer_core/dostep.py", "shearer_core/integrator.py")
+
+
+def dostep_source_hash() -> str:
+    """Hash of what _dostep.c/.h are made from: the derivation and printers, the Python they
+    mirror, the parameter, input and output order and the state bounds."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for name in _DOSTEP_SOURCES:
+        digest.update((root / name).read_bytes())
+    from shearer_core.params import field_names
+    from shearer_core.stepper import OUTPUT_NAMES
+    digest.update(repr((field_names(), dostep.INPUTS, OUTPUT_NAMES, model.THETA_LIMIT, model.ROCKER_LIMIT,
+                        model.WALKING_RANGE, model.CYLINDER_MIN, model.RATE_LIMITS)).encode())
+    return digest.hexdigest()[:16]
+
+
+def _generated_banner(what):
+    import sympy as sp
+    return [f"/* GENERATED by shearer_codegen.codegen_c from shearer_codegen/derivation.py and {what}: do not edit.",
+            "   Regenerate with:  python -m shearer_codegen.codegen",
+            f"   source-hash: {dostep_source_hash()}  sympy-version: {sp.__version__} */"]
+
+
+def _c_strings(names):
+    return "{" + ", ".join(f'"{name}"' for name in names) + "}"
+
+
+def generate_dostep_h() -> str:
+    """The header of the doStep library (the API of CONTRACT.md, plus name tables for messages)."""
+    from shearer_core.params import field_names
+    from shearer_core.stepper import OUTPUT_NAMES
+    lines = _generated_banner("shearer_core/dostep.py") + [
+        "/* The shearer's doStep in one call (shearer_core/dostep.py, which this C mirrors bit for bit). */",
+        "#ifndef SHEARER_DOSTEP_H",
+        "#define SHEARER_DOSTEP_H",
+        "",
+        f"#define SHEARER_N_STATES {dostep.N_STATES}",
+        f"#define SHEARER_N_PARAMS {dostep.N_PARAMS}        /* ShearerParams fields, field order */",
+        f"#define SHEARER_N_INPUTS {dostep.N_INPUTS}        /* {', '.join(dostep.INPUTS)} */",
+        f"#define SHEARER_N_OUTPUTS {dostep.N_OUTPUTS}       /* stepper.OUTPUT_NAMES: q, qd, OBSERVABLES */",
+        f"#define SHEARER_WORK_SIZE {dostep.WORK_SIZE}      /* doubles of scratch the caller provides */",
+        f"#define SHEARER_MAX_INPUT {dostep.MAX_INPUT:g}",
+        f"/* after SHEARER_STATE_REFUSED the refused state is work[SHEARER_TRIAL_OFFSET .. + 10] */",
+        f"#define SHEARER_TRIAL_OFFSET {dostep.ROW_TRIAL * dostep.WORK_COLS}",
+        "",
+        "/* status codes */",
+        f"#define SHEARER_OK {dostep.OK}",
+        f"#define SHEARER_INPUT_NOT_FINITE {dostep.INPUT_NOT_FINITE}  /* *where = input index */",
+        f"#define SHEARER_INPUT_TOO_LARGE  {dostep.INPUT_TOO_LARGE}  /* *where = input index */",
+        f"#define SHEARER_STATE_REFUSED    {dostep.STATE_REFUSED}  /* *where = index in SHEARER_STATE_CHECKS */",
+        "",
+        "/* Names for messages, in index order. */",
+        f"#define SHEARER_INPUT_NAMES {_c_strings(dostep.INPUTS)}",
+        f"#define SHEARER_INPUT_UNITS {_c_strings(dostep.INPUT_UNITS)}",
+        f"#define SHEARER_OUTPUT_NAMES {_c_strings(OUTPUT_NAMES)}",
+        f"#define SHEARER_PARAM_NAMES {_c_strings(field_names())}",
+        f"#define SHEARER_STATE_CHECKS {_c_strings(dostep.STATE_CHECKS)}",
+        "",
+        "/* n RK4 substeps of H/n with the inputs held. p: parameter vector as given (the function itself",
+        "   zeroes k3, k4, c3, c4 when external_hydraulics, and ignores inputs 4..9 when not).",
+        "   On SHEARER_OK, x (10) and outputs are updated; otherwise neither is touched. */",
+        "int shearer_do_step(double *x, double H, long n, const double *inputs, const double *p,",
+        "                    int external_hydraulics, double *outputs, double *work, long *where);",
+        "/* outputs of state x (initialization, state restore); F_hyd1/2 = -applied cylinder force when",
+        "   external (for a step starting at x: -F_cyl). */",
+        "void shearer_outputs(const double *x, const double *inputs, const double *p, int external_hydraulics,",
+        "                     double *outputs);",
+        "",
+        "#endif",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def generate_dostep_c() -> str:
+    """The doStep library: the kernel (static), integrator's RK4 and dostep.py, as C."""
+    from shearer_core._kernel import OBSERVABLES, PARAMETERS
+
+    from . import derivation
+
+    d = derivation.derive()
+    names = dict(
+        n_params=dostep.N_PARAMS, n_inputs=dostep.N_INPUTS, n_loads=dostep.N_LOADS,
+        n_port_inputs=dostep.N_INPUTS - dostep.N_LOADS, n_observables=dostep.N_OBSERVABLES,
+        row_trial=dostep.ROW_TRIAL, row_new=dostep.ROW_NEW, row_port=dostep.ROW_PORT,
+        row_params=dostep.ROW_PARAMS, row_obs=dostep.ROW_OBS, row_end=dostep.ROW_END,
+        f_hyd=dostep.N_STATES + OBSERVABLES.index("F_hyd1"),
+        theta_limit=repr(model.THETA_LIMIT), rocker_limit=repr(model.ROCKER_LIMIT),
+        walk_low=repr(float(model.WALKING_RANGE[0])), walk_high=repr(float(model.WALKING_RANGE[1])),
+        cylinder_min=repr(float(model.CYLINDER_MIN)),
+        rate_limits=", ".join(repr(float(v)) for v in model.RATE_LIMITS),
+        **{name: PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4", "h", "alpha1", "b1")})
+    assert PARAMETERS.index("alpha2") == names["alpha1"] + 1 and PARAMETERS.index("b2") == names["b1"] + 1
+    header = _generated_banner("shearer_core/dostep.py") + [
+        "/* The shearer's doStep in one call: shearer_core/_kernel.py's equations printed as C from the",
+        "   same cse, integrator.py's RK4 and dostep.py, operation for operation. API: _dostep.h. */",
+        "#include <math.h>",
+        '#include "_dostep.h"',
+        "",
+    ]
+    return ("\n".join(header + _kernel_functions(d, storage="static ")) + _RK4.format(cols=dostep.WORK_COLS)
+            + _DOSTEP.format(**names))
+
+
+def write_dostep() -> list:
+    """Write shearer_core/_dostep.c and _dostep.h; returns their paths."""
+    DOSTEP_H.write_text(generate_dostep_h())
+    DOSTEP_C.write_text(generate_dostep_c())
+    return [DOSTEP_C, DOSTEP_H]
+
+
+def committed_dostep_hash(path: Path = DOSTEP_C) -> str | None:
+    for line in path.read_text().splitlines()[:4]:
+        if "source-hash: " in line:
+            return line.split("source-hash: ", 1)[1].split()[0]
     return None
 
 
-class CompilerUnavailable(RuntimeError):
-    """No C compiler on this machine."""
+def dostep_is_fresh() -> bool:
+    return (committed_dostep_hash(DOSTEP_C) == committed_dostep_hash(DOSTEP_H) == dostep_source_hash()
+            and DOSTEP_C.read_text() == generate_dostep_c() and DOSTEP_H.read_text() == generate_dostep_h())
 
 
 def build(directory, source: str | None = None) -> Path:
-    """Write the C source into directory and compile it; returns the shared library's path."""
-    cc = compiler()
-    if cc is None:
-        raise CompilerUnavailable("no C compiler found (set CC, or install cc/gcc/clang)")
+    """Write the benchmark C source into directory and compile it; returns the shared library's path."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     c_file, library = directory / "shearer_kernel.c", directory / "shearer_kernel.so"
     c_file.write_text(generate_c() if source is None else source)
-    done = subprocess.run([cc, *CFLAGS, "-o", str(library), str(c_file), "-lm"],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"{cc} failed:\n{done.stderr[-4000:]}")
-    return library
+    return compiled.compile_shared(c_file, library)
 
 
 def _doubles(array, shape):

@@ -1,9 +1,11 @@
-"""Execution backends for the generated kernel and the RK4 drivers.
+"""Execution backends for the generated kernel, the RK4 drivers and the one-call doStep.
 
-`python`: the code in `_kernel.py` and `integrator.py` as it is, on lists.
+`python`: the code in `_kernel.py`, `integrator.py` and `dostep.py` as it is, on lists.
 `numba`: the same functions compiled with numba (when it is installed), on
 numpy arrays. Both run the identical source, so they give the same numbers
 to round-off. `get()` returns numba when available unless SHEARER_JIT=0.
+(A third engine with the same doStep interface, the compiled C of
+`_dostep.c`, is `shearer_core.compiled.CompiledDoStep`.)
 
 The JIT cache lives in a per-user directory (SHEARER_CACHE_DIR, else
 $XDG_CACHE_HOME/shearer-fmu, else ~/.cache/shearer-fmu), keyed by the content
@@ -19,10 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _kernel, integrator
+from . import _kernel, dostep, integrator, model
+from .integrator import N_STATES
 
-# The wiring and inlining below shape the compiled code too, so this file is in the key.
-_OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__), Path(__file__))
+# The wiring and inlining below shape the compiled code too, so this file is in the key;
+# model.py's bounds are compiled into dostep's state check as constants.
+_OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__), Path(dostep.__file__),
+              Path(model.__file__), Path(__file__))
 _OUR_FILES = {path.name for path in _OUR_PATHS}
 
 
@@ -52,10 +57,26 @@ class PythonBackend:
     advance_held = staticmethod(integrator.advance_held)
     integrate_into = staticmethod(integrator.integrate_into)
     observe_into = staticmethod(integrator.observe_into)
+    do_step = staticmethod(dostep.do_step)
+    outputs = staticmethod(dostep.outputs)
 
     @staticmethod
     def vector(values):
         return [float(v) for v in values]
+
+    def work(self):
+        """Scratch for do_step and outputs."""
+        return self.zeros(dostep.WORK_ROWS, dostep.WORK_COLS)
+
+    @staticmethod
+    def index():
+        """do_step's `where`: one integer."""
+        return [0]
+
+    @staticmethod
+    def refused_state(work) -> list:
+        """The state do_step refused (after STATE_REFUSED), as 10 floats."""
+        return [float(v) for v in work[dostep.ROW_TRIAL][0:N_STATES]]
 
     @staticmethod
     def matrix(array):
@@ -97,6 +118,13 @@ class NumbaBackend(PythonBackend):
         self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4, port_strokes_into=strokes)
         self.integrate_into = _rebound(jit, integrator.integrate_into, rk4_step=rk4)
         self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
+        forces = self.port_forces_into
+        effective = inline(dostep._effective_params)
+        state_code = _rebound(inline, dostep.state_code, observables_into=obs)
+        self.do_step = _rebound(jit, dostep.do_step, advance_held=self.advance_held, state_code=state_code,
+                                port_forces_into=forces, _effective_params=effective)
+        self.outputs = _rebound(jit, dostep.outputs, observables_into=obs, port_strokes_into=strokes,
+                                port_forces_into=forces, _effective_params=effective)
 
     @staticmethod
     def vector(values):
@@ -112,6 +140,10 @@ class NumbaBackend(PythonBackend):
 
     params = vector
     tolist = staticmethod(np.ndarray.tolist)
+
+    @staticmethod
+    def index():
+        return np.zeros(1, dtype=np.int64)
 
 
 def _rebound(jit, function, **globals_):

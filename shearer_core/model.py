@@ -21,6 +21,14 @@ ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2", "F_trac1", "F_trac2"
 assert set(ELEMENT_FORCES) <= set(OBSERVABLES)
 _NO_CYLINDER_FORCE = (0.0, 0.0)
 
+# The physical validity bounds of state_problem (docs/model.md), also used by the
+# compiled doStep (shearer_core.dostep, and the C printed from it) that mirrors it.
+THETA_LIMIT = math.pi / 4          # |theta| < 45 deg (rad)
+ROCKER_LIMIT = math.pi / 2         # |alpha_i + phi_i| <= 90 deg (rad)
+WALKING_RANGE = (0.1, 10.0)        # walking unit length h + s_i strictly inside (0.1 h, 10 h)
+CYLINDER_MIN = 0.1                 # cylinder length b_i + s_{i+2} > 0.1 b_i
+RATE_LIMITS = (100.0, 100.0, 1e3, 1e3, 1e3)   # |u'|, |w'| (m/s), |theta'|, |phi_i'| (rad/s), strictly below
+
 
 def _vector(values, length, what):
     array = np.asarray(values, dtype=float).reshape(-1)
@@ -114,10 +122,10 @@ def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
         if not math.isfinite(value):
             return f"state {name} = {value!r} is not finite"
     u, w, theta, phi1, phi2 = values[:5]
-    if abs(theta) >= math.pi / 4:
+    if abs(theta) >= THETA_LIMIT:
         return f"body rotation theta = {theta:.6g} rad exceeds 45 deg"
     for i, (alpha, phi) in enumerate(((params.alpha1, phi1), (params.alpha2, phi2)), start=1):
-        if abs(alpha + phi) > math.pi / 2:
+        if abs(alpha + phi) > ROCKER_LIMIT:
             return f"rocker {i} angle alpha{i} + phi{i} = {alpha + phi:.6g} rad passes the vertical"
     if s is None:
         out = [0.0] * len(OBSERVABLES)
@@ -125,13 +133,14 @@ def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
         s = out[0:4]
     for j in (1, 2):
         length = params.h + s[j - 1]
-        if not 0.1 * params.h < length < 10 * params.h:
+        low, high = WALKING_RANGE[0] * params.h, WALKING_RANGE[1] * params.h
+        if not low < length < high:
             return (f"walking unit {j} length {length:.6g} m (s{j} = {s[j - 1]:.6g} m) is "
-                    f"outside (0.1 h, 10 h) = ({0.1 * params.h:.6g}, {10 * params.h:.6g}) m")
+                    f"outside (0.1 h, 10 h) = ({low:.6g}, {high:.6g}) m")
     for j, b in ((3, params.b1), (4, params.b2)):
-        if b + s[j - 1] <= 0.1 * b:
+        if b + s[j - 1] <= CYLINDER_MIN * b:
             return f"cylinder {j - 2} length {b + s[j - 1]:.6g} m is below 0.1 b{j - 2}"
-    for name, value, limit in zip(names[5:], values[5:], (100.0, 100.0, 1e3, 1e3, 1e3)):
+    for name, value, limit in zip(names[5:], values[5:], RATE_LIMITS):
         if abs(value) >= limit:
             return f"state {name} = {value:.6g} exceeds {limit:g}"
     return None

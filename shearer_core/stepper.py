@@ -5,30 +5,27 @@ it can be tested directly and reused by every host adapter: the inputs are
 held over the communication step H, which runs ceil(H / max_step) equal RK4
 substeps; a step that fails leaves the state exactly as it was.
 
-Hot path: the state, trial state, scratch and output buffers are kept between
-steps; a step builds only the Python floats of the new state and observables
-(for the bounds check) and refills the flat output list, in OUTPUT_NAMES
-order, that a host reads by index.
+Hot path: one call of the engine's do_step (shearer_core.dostep: input
+checks, substeps, bounds check, outputs) on buffers kept between steps; then
+the flat output list, in OUTPUT_NAMES order, that a host reads by index is
+refilled from the engine's output buffer.
 """
 from __future__ import annotations
 
 import math
 
 from . import backend as backends
+from . import dostep
+from .dostep import MAX_INPUT, N_INPUTS, N_OUTPUTS
 from .integrator import N_STATES
 from .model import COORDINATES, OBSERVABLES, RATES, state_problem
-from .params import ShearerParams, field_names
+from .params import ShearerParams
 
 # A doStep may not ask for more substeps than this (~a minute of CPU at worst):
 # a larger count is a unit slip in H or rk4_max_step, not a simulation.
 MAX_SUBSTEPS = 10_000_000
-MAX_INPUT = 1e12   # N; no drum or cylinder force comes near it
 OUTPUT_NAMES = COORDINATES + RATES + OBSERVABLES
-_LOAD_NAMES = ("f1", "f2", "f3", "f4")
-# The hydraulic port's inputs in the kernel's port order (_kernel.PORT[0:6]), with units.
-PORT_INPUTS = (("F_cyl1", "N"), ("F_cyl2", "N"), ("K_cyl1", "N/m"), ("C_cyl1", "N.s/m"),
-               ("K_cyl2", "N/m"), ("C_cyl2", "N.s/m"))
-_HYDRAULIC_FIELDS = ("k3", "k4", "c3", "c4")
+assert len(OUTPUT_NAMES) == N_OUTPUTS
 _F_HYD = OUTPUT_NAMES.index("F_hyd1")
 
 
@@ -87,7 +84,13 @@ class HeldInputStepper:
     k4, c4 by the hydraulic port: over a step from strokes s_k, rates s_dot_k,
     cylinder i pushes with F_cyl_i + K_cyl_i (s - s_k) + C_cyl_i (s_dot - s_dot_k)
     (N, pushing longer; K_cyl = C_cyl = 0: a held force);
-    backend: "python", "numba" or None (default, see shearer_core.backend).
+    backend: "python", "numba", None (default, see shearer_core.backend), or an
+    engine object with the same doStep interface (shearer_core.compiled.load(path),
+    the compiled C).
+
+    One step is one call of the engine's `do_step` (shearer_core.dostep); a
+    refused step's message is built afterwards, on that slow path, by the same
+    checks (checked_input, state_problem) that define it.
     """
 
     def __init__(self, params: ShearerParams, x0=None, max_step=1e-3, *,
@@ -95,24 +98,26 @@ class HeldInputStepper:
         self.params = params
         self.max_step = checked_max_step(max_step)
         self.external_hydraulics = bool(external_hydraulics)
-        values = params.as_dict()
-        if self.external_hydraulics:
-            values.update(dict.fromkeys(_HYDRAULIC_FIELDS, 0.0))
         x0 = [0.0] * N_STATES if x0 is None else [float(v) for v in x0]
         problem = state_problem(x0[:5], x0[5:], params)
         if problem:
             raise ValueError(f"initial {problem}")
-        self._engine = engine = backends.get(backend)
-        self._p = engine.params([values[name] for name in field_names()])
-        self._x, self._trial, self._scratch = engine.vector(x0), engine.vector(x0), engine.zeros(N_STATES)
-        self._work = engine.zeros(6, N_STATES)
-        self._f, self._port, self._end = engine.zeros(4), engine.zeros(10), engine.zeros(2)
-        self._obs = engine.zeros(len(OBSERVABLES))
+        self._engine = engine = backend if hasattr(backend, "do_step") else backends.get(backend)
+        self._p = engine.params(params.as_tuple())   # do_step zeroes k3 k4 c3 c4 itself when external
+        self._x = engine.vector(x0)
+        self._inputs = engine.zeros(N_INPUTS)
+        self._work, self._where = engine.work(), engine.index()
+        self.output_buffer = engine.zeros(N_OUTPUTS)   # what do_step writes; `outputs` is its copy
         self.time = float(start_time)
         self.last_substeps = 0
         self.applied_F_cyl = [0.0, 0.0]
-        self.outputs = [0.0] * len(OUTPUT_NAMES)
+        self.outputs = [0.0] * N_OUTPUTS
         self._refresh_outputs()
+
+    @property
+    def backend(self) -> str:
+        """The name of the engine that runs the steps: python, numba or c."""
+        return self._engine.name
 
     @property
     def x(self) -> list:
@@ -128,41 +133,48 @@ class HeldInputStepper:
         physically meaningful.
         """
         n = checked_step(current_time, H, self.time, self.max_step)
-        _fill_checked(self._f, loads, _LOAD_NAMES, "N")
-        port = self._port
+        inputs = self._inputs
+        inputs[0], inputs[1], inputs[2], inputs[3] = (float(v) for v in loads)
         if self.external_hydraulics:
-            values = (F_cyl[0], F_cyl[1], K_cyl[0], C_cyl[0], K_cyl[1], C_cyl[1])
-            for i, ((name, unit), value) in enumerate(zip(PORT_INPUTS, values)):
-                port[i] = checked_input(name, value, MAX_INPUT, unit)
-        trial, engine = self._trial, self._engine
-        trial[:] = self._x
-        engine.advance_held(trial, H / n, n, self._f, port, self._p, self._scratch, self._work)
-        engine.observables_into(trial[0:5], trial[5:10], self._p, self._obs)
-        x, obs = engine.tolist(trial), engine.tolist(self._obs)   # Python floats, once
-        problem = state_problem(x[0:5], x[5:10], self.params, s=obs[0:4])
-        if problem:
-            raise StepError(f"step from t = {current_time!r} s by {H!r} s refused, it would give {problem}; "
-                            "state kept at the start of the step")
-        self._x, self._trial = trial, self._x
+            inputs[4], inputs[5] = float(F_cyl[0]), float(F_cyl[1])
+            inputs[6], inputs[7], inputs[8], inputs[9] = (float(K_cyl[0]), float(C_cyl[0]),
+                                                          float(K_cyl[1]), float(C_cyl[1]))
+        status = self._engine.do_step(self._x, H, n, inputs, self._p, self.external_hydraulics,
+                                      self.output_buffer, self._work, self._where)
+        if status != dostep.OK:
+            raise StepError(self._refusal(status, int(self._where[0]), current_time, H))
         self.time = current_time + H
         self.last_substeps = n
-        if self.external_hydraulics:   # the port's force at the end of the step
-            engine.port_forces_into(trial[0:5], trial[5:10], port, self._p, self._end)
-            self.applied_F_cyl = [float(self._end[0]), float(self._end[1])]
-        self._refresh_outputs(x, obs)
-
-    def _refresh_outputs(self, x=None, obs=None):
-        """outputs = (q, qd, observables) of the current state, F_hyd from the host when external.
-
-        x, obs: the state and its observables as lists of floats, if already at hand."""
-        if x is None:
-            self._engine.observables_into(self._x[0:5], self._x[5:10], self._p, self._obs)
-            x, obs = self._engine.tolist(self._x), self._engine.tolist(self._obs)
         out = self.outputs          # filled in place: the FMU holds this very list
-        out[0:N_STATES] = x
-        out[N_STATES:] = obs
-        if self.external_hydraulics:   # the cylinders are the host's: report what the port applied
-            out[_F_HYD], out[_F_HYD + 1] = -self.applied_F_cyl[0], -self.applied_F_cyl[1]
+        out[:] = self._engine.tolist(self.output_buffer)
+        if self.external_hydraulics:   # F_hyd = minus the port's force at the step's end
+            self.applied_F_cyl = [-out[_F_HYD], -out[_F_HYD + 1]]
+
+    def _refusal(self, status, where, current_time, H) -> str:
+        """The message of a step do_step refused (the slow path: the defining checks run again)."""
+        if status in (dostep.INPUT_NOT_FINITE, dostep.INPUT_TOO_LARGE):
+            try:
+                checked_input(dostep.INPUTS[where], self._inputs[where], MAX_INPUT, dostep.INPUT_UNITS[where])
+            except StepError as error:
+                return str(error)
+        elif status == dostep.STATE_REFUSED:
+            x = self._engine.refused_state(self._work)
+            problem = state_problem(x[0:5], x[5:10], self.params)
+            if problem:
+                return (f"step from t = {current_time!r} s by {H!r} s refused, it would give {problem}; "
+                        "state kept at the start of the step")
+        return (f"step from t = {current_time!r} s by {H!r} s refused with status {status} at {where} "
+                "(internal error: the checks disagree); state kept at the start of the step")
+
+    def _refresh_outputs(self):
+        """outputs = (q, qd, observables) of the current state, F_hyd = minus the
+        port's last force when the cylinders are external."""
+        inputs = self._inputs
+        for i in range(4, N_INPUTS):   # a held force equal to the last applied one
+            inputs[i] = 0.0
+        inputs[4], inputs[5] = self.applied_F_cyl
+        self._engine.outputs(self._x, inputs, self._p, self.external_hydraulics, self.output_buffer, self._work)
+        self.outputs[:] = self._engine.tolist(self.output_buffer)
 
     def output_dict(self) -> dict:
         return dict(zip(OUTPUT_NAMES, self.outputs))
@@ -179,9 +191,3 @@ class HeldInputStepper:
         self.last_substeps = state["last_substeps"]
         self.applied_F_cyl = list(state["applied_F_cyl"])
         self._refresh_outputs()
-
-
-def _fill_checked(target, values, names, unit):
-    """Copy input values into a preallocated buffer, refusing non-finite or absurd ones."""
-    for i, (name, value) in enumerate(zip(names, values)):
-        target[i] = checked_input(name, value, MAX_INPUT, unit)

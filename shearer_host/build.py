@@ -31,7 +31,7 @@ _GLUE = "shearer_fmi_glue.py"
 # (with the glue's), named here so that a look at this table tells what a change
 # rebuilds; tests/host/test_bundles.py checks it against the import statements
 # and against the built FMUs. "__init__" is the package itself.
-_STEPPING = ("__init__", "_kernel", "backend", "hydraulics", "integrator", "interface", "loads",
+_STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
              "model", "params", "stepper")
 RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}

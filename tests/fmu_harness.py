@@ -120,7 +120,7 @@ class Harness:
             return {"backend": "python"}
         stats = {name: {"hits": sum(getattr(compiled, name).stats.cache_hits.values()),
                         "misses": sum(getattr(compiled, name).stats.cache_misses.values())}
-                 for name in ("advance_held", "observables_into")}
+                 for name in ("do_step", "outputs")}   # what the stepper calls
         return {"backend": "numba", "stats": stats}
 
     def op_reset(self, id):

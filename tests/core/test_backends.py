@@ -113,7 +113,7 @@ def test_the_fmu_compiles_once_then_reuses_the_jit_cache(coal_shearer_fmu, tmp_p
     second = _jit_stats(coal_shearer_fmu, cache)
     print(f"first process: {first['stats']}, second: {second['stats']}")
     assert first["backend"] == second["backend"] == "numba"
-    for name in ("advance_held", "observables_into"):
+    for name in ("do_step", "outputs"):   # the stepper's two entry points
         assert first["stats"][name]["misses"] >= 1 and first["stats"][name]["hits"] == 0, first
         assert second["stats"][name]["hits"] >= 1 and second["stats"][name]["misses"] == 0, second
     assert any((cache / "numba").rglob("*.nbi")), "the compiled code was not written under SHEARER_CACHE_DIR"

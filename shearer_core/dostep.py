@@ -1,0 +1,171 @@
+"""One FMI doStep of the shearer in one call (issue 12): checks, RK4 substeps, bounds, outputs.
+
+`do_step` does everything a normal doStep does after the step size and time
+are accepted (`stepper.checked_step`): it checks the inputs in use (finite,
+|value| <= MAX_INPUT), runs n RK4 substeps of H/n with the inputs and the
+hydraulic port held (`integrator.advance_held`), checks the resulting state
+exactly as `model.state_problem` does, and writes the outputs (OUTPUT_NAMES
+order: q, qd, OBSERVABLES) into a preallocated buffer. It returns a status
+code and, on a refusal, where it failed; it never raises and never builds a
+message: a Python caller builds the message on that slow path from the code
+(`stepper.HeldInputStepper` runs the very checks that make today's messages).
+
+Plain Python on scalars and indexable buffers (lists, or float64 numpy arrays
+when `shearer_core.backend` compiles it with numba), no allocation with
+arrays. `shearer_codegen.codegen_c` prints the same function as C
+(`shearer_core/_dostep.c`, API in `_dostep.h`), operation for operation, so
+the three give the same bits.
+
+    status = do_step(x, H, n, inputs, p, external, outputs, work, where)
+
+x: the 10 states (q then qd), replaced by the new state on OK only; H (s),
+n: the communication step and its substep count; inputs: INPUTS (10 values:
+f1..f4 in N, F_cyl1 F_cyl2 in N, K_cyl1 C_cyl1 K_cyl2 C_cyl2 in N/m, N.s/m);
+p: the parameters in ShearerParams field order, as given (with external
+true, k3 k4 c3 c4 are taken as 0 and inputs 4..9 drive the cylinders; else
+inputs 4..9 are ignored); outputs: N_OUTPUTS values, written on OK only;
+work: scratch of WORK_ROWS rows of WORK_COLS (C: WORK_SIZE doubles, the
+same rows one after another); after STATE_REFUSED, work row ROW_TRIAL holds
+the refused state; where: one integer, set on a refusal.
+
+Status: OK; INPUT_NOT_FINITE or INPUT_TOO_LARGE, where = the input's index;
+STATE_REFUSED, where = the failed state check (STATE_CHECKS, in the order
+of model.state_problem).
+"""
+from __future__ import annotations
+
+import math
+
+from ._kernel import OBSERVABLES, PARAMETERS, observables_into, port_forces_into, port_strokes_into
+from .integrator import N_STATES, advance_held
+from .model import CYLINDER_MIN, RATE_LIMITS, ROCKER_LIMIT, THETA_LIMIT, WALKING_RANGE
+
+INPUTS = ("f1", "f2", "f3", "f4", "F_cyl1", "F_cyl2", "K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2")
+INPUT_UNITS = ("N", "N", "N", "N", "N", "N", "N/m", "N.s/m", "N/m", "N.s/m")
+N_INPUTS = len(INPUTS)
+N_LOADS = 4                 # f1..f4, always in use; the rest only with external hydraulics
+N_PARAMS = len(PARAMETERS)
+N_OBSERVABLES = len(OBSERVABLES)
+N_OUTPUTS = N_STATES + N_OBSERVABLES
+MAX_INPUT = 1e12            # no drum or cylinder force, stiffness or damping comes near it
+
+OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED = 0, 1, 2, 3
+# What `where` means after STATE_REFUSED (model.state_problem's checks, in its order).
+STATE_CHECKS = (tuple(f"state x[{i}] is not finite" for i in range(N_STATES))
+                + ("|theta| >= 45 deg", "rocker 1 passes the vertical", "rocker 2 passes the vertical",
+                   "walking unit 1 length outside (0.1 h, 10 h)", "walking unit 2 length outside (0.1 h, 10 h)",
+                   "cylinder 1 shorter than 0.1 b1", "cylinder 2 shorter than 0.1 b2")
+                + tuple(f"rate x[{5 + i}] beyond {limit:g}" for i, limit in enumerate(RATE_LIMITS)))
+
+# Scratch rows: 0..5 the RK4's (integrator.rk4_step), then ours.
+ROW_TRIAL, ROW_NEW, ROW_PORT, ROW_PARAMS, ROW_OBS, ROW_END = 6, 7, 8, 9, 10, 11
+WORK_ROWS = 12
+WORK_COLS = max(N_STATES, N_PARAMS, N_OBSERVABLES)
+WORK_SIZE = WORK_ROWS * WORK_COLS
+
+_K3, _K4, _C3, _C4 = (PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4"))
+_H_WALK, _ALPHA1, _ALPHA2, _B1 = (PARAMETERS.index(name) for name in ("h", "alpha1", "alpha2", "b1"))
+assert PARAMETERS.index("b2") == _B1 + 1 and _ALPHA2 == _ALPHA1 + 1
+_F_HYD = N_STATES + OBSERVABLES.index("F_hyd1")
+_WALK_LOW, _WALK_HIGH = WALKING_RANGE
+_N_PORT_INPUTS = N_INPUTS - N_LOADS
+
+
+def do_step(x, H, n, inputs, p, external, outputs, work, where):
+    """One doStep (see the module docstring); returns OK or a refusal status."""
+    n_used = N_INPUTS if external else N_LOADS
+    for i in range(n_used):
+        value = inputs[i]
+        if not math.isfinite(value):
+            where[0] = i
+            return INPUT_NOT_FINITE
+        if abs(value) > MAX_INPUT:
+            where[0] = i
+            return INPUT_TOO_LARGE
+    q = work[ROW_PARAMS]
+    _effective_params(p, external, q)
+    port = work[ROW_PORT]
+    for i in range(_N_PORT_INPUTS):
+        port[i] = inputs[N_LOADS + i] if external else 0.0
+    trial = work[ROW_TRIAL]
+    for i in range(N_STATES):
+        trial[i] = x[i]
+    # The loads are inputs[0:4]: the kernel reads f[0..3] only.
+    advance_held(trial, H / n, n, inputs, port, q, work[ROW_NEW], work)
+    obs = work[ROW_OBS]
+    code = state_code(trial, q, obs)
+    if code >= 0:
+        where[0] = code
+        return STATE_REFUSED
+    for i in range(N_STATES):
+        x[i] = trial[i]
+        outputs[i] = trial[i]
+    for i in range(N_OBSERVABLES):
+        outputs[N_STATES + i] = obs[i]
+    if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end
+        end = work[ROW_END]
+        port_forces_into(trial[0:5], trial[5:10], port, q, end)
+        outputs[_F_HYD] = -end[0]
+        outputs[_F_HYD + 1] = -end[1]
+    return OK
+
+
+def outputs(x, inputs, p, external, out, work):
+    """The outputs of state x into out (initialization, state restore). With external,
+    F_hyd is minus the port's force at x for a step starting there: -F_cyl."""
+    q = work[ROW_PARAMS]
+    _effective_params(p, external, q)
+    obs = work[ROW_OBS]
+    observables_into(x[0:5], x[5:10], q, obs)
+    for i in range(N_STATES):
+        out[i] = x[i]
+    for i in range(N_OBSERVABLES):
+        out[N_STATES + i] = obs[i]
+    if external:
+        port, end = work[ROW_PORT], work[ROW_END]
+        for i in range(_N_PORT_INPUTS):
+            port[i] = inputs[N_LOADS + i]
+        port_strokes_into(x[0:5], x[5:10], q, end)
+        for i in range(4):
+            port[_N_PORT_INPUTS + i] = end[i]
+        port_forces_into(x[0:5], x[5:10], port, q, end)
+        out[_F_HYD] = -end[0]
+        out[_F_HYD + 1] = -end[1]
+
+
+def state_code(x, p, obs):
+    """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
+    of the first that fails. Writes the observables of x into obs once x is finite."""
+    for i in range(N_STATES):
+        if not math.isfinite(x[i]):
+            return i
+    if abs(x[2]) >= THETA_LIMIT:
+        return N_STATES
+    for i in range(2):
+        if abs(p[_ALPHA1 + i] + x[3 + i]) > ROCKER_LIMIT:
+            return N_STATES + 1 + i
+    observables_into(x[0:5], x[5:10], p, obs)
+    h = p[_H_WALK]
+    for i in range(2):
+        length = h + obs[i]
+        if not _WALK_LOW * h < length < _WALK_HIGH * h:
+            return N_STATES + 3 + i
+    for i in range(2):
+        b = p[_B1 + i]
+        if b + obs[2 + i] <= CYLINDER_MIN * b:
+            return N_STATES + 5 + i
+    for i in range(5):
+        if abs(x[5 + i]) >= RATE_LIMITS[i]:
+            return N_STATES + 7 + i
+    return -1
+
+
+def _effective_params(p, external, q):
+    """q = p, with the cylinders' k3 k4 c3 c4 zeroed when they are external."""
+    for i in range(N_PARAMS):
+        q[i] = p[i]
+    if external:
+        q[_K3] = 0.0
+        q[_K4] = 0.0
+        q[_C3] = 0.0
+        q[_C4] = 0.0

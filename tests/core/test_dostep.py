@@ -1,0 +1,221 @@
+"""The one-call doStep (shearer_core.dostep) and its compiled C twin (shearer_core/_dostep.c
+through shearer_core.compiled): the same bits as the Python path over whole runs, every
+status code reachable and turned into the message the checks that define it give."""
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+
+from shearer_core import HarmonicLoads, ShearerParams, backend, compiled, dostep
+from shearer_core.stepper import HeldInputStepper, StepError
+
+needs_numba = pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="numba is not installed")
+GUIDED = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5)
+X0 = (0.004, -0.003, 0.002, 0.05, -0.04, 0.1, -0.05, 0.02, 0.3, -0.2)
+
+
+@pytest.fixture(scope="module")
+def c_engine(tmp_path_factory):
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler (cc, gcc or clang, or $CC): the compiled doStep is not tested")
+    return compiled.load(compiled.build(tmp_path_factory.mktemp("dostep")))
+
+
+def engines(c_engine):
+    found = {"python": backend.get("python"), "c": c_engine}
+    if importlib.util.find_spec("numba"):
+        found["numba"] = backend.get("numba")
+    return found
+
+
+def held_paper_loads(k, H=1e-3):
+    return tuple(HarmonicLoads()(k * H))
+
+
+def run(engine, params, steps, port=None, external=False, x0=None):
+    """Outputs after every 1 ms doStep (rk4_max_step 1e-3), the paper's loads held over each step;
+    port(stepper) -> (F_cyl, K_cyl, C_cyl) for the step about to start."""
+    stepper = HeldInputStepper(params, x0, 1e-3, external_hydraulics=external, backend=engine)
+    rows = [list(stepper.outputs)]
+    for k in range(steps):
+        stepper.step(k * 1e-3, 1e-3, held_paper_loads(k), *(port(stepper) if port else ()))
+        rows.append(list(stepper.outputs))
+    return np.array(rows)
+
+
+def spring_port(params):
+    """Mode-1 cylinders of the paper's k3, c3 through the impedance port."""
+    s3, s4 = 10 + 2, 10 + 3
+    s3_dot, s4_dot = 10 + 6, 10 + 7
+
+    def port(stepper):
+        out = stepper.outputs
+        return ((-(params.k3 * out[s3] + params.c3 * out[s3_dot]) + 50.0,
+                 -(params.k4 * out[s4] + params.c4 * out[s4_dot])),
+                (-params.k3, -0.5 * params.k4), (-params.c3, -2.0 * params.c4))
+    return port
+
+
+@pytest.mark.parametrize("case", ["paper", "guided", "impedance-port"])
+def test_the_c_and_numba_do_step_equal_the_python_one_bit_for_bit_over_30_s(c_engine, case):
+    """30 s of 1 ms doSteps with the paper's held loads: the paper's model, the guided traction
+    element, and external cylinders through the impedance port (guided, spring cylinders)."""
+    params = ShearerParams() if case == "paper" else GUIDED
+    kwargs = dict(port=spring_port(params), external=True) if case == "impedance-port" else {}
+    runs = {name: run(engine, params, 30_000, **kwargs) for name, engine in engines(c_engine).items()}
+    reference = runs.pop("python")
+    assert np.ptp(reference[:, 3]) > 1e-5            # the rocker moved
+    for name, rows in runs.items():
+        same = np.array_equal(rows, reference)
+        print(f"{case}: {name} vs python over 30 s, bit-identical: {same}")
+        np.testing.assert_array_equal(rows, reference, err_msg=name)
+
+
+def test_the_c_outputs_of_a_state_equal_the_python_ones(c_engine):
+    rng = np.random.default_rng(4)
+    python, work = backend.get("python"), backend.get("python").work()
+    for external in (False, True):
+        for _ in range(20):
+            x = (np.array(X0) * rng.uniform(0.5, 1.5, 10)).tolist()
+            inputs = rng.normal(0.0, [1e3] * 6 + [1e6, 1e3, 1e6, 1e3]).tolist()
+            p = GUIDED.as_tuple()
+            ours = [0.0] * dostep.N_OUTPUTS
+            python.outputs(x, inputs, p, external, ours, work)
+            theirs = c_engine.zeros(dostep.N_OUTPUTS)
+            c_engine.outputs(c_engine.vector(x), c_engine.vector(inputs), c_engine.params(p), external, theirs)
+            assert theirs[:] == ours
+            if external:   # a step starting at x applies -F_cyl: that is what F_hyd reports
+                assert ours[dostep._F_HYD:dostep._F_HYD + 2] == [-inputs[4], -inputs[5]]
+
+
+# --- Status codes ---------------------------------------------------------------------
+
+def raw_step(engine, x, inputs, params=ShearerParams(), external=True, H=1e-9):
+    """(status, where, x after) of one engine.do_step call."""
+    x_buf, where, out = engine.vector(x), engine.index(), engine.zeros(dostep.N_OUTPUTS)
+    status = engine.do_step(x_buf, H, 1, engine.vector(inputs), engine.params(params.as_tuple()), external,
+                            out, engine.work(), where)
+    return status, int(where[0]), engine.tolist(x_buf)
+
+
+@pytest.mark.parametrize("index", range(dostep.N_INPUTS))
+@pytest.mark.parametrize("value, status, word", [
+    (math.nan, dostep.INPUT_NOT_FINITE, "not finite"), (-math.inf, dostep.INPUT_NOT_FINITE, "not finite"),
+    (1.5e12, dostep.INPUT_TOO_LARGE, "beyond any physical value")])
+def test_every_input_code_is_reached_and_named_in_the_message(c_engine, index, value, status, word):
+    inputs = [800.0, 800.0, 800.0, 800.0, 1e3, -1e3, -2e6, -1e3, -2e6, -1e3]
+    inputs[index] = value
+    for name, engine in engines(c_engine).items():
+        assert raw_step(engine, X0, inputs)[:2] == (status, index), name
+        assert raw_step(engine, X0, inputs)[2] == list(X0), name           # the state is untouched
+        stepper = HeldInputStepper(ShearerParams(), X0, 1e-3, external_hydraulics=True, backend=engine)
+        with pytest.raises(StepError) as refused:
+            stepper.step(0.0, 1e-3, inputs[0:4], inputs[4:6], inputs[6:10:2], inputs[7:10:2])
+        message = str(refused.value)
+        assert f"input {dostep.INPUTS[index]} = " in message and word in message, (name, message)
+        assert stepper.x == list(X0) and stepper.time == 0.0
+
+
+def test_port_inputs_are_not_checked_with_the_internal_hydraulics(c_engine):
+    for name, engine in engines(c_engine).items():
+        status, _, x = raw_step(engine, X0, [800.0] * 4 + [math.nan] * 6, external=False)
+        assert status == dostep.OK and x != list(X0), name
+
+
+def walking_unit_2_shortened_to(fraction, theta=-0.02, p=ShearerParams()):
+    dx = p.R * math.cos(theta) + p.H / 2 * math.sin(theta) - p.R
+    dy = p.R * math.sin(theta) - p.H / 2 * math.cos(theta) + p.H / 2
+    return [-dx, -dy - (1 - fraction) * p.h, theta, 0.0, 0.0]
+
+
+# (code, state, params, words the message must hold): one refused state per check reachable
+# through a real step (a non-finite value spreads to all ten by the end of a step: code 0).
+REFUSED = [
+    (0, [math.nan] + [0.0] * 9, ShearerParams(), ("state u = nan", "not finite")),
+    (10, [0, 0, 0.8, 0, 0] + [0.0] * 5, ShearerParams(), ("theta", "45")),
+    (11, [0, 0, 0, math.radians(31), 0] + [0.0] * 5, ShearerParams(), ("rocker 1", "phi1")),
+    (12, [0, 0, 0, 0, -math.radians(121)] + [0.0] * 5, ShearerParams(), ("rocker 2", "phi2")),
+    (13, [0, -0.95 * 0.05, 0, 0, 0] + [0.0] * 5, ShearerParams(), ("walking unit 1",)),
+    (14, walking_unit_2_shortened_to(0.05) + [0.0] * 5, ShearerParams(), ("walking unit 2",)),
+    (15, [0, 0, 0, -math.asin(0.1), 0] + [0.0] * 5, ShearerParams(R1=1.0, b1=0.1), ("cylinder 1",)),
+    (16, [0, 0, 0, 0, -math.asin(0.1)] + [0.0] * 5, ShearerParams(R2=1.0, b2=0.1), ("cylinder 2",)),
+    (17, [0.0] * 5 + [150, 0, 0, 0, 0], ShearerParams(), ("u_dot",)),
+    (18, [0.0] * 5 + [0, -150, 0, 0, 0], ShearerParams(), ("w_dot",)),
+    (19, [0.0] * 5 + [0, 0, 2e3, 0, 0], ShearerParams(), ("theta_dot",)),
+    (20, [0.0] * 5 + [0, 0, 0, 2e3, 0], ShearerParams(), ("phi1_dot",)),
+    (21, [0.0] * 5 + [0, 0, 0, 0, -2e3], ShearerParams(), ("phi2_dot",)),
+]
+
+
+@pytest.mark.parametrize("code, x, params, words", REFUSED, ids=[str(case[0]) for case in REFUSED])
+def test_every_reachable_state_code_is_reached_and_gives_the_state_problem_message(c_engine, code, x, params,
+                                                                                    words):
+    for name, engine in engines(c_engine).items():
+        status, where, after = raw_step(engine, x, [0.0] * 10, params)
+        assert (status, where) == (dostep.STATE_REFUSED, code), name
+        assert after[1:] == x[1:] and (after[0] == x[0] or math.isnan(x[0])), name
+        stepper = HeldInputStepper(params, None, 1e-3, backend=engine)
+        stepper.set_state({"x": x, "time": 0.0, "last_substeps": 0, "applied_F_cyl": [0.0, 0.0]})
+        with pytest.raises(StepError) as refused:
+            stepper.step(0.0, 1e-9, (0.0,) * 4)
+        message = str(refused.value)
+        assert message.startswith("step from t = 0.0 s by 1e-09 s refused, it would give "), (name, message)
+        for word in words:
+            assert word in message, (name, message)
+        assert all(a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(stepper.x, x))
+
+
+STATE_CODE_WRAPPER = """
+#include "_dostep.c"
+long test_state_code(const double *x, const double *p, double *obs) { return state_code(x, p, obs); }
+"""
+
+
+@pytest.fixture(scope="module")
+def c_state_code(tmp_path_factory):
+    """The C state check itself (static in _dostep.c), through a wrapper that includes the file."""
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    directory = tmp_path_factory.mktemp("state_code")
+    (directory / "wrapper.c").write_text(STATE_CODE_WRAPPER)
+    library = compiled.compile_shared(directory / "wrapper.c", directory / "wrapper.so",
+                                      include=[compiled.SOURCE.parent])
+    function = ctypes.CDLL(str(library)).test_state_code
+    function.argtypes = [ctypes.POINTER(ctypes.c_double)] * 3
+    function.restype = ctypes.c_long
+    return function
+
+
+@pytest.mark.parametrize("code", range(len(dostep.STATE_CHECKS)))
+def test_every_state_code_of_the_check_itself_python_and_c(c_state_code, code):
+    """Codes 1..9 (a single non-finite value) are not reachable through a step: the check itself."""
+    cases = {c: (x, p) for c, x, p, _ in REFUSED}
+    if code < dostep.N_STATES:
+        x, params = list(X0), ShearerParams()
+        x[code] = math.inf if code % 2 else math.nan
+    else:
+        x, params = cases[code]
+    p = params.as_tuple()
+    obs = [0.0] * dostep.N_OBSERVABLES
+    assert dostep.state_code(x, p, obs) == code
+    buffers = [(ctypes.c_double * len(v))(*v) for v in (x, p, obs)]
+    assert c_state_code(*buffers) == code
+    good = (ctypes.c_double * 10)(*X0)
+    assert dostep.state_code(list(X0), p, obs) == c_state_code(good, buffers[1], buffers[2]) == -1
+
+
+def test_the_stepper_runs_the_engine_it_was_given(c_engine):
+    assert HeldInputStepper(ShearerParams(), backend=c_engine).backend == "c"
+    assert HeldInputStepper(ShearerParams(), backend="python").backend == "python"
+
+
+def test_build_says_when_there_is_no_compiler(monkeypatch, tmp_path):
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    with pytest.raises(compiled.CompilerUnavailable, match="no C compiler"):
+        compiled.build(tmp_path)
+    with pytest.raises(RuntimeError, match="failed"):
+        compiled.build(tmp_path, cc="false")
