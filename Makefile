@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
-		$(wildcard shearer_core/*.py) $(wildcard shearer_host/*.py)
+		$(wildcard shearer_core/*.py) $(wildcard shearer_core/_dostep.*) $(wildcard shearer_host/*.py)
 	$(PY) -m shearer_host.build CoalShearer
 
 fmu: build/CoalShearer.fmu

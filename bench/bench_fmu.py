@@ -4,53 +4,79 @@
 
 shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
 loads), each run in a fresh process (bench/fmu_probe.py), the median of 3.
-NullShearer has CoalShearer's variables and does nothing in doStep: what is
-left is the cost of fmpy, pythonfmu and variable access. Start-up (to the end
-of the first doStep) and stepping are reported apart. The JIT cache is warmed
-by an untimed run first; the python backend (SHEARER_JIT=0) for reference.
-Then, through FMU2Slave directly (fmu_probe.py calls), the time of each FMI
-call of a step: setReal of the loads, doStep, getReal of every output.
+NullShearer has CoalShearer's variables, the same glue (the same variable
+access through the value-reference table) and does nothing in doStep: what
+is left is the cost of fmpy, pythonfmu and variable access. Start-up (to the
+end of the first doStep) and stepping are reported apart. CoalShearer runs
+its compiled C doStep by default; the numba and python fallbacks
+(SHEARER_FMU_BACKEND) for reference, numba's JIT cache warmed by an untimed
+run first. Then, through FMU2Slave directly: one doStep split into host
+(fmpy's wrapper), pythonfmu (its C++ layer and the call into Python) and
+ours (the slave's do_step), and the time of setReal of the loads and getReal
+of every output.
 """
 from __future__ import annotations
 
 import statistics
 
-from common import coal_shearer_fmu, fresh, null_fmu, show
+from common import fresh, pythonfmu_variants, show
 
 T_END, DT, REPEAT = 30.0, 1e-3, 3
+TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
 
 
-def _median_run(fmu, env=None):
-    runs = [fresh(["simulate", fmu, T_END, DT], env) for _ in range(REPEAT)]
-    return {key: statistics.median(run[key] for run in runs)
-            for key in ("seconds", "startup_s", "per_step_us")} | {"backend": runs[0]["backend"]}
+def _median_runs(variants) -> dict:
+    """key -> median over REPEAT whole runs; the variants take turns (A B A B ...)
+    so that a change in the machine's load falls on all of them alike."""
+    runs = {key: [] for key, *_ in variants}
+    for _ in range(REPEAT):
+        for key, _label, fmu, env in variants:
+            runs[key].append(fresh(["simulate", fmu, T_END, DT], env))
+    return {key: {name: statistics.median(run[name] for run in done) for name in ("seconds", "startup_s", "per_step_us")}
+            | {"backend": done[0]["backend"]} for key, done in runs.items()}
+
+
+def measure(variants) -> tuple:
+    """(figures, rows, runs) of whole runs, per-step costs and the doStep split of each variant."""
+    for key, _label, fmu, env in variants:
+        if key == "numba":
+            fresh(["startup", fmu], env)   # fill the JIT cache (if cold) outside the timings
+    runs = _median_runs(variants)
+    figures, rows = {}, []
+    for key, label, fmu, env in variants:
+        run = runs[key]
+        split = fresh(["split", fmu, 5_000 if key == "python" else 20_000], env)
+        calls = fresh(["calls", fmu, 5_000 if key == "python" else 20_000], env)
+        figures.update({f"{key}_{name}": value for name, value in run.items()})
+        figures.update({f"{key}_split_{name}": value for name, value in split.items() if name.endswith("_us")})
+        figures.update({f"{key}_{name}": value for name, value in calls.items() if name.endswith("_us")})
+        rows += [(f"{label} [{run['backend'] or '-'}]: whole run", run["seconds"], "s"),
+                 ("  start-up (instantiate .. first doStep done)", run["startup_s"], "s"),
+                 ("  per step after the first", run["per_step_us"], "us"),
+                 ("  doStep: host (fmpy) + pythonfmu + ours", split["doStep_us"],
+                  f"us = {split['host_us']:.2f} + {split['pythonfmu_us']:.2f} + {split['ours_us']:.2f}"),
+                 ("  setReal (4 loads) / getReal (all outputs)", calls["setReal_us"],
+                  f"us / {calls['getReal_us']:.2f} us")]
+    return figures, rows, runs
+
+
+def ratios(figures, runs, baseline="null") -> list:
+    """Whole-run and per-step ratios of every variant to the baseline (added to figures)."""
+    rows = []
+    for key in runs:
+        if key == baseline:
+            continue
+        total = figures[f"ratio_{key}_null_total"] = runs[key]["seconds"] / runs[baseline]["seconds"]
+        step = figures[f"ratio_{key}_null_stepping"] = runs[key]["per_step_us"] / runs[baseline]["per_step_us"]
+        targets = (f" (target <= {TARGET_TOTAL})", f" (target <= {TARGET_STEP})") if key == "c" else ("", "")
+        rows += [(f"{key} / null, whole run{targets[0]}", total, "x"),
+                 (f"{key} / null, per step{targets[1]}", step, "x")]
+    return rows
 
 
 def main() -> dict:
-    shearer, null = coal_shearer_fmu(), null_fmu()
-    fresh(["startup", shearer])   # fill the JIT cache (if cold) outside the timings
-    runs = {"null": _median_run(null), "numba": _median_run(shearer),
-            "python": _median_run(shearer, {"SHEARER_JIT": "0"})}
-    figures = {f"{name}_{key}": value for name, run in runs.items() for key, value in run.items()}
-    for name in ("numba", "python"):
-        figures[f"ratio_{name}_null_total"] = runs[name]["seconds"] / runs["null"]["seconds"]
-        figures[f"ratio_{name}_null_stepping"] = runs[name]["per_step_us"] / runs["null"]["per_step_us"]
-    rows = []
-    for name, label in (("null", "NullShearer (no physics)"), ("numba", "CoalShearer, numba backend"),
-                        ("python", "CoalShearer, SHEARER_JIT=0 (python)")):
-        run = runs[name]
-        rows += [(f"{label}: whole run", run["seconds"], "s"),
-                 ("  start-up (instantiate .. first doStep done)", run["startup_s"], "s"),
-                 ("  per step after the first", run["per_step_us"], "us")]
-    for name, env in (("null", None), ("numba", None), ("python", {"SHEARER_JIT": "0"})):
-        split = fresh(["calls", null if name == "null" else shearer], env)
-        figures.update({f"{name}_{key}": value for key, value in split.items() if key.endswith("_us")})
-        rows.append((f"  {name}: setReal (4 loads) / doStep / getReal (all outputs)", split["doStep_us"],
-                     f"us doStep; {split['setReal_us']:.1f} / {split['getReal_us']:.1f} us set / get"))
-    rows += [("numba / null, whole run (target <= 1.2)", figures["ratio_numba_null_total"], "x"),
-             ("numba / null, per step", figures["ratio_numba_null_stepping"], "x"),
-             ("python / null, whole run", figures["ratio_python_null_total"], "x"),
-             ("python / null, per step", figures["ratio_python_null_stepping"], "x")]
+    figures, rows, runs = measure(pythonfmu_variants())
+    rows += ratios(figures, runs)
     show(f"FMU: simulate_fmu, {T_END:g} s at {DT * 1e3:g} ms ({round(T_END / DT):,} doSteps), "
          f"fresh process each, median of {REPEAT}", rows)
     return figures

@@ -1,45 +1,60 @@
-"""FMU start-up: instantiate to the end of the first doStep, cold and warm JIT cache.
+"""FMU start-up: instantiate to the end of the first doStep, cold and warm, against the no-physics FMU.
 
     .venv/bin/python bench/bench_startup.py
 
 Each measurement in a fresh process (bench/fmu_probe.py startup). Cold: an
-empty SHEARER_CACHE_DIR, so numba compiles; warm: a second process on the
-same directory, which loads the compiled code. For reference: the python
-backend and the no-physics FMU.
+empty per-user cache (SHEARER_CACHE_DIR a new directory), so numba, if it
+runs, compiles; warm: a second process on the same directory. The FMU's
+files are extracted anew by every process. CoalShearer runs its compiled C
+doStep by default; the numba and python fallbacks (SHEARER_FMU_BACKEND) for
+reference.
 """
 from __future__ import annotations
 
 import statistics
 import tempfile
 
-from common import coal_shearer_fmu, fresh, null_fmu, show
+from common import fresh, pythonfmu_variants, show
 
 REPEAT = 3
+TARGET_COLD = 3.0   # issue 12: cold start <= 3 x the no-physics FMU
+KEY = "instantiate_to_first_step_s"
+
+
+def cold_and_warm(variants) -> dict:
+    """key -> medians over REPEAT of a cold start (empty cache) and a warm one after it;
+    the variants take turns, so that the machine's load falls on all alike."""
+    cold, warm = ({key: [] for key, *_ in variants} for _ in range(2))
+    for _ in range(REPEAT):
+        for key, _label, fmu, env in variants:
+            with tempfile.TemporaryDirectory(prefix="shearer_cache_") as cache:
+                cold[key].append(fresh(["startup", fmu], env | {"SHEARER_CACHE_DIR": cache}))
+                warm[key].append(fresh(["startup", fmu], env | {"SHEARER_CACHE_DIR": cache}))
+    median = lambda runs, name: statistics.median(run[name] for run in runs)
+    return {key: {"cold_s": median(cold[key], KEY), "warm_s": median(warm[key], KEY),
+                  "cold_first_step_s": median(cold[key], "first_step_s"),
+                  "cold_instantiate_s": median(cold[key], "instantiate_s"), "backend": cold[key][0]["backend"]}
+            for key in cold}
 
 
 def main() -> dict:
-    shearer, null = coal_shearer_fmu(), null_fmu()
-    cold, warm = [], []
-    for _ in range(REPEAT):
-        with tempfile.TemporaryDirectory(prefix="shearer_jit_") as cache:
-            env = {"SHEARER_CACHE_DIR": cache}
-            cold.append(fresh(["startup", shearer], env))
-            warm.append(fresh(["startup", shearer], env))
-    python = [fresh(["startup", shearer], {"SHEARER_JIT": "0"}) for _ in range(REPEAT)]
-    baseline = [fresh(["startup", null]) for _ in range(REPEAT)]
-    key = "instantiate_to_first_step_s"
-    figures = {name: statistics.median(run[key] for run in runs)
-               for name, runs in (("cold_s", cold), ("warm_s", warm), ("python_s", python), ("null_s", baseline))}
-    figures["cold_first_step_s"] = statistics.median(run["first_step_s"] for run in cold)
-    figures["warm_initialize_s"] = statistics.median(run["initialize_s"] for run in warm)
-    show(f"FMU start-up: instantiate .. first doStep done, fresh process each, median of {REPEAT}", [
-        ("numba, cold cache (compiles)", figures["cold_s"], "s"),
-        ("  of which the first doStep (compiles advance_held)", figures["cold_first_step_s"], "s"),
-        ("numba, warm cache", figures["warm_s"], "s"),
-        ("  of which initialization (imports numba, loads the cache)", figures["warm_initialize_s"], "s"),
-        ("python backend (SHEARER_JIT=0)", figures["python_s"], "s"),
-        ("NullShearer", figures["null_s"], "s"),
-    ])
+    figures, rows, baseline = {}, [], None
+    variants = pythonfmu_variants()
+    runs = cold_and_warm(variants)
+    for key, label, _fmu, _env in variants:
+        run = runs[key]
+        figures.update({f"{key}_{name}": value for name, value in run.items()})
+        baseline = baseline or run
+        rows += [(f"{label} [{run['backend'] or '-'}]: cold", run["cold_s"], "s"),
+                 ("  of which instantiation / the first doStep", run["cold_instantiate_s"],
+                  f"s / {run['cold_first_step_s']:.4f} s"),
+                 ("  warm", run["warm_s"], "s")]
+        if run is not baseline:
+            cold = figures[f"ratio_{key}_null_cold"] = run["cold_s"] / baseline["cold_s"]
+            warm = figures[f"ratio_{key}_null_warm"] = run["warm_s"] / baseline["warm_s"]
+            target = f" (target <= {TARGET_COLD:g})" if key == "c" else ""
+            rows += [(f"  {key} / null, cold{target}", cold, "x"), (f"  {key} / null, warm", warm, "x")]
+    show(f"FMU start-up: instantiate .. first doStep done, fresh process each, median of {REPEAT}", rows)
     return figures
 
 

@@ -62,19 +62,29 @@ def fresh(args, env=None, timeout=900) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _sources() -> list:
+    """What an FMU is built from: a change to any of them means a rebuild."""
+    return ([NULL_SCRIPT, *ROOT.glob("fmu_src/*.py"), *ROOT.glob("shearer_host/build.py")]
+            + [*ROOT.glob("shearer_core/*.py"), *ROOT.glob("shearer_core/_dostep.[ch]")])
+
+
+def _stale(fmu: Path) -> bool:
+    return not fmu.exists() or fmu.stat().st_mtime < max(path.stat().st_mtime for path in _sources())
+
+
 def coal_shearer_fmu() -> Path:
-    """build/CoalShearer.fmu (what `make fmu` builds); built here if missing."""
+    """build/CoalShearer.fmu (what `make fmu` builds); rebuilt here if missing or older than its sources."""
     fmu = BUILD / "CoalShearer.fmu"
-    if not fmu.exists():
+    if _stale(fmu):
         from shearer_host.build import build
         build("CoalShearer", BUILD)
     return fmu
 
 
 def null_fmu() -> Path:
-    """The no-physics NullShearer FMU, rebuilt when its script is newer."""
+    """The no-physics NullShearer FMU, rebuilt when older than its script, the glue or the core."""
     fmu = BENCH_BUILD / "NullShearer.fmu"
-    if not fmu.exists() or fmu.stat().st_mtime < NULL_SCRIPT.stat().st_mtime:
+    if _stale(fmu):
         from shearer_host.build import FMU_SRC, build
         # pythonfmu imports the script to find its class: the glue must be importable
         # (in the FMU it is bundled next to the script, as for CoalShearer).
@@ -82,6 +92,16 @@ def null_fmu() -> Path:
             sys.path.insert(0, str(FMU_SRC))
         fmu = build("NullShearer", BENCH_BUILD, script=NULL_SCRIPT)
     return fmu
+
+
+def pythonfmu_variants() -> list:
+    """(key, label, fmu, environment) of the pythonfmu FMUs the FMU sections measure,
+    the no-physics baseline first; CoalShearer with each of its doStep backends."""
+    shearer, null = coal_shearer_fmu(), null_fmu()
+    return [("null", "NullShearer (no physics, same glue)", null, {}),
+            ("c", "CoalShearer, compiled C doStep (default)", shearer, {}),
+            ("numba", "CoalShearer, SHEARER_FMU_BACKEND=numba", shearer, {"SHEARER_FMU_BACKEND": "numba"}),
+            ("python", "CoalShearer, SHEARER_FMU_BACKEND=python", shearer, {"SHEARER_FMU_BACKEND": "python"})]
 
 
 def show(title, rows):

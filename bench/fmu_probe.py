@@ -4,10 +4,13 @@
     python bench/fmu_probe.py startup FMU             # instantiate .. first doStep, timed
     python bench/fmu_probe.py memory FMU N_STEPS      # N doSteps through FMU2Slave, peak RSS
     python bench/fmu_probe.py calls FMU               # us per setReal, doStep, getReal
+    python bench/fmu_probe.py split FMU               # one doStep's us: host (fmpy), pythonfmu, ours
 
 pythonfmu caches modules per process, so each measurement gets its own
-process (bench/common.py `fresh`). The backend inside the FMU follows
-SHEARER_JIT and its JIT cache SHEARER_CACHE_DIR, from the environment.
+process (bench/common.py `fresh`). The backend inside CoalShearer is the
+compiled C doStep unless SHEARER_FMU_BACKEND says otherwise (numba's JIT
+cache in SHEARER_CACHE_DIR, SHEARER_JIT=0 for python); every mode reports
+the one the FMU's log names.
 """
 from __future__ import annotations
 
@@ -25,10 +28,31 @@ def _status_kb(field) -> int:
     return -1
 
 
+_MESSAGES = []   # what the FMU logged (its first line names the doStep backend)
+
+
+def _logger(component_environment, instance_name, status, category, message):
+    _MESSAGES.append(message.decode(errors="replace"))
+
+
 def _backend_in_fmu():
-    backend = sys.modules.get("shearer_core.backend")
-    built = getattr(backend, "_BACKENDS", {})
-    return next(iter(built), None)
+    """The backend the FMU's instantiation log line names (CoalShearer), else None."""
+    for message in _MESSAGES:
+        if "doStep backend: " in message:
+            return message.split("doStep backend: ", 1)[1].split(" ", 1)[0]
+    return None
+
+
+def _callbacks():
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(_logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return callbacks
 
 
 def simulate(fmu, t_end, dt):
@@ -44,7 +68,7 @@ def simulate(fmu, t_end, dt):
 
     start = time.perf_counter()
     result = simulate_fmu(ShearerParams(), HarmonicLoads(), float(t_end), float(dt), fmu=fmu,
-                          step_finished=step_finished)
+                          step_finished=step_finished, logger=_logger, debug_logging=True)
     end = time.perf_counter()
     steps = int(result["time"].size) - 1
     return {"seconds": end - start, "startup_s": first_step[0] - start,
@@ -65,7 +89,8 @@ class _Slave:
         start = time.perf_counter()
         self.fmu = FMU2Slave(guid=description.guid, unzipDirectory=unzipdir,
                              modelIdentifier=description.coSimulation.modelIdentifier, instanceName="probe")
-        self.fmu.instantiate()
+        self._callbacks = _callbacks()
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         instantiated = time.perf_counter()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
@@ -134,9 +159,76 @@ def calls(fmu, n_steps=20_000, dt=1e-3):
     return {"setReal_us": per[0], "doStep_us": per[1], "getReal_us": per[2], "backend": _backend_in_fmu()}
 
 
+def _slave_class(fmu_path):
+    """The FMU's Python slave class, found in this process's modules (FMU modules
+    share the host's sys.modules) by its model identifier."""
+    from fmpy import read_model_description
+
+    name = read_model_description(fmu_path).coSimulation.modelIdentifier
+    for module in list(sys.modules.values()):
+        cls = getattr(module, name, None)
+        if isinstance(cls, type) and any(base.__name__ == "Fmi2Slave" for base in cls.__mro__):
+            return cls
+    raise LookupError(f"no slave class {name} among the loaded modules")
+
+
+def split(fmu, n_steps=20_000, dt=1e-3, rounds=3):
+    """Where one doStep's time goes (us, mean over n_steps, best of `rounds`):
+    host = fmpy's FMU2Slave.doStep wrapper (status check, call logging) around
+    the raw fmi2DoStep; pythonfmu = the raw fmi2DoStep into the C++ layer and
+    back, with the slave's do_step replaced by `return True`; ours = the rest,
+    what the slave's do_step itself costs."""
+    slave = _Slave(fmu)
+    f = slave.fmu
+    f.setReal([slave.vr[name] for name in ("f1", "f2", "f3", "f4")], [800.0, 1300.0, 800.0, 1300.0])
+    raw, component, clock, n = f.dll.fmi2DoStep, f.component, time.perf_counter, int(n_steps)
+    cls = _slave_class(fmu)
+    own_do_step = cls.do_step
+    state = {"t": 0.0}
+
+    def wrapped():
+        t = state["t"]
+        start = clock()
+        for _ in range(n):
+            f.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            t += dt
+        state["t"] = t
+        return clock() - start
+
+    def direct():
+        t = state["t"]
+        start = clock()
+        for _ in range(n):
+            raw(component, t, dt, 1)
+            t += dt
+        state["t"] = t
+        return clock() - start
+
+    def trivial():
+        cls.do_step = lambda self, current_time, step_size: True
+        try:
+            t = state["t"]   # time does not move: the trivial step keeps nothing
+            start = clock()
+            for _ in range(n):
+                raw(component, t, dt, 1)
+            return clock() - start
+        finally:
+            cls.do_step = own_do_step
+
+    wrapped()   # warm-up (first doStep, caches)
+    best = {"wrapped": math.inf, "direct": math.inf, "trivial": math.inf}
+    for _ in range(int(rounds)):
+        for key, loop in (("wrapped", wrapped), ("direct", direct), ("trivial", trivial)):
+            best[key] = min(best[key], loop() / n * 1e6)
+    slave.close()
+    return {"doStep_us": best["wrapped"], "host_us": best["wrapped"] - best["direct"],
+            "pythonfmu_us": best["trivial"], "ours_us": best["direct"] - best["trivial"],
+            "steps": n, "backend": _backend_in_fmu(), "last_time": state["t"]}
+
+
 def main(argv):
     mode, fmu, *rest = argv
-    modes = {"simulate": simulate, "startup": startup, "memory": memory, "calls": calls}
+    modes = {"simulate": simulate, "startup": startup, "memory": memory, "calls": calls, "split": split}
     result = modes[mode](fmu, *rest)
     print(json.dumps(result))
 

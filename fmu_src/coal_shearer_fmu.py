@@ -1,22 +1,42 @@
 """CoalShearer: FMI 2.0 co-simulation slave over shearer_core (pythonfmu 0.7).
 
 A thin adapter: variables come from shearer_core.interface, one doStep is
-shearer_core.stepper.HeldInputStepper.step. No physics here. Nothing raises
-out of a slave method: errors are logged with fmi2Error status and doStep
-returns False (fmi2Discard), leaving the state as it was.
+shearer_core.stepper.HeldInputStepper, stepping with the compiled C doStep
+that the build put in resources/dostep/<platform>/ (shearer_core.compiled);
+where none fits the platform or it fails to load, with numba or Python
+(shearer_core.backend), said in one log line at instantiation. The
+environment variable SHEARER_FMU_BACKEND (c, numba or python) asks for one.
+No physics here.
+
+The variables live in one ctypes buffer indexed by value reference (inputs,
+outputs, parameters: shearer_core.interface.VARIABLES); the stepper reads its
+inputs from that buffer and writes its outputs into it, so a step copies
+nothing. Nothing raises out of a slave method: errors are
+logged with fmi2Error status and doStep returns False (fmi2Discard), leaving
+the state as it was.
 """
+import ctypes
 import math
+import os
+import sys
+from pathlib import Path
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.default_experiment import DefaultExperiment
 
 import shearer_fmi_glue as glue
-from shearer_core import interface
+from shearer_core import backend as backends
+from shearer_core import compiled, dostep, interface
 from shearer_core.params import ShearerParams, field_names
 from shearer_core.stepper import HeldInputStepper
 
+BACKEND_VARIABLE = "SHEARER_FMU_BACKEND"
+# Where shearer_host.build puts the compiled doStep, relative to the FMU's resources folder.
+DOSTEP_DIR, DOSTEP_NAME = "dostep", "shearer_dostep"
 
+
+@glue.table_access
 class CoalShearer(Fmi2Slave):
     author = "shearer-fmu"
     description = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
@@ -25,32 +45,28 @@ class CoalShearer(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._values = {v.name: v.start for v in interface.INPUTS + interface.PARAMETERS}
+        glue.attach(self, _TABLE)
         self._stepper = None       # set by a successful exit_initialization_mode
+        self._advance = None       # the stepper's step on the buffer, once initialized
         self._init_error = None    # why initialization failed, repeated by every doStep
-        self._provisional = (None, None)   # (start values, their outputs) before initialization
         self._start_time = 0.0
-        self._outputs = [0.0] * len(interface.OUTPUTS)   # the stepper's list once initialized
-        glue.register(self, interface.VARIABLES, self._get, self._set)
+        self._engine, note, status = choose_engine(self.resources)
+        self.log(f"{type(self).__name__}: {note}", status)
+        glue.register(self, _TABLE)
 
     def to_xml(self, model_options=dict()):
         return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
 
-    # -- variable access (never raises) ---------------------------------------------
-    def _get(self, name):
-        index = _OUTPUT_INDEX.get(name)
-        if index is None:
-            return self._values[name]
+    def _update_provisional(self):
+        """Before initialization the outputs follow the start values set so far
+        (zeros while those are invalid: initialization will say why)."""
+        self._stale = False
         if self._stepper is None and self._init_error is None:
-            return self._provisional_outputs()[index]
-        return self._outputs[index]
-
-    def _provisional_outputs(self):
-        return glue.provisional_outputs(self, lambda: self._new_stepper(self._values).outputs,
-                                        [0.0] * len(interface.OUTPUTS))
-
-    def _set(self, name, value):
-        glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
+            try:
+                outputs = self._new_stepper(_TABLE.values(self._real, self._other)).outputs
+            except Exception:
+                outputs = [0.0] * _N_OUTPUTS
+            self._real[_OUTPUTS] = outputs
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -58,14 +74,18 @@ class CoalShearer(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._stepper, self._init_error = self._new_stepper(self._values), None
-            self._outputs = self._stepper.outputs
+            stepper = self._new_stepper(_TABLE.values(self._real, self._other))
+            self._use(stepper)
+            glue.fix_parameters(self, True)
         except ValueError as error:
-            self._stepper, self._init_error = None, f"initialization failed: {error}"
-            self.log(self._init_error, Fmi2Status.error)
+            self._failed(f"initialization failed: {error}")
         except Exception as error:  # never let pythonfmu see an exception (fmi2Fatal)
-            self._stepper, self._init_error = None, f"initialization failed: internal error {error!r}"
-            self.log(self._init_error, Fmi2Status.error)
+            self._failed(f"initialization failed: internal error {error!r}")
+
+    def _failed(self, message):
+        self._stepper, self._advance, self._init_error = None, None, message
+        self._real[_OUTPUTS] = [0.0] * _N_OUTPUTS
+        self.log(message, Fmi2Status.error)
 
     def _new_stepper(self, values, start_time=None):
         params = ShearerParams(**{name: values[name] for name in field_names()})
@@ -74,41 +94,110 @@ class CoalShearer(Fmi2Slave):
             if not math.isfinite(value):
                 raise ValueError(f"parameter {name} = {value!r} is not finite")
         return HeldInputStepper(params, x0, values["rk4_max_step"],
-                                external_hydraulics=values["external_hydraulics"],
+                                external_hydraulics=values["external_hydraulics"], backend=self._engine,
                                 start_time=self._start_time if start_time is None else start_time)
 
-    def do_step(self, current_time, step_size):
-        return glue.guarded_step(self, self._stepper is not None,
-                                 lambda: self._advance(current_time, step_size), current_time)
+    def _use(self, stepper):
+        """Step with `stepper` from now on, on views of the buffer: it reads its inputs
+        there and writes its outputs there (with any engine), so a step copies nothing."""
+        stepper.use_buffers(*_views(stepper.backend, self._real))
+        self._stepper, self._advance, self._init_error = stepper, stepper.step_inputs, None
 
-    def _advance(self, current_time, step_size):
-        v = self._values
-        self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
-                           (v["F_cyl1"], v["F_cyl2"]))
+    def do_step(self, current_time, step_size):
+        return glue.guarded_step(self, self._advance, current_time, step_size)
 
     # -- FMU state: a full deep copy, so a master can roll back ----------------------
     def _get_fmu_state(self):
-        return {"values": dict(self._values), "outputs": list(self._outputs),
-                "init_error": self._init_error, "start_time": self._start_time,
+        return {"values": glue.values_state(self), "init_error": self._init_error,
+                "start_time": self._start_time,
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
-            values, start_time = dict(state["values"]), state["start_time"]
-            outputs, stepper, init_error = list(state["outputs"]), None, state["init_error"]
+            values, start_time = glue.checked_values_state(self, state["values"]), state["start_time"]
+            init_error, stepper = state["init_error"], None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
-                stepper = self._new_stepper(values, start_time)
+                stepper = self._new_stepper(_TABLE.values(*values[:2]), start_time)
                 stepper.set_state(state["stepper"])
-                outputs = stepper.outputs
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
             return
-        self._values, self._start_time, self._outputs = values, start_time, outputs
-        self._stepper, self._init_error = stepper, init_error
+        glue.restore_values(self, *values)
+        self._start_time = start_time
+        if stepper is None:
+            self._stepper, self._advance, self._init_error = None, None, init_error
+        else:
+            self._use(stepper)
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
-_PARAMETERS = frozenset(v.name for v in interface.PARAMETERS)
-_OUTPUT_INDEX = {v.name: i for i, v in enumerate(interface.OUTPUTS)}
+def _views(backend, buffer):
+    """(inputs, outputs): views of the buffer's input and output slots (same memory),
+    of the kind the engine steps on: numpy arrays for numba, ctypes arrays else."""
+    if backend == "numba":
+        import numpy
+        array = numpy.frombuffer(buffer, dtype=numpy.float64)
+        return array[_INPUTS], array[_OUTPUTS]
+    size = ctypes.sizeof(ctypes.c_double)
+    return tuple((ctypes.c_double * (part.stop - part.start)).from_buffer(buffer, part.start * size)
+                 for part in (_INPUTS, _OUTPUTS))
+
+
+def platform_name() -> str | None:
+    """The FMI platform folder for this process (linux64, win64, darwin64), or None."""
+    if sys.maxsize <= 2 ** 32:
+        return None
+    return {"linux": "linux64", "win32": "win64", "darwin": "darwin64"}.get(sys.platform)
+
+
+def choose_engine(resources):
+    """(engine, note, log status): the compiled doStep in resources/dostep/<platform>/
+    if it loads and agrees with the Python doStep on a test state, else numba or
+    Python (shearer_core.backend.get: numba when installed, unless SHEARER_JIT=0).
+    SHEARER_FMU_BACKEND=c|numba|python asks for one."""
+    wanted = os.environ.get(BACKEND_VARIABLE, "").strip().lower()
+    if wanted not in ("", "c", "numba", "python"):
+        return _fallback(f"{BACKEND_VARIABLE}={wanted!r} is not c, numba or python", None)
+    if wanted in ("numba", "python"):
+        return _fallback(f"{BACKEND_VARIABLE}={wanted}", wanted, Fmi2Status.ok)
+    platform = platform_name()
+    folder = Path(resources or ".") / DOSTEP_DIR / str(platform)
+    libraries = sorted(folder.glob(DOSTEP_NAME + ".*")) if platform else []
+    if not libraries:
+        return _fallback(f"no compiled doStep for this platform ({platform}) in the FMU's resources", None)
+    try:
+        engine = compiled.load(libraries[0])
+        _check_agrees(engine)
+    except Exception as error:
+        return _fallback(f"the compiled doStep {libraries[0].name} cannot be used ({error})", None)
+    return engine, f"doStep backend: c ({DOSTEP_DIR}/{platform}/{libraries[0].name})", Fmi2Status.ok
+
+
+def _fallback(why, name, status=Fmi2Status.warning):
+    engine = backends.get(name)
+    return engine, f"doStep backend: {engine.name} ({why})", status
+
+
+def _check_agrees(engine):
+    """The library computes what dostep.outputs computes, bit for bit, on a state
+    that exercises every output (external port on): guards against a library
+    built from another _dostep.c or for another ABI."""
+    python = backends.get("python")
+    x = [0.001, -0.002, 0.003, 0.01, -0.02, 0.1, -0.2, 0.3, 0.4, -0.5]
+    inputs = [800.0, 1300.0, -700.0, 900.0, 2e4, -3e4, 1e6, 2e3, -1e6, 3e3]
+    p = ShearerParams().replace(k5=1e8, c6=2e5).as_tuple()
+    ours, theirs = engine.zeros(dostep.N_OUTPUTS), python.zeros(dostep.N_OUTPUTS)
+    engine.outputs(engine.vector(x), engine.vector(inputs), engine.params(p), True, ours, engine.work())
+    python.outputs(x, inputs, list(p), True, theirs, python.work())
+    if engine.tolist(ours) != theirs:
+        raise ValueError("its outputs differ from shearer_core.dostep's")
+
+
+_TABLE = glue.Table(interface.VARIABLES, "CoalShearer")
+# inputs and outputs in value-reference order are the doStep's (shearer_core.dostep)
+_INPUTS = slice(0, len(interface.INPUTS))
+_OUTPUTS = slice(_INPUTS.stop, _INPUTS.stop + len(interface.OUTPUTS))
+assert tuple(v.name for v in interface.INPUTS) == dostep.INPUTS, "interface inputs are not the doStep's"
+_N_OUTPUTS = _OUTPUTS.stop - _OUTPUTS.start

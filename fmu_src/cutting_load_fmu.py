@@ -20,6 +20,7 @@ from shearer_core.loads import HarmonicLoads, TraceLoads
 from shearer_core.stepper import checked_step
 
 
+@glue.table_access   # the loads are 0 until initialization
 class CuttingLoad(Fmi2Slave):
     author = "shearer-fmu"
     description = "drum cutting loads f1..f4: the paper's Eq. 8 or a recorded trace"
@@ -27,23 +28,15 @@ class CuttingLoad(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._values = {v.name: v.start for v in CUTTING_LOAD if v.causality == "parameter"}
+        glue.attach(self, _TABLE)
         self._source = None        # set by a successful exit_initialization_mode
         self._init_error = None
         self._time = 0.0
         self._warned = False       # the trace's end has been reported once
-        self._outputs = [0.0] * 4
-        glue.register(self, CUTTING_LOAD, self._get, self._set)
+        glue.register(self, _TABLE)
 
     def to_xml(self, model_options=dict()):
         return glue.complete_model_description(super().to_xml(model_options), CUTTING_LOAD)
-
-    def _get(self, name):
-        index = _OUTPUT_INDEX.get(name)
-        return self._values[name] if index is None else self._outputs[index]
-
-    def _set(self, name, value):
-        glue.store(self, name, value, fixed=self._source is not None)
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -53,24 +46,25 @@ class CuttingLoad(Fmi2Slave):
         try:
             self._source, self._init_error = self._new_source(), None
             self._update(self._time)
+            glue.fix_parameters(self, True)
         except Exception as error:   # a bad file or parameter: never let pythonfmu see it
             self._source, self._init_error = None, f"initialization failed: {error}"
             self.log(self._init_error, Fmi2Status.error)
 
     def _new_source(self):
-        path = self._values["trace_file"]
+        v = _TABLE.values(self._real, self._other)
+        path = v["trace_file"]
         if path:
             try:
                 return TraceLoads.from_csv(path, hold=True)
             except OSError as error:
                 raise ValueError(f"trace_file {path!r} cannot be read: {error.strerror or error}") from None
-        v = self._values
         return HarmonicLoads(**{name: [v[f"{name}_{i}"] for i in range(1, 5)]
                                 for name in ("F0", "F", "omega", "beta")})
 
     def _update(self, t):
         loads = self._source(t)
-        self._outputs = [float(x) for x in loads]
+        self._real[0:4] = [float(x) for x in loads]   # f1..f4 are value references 0..3
         if isinstance(self._source, TraceLoads) and not self._warned and \
                 not self._source.time[0] <= t <= self._source.time[-1]:
             self._warned = True
@@ -79,8 +73,7 @@ class CuttingLoad(Fmi2Slave):
                      "holding its end values", Fmi2Status.warning)
 
     def do_step(self, current_time, step_size):
-        return glue.guarded_step(self, self._source is not None,
-                                 lambda: self._advance(current_time, step_size), current_time)
+        return glue.guarded_step(self, None if self._source is None else self._advance, current_time, step_size)
 
     def _advance(self, current_time, step_size):
         checked_step(current_time, step_size, self._time, what="load source")
@@ -89,21 +82,22 @@ class CuttingLoad(Fmi2Slave):
 
     # -- FMU state ----------------------------------------------------------------------
     def _get_fmu_state(self):
-        return {"values": dict(self._values), "source": self._source, "init_error": self._init_error,
-                "time": self._time, "warned": self._warned, "outputs": list(self._outputs)}
+        return {"values": glue.values_state(self), "source": self._source,
+                "init_error": self._init_error, "time": self._time, "warned": self._warned}
 
     def _set_fmu_state(self, state):
         try:   # read everything first: a state that cannot be applied changes nothing
-            values, source, init_error = dict(state["values"]), state["source"], state["init_error"]
-            time, warned, outputs = state["time"], state["warned"], list(state["outputs"])
+            values, source = glue.checked_values_state(self, state["values"]), state["source"]
+            init_error, time, warned = state["init_error"], state["time"], state["warned"]
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
             return
-        self._values, self._source, self._init_error = values, source, init_error
-        self._time, self._warned, self._outputs = time, warned, outputs
+        glue.restore_values(self, *values)
+        self._source, self._init_error, self._time, self._warned = source, init_error, time, warned
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
-_OUTPUT_INDEX = {v.name: i for i, v in enumerate(v for v in CUTTING_LOAD if v.causality == "output")}
+_TABLE = glue.Table(CUTTING_LOAD, "CuttingLoad")
+assert [_TABLE.vr[name] for name in ("f1", "f2", "f3", "f4")] == [0, 1, 2, 3]

@@ -20,6 +20,7 @@ from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
 
 
+@glue.table_access
 class HydraulicCylinder(Fmi2Slave):
     author = "shearer-fmu"
     description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
@@ -27,28 +28,25 @@ class HydraulicCylinder(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._values = {v.name: v.start for v in HYDRAULIC_CYLINDER if v.causality != "output"}
+        glue.attach(self, _TABLE)
         self._stepper = None
         self._init_error = None
         self._start_time = 0.0
-        self._outputs = {"F_cyl": 0.0, "p": self._values["p_s"]}
-        self._provisional = (None, None)   # (start values, their outputs) before initialization
-        glue.register(self, HYDRAULIC_CYLINDER, self._get, self._set)
+        self._real[_F_CYL], self._real[_P] = 0.0, self._real[_P_S]
+        glue.register(self, _TABLE)
 
     def to_xml(self, model_options=dict()):
         return glue.complete_model_description(super().to_xml(model_options), HYDRAULIC_CYLINDER)
 
-    def _get(self, name):
-        if name not in self._outputs:
-            return self._values[name]
+    def _update_provisional(self):
+        """Before initialization the outputs follow the inputs and parameters set so far
+        (kept as they are while those are invalid: initialization will say why)."""
+        self._stale = False
         if self._stepper is None and self._init_error is None:
-            return glue.provisional_outputs(
-                self, lambda: self._outputs_of(self._new_stepper(self._values["s"], self._values["s_dot"])),
-                dict(self._outputs))[name]
-        return self._outputs[name]
-
-    def _set(self, name, value):
-        glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
+            try:
+                self._publish(self._new_stepper(self._real[_S], self._real[_S_DOT]))
+            except Exception:
+                pass
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -56,55 +54,52 @@ class HydraulicCylinder(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._stepper, self._init_error = self._new_stepper(self._values["s"], self._values["s_dot"]), None
-            self._publish()
+            self._stepper, self._init_error = self._new_stepper(self._real[_S], self._real[_S_DOT]), None
+            self._publish(self._stepper)
+            glue.fix_parameters(self, True)
         except Exception as error:   # invalid parameters: logged, every doStep refused
             self._stepper, self._init_error = None, f"initialization failed: {error}"
             self.log(self._init_error, Fmi2Status.error)
 
     def _new_stepper(self, s=0.0, s_dot=0.0, values=None, start_time=None):
-        v = self._values if values is None else values
+        v = _TABLE.values(self._real, self._other) if values is None else values
         law_class = Chamber if v["pressure_dynamics"] else SpringDamper
         law = law_class(**{f.name: v[f.name] for f in fields(law_class)})
         return CylinderStepper(law, max_step=v["rk4_max_step"], s=s, s_dot=s_dot,
                                start_time=self._start_time if start_time is None else start_time)
 
-    def _publish(self):
-        self._outputs = self._outputs_of(self._stepper)
-
-    def _outputs_of(self, stepper):
+    def _publish(self, stepper):
         p = stepper.p
-        return {"F_cyl": stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
+        self._real[_F_CYL], self._real[_P] = stepper.F_cyl, self._real[_P_S] if math.isnan(p) else p
 
     def do_step(self, current_time, step_size):
-        return glue.guarded_step(self, self._stepper is not None,
-                                 lambda: self._advance(current_time, step_size), current_time)
+        return glue.guarded_step(self, None if self._stepper is None else self._advance, current_time, step_size)
 
     def _advance(self, current_time, step_size):
-        self._stepper.step(current_time, step_size, self._values["s"], self._values["s_dot"])
-        self._publish()
+        self._stepper.step(current_time, step_size, self._real[_S], self._real[_S_DOT])
+        self._publish(self._stepper)
 
     # -- FMU state ----------------------------------------------------------------------
     def _get_fmu_state(self):
-        return {"values": dict(self._values), "outputs": dict(self._outputs), "init_error": self._init_error,
-                "start_time": self._start_time,
+        return {"values": glue.values_state(self), "init_error": self._init_error, "start_time": self._start_time,
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
-            values, outputs = dict(state["values"]), dict(state["outputs"])
+            values = glue.checked_values_state(self, state["values"])
             init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
-                stepper = self._new_stepper(values=values, start_time=start_time)
+                stepper = self._new_stepper(values=_TABLE.values(*values[:2]), start_time=start_time)
                 stepper.set_state(state["stepper"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
             return
-        self._values, self._outputs, self._init_error = values, outputs, init_error
-        self._start_time, self._stepper = start_time, stepper
+        glue.restore_values(self, *values)
+        self._init_error, self._start_time, self._stepper = init_error, start_time, stepper
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
-_PARAMETERS = frozenset(v.name for v in HYDRAULIC_CYLINDER if v.causality == "parameter")
+_TABLE = glue.Table(HYDRAULIC_CYLINDER, "HydraulicCylinder")
+_S, _S_DOT, _F_CYL, _P, _P_S = (_TABLE.vr[name] for name in ("s", "s_dot", "F_cyl", "p", "p_s"))

@@ -2,12 +2,16 @@
 
 pythonfmu 0.7 writes no units, min/max, UnitDefinitions or InitialUnknowns, so
 `fmpy validate` fails on a plain build; `complete_model_description` adds them
-at build time. `register` maps a table of `shearer_core.interface.Variable`
-onto pythonfmu variables with getters and setters that never raise (an
-exception escaping a slave method is fmi2Fatal and kills the instance).
+at build time. A `Table` of `shearer_core.interface.Variable` gives each
+variable its value reference (its position); `register` declares them to
+pythonfmu (for the model description) and `table_access` makes the slave's
+get_real/set_real/... read and write one buffer indexed by value reference,
+with no Python per variable, never raising (an exception escaping a slave
+method is fmi2Fatal and kills the instance).
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import pickle
 from xml.etree.ElementTree import Element, SubElement
@@ -33,55 +37,240 @@ _VARIABILITY = {"input": Fmi2Variability.continuous, "output": Fmi2Variability.c
                 "parameter": Fmi2Variability.fixed}
 
 
-def register(slave, variables, get_value, set_value):
-    """Register every Variable on the slave.
+class Table:
+    """The value references of one FMU's variables: vr = position in `variables`
+    (shearer_core.interface), as pythonfmu numbers them when registered in order."""
 
-    get_value(name) -> current value; set_value(name, value) stores a value and
-    must not raise (it logs instead). Outputs get no setter.
-    """
+    def __init__(self, variables, fmu_name):
+        self.variables = tuple(variables)
+        self.fmu_name = fmu_name
+        self.vr = {v.name: i for i, v in enumerate(self.variables)}
+        chosen = lambda test: frozenset(i for i, v in enumerate(self.variables) if test(v))
+        self.outputs = chosen(lambda v: v.causality == "output")
+        self.parameters = chosen(lambda v: v.causality == "parameter")
+        self.typed = {kind: chosen(lambda v, kind=kind: v.type == kind) for kind in ("Real", "Boolean", "String")}
+        # what a host may set: inputs and parameters, only inputs once the parameters are fixed
+        self.settable = {(kind, fixed): vrs - self.outputs - (self.parameters if fixed else frozenset())
+                         for kind, vrs in self.typed.items() for fixed in (False, True)}
+
+    def start_values(self):
+        """(real, other): a buffer indexed by vr holding every Real's start (0.0 in the
+        other slots and for outputs), and {vr: start} of the Boolean and String variables."""
+        real = [float(v.start) if v.type == "Real" and v.start is not None else 0.0 for v in self.variables]
+        other = {i: v.start for i, v in enumerate(self.variables) if v.type != "Real"}
+        return real, other
+
+    def values(self, real, other) -> dict:
+        """{name: value} of every input and parameter, from a buffer and the non-Real values."""
+        return {v.name: other[i] if v.type != "Real" else real[i]
+                for i, v in enumerate(self.variables) if v.causality != "output"}
+
+    def describe(self, vr) -> str:
+        if isinstance(vr, int) and 0 <= vr < len(self.variables):
+            v = self.variables[vr]
+            return f"{v.causality} {v.name} (value reference {vr}, {v.type})"
+        return f"value reference {vr!r} (not a variable of {self.fmu_name})"
+
+
+def register(slave, table: Table):
+    """Register every variable of the table on the slave, for pythonfmu's to_xml
+    (names, causality, value references by position). Values are read and written
+    through the table (get_real etc. below), not through per-variable getters."""
     kinds = {"Real": Real, "Boolean": Boolean, "String": String}
-    for var in variables:
-        setter = None if var.causality == "output" else (lambda v, n=var.name: set_value(n, v))
+    for var in table.variables:
         slave.register_variable(kinds[var.type](
             var.name, causality=_CAUSALITY[var.causality], variability=_VARIABILITY[var.causality],
-            description=var.description, getter=lambda n=var.name: get_value(n), setter=setter))
+            description=var.description, getter=_never, setter=None if var.causality == "output" else _never))
 
 
-def store(slave, name, value, fixed):
-    """Keep a value the host set in slave._values; a fixed parameter set after
-    initialization is refused with an error in the log (never an exception)."""
-    if fixed:
-        slave.log(f"parameter {name} is fixed after initialization; set to {value!r} ignored",
-                  Fmi2Status.error)
-    else:
-        slave._values[name] = value
+def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is the only way in
+    raise AssertionError("variables are accessed through the value-reference table")
 
 
-def provisional_outputs(slave, make_outputs, fallback):
-    """Outputs of the current start values, for masters that read outputs (and pass
-    them on to other FMUs) before exitInitializationMode. Cached on slave._values;
-    `fallback` while the values are invalid (initialization will say why)."""
-    key = tuple(slave._values.values())
-    if slave._provisional[0] != key:
-        try:
-            outputs = make_outputs()
-        except Exception:
-            outputs = fallback
-        slave._provisional = (key, outputs)
-    return slave._provisional[1]
+# -- variable access through the table ---------------------------------------------------------
+# A slave using these calls attach() in __init__, which sets _table (a Table),
+# _real (a ctypes buffer of doubles indexed by vr, Real values only), _other
+# ({vr: value} of the Boolean and String variables), _fixed (True once an
+# initialization succeeded: parameters are then refused), _stale (outputs must
+# follow the start values: set by any write while not fixed) and a method
+# _update_provisional() that refreshes the output slots and clears _stale
+# (no_provisional when outputs stay as they are until initialization).
+# pythonfmu's C layer reads the returned list by index, len(vrs) items, and
+# turns any exception into fmi2Fatal: so these never raise, a bad value
+# reference is logged with fmi2Error status and answered with NaN / False / "".
+# Hot path: hosts repeat the same vrs list every step; comparing it with the
+# last list that passed the checks is one C-level comparison.
+
+def table_access(cls):
+    """Class decorator: the slave's get_real, set_real, ... (pythonfmu calls these
+    with lists of value references) read and write through the table. The class
+    line stays `class X(Fmi2Slave):`, which pythonfmu's binary looks for."""
+    for name in ("get_real", "set_real", "get_boolean", "set_boolean", "get_string", "set_string",
+                 "get_integer", "set_integer"):
+        setattr(cls, name, globals()[name])
+    if "_update_provisional" not in cls.__dict__:
+        cls._update_provisional = no_provisional   # outputs stay as they are until initialization
+    return cls
 
 
-def guarded_step(slave, initialized, advance, current_time) -> bool:
-    """One doStep that never raises. Refused before (or after a failed)
-    initialization; a StepError or any other exception from advance() is logged
-    with fmi2Error status and answered with False (fmi2Discard). advance() must
-    leave the state as it was when it fails."""
+def attach(slave, table: Table):
+    """Give the slave its table and its buffer of start values: a ctypes array of
+    doubles indexed by value reference (so a compiled doStep can work on views of it)."""
+    start, slave._other = table.start_values()
+    slave._real = (ctypes.c_double * len(start))(*start)
+    slave._table, slave._fixed, slave._stale = table, False, True
+    slave._read_ok = slave._write_ok = slave._read_span = None
+
+
+def fix_parameters(slave, fixed: bool):
+    """After a successful initialization (True), or a restored state (its flag)."""
+    slave._fixed, slave._write_ok = bool(fixed), None
+    slave._stale = slave._stale and not fixed
+
+
+def values_state(slave) -> dict:
+    """The variable values for an FMU state (deep copies)."""
+    return {"real": list(slave._real), "other": dict(slave._other), "fixed": slave._fixed}
+
+
+def checked_values_state(slave, state) -> tuple:
+    """(real, other, fixed) of values_state's dict; ValueError if it is no state of this FMU."""
+    real, other, fixed = [float(x) for x in state["real"]], dict(state["other"]), bool(state["fixed"])
+    if len(real) != len(slave._real) or set(other) != set(slave._other):
+        raise ValueError(f"not a {slave._table.fmu_name} state")
+    return real, other, fixed
+
+
+def restore_values(slave, real, other, fixed):
+    """Apply checked_values_state's result (cannot fail)."""
+    slave._real[:] = real
+    slave._other = other
+    fix_parameters(slave, fixed)
+    slave._stale = not fixed
+
+
+def no_provisional(slave):
+    slave._stale = False
+
+
+def get_real(self, vrs):
     try:
-        if not initialized:
+        if self._stale and not self._table.outputs.isdisjoint(vrs):
+            self._update_provisional()
+        if vrs != self._read_ok:
+            if not self._table.typed["Real"].issuperset(vrs):
+                return _read_checked(self, vrs, "Real", math.nan)
+            self._read_ok, first = vrs, vrs[0] if vrs else 0
+            # consecutive references (all the outputs, say) are one slice of the buffer
+            self._read_span = slice(first, first + len(vrs)) if vrs == list(range(first, first + len(vrs))) else None
+        if self._read_span is not None:
+            return self._real[self._read_span]
+        real = self._real
+        return [real[vr] for vr in vrs]
+    except Exception as error:
+        self.log(f"getReal failed: {error!r}", Fmi2Status.error)
+        return [math.nan] * len(vrs)
+
+
+def set_real(self, vrs, values):
+    try:
+        if vrs != self._write_ok:
+            if not self._table.settable["Real", self._fixed].issuperset(vrs):
+                return _write_checked(self, vrs, values, "Real")
+            self._write_ok = vrs
+        real = self._real
+        for vr, value in zip(vrs, values):
+            real[vr] = value
+        if not self._fixed:
+            self._stale = True
+    except Exception as error:
+        self.log(f"setReal failed: {error!r}; values {list(values)!r}", Fmi2Status.error)
+
+
+def get_boolean(self, vrs):
+    return _read_checked(self, vrs, "Boolean", False)
+
+
+def set_boolean(self, vrs, values):
+    _write_checked(self, vrs, values, "Boolean")
+
+
+def get_string(self, vrs):
+    return _read_checked(self, vrs, "String", "")
+
+
+def set_string(self, vrs, values):
+    _write_checked(self, vrs, values, "String")
+
+
+def get_integer(self, vrs):
+    return _read_checked(self, vrs, "Integer", 0)
+
+
+def set_integer(self, vrs, values):
+    _write_checked(self, vrs, values, "Integer")
+
+
+_CONVERT = {"Real": float, "Boolean": bool, "String": str, "Integer": int}
+
+
+def _read_checked(self, vrs, kind, bad):
+    """The slow path of a get: every vr checked, the bad ones logged and answered with `bad`."""
+    try:
+        table = self._table
+        wanted = table.typed.get(kind, frozenset())
+        if self._stale and not table.outputs.isdisjoint(vrs):
+            self._update_provisional()
+        out = []
+        for vr in vrs:
+            if vr in wanted:
+                out.append(_CONVERT[kind](self._real[vr] if kind == "Real" else self._other[vr]))
+            else:
+                self.log(f"get{kind}: {table.describe(vr)} is not a {kind} variable; answered {bad!r}",
+                         Fmi2Status.error)
+                out.append(bad)
+        return out
+    except Exception as error:
+        self.log(f"get{kind} failed: {error!r}", Fmi2Status.error)
+        return [bad] * len(vrs)
+
+
+def _write_checked(self, vrs, values, kind):
+    """The slow path of a set: each vr checked; refused ones logged, the others stored."""
+    try:
+        table = self._table
+        allowed = table.settable.get((kind, self._fixed), frozenset())
+        for vr, value in zip(vrs, values):
+            if vr in allowed:
+                if kind == "Real":
+                    self._real[vr] = float(value)
+                else:
+                    self._other[vr] = _CONVERT[kind](value)
+                self._stale = self._stale or not self._fixed
+            elif vr in table.parameters and vr in table.typed.get(kind, ()):
+                self.log(f"parameter {table.variables[vr].name} is fixed after initialization; "
+                         f"set to {value!r} ignored", Fmi2Status.error)
+            elif vr in table.outputs:
+                self.log(f"set{kind}: {table.describe(vr)} cannot be set; {value!r} ignored", Fmi2Status.error)
+            else:
+                self.log(f"set{kind}: {table.describe(vr)} is not a {kind} variable; {value!r} ignored",
+                         Fmi2Status.error)
+    except Exception as error:
+        self.log(f"set{kind} failed: {error!r}", Fmi2Status.error)
+
+
+def guarded_step(slave, advance, current_time, step_size) -> bool:
+    """One doStep that never raises: advance(current_time, step_size), or None
+    before (or after a failed) initialization, which refuses the step. A
+    StepError or any other exception from advance() is logged with fmi2Error
+    status and answered with False (fmi2Discard). advance() must leave the
+    state as it was when it fails."""
+    try:
+        if advance is None:
             slave.log(slave._init_error or "doStep called before initialization finished "
                       "(call exitInitializationMode first)", Fmi2Status.error)
             return False
-        advance()
+        advance(current_time, step_size)
         return True
     except StepError as error:
         slave.log(str(error), Fmi2Status.error)

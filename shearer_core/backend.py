@@ -68,6 +68,11 @@ class PythonBackend:
         """Scratch for do_step and outputs."""
         return self.zeros(dostep.WORK_ROWS, dostep.WORK_COLS)
 
+    def bind(self, x, inputs, p, external, outputs, work, where):
+        """step(H, n) -> status: do_step on these buffers (what a stepper calls per doStep)."""
+        do_step = self.do_step
+        return lambda H, n: do_step(x, H, n, inputs, p, external, outputs, work, where)
+
     @staticmethod
     def index():
         """do_step's `where`: one integer."""

@@ -17,6 +17,8 @@ when there is none, RuntimeError with the compiler's output when it fails.
 A CompiledDoStep has the doStep interface of the `shearer_core.backend`
 engines, on ctypes buffers it makes itself:
 
+- `bind(x, inputs, p, external, outputs, work, where) -> step(H, n) -> int`:
+  do_step on fixed buffers, for a caller that steps many times (the FMU);
 - `do_step(x, H, n, inputs, p, external, outputs, work, where) -> int` and
   `outputs(x, inputs, p, external, out, work)`: `shearer_do_step` and
   `shearer_outputs` of `_dostep.h`, with the meaning of `shearer_core.dostep`
@@ -39,6 +41,7 @@ import sys
 from pathlib import Path
 
 from . import dostep
+from .integrator import N_STATES
 
 SOURCE = Path(__file__).with_name("_dostep.c")
 HEADER = Path(__file__).with_name("_dostep.h")
@@ -108,6 +111,31 @@ class CompiledDoStep:
 
     def outputs(self, x, inputs, p, external, out, work=None) -> None:
         self._outputs(x, inputs, p, 1 if external else 0, out)
+
+    def bind(self, x, inputs, p, external, outputs, work, where):
+        """step(H, n) -> status: do_step on these buffers (ctypes arrays of this
+        engine), their arguments converted once. ctypes' conversion through
+        argtypes at every call costs more than the step itself (about 4 us of 9
+        arguments, against 1 us passing ready ctypes objects to a function
+        without argtypes); H and n are converted only when they change."""
+        sizes = ((x, N_STATES), (inputs, dostep.N_INPUTS), (p, dostep.N_PARAMS), (outputs, dostep.N_OUTPUTS),
+                 (work, dostep.WORK_SIZE))
+        for buffer, size in sizes:   # unchecked from here on: C would read or write past a short buffer
+            if not (isinstance(buffer, ctypes.Array) and buffer._type_ is ctypes.c_double and len(buffer) >= size):
+                raise TypeError(f"do_step needs a ctypes array of >= {size} doubles, not {buffer!r}")
+        if not (isinstance(where, ctypes.Array) and where._type_ is ctypes.c_long and len(where) >= 1):
+            raise TypeError(f"do_step's where must be a ctypes array of 1 long, not {where!r}")
+        raw = self._lib["shearer_do_step"]   # a function object of its own, without argtypes
+        raw.restype = ctypes.c_int
+        flag, last = ctypes.c_int(1 if external else 0), [None, None, None, None]
+
+        def step(H, n):
+            if H != last[0]:
+                last[0], last[1] = H, ctypes.c_double(H)
+            if n != last[2]:
+                last[2], last[3] = n, ctypes.c_long(n)
+            return raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)
+        return step
 
     @staticmethod
     def vector(values):

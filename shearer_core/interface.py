@@ -78,7 +78,13 @@ def _inputs():
              ("f3", "horizontal load on the right drum"), ("f4", "vertical load on the right drum")]
     cylinders = [("F_cyl1", "left cylinder force, pushing it longer (used when external_hydraulics)"),
                  ("F_cyl2", "right cylinder force, pushing it longer (used when external_hydraulics)")]
-    return [Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
+    port = [(f"{kind}_cyl{i}", unit, f"{side} cylinder's {what} at the communication point, {law} "
+             f"(impedance port, used when external_hydraulics; 0: a held force)")
+            for i, side in ((1, "left"), (2, "right"))
+            for kind, unit, what, law in (("K", "N/m", "stiffness", f"dF_cyl{i}/ds{i + 2}"),
+                                          ("C", "N.s/m", "damping", f"dF_cyl{i}/ds{i + 2}_dot"))]
+    return ([Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
+            + [Variable(n, "input", unit, d, 0.0) for n, unit, d in port])
 
 
 def _outputs():

@@ -8,7 +8,9 @@ substeps; a step that fails leaves the state exactly as it was.
 Hot path: one call of the engine's do_step (shearer_core.dostep: input
 checks, substeps, bounds check, outputs) on buffers kept between steps; then
 the flat output list, in OUTPUT_NAMES order, that a host reads by index is
-refilled from the engine's output buffer.
+refilled from the engine's output buffer. An FMU that keeps its variables in
+one buffer hands the stepper views of it (`use_buffers`) and steps with
+`step_inputs`, which copies nothing.
 """
 from __future__ import annotations
 
@@ -105,9 +107,12 @@ class HeldInputStepper:
         self._engine = engine = backend if hasattr(backend, "do_step") else backends.get(backend)
         self._p = engine.params(params.as_tuple())   # do_step zeroes k3 k4 c3 c4 itself when external
         self._x = engine.vector(x0)
-        self._inputs = engine.zeros(N_INPUTS)
+        self._inputs = engine.zeros(N_INPUTS)   # what do_step reads (see use_buffers)
+        self._held = engine.zeros(N_INPUTS)     # _refresh_outputs' own inputs: never the caller's
         self._work, self._where = engine.work(), engine.index()
         self.output_buffer = engine.zeros(N_OUTPUTS)   # what do_step writes; `outputs` is its copy
+        self._bind()
+        self._memo = (None, 0)   # (H, its substep count) of the last accepted step size
         self.time = float(start_time)
         self.last_substeps = 0
         self.applied_F_cyl = [0.0, 0.0]
@@ -132,23 +137,46 @@ class HeldInputStepper:
         a bad step size, time, input, or a result that is not finite or not
         physically meaningful.
         """
-        n = checked_step(current_time, H, self.time, self.max_step)
         inputs = self._inputs
         inputs[0], inputs[1], inputs[2], inputs[3] = (float(v) for v in loads)
         if self.external_hydraulics:
             inputs[4], inputs[5] = float(F_cyl[0]), float(F_cyl[1])
             inputs[6], inputs[7], inputs[8], inputs[9] = (float(K_cyl[0]), float(C_cyl[0]),
                                                           float(K_cyl[1]), float(C_cyl[1]))
-        status = self._engine.do_step(self._x, H, n, inputs, self._p, self.external_hydraulics,
-                                      self.output_buffer, self._work, self._where)
+        self.step_inputs(current_time, H)
+        self.outputs[:] = self._engine.tolist(self.output_buffer)   # in place: callers may hold this list
+
+    def step_inputs(self, current_time, H):
+        """Advance from current_time by H with the inputs (dostep.INPUTS order) already
+        in the input buffer: the FMU's hot path, after `use_buffers`. The outputs are
+        in `output_buffer` (the `outputs` list is left as it was). Raises StepError as `step`."""
+        if H == self._memo[0] and current_time == self.time:   # the usual step: checked before
+            n = self._memo[1]
+        else:
+            n = checked_step(current_time, H, self.time, self.max_step)
+            self._memo = (H, n)
+        status = self._call(H, n)
         if status != dostep.OK:
             raise StepError(self._refusal(status, int(self._where[0]), current_time, H))
         self.time = current_time + H
         self.last_substeps = n
-        out = self.outputs          # filled in place: the FMU holds this very list
-        out[:] = self._engine.tolist(self.output_buffer)
         if self.external_hydraulics:   # F_hyd = minus the port's force at the step's end
-            self.applied_F_cyl = [-out[_F_HYD], -out[_F_HYD + 1]]
+            out = self.output_buffer
+            self.applied_F_cyl = [-float(out[_F_HYD]), -float(out[_F_HYD + 1])]
+
+    def use_buffers(self, inputs, outputs):
+        """Read the inputs from, and write the outputs into, these buffers of the
+        engine's kind (N_INPUTS and N_OUTPUTS values, e.g. views of an FMU's variable
+        buffer) from now on: `step_inputs` then copies nothing. The current outputs
+        are written into `outputs`; `inputs` keeps what the caller put there."""
+        for i in range(N_OUTPUTS):
+            outputs[i] = self.output_buffer[i]
+        self._inputs, self.output_buffer = inputs, outputs
+        self._bind()
+
+    def _bind(self):
+        self._call = self._engine.bind(self._x, self._inputs, self._p, self.external_hydraulics,
+                                       self.output_buffer, self._work, self._where)
 
     def _refusal(self, status, where, current_time, H) -> str:
         """The message of a step do_step refused (the slow path: the defining checks run again)."""
@@ -169,7 +197,7 @@ class HeldInputStepper:
     def _refresh_outputs(self):
         """outputs = (q, qd, observables) of the current state, F_hyd = minus the
         port's last force when the cylinders are external."""
-        inputs = self._inputs
+        inputs = self._held
         for i in range(4, N_INPUTS):   # a held force equal to the last applied one
             inputs[i] = 0.0
         inputs[4], inputs[5] = self.applied_F_cyl

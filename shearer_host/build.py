@@ -4,10 +4,15 @@
 
 Each FMU bundles, in its resources/, the slave script, the shared glue module
 and the shearer_core modules it imports (RUNTIME_MODULES), so it runs in any
-Python that has numpy, with the project not installed.
+Python that has numpy, with the project not installed. CoalShearer also
+carries the compiled doStep (shearer_core/_dostep.c, built here with
+shearer_core.compiled) in resources/dostep/<platform>/: linux64 with the
+machine's cc, win64 when x86_64-w64-mingw32-gcc is on PATH. Its slave loads
+the one that fits the host (and falls back to numba or Python without it).
 """
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import tempfile
@@ -33,8 +38,13 @@ _GLUE = "shearer_fmi_glue.py"
 # and against the built FMUs. "__init__" is the package itself.
 _STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
              "model", "params", "stepper")
-RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
+RUNTIME_MODULES = {"CoalShearer": _STEPPING + ("compiled",), "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}
+# FMUs that carry the compiled doStep, and where in resources/ (the slave looks there).
+COMPILED = frozenset({"CoalShearer"})
+DOSTEP_DIR = "dostep"
+DOSTEP_NAME = "shearer_dostep"
+WIN64_CC = "x86_64-w64-mingw32-gcc"
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
@@ -49,17 +59,42 @@ def bundle_core(dest: Path, modules) -> Path:
     return target
 
 
-def build(name: str, dest: Path = BUILD, script: Path | None = None) -> Path:
+def compile_dostep(dest: Path) -> list:
+    """Compile the C doStep for each platform this machine can build for into
+    dest/<platform>/; returns the libraries made (none, with a warning, when
+    there is no compiler: the FMU then runs numba or Python)."""
+    from shearer_core import compiled
+
+    dest.mkdir(parents=True, exist_ok=True)
+    targets = []
+    if sys.platform.startswith("linux") and os.uname().machine == "x86_64":
+        targets.append(("linux64", compiled.compiler()))
+    if shutil.which(WIN64_CC):
+        targets.append(("win64", shutil.which(WIN64_CC)))
+    made = []
+    for platform, cc in targets:
+        if cc is None:
+            print(f"warning: no C compiler for {platform}: the FMU will step with numba or Python there",
+                  file=sys.stderr)
+            continue
+        made.append(compiled.build(dest / platform, cc=cc, name=DOSTEP_NAME))
+    return made
+
+
+def build(name: str, dest: Path = BUILD, script: Path | None = None, with_dostep: bool = True) -> Path:
     """Build one FMU; returns the path of the .fmu file. script: a slave script
-    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch."""
+    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch.
+    with_dostep=False leaves the compiled doStep out (to exercise the fallback)."""
     from pythonfmu.builder import FmuBuilder
 
     script = FMU_SRC / FMUS[name] if script is None else Path(script)
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="shearer_fmu_") as tmp:
-        core = bundle_core(Path(tmp), RUNTIME_MODULES[name])
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[core, FMU_SRC / _GLUE],
-                                        **_OPTIONS))
+        files = [bundle_core(Path(tmp), RUNTIME_MODULES[name]), FMU_SRC / _GLUE]
+        if name in COMPILED and with_dostep:
+            compile_dostep(Path(tmp) / DOSTEP_DIR)
+            files.append(Path(tmp) / DOSTEP_DIR)
+        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files, **_OPTIONS))
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)

@@ -19,12 +19,12 @@ from shearer_core.simulation import sample_loads, stage_times
 from .build import BUILD
 
 DEFAULT_FMU = BUILD / "CoalShearer.fmu"
-CYLINDER_INPUTS = ("F_cyl1", "F_cyl2")
+CYLINDER_INPUTS = ("F_cyl1", "F_cyl2", "K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2")   # the port, unused here
 
 
 def input_table(loads, t_end, dt) -> np.ndarray:
-    """fmpy input: a structured array (time, f1..f4, F_cyl1, F_cyl2 = 0) at every
-    communication point."""
+    """fmpy input: a structured array (time, f1..f4, and the hydraulic port's inputs
+    F_cyl1 .. C_cyl2 = 0) at every communication point."""
     n_steps, _ = stage_times(t_end, dt)
     times = np.arange(n_steps + 1) * dt
     table = sample_loads(loads, times)

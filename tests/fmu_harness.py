@@ -82,9 +82,29 @@ class Harness:
     def op_get(self, id, names):
         return {"values": dict(zip(names, self.instances[id].getReal([self.vr[n] for n in names])))}
 
-    def op_run(self, id, t, steps, record, inputs_per_step=None):
+    def op_get_vr(self, id, vrs, type="Real"):
+        """Raw value references, valid or not (the FMU must answer, never crash)."""
+        values = getattr(self.instances[id], "get" + type)(vrs)
+        return {"values": [v.decode() if isinstance(v, bytes) else v for v in values]}
+
+    def op_set_vr(self, id, vrs, values, type="Real"):
+        getattr(self.instances[id], "set" + type)(vrs, values)
+
+    def op_get_boolean(self, id, names):
+        return {"values": dict(zip(names, self.instances[id].getBoolean([self.vr[n] for n in names])))}
+
+    def op_get_string(self, id, names):
+        values = self.instances[id].getString([self.vr[n] for n in names])
+        return {"values": dict(zip(names, [v.decode() if isinstance(v, bytes) else v for v in values]))}
+
+    def op_modules(self, id, names):
+        """Which of these modules the host process has imported (FMUs share sys.modules)."""
+        return {"loaded": [name for name in names if name in sys.modules]}
+
+    def op_run(self, id, t, steps, record, inputs_per_step=None, record_every=1):
         """Many steps at once: steps = list of h; inputs_per_step = list of {name: value}
-        set before each step; returns the recorded outputs after each step."""
+        set before each step; returns the recorded outputs after every record_every-th
+        step and after the last."""
         fmu, rows = self.instances[id], []
         vrs = [self.vr[n] for n in record]
         for i, h in enumerate(steps):
@@ -93,7 +113,8 @@ class Harness:
                 fmu.setReal([self.vr[n] for n in inputs], list(inputs.values()))
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             t += h
-            rows.append(fmu.getReal(vrs))
+            if (i + 1) % record_every == 0 or i + 1 == len(steps):
+                rows.append(fmu.getReal(vrs))
         return {"rows": rows, "t": t}
 
     def op_get_state(self, id, slot):
