@@ -3,7 +3,8 @@
     .venv/bin/python bench/bench_fmu.py
 
 shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
-loads), each run in a fresh process (bench/fmu_probe.py), the median of 3.
+loads), each run in a fresh process (bench/fmu_probe.py), the variants taking
+turns, best of 5 (the medians beside the ratios).
 NullShearer has CoalShearer's variables, the same glue (the same variable
 access through the value-reference table) and does nothing in doStep: what
 is left is the cost of fmpy, pythonfmu and variable access. Start-up (to the
@@ -21,18 +22,20 @@ import statistics
 
 from common import fresh, pythonfmu_variants, show
 
-T_END, DT, REPEAT = 30.0, 1e-3, 3
+T_END, DT, REPEAT = 30.0, 1e-3, 5
 TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
 
 
-def _median_runs(variants) -> dict:
-    """key -> median over REPEAT whole runs; the variants take turns (A B A B ...)
-    so that a change in the machine's load falls on all of them alike."""
+def _runs(variants) -> dict:
+    """key -> the best (least disturbed) and the median of REPEAT whole runs; the
+    variants take turns (A B A B ...) so that the machine's load falls on all alike."""
     runs = {key: [] for key, *_ in variants}
     for _ in range(REPEAT):
         for key, _label, fmu, env in variants:
             runs[key].append(fresh(["simulate", fmu, T_END, DT], env))
-    return {key: {name: statistics.median(run[name] for run in done) for name in ("seconds", "startup_s", "per_step_us")}
+    names = ("seconds", "startup_s", "per_step_us")
+    return {key: {name: min(run[name] for run in done) for name in names}
+            | {f"median_{name}": statistics.median(run[name] for run in done) for name in names}
             | {"backend": done[0]["backend"]} for key, done in runs.items()}
 
 
@@ -41,7 +44,7 @@ def measure(variants) -> tuple:
     for key, _label, fmu, env in variants:
         if key == "numba":
             fresh(["startup", fmu], env)   # fill the JIT cache (if cold) outside the timings
-    runs = _median_runs(variants)
+    runs = _runs(variants)
     figures, rows = {}, []
     for key, label, fmu, env in variants:
         run = runs[key]
@@ -61,16 +64,20 @@ def measure(variants) -> tuple:
 
 
 def ratios(figures, runs, baseline="null") -> list:
-    """Whole-run and per-step ratios of every variant to the baseline (added to figures)."""
+    """Whole-run and per-step ratios of every variant to the baseline, best runs and
+    (in brackets) medians; added to figures."""
     rows = []
     for key in runs:
         if key == baseline:
             continue
-        total = figures[f"ratio_{key}_null_total"] = runs[key]["seconds"] / runs[baseline]["seconds"]
-        step = figures[f"ratio_{key}_null_stepping"] = runs[key]["per_step_us"] / runs[baseline]["per_step_us"]
+        ratio = lambda name: runs[key][name] / runs[baseline][name]
+        total = figures[f"ratio_{key}_null_total"] = ratio("seconds")
+        step = figures[f"ratio_{key}_null_stepping"] = ratio("per_step_us")
+        figures[f"ratio_{key}_null_total_median"] = ratio("median_seconds")
+        figures[f"ratio_{key}_null_stepping_median"] = ratio("median_per_step_us")
         targets = (f" (target <= {TARGET_TOTAL})", f" (target <= {TARGET_STEP})") if key == "c" else ("", "")
-        rows += [(f"{key} / null, whole run{targets[0]}", total, "x"),
-                 (f"{key} / null, per step{targets[1]}", step, "x")]
+        rows += [(f"{key} / null, whole run{targets[0]}", total, f"x (medians: {ratio('median_seconds'):.3f} x)"),
+                 (f"{key} / null, per step{targets[1]}", step, f"x (medians: {ratio('median_per_step_us'):.3f} x)")]
     return rows
 
 
@@ -78,7 +85,7 @@ def main() -> dict:
     figures, rows, runs = measure(pythonfmu_variants())
     rows += ratios(figures, runs)
     show(f"FMU: simulate_fmu, {T_END:g} s at {DT * 1e3:g} ms ({round(T_END / DT):,} doSteps), "
-         f"fresh process each, median of {REPEAT}", rows)
+         f"fresh process each, best of {REPEAT} taking turns", rows)
     return figures
 
 

@@ -36,7 +36,6 @@ from __future__ import annotations
 import ctypes
 import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -69,6 +68,8 @@ def library_suffix(cc: str) -> str:
 
 def compile_shared(source: Path, library: Path, cc: str | None = None, include=()) -> Path:
     """cc CFLAGS -o library source -lm; returns library. Shared with the benchmark C build."""
+    import subprocess   # here, not at the top: an FMU loading a library never compiles
+
     cc = cc or compiler()
     if cc is None:
         raise CompilerUnavailable("no C compiler found (set CC, or install cc/gcc/clang)")

@@ -30,13 +30,17 @@ def _backend_lines(results):
     return [e["message"] for r in results for e in r["log"] if "doStep backend:" in e["message"]]
 
 
-def _paper_run(values=None, n=round(T_END / H), every=100):
-    """The paper's loads (Eq. 8, sampled at each communication point), all outputs every `every` steps."""
+def _paper_run(values=None, n=round(T_END / H), every=100, port=None):
+    """The paper's loads (Eq. 8, sampled at each communication point), all outputs every
+    `every` steps; port: {name: value} of held hydraulic port inputs, with external_hydraulics."""
     loads = HarmonicLoads()
-    inputs = [dict(zip(("f1", "f2", "f3", "f4"), (float(f) for f in loads(i * H)))) for i in range(n)]
+    inputs = [dict(zip(("f1", "f2", "f3", "f4"), (float(f) for f in loads(i * H))), **(port or {}))
+              for i in range(n)]
     ops = [{"op": "instantiate", "id": "a"}]
     if values:
         ops.append({"op": "set_real", "id": "a", "values": values})
+    if port:
+        ops.append({"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}})
     return ops + [{"op": "init", "id": "a"},
                   {"op": "run", "id": "a", "t": 0.0, "steps": [H] * n, "inputs_per_step": inputs,
                    "record": OUTPUT_NAMES, "record_every": every},
@@ -83,6 +87,18 @@ def test_c_equals_python_bit_for_bit_over_the_30_s_paper_case(coal_shearer_fmu, 
         assert np.max(np.abs(trac)) > 0
     else:
         assert np.all(rows_c[:, OUTPUT_NAMES.index("F_trac1")] == 0.0)
+
+
+def test_c_equals_python_with_the_impedance_port_in_use(coal_shearer_fmu):
+    # held port inputs (no master updating F_cyl: the rockers sag, so 0.4 s only)
+    port = {"F_cyl1": 150.0, "F_cyl2": -80.0, "K_cyl1": -2e6, "C_cyl1": -1e3, "K_cyl2": -2e6, "C_cyl2": -1e3}
+    c = run_script(coal_shearer_fmu, _paper_run(GUIDED, n=400, every=1, port=port))
+    python = run_script(coal_shearer_fmu, _paper_run(GUIDED, n=400, every=1, port=port),
+                        env=_env(SHEARER_FMU_BACKEND="python"))
+    assert c[-2]["status"] == 0
+    rows_c = np.array(c[-2]["rows"])
+    assert np.array_equal(rows_c, np.array(python[-2]["rows"]))
+    assert np.all(rows_c[:, OUTPUT_NAMES.index("F_hyd1")] != 0.0)   # the port's force is reported
 
 
 def test_numba_fallback_equals_c(coal_shearer_fmu, tmp_path):
