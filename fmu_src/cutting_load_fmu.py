@@ -3,8 +3,9 @@
 A thin adapter over shearer_core.loads: the paper's Eq. 8 (HarmonicLoads) or,
 when the String parameter trace_file names a CSV, that recorded trace
 (TraceLoads, linear interpolation, the first and last samples held outside
-the recorded range, with a warning). The output at communication point t is
-f(t): a fixed-step master hands it to the shearer, which holds it over
+the recorded range, with a warning; other column names through the String
+parameter trace_columns). The output at communication point t is f(t): a
+fixed-step master hands it to the shearer, which holds it over
 [t, t + H], exactly as fmpy holds an input table's sample at t. Nothing raises
 out of a slave method; a bad trace file is logged at initialization and every
 doStep is refused.
@@ -18,6 +19,7 @@ import shearer_fmi_glue as glue
 from shearer_core.cosim_interfaces import CUTTING_LOAD
 from shearer_core.loads import HarmonicLoads, TraceLoads
 from shearer_core.stepper import checked_step
+from shearer_core.trace_csv import parse_columns
 
 
 class CuttingLoad(Fmi2Slave):
@@ -58,12 +60,16 @@ class CuttingLoad(Fmi2Slave):
             self.log(self._init_error, Fmi2Status.error)
 
     def _new_source(self):
-        path = self._values["trace_file"]
+        path, names = self._values["trace_file"], self._values["trace_columns"]
+        columns = parse_columns(names, "parameter trace_columns")
         if path:
             try:
-                return TraceLoads.from_csv(path, hold=True)
+                return TraceLoads.from_csv(path, hold=True, columns=columns)
             except OSError as error:
                 raise ValueError(f"trace_file {path!r} cannot be read: {error.strerror or error}") from None
+        if columns:
+            self.log(f"parameter trace_columns = {names!r} is ignored: trace_file is empty (Eq. 8)",
+                     Fmi2Status.warning)
         v = self._values
         return HarmonicLoads(**{name: [v[f"{name}_{i}"] for i in range(1, 5)]
                                 for name in ("F0", "F", "omega", "beta")})

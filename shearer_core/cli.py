@@ -21,6 +21,7 @@ SUBCOMMANDS = {
     "paper": ("shearer_core.commands.paper", "reproduce the paper's figures and metrics"),
     "modes": ("shearer_core.commands.modes", "static equilibrium, natural frequencies, mode shapes"),
     "sweep": ("shearer_core.commands.sweep", "run a parameter sweep from a TOML spec"),
+    "trace": ("shearer_core.commands.trace", "load traces: normalize a data logger's CSV to fmpy's input format"),
 }
 
 

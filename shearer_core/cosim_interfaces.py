@@ -28,8 +28,13 @@ def _cutting_load():
         for i, value in enumerate(getattr(harmonic, attribute), start=1):
             out.append(Variable(f"{attribute}_{i}", "parameter", unit, text.format(i=i), value))
     out.append(Variable("trace_file", "parameter", "",
-                        "load-trace CSV (time,f1,f2,f3,f4; absolute or relative to the host's working "
-                        "directory) played instead of Eq. 8; empty: Eq. 8", "", type="String"))
+                        "load-trace CSV played instead of Eq. 8 (time, f1..f4; comma, semicolon or tab separated, "
+                        "optional units row s/ms, N/kN; see docs/cosimulation.md); absolute or relative "
+                        "to the host's working directory; empty: Eq. 8", "", type="String"))
+    out.append(Variable("trace_columns", "parameter", "",
+                        "the trace file's names for time and f1..f4 where they differ, "
+                        "e.g. f1=Fx_left;f2=Fy_left (case-insensitive); empty: time,f1,f2,f3,f4",
+                        "", type="String"))
     return out
 
 

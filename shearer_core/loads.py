@@ -6,14 +6,13 @@ integrator uses to evaluate all stage times in one call.
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-LOAD_COLUMNS = ("f1", "f2", "f3", "f4")
+from . import trace_csv
+from .trace_csv import LOAD_COLUMNS
 
 
 def _four(values, name):
@@ -55,42 +54,26 @@ class TraceLoads:
     which holds the first and last samples.
     """
 
-    def __init__(self, time, loads, *, hold=False, source="trace", _row_numbers=None):
+    def __init__(self, time, loads, *, hold=False, source="trace"):
         time = np.asarray(time, dtype=float)
         loads = np.asarray(loads, dtype=float)
         if time.ndim != 1 or time.size < 2:
             raise ValueError(f"{source}: a load trace needs at least two samples")
         if loads.shape != (time.size, 4):
             raise ValueError(f"{source}: loads must have shape ({time.size}, 4), got {loads.shape}")
-        rows = range(1, time.size + 1) if _row_numbers is None else _row_numbers
-        _check_rows(time, loads, source, rows)
+        # plain floats print as 0.5, not np.float64(0.5)
+        trace_csv.check_samples(time.tolist(), loads.tolist(), source,
+                                [f"row {i}" for i in range(1, time.size + 1)])
         self.time, self.loads, self.hold, self.source = time, loads, hold, source
 
     @classmethod
-    def from_csv(cls, path, *, hold=False):
-        """Read a CSV with header `time,f1,f2,f3,f4` (fmpy's input format; quotes allowed)."""
-        path = Path(path)
-        with path.open(newline="") as stream:
-            reader = csv.reader(stream)
-            # Keep each row's line number in the file: blank lines are skipped, not renumbered.
-            numbered = [(reader.line_num, row) for row in reader if row]
-        if not numbered:
-            raise ValueError(f"{path}: empty load trace")
-        line_numbers, rows = zip(*numbered)
-        header = [name.strip() for name in rows[0]]
-        missing = [c for c in ("time",) + LOAD_COLUMNS if c not in header]
-        if missing:
-            raise ValueError(f"{path}: header {header} lacks column(s) {', '.join(missing)}")
-        columns = [header.index(c) for c in ("time",) + LOAD_COLUMNS]
-        table = np.empty((len(rows) - 1, 5))
-        for index, (number, row) in enumerate(zip(line_numbers[1:], rows[1:])):
-            try:
-                table[index] = [float(row[i]) for i in columns]
-            except (ValueError, IndexError):
-                raise ValueError(f"{path}: row {number} is not {len(header)} numbers: {row}") from None
-        # Data rows are reported by their line number in the file.
-        return cls(table[:, 0], table[:, 1:], hold=hold, source=str(path),
-                   _row_numbers=line_numbers[1:])
+    def from_csv(cls, path, *, hold=False, columns=None):
+        """Read a trace CSV as data loggers write it (`shearer_core.trace_csv`): header
+        `time,f1,f2,f3,f4` (or other names through `columns={"f1": "Fx_left", ...}`),
+        `,` `;` or tab separated, optional units row (s/ms, N/kN). A file that is not
+        such a trace raises ValueError naming the file, line, column and what was expected."""
+        trace = trace_csv.read_trace(path, columns)
+        return cls(trace.time, trace.loads, hold=hold, source=trace.source)
 
     def __call__(self, t):
         t_arr = np.asarray(t, dtype=float)
@@ -105,21 +88,5 @@ class TraceLoads:
         return np.stack(columns, axis=-1)
 
 
-def _check_rows(time, loads, source, row_numbers):
-    time, loads = time.tolist(), loads.tolist()   # plain floats print as 0.5, not np.float64(0.5)
-    for i, row in enumerate(row_numbers):
-        if not math.isfinite(time[i]):
-            raise ValueError(f"{source}: row {row}: time = {time[i]!r} is not finite")
-        for j in range(4):
-            if not math.isfinite(loads[i][j]):
-                raise ValueError(f"{source}: row {row}: {LOAD_COLUMNS[j]} = {loads[i][j]!r} is not finite")
-        if i and time[i] <= time[i - 1]:
-            raise ValueError(f"{source}: row {row}: time {time[i]!r} does not increase "
-                             f"(previous {time[i - 1]!r}); time must be strictly increasing")
-
-
-def write_trace_csv(path, time, loads):
-    """Write a trace in fmpy's CSV input format (header "time","f1",...,"f4")."""
-    table = np.column_stack([np.asarray(time, dtype=float), np.asarray(loads, dtype=float)])
-    header = ",".join(f'"{c}"' for c in ("time",) + LOAD_COLUMNS)
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.10g")
+# Writes fmpy's CSV input format (header time,f1,f2,f3,f4, full precision).
+write_trace_csv = trace_csv.write_fmpy_csv

@@ -105,24 +105,62 @@ def test_trace_is_interpolated_and_its_end_values_held_with_one_warning(cutting_
     assert len(warnings) == 1 and str(TRACE) in warnings[0]["message"] and warnings[0]["status"] == 1
 
 
-@pytest.mark.parametrize("content, problem", [
-    (None, "cannot be read"),
-    ("time,f1,f2,f3\n0,1,2,3\n1,1,2,3\n", "lacks column(s) f4"),
-    ('"time","f1","f2","f3","f4"\n0,1,2,3,4\n0.5,1,two,3,4\n', "row 3 is not 5 numbers"),
-    ("time,f1,f2,f3,f4\n0,1,2,3,4\n0,1,2,3,4\n", "does not increase"),
+def test_a_logger_trace_with_its_own_column_names_is_played_as_the_plain_trace(cutting_load_fmu, tmp_path):
+    plain = tmp_path / "plain.csv"
+    plain.write_text("time,f1,f2,f3,f4\n0,800,1320,1015.5,-1272.75\n0.01,873.4,1228.5,998.25,1197.5\n"
+                     "0.025,0.5,-300,12,7\n")
+    logger = tmp_path / "logger.csv"
+    logger.write_bytes("\ufeffZeit;Fx_left;Fy_left;Fx_right;Fy_right;\r\n[ms];[kN];[kN];[kN];[kN];\r\n"
+                       "0;0,8;1,32;1,0155;-1,27275;\r\n10;0,8734;1,2285;0,99825;1,1975;\r\n"
+                       "25;0,0005;-0,3;0,012;0,007;\r\n".encode())
+    steps = [0.004] * 7
+    runs = []
+    for strings in ({"trace_file": str(plain)},
+                    {"trace_file": str(logger), "trace_columns": "time=zeit;f1=Fx_left;f2=Fy_left;"
+                                                                 "f3=Fx_right;f4=Fy_right"}):
+        ops = _start("load", strings=strings) + [
+            {"op": "run", "id": "load", "t": 0.0, "steps": steps, "record": LOADS}]
+        results = run_script(cutting_load_fmu, ops)
+        runs.append([list(results[3]["values"].values())] + results[-1]["rows"])
+    assert runs[0] == runs[1]
+    assert runs[0][0] == [800.0, 1320.0, 1015.5, -1272.75] and runs[0][-1] == [0.5, -300.0, 12.0, 7.0]
+
+
+@pytest.mark.parametrize("content, columns, problem", [
+    (None, "", "cannot be read"),
+    ("time,f1,f2,f3\n0,1,2,3\n1,1,2,3\n", "", "line 1: no column 'f4'"),
+    ('"time","f1","f2","f3","f4"\n0,1,2,3,4\n0.5,1,two,3,4\n', "",
+     "line 3, column 3 ('f2'): found 'two'; expected a finite number"),
+    ("time,f1,f2,f3,f4\n0,1,2,3,4\n0,1,2,3,4\n", "", "line 3, column 1 ('time'): time 0.0 s repeats"),
+    ("time,f1,f2,f3,f4\nmin,N,N,N,N\n0,1,2,3,4\n1,1,2,3,4\n", "",
+     "line 2, column 1 ('time'): unknown unit 'min'; expected s or ms"),
+    ("time,f1,f2,f3,f4\n0,1,2,3,4\n1,1,2,3,4\n", "f1=Fx_left", "no column 'Fx_left' (mapped from f1)"),
+    ("time,f1,f2,f3,f4\n0,1,2,3,4\n1,1,2,3,4\n", "f1:Fx_left",
+     "parameter trace_columns = 'f1:Fx_left': entry 'f1:Fx_left' is not NAME=COLUMN"),
 ])
-def test_a_bad_trace_file_is_named_and_refuses_every_step(cutting_load_fmu, tmp_path, content, problem):
+def test_a_bad_trace_file_is_named_and_refuses_every_step(cutting_load_fmu, tmp_path, content, columns,
+                                                          problem):
     path = tmp_path / "trace.csv"
     if content is not None:
         path.write_text(content)
-    ops = _start("load", strings={"trace_file": str(path)}) + [
+    ops = _start("load", strings={"trace_file": str(path), "trace_columns": columns}) + [
         {"op": "step", "id": "load", "t": 0.0, "h": 1e-3}, {"op": "step", "id": "load", "t": 0.0, "h": 1e-3}]
     results = run_script(cutting_load_fmu, ops)
     init_log = _messages(results[2])
-    assert str(path) in init_log and problem in init_log
+    named = "trace_columns" if "trace_columns" in problem else str(path)
+    assert named in init_log and problem in init_log, init_log
     for refused in results[4:]:
         assert refused["status"] == DISCARD
-        assert str(path) in _messages(refused) and problem in _messages(refused)
+        assert named in _messages(refused) and problem in _messages(refused)
+
+
+def test_trace_columns_without_a_trace_file_is_warned_and_eq8_played(cutting_load_fmu):
+    ops = _start("load", strings={"trace_columns": "f1=Fx_left"}) + [
+        {"op": "step", "id": "load", "t": 0.0, "h": 1e-3}]
+    results = run_script(cutting_load_fmu, ops)
+    warnings = [e for e in results[2]["log"] if e["status"] == 1]
+    assert any("trace_columns = 'f1=Fx_left' is ignored: trace_file is empty" in e["message"] for e in warnings)
+    assert results[3]["values"]["f1"] == 800.0 and results[-1]["status"] == 0
 
 
 # -- HydraulicCylinder ----------------------------------------------------------------------

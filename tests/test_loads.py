@@ -64,9 +64,9 @@ def test_trace_round_trips_through_fmpy_csv_format(tmp_path):
     time = np.linspace(0.0, 2.0, 9)
     loads = HarmonicLoads()(time)
     write_trace_csv(tmp_path / "fmpy.csv", time, loads)
-    assert (tmp_path / "fmpy.csv").read_text().splitlines()[0] == '"time","f1","f2","f3","f4"'
+    assert (tmp_path / "fmpy.csv").read_text().splitlines()[0] == "time,f1,f2,f3,f4"
     trace = TraceLoads.from_csv(tmp_path / "fmpy.csv")
-    assert trace(time) == pytest.approx(loads, rel=1e-9)
+    assert np.array_equal(trace.time, time) and np.array_equal(trace.loads, loads)   # full precision
 
 
 def test_trace_columns_are_found_by_name(tmp_path):
@@ -74,27 +74,21 @@ def test_trace_columns_are_found_by_name(tmp_path):
     assert TraceLoads.from_csv(path)(1.0) == pytest.approx([2, 4, 6, 8])
 
 
-@pytest.mark.parametrize("lines, words", [
-    ((HEADER, "0,1,1,1,1", "1,1,1,1,1", "1,1,1,1,1"), ("row 4", "increas")),
-    ((HEADER, "0,1,1,1,1", "2,1,1,1,1", "1,1,1,1,1"), ("row 4", "increas")),
-    ((HEADER, "0,1,1,1,1", "nan,1,1,1,1", "2,1,1,1,1"), ("row 3", "time", "nan")),
-    ((HEADER, "0,1,1,1,1", "1,1,1,nan,1", "2,1,1,1,1"), ("row 3", "f3", "nan")),
-    ((HEADER, "0,1,1,1,1", "1,1,1,1,inf"), ("row 3", "f4", "inf")),
-    ((HEADER, "0,1,1,1,1", "1,1,1,1,1", "2,1,abc,1,1"), ("row 4", "abc")),
-    ((HEADER, "0,1,1,1,1", "1,1,1,1"), ("row 3",)),
-    ((HEADER, "0,1,1,1,1", "", "1,1,1,1,1", "", "0.5,1,1,1,1"), ("row 6", "increas")),
-    (("time,f1,f2,f4", "0,1,1,1", "1,1,1,1"), ("f3",)),
-    (("t,f1,f2,f3,f4", "0,1,1,1,1", "1,1,1,1,1"), ("time",)),
-    ((HEADER, "0,1,1,1,1"), ("two samples",)),
-    ((HEADER,), ("two samples",)),
-    (("",), ("empty",)),
+# Refusals of trace files (line, column, expectation): tests/test_trace_csv.py.
+@pytest.mark.parametrize("time, loads, words", [
+    ([0, 1, 1], [[1] * 4] * 3, ("row 3", "column time", "repeats 1.0 s (row 2)", "strictly increasing")),
+    ([0, 2, 1], [[1] * 4] * 3, ("row 3", "goes back from 2.0 s (row 2)")),
+    ([0, math.nan, 2], [[1] * 4] * 3, ("row 2", "column time", "nan", "not finite")),
+    ([0, 1, 2], [[1] * 4, [1, 1, math.nan, 1], [1] * 4], ("row 2", "column f3", "f3 = nan")),
+    ([0, 1], [[1] * 4, [1, 1, 1, math.inf]], ("row 2", "column f4", "inf")),
+    ([0], [[1] * 4], ("two samples",)),
+    ([0, 1], [[1] * 3] * 2, ("shape (2, 4)",)),
 ])
-def test_bad_trace_file_is_refused_naming_row_or_column(tmp_path, lines, words):
-    path = write(tmp_path, *lines)
+def test_bad_trace_arrays_are_refused_naming_row_and_column(time, loads, words):
     with pytest.raises(ValueError) as refused:
-        TraceLoads.from_csv(path)
+        TraceLoads(time, loads, source="my trace")
     message = str(refused.value)
-    assert str(path) in message
+    assert message.startswith("my trace")
     for word in words:
         assert word in message, message
 
