@@ -46,8 +46,10 @@ class CoalShearer(Fmi2Slave):
         return self._outputs[index]
 
     def _provisional_outputs(self):
-        return glue.provisional_outputs(self, lambda: self._new_stepper(self._values).outputs,
-                                        [0.0] * len(interface.OUTPUTS))
+        # quiet: warnings about the values are logged once, at exitInitializationMode
+        return glue.provisional_outputs(
+            self, lambda: glue.collecting_warnings(lambda: self._new_stepper(self._values))[0].outputs,
+            [0.0] * len(interface.OUTPUTS))
 
     def _set(self, name, value):
         glue.store(self, name, value, fixed=self._stepper is not None and name in _PARAMETERS)
@@ -58,7 +60,10 @@ class CoalShearer(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._stepper, self._init_error = self._new_stepper(self._values), None
+            stepper, notes = glue.collecting_warnings(lambda: self._new_stepper(self._values))
+            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
+                self.log(note, Fmi2Status.warning)
+            self._stepper, self._init_error = stepper, None
             self._outputs = self._stepper.outputs
         except ValueError as error:
             self._stepper, self._init_error = None, f"initialization failed: {error}"
@@ -97,7 +102,7 @@ class CoalShearer(Fmi2Slave):
             values, start_time = dict(state["values"]), state["start_time"]
             outputs, stepper, init_error = list(state["outputs"]), None, state["init_error"]
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
-                stepper = self._new_stepper(values, start_time)
+                stepper = glue.collecting_warnings(lambda: self._new_stepper(values, start_time))[0]
                 stepper.set_state(state["stepper"])
                 outputs = stepper.outputs
         except Exception as error:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import pickle
+import warnings
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
@@ -69,6 +70,15 @@ def provisional_outputs(slave, make_outputs, fallback):
             outputs = fallback
         slave._provisional = (key, outputs)
     return slave._provisional[1]
+
+
+def collecting_warnings(make):
+    """(make(), the text of every Python warning it raised): the slaves log them
+    (PlausibilityWarning of a unit slip) instead of leaving them to the host's stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = make()
+    return result, [str(w.message) for w in caught]
 
 
 def guarded_step(slave, initialized, advance, current_time) -> bool:

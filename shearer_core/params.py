@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
+import warnings
 from dataclasses import dataclass
 
 # Field groups drive validation; every field belongs to exactly one group.
@@ -43,6 +45,37 @@ DESCRIPTIONS = {
 # Nothing physical for this machine is near these; beyond them a value is a typo
 # or a unit slip (mm for m) and would only produce a meaningless simulation.
 _ABSURD = {"m": 1e3, "N/m": 1e12, "N.s/m": 1e10, "kg": 1e7, "kg/m2": 1e6, "m/s2": 1e3}
+
+# Plausible values for a coal shearer (SI): name -> (low, high, zero allowed). A value
+# outside is accepted but warned (PlausibilityWarning), naming the likely unit slip.
+# Keyed by name: an entry whose field a ShearerParams lacks is unused. The angles have
+# no entry: their hard bound [-pi/2, pi/2] already refuses degrees given as radians.
+# docs/model.md shows this table (plausibility_markdown; tests/test_docs.py keeps it in sync).
+PLAUSIBLE = {
+    "H": (0.2, 5.0, False), "L": (1.0, 30.0, False),
+    "L1": (0.3, 6.0, False), "L2": (0.3, 6.0, False),
+    "R1": (0.05, 3.0, False), "R2": (0.05, 3.0, False),
+    "h": (0.005, 1.0, False), "R": (0.2, 15.0, False),
+    "b1": (0.05, 3.0, False), "b2": (0.05, 3.0, False),
+    "k1": (1e5, 1e10, False), "k2": (1e5, 1e10, False),
+    "k3": (1e5, 1e10, False), "k4": (1e5, 1e10, False),
+    "c1": (1e2, 1e7, True), "c2": (1e2, 1e7, True), "c3": (1e2, 1e7, True), "c4": (1e2, 1e7, True),
+    "k5": (1e5, 1e10, True), "k6": (1e5, 1e10, True),       # traction (model-spec.md); 0: none
+    "c5": (1e2, 1e7, True), "c6": (1e2, 1e7, True),
+    "m1": (10.0, 1e5, False), "m2": (10.0, 1e5, False),
+    "rho": (50.0, 1e5, False), "g": (9.7, 9.9, True),       # g = 0: motion about static equilibrium
+}
+# SI unit -> {factor: unit}: a value typed in that unit is `factor` times its SI value.
+SLIP_UNITS = {
+    "m": {1e-3: "mm", 1e3: "km"}, "N/m": {1e3: "N/mm (kN/m)"}, "N.s/m": {1e3: "N.s/mm (kN.s/m)"},
+    "kg": {1e-3: "g", 1e3: "t"}, "kg/m2": {1e3: "t/m2", 1e-3: "g/m2"},
+    "Pa": {1e5: "bar", 1e6: "MPa"}, "m2": {1e-4: "cm2", 1e-6: "mm2"}, "m3": {1e-3: "L", 1e-6: "cm3"},
+}
+
+
+class PlausibilityWarning(UserWarning):
+    """A parameter is far outside the plausible range for a coal shearer (likely a unit
+    slip); the value is used as given."""
 
 
 @dataclass(frozen=True)
@@ -83,6 +116,8 @@ class ShearerParams:
             raise ValueError(message)
         for name in field_names():   # plain floats, so numpy scalars and ints behave alike downstream
             object.__setattr__(self, name, float(getattr(self, name)))
+        for message in plausibility_warnings(self.as_dict()):
+            warnings.warn(message, PlausibilityWarning, stacklevel=_caller_level())
 
     def replace(self, **changes) -> "ShearerParams":
         """A copy with some fields changed (validated again)."""
@@ -147,9 +182,85 @@ def validation_errors(params) -> list:
         elif name in _ANGLES and not -math.pi / 2 <= value <= math.pi / 2:
             errors.append(f"parameter {name} = {value!r} rad must be in [-pi/2, pi/2]")
         elif name not in _ANGLES and abs(value) > _ABSURD[UNITS[name]]:
+            hint = slip_hint(name, value)
             errors.append(f"parameter {name} = {value!r} {UNITS[name]} is beyond any "
-                          f"physical value (|{name}| <= {_ABSURD[UNITS[name]]:g})")
+                          f"physical value (|{name}| <= {_ABSURD[UNITS[name]]:g})"
+                          + (f": {hint}" if hint else ""))
     return errors
+
+
+def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal shearer") -> list:
+    """A message for every value outside its plausible range, naming the parameter,
+    value, range and, when value * factor would be plausible for a common wrong unit
+    (SLIP_UNITS; else 1000 times too large or small), that slip. values: name -> SI
+    value; ranges: name -> (low, high, zero allowed), default PLAUSIBLE; units:
+    name -> SI unit, default UNITS (k5.., c5..: those of k1, c1)."""
+    ranges = PLAUSIBLE if ranges is None else ranges
+    units = UNITS if units is None else units
+    out = []
+    for name, value in values.items():
+        if name not in ranges:
+            continue
+        low, high, zero = ranges[name]
+        if low <= value <= high or (zero and value == 0.0):
+            continue
+        unit = units.get(name) or units[name[0] + "1"]
+        hint = slip_hint(name, value, ranges, units) or "check its value and unit"
+        out.append(f"parameter {name} = {value!r} {unit} is outside the plausible range "
+                   f"{plausible_range(ranges[name])} {unit} for {what}: {hint}; used as given")
+    return out
+
+
+def slip_hint(name, value, ranges=None, units=None):
+    """'did you give mm as m? (h = 0.05 m would be plausible)' when value times a
+    wrong unit's factor (SLIP_UNITS, then 1000, 1/1000, -1) is plausible; else None."""
+    ranges = PLAUSIBLE if ranges is None else ranges
+    units = UNITS if units is None else units
+    if name not in ranges:
+        return None
+    low, high, zero = ranges[name]
+    unit = units.get(name) or units[name[0] + "1"]
+    slips = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items()]
+    slips += [(1e3, "is it 1000 times too small?"), (1e-3, "is it 1000 times too large?"),
+              (-1.0, "is the sign wrong?")]
+    return next((f"{question} ({name} = {_short(value * f)} {unit} would be plausible)"
+                 for f, question in slips if low <= value * f <= high), None)
+
+
+def plausible_range(entry) -> str:
+    low, high, zero = entry
+    return f"{'0 or ' if zero else ''}{_short(low)}..{_short(high)}"
+
+
+def _short(x: float) -> str:
+    """5e6 as '5e6', 0.05 as '0.05' (6 significant digits)."""
+    if x != 0 and not 1e-3 <= abs(x) < 1e4:
+        mantissa, exponent = f"{x:.5e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+    return f"{x:g}"
+
+
+def _caller_level() -> int:
+    """warnings.warn's stacklevel of the first frame outside this module and the
+    dataclass machinery (ShearerParams(...), .replace(...), dataclasses.replace)."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and (frame.f_code.co_filename in (__file__, dataclasses.__file__)
+                                 or frame.f_code.co_name == "__init__" and frame.f_code.co_filename == "<string>"):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+def plausibility_markdown(ranges=None, units=None, descriptions=None) -> str:
+    """The plausible-range table of docs/model.md."""
+    ranges = PLAUSIBLE if ranges is None else ranges
+    units = UNITS if units is None else units
+    descriptions = DESCRIPTIONS if descriptions is None else descriptions
+    lines = ["| parameter | unit | plausible | meaning |", "| --- | --- | --- | --- |"]
+    for name, entry in ranges.items():
+        unit = units.get(name) or units[name[0] + "1"]
+        meaning = descriptions.get(name, "traction element (model-spec.md), 0: none")
+        lines.append(f"| `{name}` | {unit} | {plausible_range(entry)} | {meaning} |")
+    return "\n".join(lines)
 
 
 assert set(_POSITIVE + _NON_NEGATIVE + _ANGLES + _FREE) == set(field_names())

@@ -74,6 +74,7 @@ def test_every_field_is_covered_by_a_validation_group():
     {"c1": 0.0, "c2": 0.0, "c3": 0.0, "c4": 0.0}, {"g": 9.81}, {"g": -9.81}, {"g": 0.0},
     {"H": 1e-6}, {"k3": 1e11}, {"rho": 1},
 ])
+@pytest.mark.filterwarnings("ignore::shearer_core.params.PlausibilityWarning")   # tests/test_plausibility.py
 def test_edge_values_inside_the_bounds_are_accepted(changes):
     params = DEFAULTS.replace(**changes)
     for name, value in changes.items():

@@ -1,0 +1,171 @@
+"""Unit slips are named: a parameter far outside its plausible range is accepted but
+warned (PlausibilityWarning), naming parameter, value, range and the likely slip;
+the paper's values, its studies and the guided traction values warn nothing."""
+from __future__ import annotations
+
+import math
+import re
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+from fmu_tools import run_script
+from shearer_core import ShearerParams
+from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names,
+                                 plausibility_warnings)
+from shearer_core.studies import paper_setup
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:   # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parent.parent
+GUIDED = {"k5": 1e8, "k6": 1e8, "c5": 2e5, "c6": 2e5}     # model-spec.md, "Traction element"
+WARNING = 1   # fmi2Warning
+
+
+def warned(**changes):
+    """(params, the PlausibilityWarning messages) of ShearerParams(**changes)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        params = ShearerParams(**changes)
+    assert all(issubclass(w.category, PlausibilityWarning) for w in caught), caught
+    return params, [str(w.message) for w in caught]
+
+
+def test_the_warning_is_a_user_warning_of_its_own():
+    assert issubclass(PlausibilityWarning, UserWarning) and PlausibilityWarning is not UserWarning
+    with pytest.warns(PlausibilityWarning) as record:
+        ShearerParams(h=50.0)
+    assert record[0].filename == __file__   # points at the caller, not at params.py
+
+
+def test_the_papers_defaults_and_studies_warn_nothing():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        cases, studies, _, _ = paper_setup()
+        ShearerParams().mirrored()
+    assert len(cases) >= 7 and studies
+    for case in cases.values():
+        assert plausibility_warnings(case.params.as_dict()) == [], case.name
+    # and the shipped sweep's whole grid
+    spec = tomllib.loads((ROOT / "examples" / "sweep_k34_c34.toml").read_text())
+    k3 = spec["grid"]["k3"]
+    for k in (k3["start"], k3["stop"]):
+        for c in spec["grid"]["c3"]:
+            assert plausibility_warnings({"k3": k, "k4": k, "c3": c, "c4": c}) == []
+
+
+def test_the_guided_traction_values_warn_nothing():
+    assert plausibility_warnings({**ShearerParams().as_dict(), **GUIDED}) == []
+    if "k5" in field_names():   # the fields come with issue 11
+        assert warned(**GUIDED)[1] == []
+
+
+@pytest.mark.parametrize("name", ["c1", "c2", "c3", "c4", "c5", "c6", "k5", "k6", "g"])
+def test_zero_is_legitimate_where_the_range_allows_it(name):
+    assert PLAUSIBLE[name][2] is True
+    assert plausibility_warnings({name: 0.0}) == []
+    if name in field_names():
+        assert warned(**{name: 0.0})[1] == []
+
+
+def test_zero_is_not_plausible_for_the_traction_range_when_not_allowed():
+    assert plausibility_warnings({"k1": 0.0}) != []   # (refused anyway: k1 > 0)
+
+
+@pytest.mark.parametrize("changes, name, shown, range_, slip, plausible", [
+    ({"h": 50.0}, "h", "50.0 m", "0.005..1 m", "did you give mm as m?", "h = 0.05 m"),
+    ({"k1": 5e3}, "k1", "5000.0 N/m", "1e5..1e10 N/m", "did you give N/mm (kN/m) as N/m?", "k1 = 5e6 N/m"),
+    ({"c3": 1.0}, "c3", "1.0 N.s/m", "0 or 100..1e7 N.s/m", "did you give N.s/mm (kN.s/m) as N.s/m?",
+     "c3 = 1000 N.s/m"),
+    ({"m2": 0.2}, "m2", "0.2 kg", "10..1e5 kg", "did you give t as kg?", "m2 = 200 kg"),
+    ({"rho": 1.0}, "rho", "1.0 kg/m2", "50..1e5 kg/m2", "did you give t/m2 as kg/m2?", "rho = 1000 kg/m2"),
+    ({"g": -9.81}, "g", "-9.81 m/s2", "0 or 9.7..9.9 m/s2", "is the sign wrong?", "g = 9.81 m/s2"),
+    ({"b2": 300.0}, "b2", "300.0 m", "0.05..3 m", "did you give mm as m?", "b2 = 0.3 m"),
+    ({"b1": 3e-4}, "b1", "0.0003 m", "0.05..3 m", "did you give km as m?", "b1 = 0.3 m"),
+    ({"k3": 2e11}, "k3", "200000000000.0 N/m", "1e5..1e10 N/m", "is it 1000 times too large?", "k3 = 2e8 N/m"),
+])
+def test_a_unit_slip_is_warned_naming_parameter_value_range_and_slip(changes, name, shown, range_, slip,
+                                                                     plausible):
+    params, messages = warned(**changes)
+    assert getattr(params, name) == changes[name]          # accepted, used as given
+    assert len(messages) == 1, messages
+    message = messages[0]
+    assert f"parameter {name} = {shown} is outside the plausible range {range_}" in message, message
+    assert f"{slip} ({plausible} would be plausible)" in message, message
+
+
+@pytest.mark.parametrize("changes, hint", [
+    ({"L": 4000.0}, "did you give mm as m? (L = 4 m would be plausible)"),
+    ({"k1": 5e12}, "is it 1000 times too large? (k1 = 5e9 N/m would be plausible)"),
+    ({"m1": 2e7}, "did you give g as kg? (m1 = 2e4 kg would be plausible)"),
+    ({"m1": 5e8}, None),
+])
+def test_a_refused_absurd_value_names_the_slip_too(changes, hint):
+    with pytest.raises(ValueError) as refused:
+        ShearerParams(**changes)
+    message = str(refused.value)
+    assert "beyond any physical value" in message
+    assert (hint in message) if hint else ("would be plausible" not in message), message
+
+
+@pytest.mark.parametrize("changes, name", [({"L": 60.0}, "L"), ({"H": 1e-6}, "H"), ({"R": 100.0}, "R"),
+                                             ({"g": 1.0}, "g")])
+def test_no_slip_is_named_when_no_factor_makes_it_plausible(changes, name):
+    messages = warned(**changes)[1]
+    assert len(messages) == 1 and f"parameter {name} = " in messages[0]
+    assert "did you give" not in messages[0] and "times too" not in messages[0]
+    assert "check its value and unit" in messages[0]
+
+
+def test_several_slips_give_one_warning_each():
+    messages = warned(h=50.0, k1=5e3, k2=5e3, m1=0.2)[1]
+    assert [re.match(r"parameter (\w+)", m).group(1) for m in messages] == ["h", "k1", "k2", "m1"]
+
+
+ENTRIES = sorted(PLAUSIBLE)
+
+
+@pytest.mark.parametrize("name", ENTRIES)
+def test_each_range_warns_just_outside_and_not_inside(name):
+    low, high, zero = PLAUSIBLE[name]
+    for inside in (low, high, math.sqrt(low * high)):
+        assert plausibility_warnings({name: inside}) == [], (name, inside)
+    for outside in (low * 0.99, high * 1.01):
+        messages = plausibility_warnings({name: outside})
+        assert len(messages) == 1 and messages[0].startswith(f"parameter {name} = {outside!r} "), messages
+
+
+def test_every_field_but_the_angles_has_a_range_and_a_unit():
+    for name in field_names():
+        assert (name in PLAUSIBLE) == (UNITS[name] != "rad"), name
+    assert {"k5", "k6", "c5", "c6"} <= set(PLAUSIBLE)       # ready for issue 11's fields
+
+
+def test_a_candidate_without_the_traction_fields_is_checked_by_name():
+    # keyed by name: entries of absent fields are simply unused, present ones apply
+    assert plausibility_warnings({"k5": 5e3})[0].startswith("parameter k5 = 5000.0 N/m is outside")
+    assert plausibility_warnings({"alpha1": 1.0, "not_a_field": 1e99}) == []
+
+
+def test_the_fmu_logs_the_same_text_as_a_warning_at_initialization(coal_shearer_fmu):
+    expected = warned(h=50.0, k1=5e3)[1]
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_real", "id": "a", "values": {"h": 50.0, "k1": 5e3}},
+           {"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": ["u"]},
+           {"op": "exit_init", "id": "a"}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
+           {"op": "instantiate", "id": "b"}, {"op": "init", "id": "b"}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[3]["log"] == []                       # quiet while the host reads outputs early
+    logged = [(e["status"], e["message"]) for e in results[4]["log"]]
+    assert logged == [(WARNING, m) for m in expected]
+    assert results[4]["status"] == 0 and results[5]["status"] == 0   # accepted: it steps
+    assert results[-1]["log"] == []                     # the paper's defaults: nothing
+
+
+def test_docs_show_the_plausible_ranges_as_the_table_defines_them():
+    from shearer_core.params import plausibility_markdown
+    assert plausibility_markdown() in (ROOT / "docs" / "model.md").read_text()
