@@ -42,8 +42,10 @@ class HydraulicCylinder(Fmi2Slave):
         if name not in self._outputs:
             return self._values[name]
         if self._stepper is None and self._init_error is None:
+            # quiet: warnings about the values are logged once, at exitInitializationMode
             return glue.provisional_outputs(
-                self, lambda: self._outputs_of(self._new_stepper(self._values["s"], self._values["s_dot"])),
+                self, lambda: self._outputs_of(glue.collecting_warnings(
+                    lambda: self._new_stepper(self._values["s"], self._values["s_dot"]))[0]),
                 dict(self._outputs))[name]
         return self._outputs[name]
 
@@ -56,7 +58,11 @@ class HydraulicCylinder(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._stepper, self._init_error = self._new_stepper(self._values["s"], self._values["s_dot"]), None
+            stepper, notes = glue.collecting_warnings(
+                lambda: self._new_stepper(self._values["s"], self._values["s_dot"]))
+            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
+                self.log(note, Fmi2Status.warning)
+            self._stepper, self._init_error = stepper, None
             self._publish()
         except Exception as error:   # invalid parameters: logged, every doStep refused
             self._stepper, self._init_error = None, f"initialization failed: {error}"
@@ -95,7 +101,8 @@ class HydraulicCylinder(Fmi2Slave):
             values, outputs = dict(state["values"]), dict(state["outputs"])
             init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
-                stepper = self._new_stepper(values=values, start_time=start_time)
+                stepper = glue.collecting_warnings(lambda: self._new_stepper(values=values,
+                                                                             start_time=start_time))[0]
                 stepper.set_state(state["stepper"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from .hydraulics import Chamber, SpringDamper
+from .hydraulics import UNITS as CYLINDER_UNITS, Chamber, SpringDamper
 from .interface import Variable
 from .loads import LOAD_COLUMNS, HarmonicLoads
 
@@ -49,19 +49,19 @@ def _hydraulic_cylinder():
                     "false: mode 1, F_cyl = -(k s + c s_dot); true: mode 2, the oil chamber", False,
                     type="Boolean")]
     meaning = {
-        "k": ("N/m", "mode 1 stiffness (paper: k3, k4)"),
-        "c": ("N.s/m", "mode 1 damping (paper: c3, c4)"),
-        "A": ("m2", "mode 2 piston area"),
-        "V0": ("m3", "mode 2 chamber volume at s = 0 (hoses and accumulator included)"),
-        "beta_e": ("Pa", "mode 2 effective bulk modulus"),
-        "p_s": ("Pa", "mode 2 supply pressure, the static equilibrium pressure"),
-        "lambda_s": ("1/s", "mode 2 supply rate beta_e G / V0 of the orifice (0: closed chamber)"),
-        "c_v": ("N.s/m", "mode 2 viscous friction"),
+        "k": "mode 1 stiffness (paper: k3, k4)",
+        "c": "mode 1 damping (paper: c3, c4)",
+        "A": "mode 2 piston area",
+        "V0": "mode 2 chamber volume at s = 0 (hoses and accumulator included)",
+        "beta_e": "mode 2 effective bulk modulus",
+        "p_s": "mode 2 supply pressure, the static equilibrium pressure",
+        "lambda_s": "mode 2 supply rate beta_e G / V0 of the orifice (0: closed chamber)",
+        "c_v": "mode 2 viscous friction",
     }
     for law in (spring, chamber):
         for f in fields(law):
-            unit, text = meaning[f.name]
-            out.append(Variable(f.name, "parameter", unit, text, getattr(law, f.name), 0.0))
+            out.append(Variable(f.name, "parameter", CYLINDER_UNITS[f.name], meaning[f.name],
+                                getattr(law, f.name), 0.0))
     out.append(Variable("rk4_max_step", "parameter", "s",
                         "largest RK4 substep of the mode 2 chamber state", 1e-3, 0.0))
     return out

@@ -33,11 +33,24 @@ leaves the state as it was.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, fields
 
+from .params import PlausibilityWarning, plausibility_warnings
 from .stepper import StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
+
+UNITS = {"k": "N/m", "c": "N.s/m", "A": "m2", "V0": "m3", "beta_e": "Pa", "p_s": "Pa",
+         "lambda_s": "1/s", "c_v": "N.s/m"}
+# Plausible for a shearer's rocker cylinder (name -> (low, high, zero allowed)), as
+# params.PLAUSIBLE for the shearer: outside, the law warns (PlausibilityWarning).
+# beta_e: an accumulator brings it far below the oil's ~1.5e9 Pa.
+PLAUSIBLE = {
+    "k": (1e5, 1e10, True), "c": (1e2, 1e7, True),
+    "A": (1e-4, 0.5, False), "V0": (1e-5, 1.0, False), "beta_e": (1e6, 2.5e9, False),
+    "p_s": (1e5, 1e8, False), "lambda_s": (1e-3, 1e2, True), "c_v": (1e1, 1e7, True),
+}
 
 
 def _check(owner, positive=(), non_negative=()):
@@ -49,6 +62,9 @@ def _check(owner, positive=(), non_negative=()):
             raise ValueError(f"parameter {f.name} = {value!r} must be > 0")
         if f.name in non_negative and value < 0:
             raise ValueError(f"parameter {f.name} = {value!r} must be >= 0")
+    values = {f.name: float(getattr(owner, f.name)) for f in fields(owner)}
+    for message in plausibility_warnings(values, PLAUSIBLE, UNITS, "a shearer cylinder"):
+        warnings.warn(message, PlausibilityWarning, stacklevel=4)   # the caller of SpringDamper(...)
 
 
 @dataclass(frozen=True)

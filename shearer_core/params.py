@@ -213,18 +213,22 @@ def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal sh
 
 def slip_hint(name, value, ranges=None, units=None):
     """'did you give mm as m? (h = 0.05 m would be plausible)' when value times a
-    wrong unit's factor (SLIP_UNITS, then 1000, 1/1000, -1) is plausible; else None."""
+    wrong unit's factor (SLIP_UNITS; every one that fits, joined by 'or') is plausible,
+    else 1000 times too small/large or the wrong sign if that is; else None."""
     ranges = PLAUSIBLE if ranges is None else ranges
     units = UNITS if units is None else units
     if name not in ranges:
         return None
     low, high, zero = ranges[name]
     unit = units.get(name) or units[name[0] + "1"]
-    slips = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items()]
-    slips += [(1e3, "is it 1000 times too small?"), (1e-3, "is it 1000 times too large?"),
-              (-1.0, "is the sign wrong?")]
-    return next((f"{question} ({name} = {_short(value * f)} {unit} would be plausible)"
-                 for f, question in slips if low <= value * f <= high), None)
+    fits = lambda f: low <= value * f <= high
+    named = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items() if fits(f)]
+    generic = [(f, question) for f, question in ((1e3, "is it 1000 times too small?"),
+                                                 (1e-3, "is it 1000 times too large?"),
+                                                 (-1.0, "is the sign wrong?")) if fits(f)]
+    hints = [f"{question} ({name} = {_short(value * f)} {unit} would be plausible)"
+             for f, question in (named or generic[:1])]
+    return " or ".join(hints) or None
 
 
 def plausible_range(entry) -> str:

@@ -3,6 +3,7 @@ warned (PlausibilityWarning), naming parameter, value, range and the likely slip
 the paper's values, its studies and the guided traction values warn nothing."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import sys
@@ -12,7 +13,9 @@ from pathlib import Path
 import pytest
 
 from fmu_tools import run_script
-from shearer_core import ShearerParams
+from shearer_core import ShearerParams, hydraulics
+from shearer_core.cosim_interfaces import HYDRAULIC_CYLINDER
+from shearer_core.hydraulics import Chamber, SpringDamper
 from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names,
                                  plausibility_warnings)
 from shearer_core.studies import paper_setup
@@ -25,6 +28,12 @@ else:   # pragma: no cover - Python 3.10
 ROOT = Path(__file__).resolve().parent.parent
 GUIDED = {"k5": 1e8, "k6": 1e8, "c5": 2e5, "c6": 2e5}     # model-spec.md, "Traction element"
 WARNING = 1   # fmi2Warning
+
+
+@pytest.fixture(scope="module")
+def cylinder_fmu(tmp_path_factory):
+    from shearer_fmu.build import build
+    return build("HydraulicCylinder", tmp_path_factory.mktemp("plausibility"))
 
 
 def warned(**changes):
@@ -169,3 +178,57 @@ def test_the_fmu_logs_the_same_text_as_a_warning_at_initialization(coal_shearer_
 def test_docs_show_the_plausible_ranges_as_the_table_defines_them():
     from shearer_core.params import plausibility_markdown
     assert plausibility_markdown() in (ROOT / "docs" / "model.md").read_text()
+
+
+# -- the HydraulicCylinder laws ---------------------------------------------------------
+
+def test_cylinder_defaults_and_the_papers_cylinders_warn_nothing():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PlausibilityWarning)
+        SpringDamper(), Chamber(), SpringDamper(0.0, 0.0), Chamber(lambda_s=0.0, c_v=0.0)
+        for k, c in ((2e6, 1000.0), (2.5e6, 1000.0), (2e6, 950.0)):
+            SpringDamper(k, c)
+
+
+@pytest.mark.parametrize("law, changes, words", [
+    (Chamber, {"p_s": 100.0}, ("p_s = 100.0 Pa", "1e5..1e8 Pa", "did you give bar as Pa? (p_s = 1e7 Pa")),
+    (Chamber, {"beta_e": 20.0}, ("beta_e = 20.0 Pa", "did you give bar as Pa? (beta_e = 2e6 Pa would be "
+                                 "plausible) or did you give MPa as Pa? (beta_e = 2e7 Pa would be plausible)")),
+    (Chamber, {"A": 300.0}, ("A = 300.0 m2", "1e-4..0.5 m2", "did you give cm2 as m2? (A = 0.03 m2")),
+    (Chamber, {"V0": 9.0}, ("V0 = 9.0 m3", "did you give L as m3? (V0 = 0.009 m3")),
+    (SpringDamper, {"k": 2e3}, ("k = 2000.0 N/m", "0 or 1e5..1e10 N/m", "N/mm (kN/m) as N/m? (k = 2e6 N/m")),
+])
+def test_a_cylinder_unit_slip_is_warned(law, changes, words):
+    with pytest.warns(PlausibilityWarning) as record:
+        built = law(**changes)
+    assert [getattr(built, n) for n in changes] == list(changes.values())
+    assert len(record) == 1 and record[0].filename == __file__
+    message = str(record[0].message)
+    assert "for a shearer cylinder" in message
+    for word in words:
+        assert word in message, message
+
+
+def test_the_cylinder_fmu_logs_the_slip_at_initialization(cylinder_fmu):
+    with pytest.warns(PlausibilityWarning) as record:
+        Chamber(p_s=100.0)
+    expected = [str(w.message) for w in record]
+    ops = [{"op": "instantiate", "id": "c"}, {"op": "set_real", "id": "c", "values": {"p_s": 100.0}},
+           {"op": "set_boolean", "id": "c", "values": {"pressure_dynamics": True}},
+           {"op": "enter_init", "id": "c"}, {"op": "get", "id": "c", "names": ["F_cyl"]},
+           {"op": "exit_init", "id": "c"}, {"op": "step", "id": "c", "t": 0.0, "h": 1e-3},
+           {"op": "instantiate", "id": "d"}, {"op": "init", "id": "d"}]
+    results = run_script(cylinder_fmu, ops)
+    assert results[4]["log"] == []
+    assert [(e["status"], e["message"]) for e in results[5]["log"]] == [(WARNING, m) for m in expected]
+    assert results[5]["status"] == 0 and results[6]["status"] == 0
+    assert results[-1]["log"] == []
+
+
+def test_cosimulation_doc_shows_the_cylinder_ranges():
+    from shearer_core.params import plausibility_markdown
+    table = plausibility_markdown(hydraulics.PLAUSIBLE, hydraulics.UNITS,
+                                  {v.name: v.description for v in HYDRAULIC_CYLINDER})
+    assert table in (ROOT / "docs" / "cosimulation.md").read_text()
+    assert set(hydraulics.PLAUSIBLE) == {f.name for law in (SpringDamper, Chamber)
+                                         for f in dataclasses.fields(law)}
