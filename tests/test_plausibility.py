@@ -4,15 +4,17 @@ the paper's values, its studies and the guided traction values warn nothing."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
+import subprocess
 import sys
 import warnings
 from pathlib import Path
 
 import pytest
 
-from fmu_tools import run_script
+from fmu_tools import HARNESS
 from shearer_core import ShearerParams, hydraulics
 from shearer_core.cosim_interfaces import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, SpringDamper
@@ -105,7 +107,13 @@ def test_a_unit_slip_is_warned_naming_parameter_value_range_and_slip(changes, na
     assert len(messages) == 1, messages
     message = messages[0]
     assert f"parameter {name} = {shown} is outside the plausible range {range_}" in message, message
-    assert f"{slip} ({plausible} would be plausible)" in message, message
+    assert f"{slip} ({plausible} would be plausible); used as given" in message, message
+    assert message.count("would be plausible") == 1, message     # one slip named, not every factor
+
+
+def test_the_issue_example_reads_exactly():
+    assert warned(h=50.0)[1] == ["parameter h = 50.0 m is outside the plausible range 0.005..1 m for a coal "
+                                 "shearer: did you give mm as m? (h = 0.05 m would be plausible); used as given"]
 
 
 @pytest.mark.parametrize("changes, hint", [
@@ -167,7 +175,11 @@ def test_the_fmu_logs_the_same_text_as_a_warning_at_initialization(coal_shearer_
            {"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": ["u"]},
            {"op": "exit_init", "id": "a"}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
            {"op": "instantiate", "id": "b"}, {"op": "init", "id": "b"}]
-    results = run_script(coal_shearer_fmu, ops)
+    done = subprocess.run([sys.executable, str(HARNESS), str(coal_shearer_fmu)], input=json.dumps(ops),
+                          capture_output=True, text=True, timeout=600)
+    results = json.loads(done.stdout)
+    # the slips reach the host through the FMU log only, not as Python warnings on its stderr
+    assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
     assert results[3]["log"] == []                       # quiet while the host reads outputs early
     logged = [(e["status"], e["message"]) for e in results[4]["log"]]
     assert logged == [(WARNING, m) for m in expected]
@@ -218,7 +230,10 @@ def test_the_cylinder_fmu_logs_the_slip_at_initialization(cylinder_fmu):
            {"op": "enter_init", "id": "c"}, {"op": "get", "id": "c", "names": ["F_cyl"]},
            {"op": "exit_init", "id": "c"}, {"op": "step", "id": "c", "t": 0.0, "h": 1e-3},
            {"op": "instantiate", "id": "d"}, {"op": "init", "id": "d"}]
-    results = run_script(cylinder_fmu, ops)
+    done = subprocess.run([sys.executable, str(HARNESS), str(cylinder_fmu)], input=json.dumps(ops),
+                          capture_output=True, text=True, timeout=600)
+    results = json.loads(done.stdout)
+    assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
     assert results[4]["log"] == []
     assert [(e["status"], e["message"]) for e in results[5]["log"]] == [(WARNING, m) for m in expected]
     assert results[5]["status"] == 0 and results[6]["status"] == 0

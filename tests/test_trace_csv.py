@@ -23,12 +23,16 @@ PLAIN = """time,f1,f2,f3,f4
 0,800,1320,1015.062067,-1272.75
 0.01,873.4258714,1228.544907,998.4445748,1197.974343
 0.025,0.5,-3e2,12,7
+0.0413,1005,1015,-2.675,0.29
 """
 # The same data written by hand in ms and kN (not computed: the conversion is what is tested).
-MS = ["0", "10", "25"]
+# 41.3 ms, 1.005 and 1.015 kN: multiplying the float by 1e-3 or 1e3 misses the float of the
+# decimal by one ulp (41.3 * 1e-3 = 0.041299999999999996), so only an exact conversion passes.
+MS = ["0", "10", "25", "41.3"]
 KN = [["0.8", "1.32", "1.015062067", "-1.27275"],
       ["0.8734258714", "1.228544907", "0.9984445748", "1.197974343"],
-      ["0.0005", "-0.3", "0.012", "0.007"]]
+      ["0.0005", "-0.3", "0.012", "0.007"],
+      ["1.005", "1.015", "-0.002675", "0.00029"]]
 S_N = [line.split(",") for line in PLAIN.splitlines()[1:]]
 
 
@@ -60,10 +64,8 @@ FORMS = {
                                        rows(";", in_kn_and_ms(), comma=True)) + "\n",
     "units row, case, some blank": "\n".join(["time,f1,f2,f3,f4", "MS,kn,KN,,"] +
                                              [",".join(r[:3] + s[3:]) for r, s in zip(in_kn_and_ms(), S_N)]),
-    "units in the header": "\n".join(["time [ms],f1 [kN],f2 (kN),f3 [N],f4"] + rows(",", in_kn_and_ms())
-                                     ).replace("-1.27275", "-1272.75").replace("1.197974343", "1197.974343")
-                                      .replace(",0.007", ",7").replace("1.015062067", "1015.062067")
-                                      .replace("0.9984445748", "998.4445748").replace("0.012", "12"),
+    "units in the header": "\n".join(["time [ms],f1 [kN],f2 (kN),f3 [N],f4"] +
+                                     [",".join(r[:3] + s[3:]) for r, s in zip(in_kn_and_ms(), S_N)]),
     "extra columns, other order": "\n".join(["f4,T_oil,f3,time,f2,f1"] +
                                             [",".join([r[4], "42.5", r[3], r[0], r[2], r[1]]) for r in S_N]),
 }
@@ -199,7 +201,7 @@ def test_normalize_command_writes_what_fmpy_reads_as_the_plain_data(tmp_path, pl
                                                      rows(";", in_kn_and_ms(), comma=True)) + "\r\n")
     out = tmp_path / "normalized.csv"
     assert shearer(["trace", "normalize", str(logger), str(out), "--columns", "time=Zeit;f1=Fx_left"]) == 0
-    assert f"wrote {out}: 3 samples" in capsys.readouterr().out
+    assert f"wrote {out}: 4 samples" in capsys.readouterr().out
     table = read_csv(str(out))
     assert table.dtype.names == ("time", "f1", "f2", "f3", "f4")
     assert np.array_equal(table["time"], plain.time)
