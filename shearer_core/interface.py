@@ -1,13 +1,19 @@
-"""The CoalShearer FMU's variables as data: name, causality, unit, meaning.
+"""The FMUs' variables as data: name, causality, unit, meaning.
 
-Pure data, no FMI library: the FMU (fmu_src), the docs table and the tests all
-read this one list, so a variable is named and described in one place.
+Pure data, no FMI library: the FMUs (fmu_src), the docs tables and the tests all
+read these lists, so a variable is named and described in one place.
+`VARIABLES` is CoalShearer's (inputs, outputs, parameters: the value-reference
+order), `CUTTING_LOAD` and `HYDRAULIC_CYLINDER` the co-simulation FMUs'; their
+defaults come from the physics classes (`loads.HarmonicLoads`,
+`hydraulics.SpringDamper`, `hydraulics.Chamber`).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
+from .hydraulics import UNITS as CYLINDER_UNITS, Chamber, SpringDamper
+from .loads import LOAD_COLUMNS, HarmonicLoads
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
 from .stepper import OUTPUT_NAMES
@@ -56,6 +62,10 @@ _FORCE_MEANING = {
     "F_walk2": "right walking unit force k2 s2 + c2 s2_dot (tension positive)",
     "F_hyd1": "left cylinder force, tension positive: k3 s3 + c3 s3_dot, or -F_cyl1 with external hydraulics",
     "F_hyd2": "right cylinder force, tension positive: k4 s4 + c4 s4_dot, or -F_cyl2 with external hydraulics",
+    "F_trac1": "left traction force k5 s5 + c5 s5_dot, s5 the horizontal displacement of walking unit 1's "
+               "attachment (0 unless k5 or c5 is set)",
+    "F_trac2": "right traction force k6 s6 + c6 s6_dot, s6 the horizontal displacement of walking unit 2's "
+               "attachment (0 unless k6 or c6 is set)",
 }
 INITIAL_STATE = tuple(f"{n}0" if n in ("u", "w", "theta") else f"{n}_0" for n in COORDINATES) + \
     tuple(f"{n}0" for n in RATES)
@@ -103,7 +113,68 @@ OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
-ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))
+
+
+
+# -- CuttingLoad and HydraulicCylinder -------------------------------------------------
+
+_LOAD_MEANING = ("horizontal load on the left drum", "vertical load on the left drum",
+                 "horizontal load on the right drum", "vertical load on the right drum")
+
+
+def _cutting_load():
+    harmonic = HarmonicLoads()
+    out = [Variable(name, "output", "N", f"{meaning}, f{i}(t) at the communication point t")
+           for i, (name, meaning) in enumerate(zip(LOAD_COLUMNS, _LOAD_MEANING), start=1)]
+    groups = (("F0", "N", "mean load F0_{i} of f{i} (Eq. 8)"),
+              ("F", "N", "amplitude F_{i} of f{i} (Eq. 8)"),
+              ("omega", "rad/s", "angular frequency omega_{i} of f{i} (Eq. 8)"),
+              ("beta", "rad", "phase beta_{i} of f{i} (Eq. 8)"))
+    for attribute, unit, text in groups:
+        for i, value in enumerate(getattr(harmonic, attribute), start=1):
+            out.append(Variable(f"{attribute}_{i}", "parameter", unit, text.format(i=i), value))
+    out.append(Variable("trace_file", "parameter", "",
+                        "load-trace CSV played instead of Eq. 8 (time, f1..f4; comma, semicolon or tab separated, "
+                        "optional units row s/ms, N/kN; see docs/cosimulation.md); absolute or relative "
+                        "to the host's working directory; empty: Eq. 8", "", type="String"))
+    out.append(Variable("trace_columns", "parameter", "",
+                        "the trace file's names for time and f1..f4 where they differ, "
+                        "e.g. f1=Fx_left;f2=Fy_left (case-insensitive); empty: time,f1,f2,f3,f4",
+                        "", type="String"))
+    return out
+
+
+def _hydraulic_cylinder():
+    spring, chamber = SpringDamper(), Chamber()
+    out = [Variable("s", "input", "m", "stroke deviation (positive: longer than at rest), e.g. shearer.s3", 0.0),
+           Variable("s_dot", "input", "m/s", "stroke rate, e.g. shearer.s3_dot", 0.0),
+           Variable("F_cyl", "output", "N",
+                    "force along the cylinder, positive pushing it longer, at the communication point"),
+           Variable("p", "output", "Pa", "chamber pressure (mode 2); p_s in mode 1"),
+           Variable("pressure_dynamics", "parameter", "",
+                    "false: mode 1, F_cyl = -(k s + c s_dot); true: mode 2, the oil chamber", False,
+                    type="Boolean")]
+    meaning = {
+        "k": "mode 1 stiffness (paper: k3, k4)",
+        "c": "mode 1 damping (paper: c3, c4)",
+        "A": "mode 2 piston area",
+        "V0": "mode 2 chamber volume at s = 0 (hoses and accumulator included)",
+        "beta_e": "mode 2 effective bulk modulus",
+        "p_s": "mode 2 supply pressure, the static equilibrium pressure",
+        "lambda_s": "mode 2 supply rate beta_e G / V0 of the orifice (0: closed chamber)",
+        "c_v": "mode 2 viscous friction",
+    }
+    for law in (spring, chamber):
+        for f in fields(law):
+            out.append(Variable(f.name, "parameter", CYLINDER_UNITS[f.name], meaning[f.name],
+                                getattr(law, f.name), 0.0))
+    out.append(Variable("rk4_max_step", "parameter", "s",
+                        "largest RK4 substep of the mode 2 chamber state", 1e-3, 0.0))
+    return out
+
+
+CUTTING_LOAD = _cutting_load()
+HYDRAULIC_CYLINDER = _hydraulic_cylinder()
 
 
 def markdown_table(variables=VARIABLES) -> str:

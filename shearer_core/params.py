@@ -13,7 +13,7 @@ from dataclasses import dataclass
 # Field groups drive validation; every field belongs to exactly one group.
 _POSITIVE = ("H", "L", "L1", "L2", "R1", "R2", "h", "R", "b1", "b2",
              "k1", "k2", "k3", "k4", "m1", "m2", "rho")
-_NON_NEGATIVE = ("c1", "c2", "c3", "c4")
+_NON_NEGATIVE = ("c1", "c2", "c3", "c4", "k5", "k6", "c5", "c6")
 _ANGLES = ("alpha1", "alpha2")
 _FREE = ("g",)
 
@@ -22,6 +22,7 @@ UNITS = {
     "h": "m", "R": "m", "alpha1": "rad", "alpha2": "rad", "b1": "m", "b2": "m",
     "k1": "N/m", "k2": "N/m", "k3": "N/m", "k4": "N/m",
     "c1": "N.s/m", "c2": "N.s/m", "c3": "N.s/m", "c4": "N.s/m",
+    "k5": "N/m", "k6": "N/m", "c5": "N.s/m", "c6": "N.s/m",
     "m1": "kg", "m2": "kg", "rho": "kg/m2", "g": "m/s2",
 }
 
@@ -38,6 +39,10 @@ DESCRIPTIONS = {
     "k3": "left hydraulic cylinder stiffness", "k4": "right hydraulic cylinder stiffness",
     "c1": "left walking unit damping", "c2": "right walking unit damping",
     "c3": "left hydraulic cylinder damping", "c4": "right hydraulic cylinder damping",
+    "k5": "left traction (haulage) stiffness, horizontal at walking unit 1",
+    "k6": "right traction (haulage) stiffness, horizontal at walking unit 2",
+    "c5": "left traction damping, horizontal at walking unit 1",
+    "c6": "right traction damping, horizontal at walking unit 2",
     "m1": "left drum (and rocker) mass", "m2": "right drum (and rocker) mass",
     "rho": "body areal density (the paper's m)", "g": "gravity (0: motion about static equilibrium)",
 }
@@ -48,7 +53,7 @@ _ABSURD = {"m": 1e3, "N/m": 1e12, "N.s/m": 1e10, "kg": 1e7, "kg/m2": 1e6, "m/s2"
 
 # Plausible values for a coal shearer (SI): name -> (low, high, zero allowed). A value
 # outside is accepted but warned (PlausibilityWarning), naming the likely unit slip.
-# Keyed by name: an entry whose field a ShearerParams lacks is unused. The angles have
+# Keyed by name (entries of names a caller does not pass are unused). The angles have
 # no entry: their hard bound [-pi/2, pi/2] already refuses degrees given as radians.
 # docs/model.md shows this table (plausibility_markdown; tests/test_docs.py keeps it in sync).
 PLAUSIBLE = {
@@ -82,7 +87,8 @@ class PlausibilityWarning(UserWarning):
 class ShearerParams:
     """Parameters of the 5-DOF shearer model; validated on construction.
 
-    Lengths in m, angles in rad, stiffnesses k in N/m, dampings c in N s/m,
+    Lengths in m, angles in rad, stiffnesses k in N/m, dampings c in N s/m
+    (k5, k6, c5, c6: the traction element, default 0 = the paper's model),
     drum masses m1, m2 in kg, rho in kg/m^2 (body mass M = rho L H), g in m/s^2.
     """
 
@@ -106,6 +112,11 @@ class ShearerParams:
     c2: float = 1e4
     c3: float = 1e3
     c4: float = 1e3
+    # Traction element (model-spec.md "Traction element"; beyond the paper, 0 = the paper).
+    k5: float = 0.0
+    k6: float = 0.0
+    c5: float = 0.0
+    c6: float = 0.0
     m1: float = 200.0
     m2: float = 200.0
     rho: float = 1000.0
@@ -147,7 +158,8 @@ class ShearerParams:
         """The machine mirrored about its vertical centre line (left and right swapped)."""
         swap = {}
         for left, right in (("L1", "L2"), ("R1", "R2"), ("alpha1", "alpha2"), ("b1", "b2"),
-                            ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"), ("m1", "m2")):
+                            ("k1", "k2"), ("k3", "k4"), ("c1", "c2"), ("c3", "c4"),
+                            ("k5", "k6"), ("c5", "c6"), ("m1", "m2")):
             swap[left], swap[right] = getattr(self, right), getattr(self, left)
         return self.replace(**swap)
 
@@ -194,7 +206,7 @@ def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal sh
     value, range and, when value * factor would be plausible for a common wrong unit
     (SLIP_UNITS; else 1000 times too large or small), that slip. values: name -> SI
     value; ranges: name -> (low, high, zero allowed), default PLAUSIBLE; units:
-    name -> SI unit, default UNITS (k5.., c5..: those of k1, c1)."""
+    name -> SI unit, default UNITS."""
     ranges = PLAUSIBLE if ranges is None else ranges
     units = UNITS if units is None else units
     out = []
@@ -204,7 +216,7 @@ def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal sh
         low, high, zero = ranges[name]
         if low <= value <= high or (zero and value == 0.0):
             continue
-        unit = units.get(name) or units[name[0] + "1"]
+        unit = units[name]
         hint = slip_hint(name, value, ranges, units) or "check its value and unit"
         out.append(f"parameter {name} = {value!r} {unit} is outside the plausible range "
                    f"{plausible_range(ranges[name])} {unit} for {what}: {hint}; used as given")
@@ -220,7 +232,7 @@ def slip_hint(name, value, ranges=None, units=None):
     if name not in ranges:
         return None
     low, high, zero = ranges[name]
-    unit = units.get(name) or units[name[0] + "1"]
+    unit = units[name]
     fits = lambda f: low <= value * f <= high
     named = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items() if fits(f)]
     generic = [(f, question) for f, question in ((1e3, "is it 1000 times too small?"),
@@ -261,9 +273,8 @@ def plausibility_markdown(ranges=None, units=None, descriptions=None) -> str:
     descriptions = DESCRIPTIONS if descriptions is None else descriptions
     lines = ["| parameter | unit | plausible | meaning |", "| --- | --- | --- | --- |"]
     for name, entry in ranges.items():
-        unit = units.get(name) or units[name[0] + "1"]
-        meaning = descriptions.get(name, "traction element (model-spec.md), 0: none")
-        lines.append(f"| `{name}` | {unit} | {plausible_range(entry)} | {meaning} |")
+        unit = units[name]
+        lines.append(f"| `{name}` | {unit} | {plausible_range(entry)} | {descriptions[name]} |")
     return "\n".join(lines)
 
 
