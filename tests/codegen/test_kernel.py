@@ -16,6 +16,9 @@ import independent_derivation as independent
 from shearer_core import OBSERVABLES, ShearerParams, accelerations, observables
 from shearer_codegen import codegen
 
+# Random parameters test the algebra, not a machine (g in -20..20, c3 near 0): no unit-slip warnings.
+pytestmark = pytest.mark.filterwarnings("ignore::shearer_core.params.PlausibilityWarning")
+
 N_CASES = 20
 TOLERANCE = 1e-12
 
