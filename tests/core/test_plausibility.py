@@ -169,22 +169,31 @@ def test_the_check_is_by_name_and_covers_the_traction_fields():
     assert plausibility_warnings({"alpha1": 1.0, "not_a_field": 1e99}) == []
 
 
+def assert_logged_once_at_initialization(fmu, expected, reals, output, booleans=None):
+    """Instance a with the slipped values: quiet while its outputs are read in
+    initialization mode, each message as fmi2Warning at exitInitializationMode, then it
+    steps; instance b with the defaults logs nothing; no Python warning on the host's stderr."""
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_real", "id": "a", "values": reals}]
+    if booleans:
+        ops.append({"op": "set_boolean", "id": "a", "values": booleans})
+    ops += [{"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": [output]},
+            {"op": "exit_init", "id": "a"}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
+            {"op": "instantiate", "id": "b"}, {"op": "init", "id": "b"}]
+    done = subprocess.run([sys.executable, str(HARNESS), str(fmu)], input=json.dumps(ops),
+                          capture_output=True, text=True, timeout=600)
+    results = json.loads(done.stdout)[-5:]   # get, exit_init, step, instantiate b, init b
+    assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
+    read_early, exit_init, step, defaults = results[0], results[1], results[2], results[-1]
+    assert read_early["log"] == []
+    assert [(e["status"], e["message"]) for e in exit_init["log"]] == [(WARNING, m) for m in expected]
+    assert exit_init["status"] == 0 and step["status"] == 0      # accepted: it steps
+    assert defaults["log"] == []
+
+
 def test_the_fmu_logs_the_same_text_as_a_warning_at_initialization(coal_shearer_fmu):
     expected = warned(h=50.0, k1=5e3)[1]
-    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_real", "id": "a", "values": {"h": 50.0, "k1": 5e3}},
-           {"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": ["u"]},
-           {"op": "exit_init", "id": "a"}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
-           {"op": "instantiate", "id": "b"}, {"op": "init", "id": "b"}]
-    done = subprocess.run([sys.executable, str(HARNESS), str(coal_shearer_fmu)], input=json.dumps(ops),
-                          capture_output=True, text=True, timeout=600)
-    results = json.loads(done.stdout)
-    # the slips reach the host through the FMU log only, not as Python warnings on its stderr
-    assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
-    assert results[3]["log"] == []                       # quiet while the host reads outputs early
-    logged = [(e["status"], e["message"]) for e in results[4]["log"]]
-    assert logged == [(WARNING, m) for m in expected]
-    assert results[4]["status"] == 0 and results[5]["status"] == 0   # accepted: it steps
-    assert results[-1]["log"] == []                     # the paper's defaults: nothing
+    assert len(expected) == 2
+    assert_logged_once_at_initialization(coal_shearer_fmu, expected, {"h": 50.0, "k1": 5e3}, "u")
 
 
 def test_docs_show_the_plausible_ranges_as_the_table_defines_them():
@@ -224,20 +233,8 @@ def test_a_cylinder_unit_slip_is_warned(law, changes, words):
 def test_the_cylinder_fmu_logs_the_slip_at_initialization(cylinder_fmu):
     with pytest.warns(PlausibilityWarning) as record:
         Chamber(p_s=100.0)
-    expected = [str(w.message) for w in record]
-    ops = [{"op": "instantiate", "id": "c"}, {"op": "set_real", "id": "c", "values": {"p_s": 100.0}},
-           {"op": "set_boolean", "id": "c", "values": {"pressure_dynamics": True}},
-           {"op": "enter_init", "id": "c"}, {"op": "get", "id": "c", "names": ["F_cyl"]},
-           {"op": "exit_init", "id": "c"}, {"op": "step", "id": "c", "t": 0.0, "h": 1e-3},
-           {"op": "instantiate", "id": "d"}, {"op": "init", "id": "d"}]
-    done = subprocess.run([sys.executable, str(HARNESS), str(cylinder_fmu)], input=json.dumps(ops),
-                          capture_output=True, text=True, timeout=600)
-    results = json.loads(done.stdout)
-    assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
-    assert results[4]["log"] == []
-    assert [(e["status"], e["message"]) for e in results[5]["log"]] == [(WARNING, m) for m in expected]
-    assert results[5]["status"] == 0 and results[6]["status"] == 0
-    assert results[-1]["log"] == []
+    assert_logged_once_at_initialization(cylinder_fmu, [str(w.message) for w in record], {"p_s": 100.0},
+                                         "F_cyl", booleans={"pressure_dynamics": True})
 
 
 def test_cosimulation_doc_shows_the_cylinder_ranges():
