@@ -114,11 +114,13 @@ def _ldlt_solve_lines(n, entry, zero, rhs_names, out="out", indent="    "):
     return lines
 
 
-def _unpack_lines(d, with_loads):
+def _unpack_lines(d, with_loads, with_port=None):
+    """Unpack q, qd, (f), (port) and p into the kernel's names; the port comes with the loads by default."""
     lines = [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
     lines += [f"    {sym} = qd[{i}]" for i, sym in enumerate(d.qd)]
     if with_loads:
         lines += [f"    {sym} = f[{i}]" for i, sym in enumerate(d.f)]
+    if with_loads if with_port is None else with_port:
         lines += [f"    {sym} = port[{i}]" for i, sym in enumerate(d.port)]
     lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
     return lines
@@ -199,12 +201,10 @@ def _accelerations_source(d, printer):
 
 
 def _strokes_source(d, printer):
-    lines = [
-        "def port_strokes_into(q, qd, p, out):",
-        '    """Write the cylinder strokes and rates s3, s3_dot, s4, s4_dot (m, m/s) into out[0:4]',
-        '    (computed exactly as accelerations_into computes them for the port)."""',
-    ]
-    return lines + _port_strokes_lines(d, printer)
+    return ["def port_strokes_into(q, qd, p, out):",
+            '    """Write the cylinder strokes and rates s3, s3_dot, s4, s4_dot (m, m/s) into out[0:4]',
+            '    (computed exactly as accelerations_into computes them for the port)."""',
+            *_port_strokes_lines(d, printer)]
 
 
 def _port_strokes_lines(d, printer):
@@ -214,19 +214,14 @@ def _port_strokes_lines(d, printer):
 
 
 def _port_forces_source(d, printer):
-    lines = [
-        "def port_forces_into(q, qd, port, p, out):",
-        '    """Write the forces F_port1, F_port2 (N, along the cylinders, pushing them longer) that',
-        '    the port applies at state (q, qd), as accelerations_into applies them, into out[0:2]."""',
-    ]
-    return lines + _port_forces_lines(d, printer)
+    return ["def port_forces_into(q, qd, port, p, out):",
+            '    """Write the forces F_port1, F_port2 (N, along the cylinders, pushing them longer) that',
+            '    the port applies at state (q, qd), as accelerations_into applies them, into out[0:2]."""',
+            *_port_forces_lines(d, printer)]
 
 
 def _port_forces_lines(d, printer):
-    lines = [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
-    lines += [f"    {sym} = qd[{i}]" for i, sym in enumerate(d.qd)]
-    lines += [f"    {sym} = port[{i}]" for i, sym in enumerate(d.port)]
-    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines = _unpack_lines(d, with_loads=False, with_port=True)
     lines += _emit_assignments(printer, _stroke_pairs(d) + list(zip(d.F_port, d.port_forces)))
     return lines + [f"    out[{i}] = {sym}" for i, sym in enumerate(d.F_port)]
 
