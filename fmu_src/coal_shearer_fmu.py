@@ -62,8 +62,9 @@ class CoalShearer(Fmi2Slave):
         (zeros while those are invalid: initialization will say why)."""
         self._stale = False
         if self._stepper is None and self._init_error is None:
-            try:
-                outputs = self._new_stepper(_TABLE.values(self._real, self._other)).outputs
+            try:   # quiet: warnings about the values are logged once, at exitInitializationMode
+                values = _TABLE.values(self._real, self._other)
+                outputs = glue.collecting_warnings(lambda: self._new_stepper(values))[0].outputs
             except Exception:
                 outputs = [0.0] * _N_OUTPUTS
             self._real[_OUTPUTS] = outputs
@@ -74,7 +75,10 @@ class CoalShearer(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            stepper = self._new_stepper(_TABLE.values(self._real, self._other))
+            values = _TABLE.values(self._real, self._other)
+            stepper, notes = glue.collecting_warnings(lambda: self._new_stepper(values))
+            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
+                self.log(note, Fmi2Status.warning)
             self._use(stepper)
             glue.fix_parameters(self, True)
         except ValueError as error:
@@ -117,7 +121,8 @@ class CoalShearer(Fmi2Slave):
             values, start_time = glue.checked_values_state(self, state["values"]), state["start_time"]
             init_error, stepper = state["init_error"], None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
-                stepper = self._new_stepper(_TABLE.values(*values[:2]), start_time)
+                named = _TABLE.values(*values[:2])
+                stepper = glue.collecting_warnings(lambda: self._new_stepper(named, start_time))[0]
                 stepper.set_state(state["stepper"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)

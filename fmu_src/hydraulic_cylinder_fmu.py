@@ -43,8 +43,9 @@ class HydraulicCylinder(Fmi2Slave):
         (kept as they are while those are invalid: initialization will say why)."""
         self._stale = False
         if self._stepper is None and self._init_error is None:
-            try:
-                self._publish(self._new_stepper(self._real[_S], self._real[_S_DOT]))
+            try:   # quiet: warnings about the values are logged once, at exitInitializationMode
+                self._publish(glue.collecting_warnings(
+                    lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))[0])
             except Exception:
                 pass
 
@@ -54,7 +55,11 @@ class HydraulicCylinder(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._stepper, self._init_error = self._new_stepper(self._real[_S], self._real[_S_DOT]), None
+            stepper, notes = glue.collecting_warnings(
+                lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
+            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
+                self.log(note, Fmi2Status.warning)
+            self._stepper, self._init_error = stepper, None
             self._publish(self._stepper)
             glue.fix_parameters(self, True)
         except Exception as error:   # invalid parameters: logged, every doStep refused
@@ -89,7 +94,9 @@ class HydraulicCylinder(Fmi2Slave):
             values = glue.checked_values_state(self, state["values"])
             init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
-                stepper = self._new_stepper(values=_TABLE.values(*values[:2]), start_time=start_time)
+                named = _TABLE.values(*values[:2])
+                stepper = glue.collecting_warnings(lambda: self._new_stepper(values=named,
+                                                                             start_time=start_time))[0]
                 stepper.set_state(state["stepper"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import math
 import pickle
+import warnings
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
@@ -257,6 +258,15 @@ def _write_checked(self, vrs, values, kind):
                          Fmi2Status.error)
     except Exception as error:
         self.log(f"set{kind} failed: {error!r}", Fmi2Status.error)
+
+
+def collecting_warnings(make):
+    """(make(), the text of every Python warning it raised): the slaves log them
+    (PlausibilityWarning of a unit slip) instead of leaving them to the host's stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = make()
+    return result, [str(w.message) for w in caught]
 
 
 def guarded_step(slave, advance, current_time, step_size) -> bool:
