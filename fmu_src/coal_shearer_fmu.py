@@ -15,7 +15,6 @@ nothing. Nothing raises out of a slave method: errors are
 logged with fmi2Error status and doStep returns False (fmi2Discard), leaving
 the state as it was.
 """
-import ctypes
 import math
 import os
 import sys
@@ -104,7 +103,8 @@ class CoalShearer(Fmi2Slave):
     def _use(self, stepper):
         """Step with `stepper` from now on, on views of the buffer: it reads its inputs
         there and writes its outputs there (with any engine), so a step copies nothing."""
-        stepper.use_buffers(*_views(stepper.backend, self._real))
+        engine = self._engine
+        stepper.use_buffers(*(engine.view(self._real, part.start, part.stop) for part in (_INPUTS, _OUTPUTS)))
         self._stepper, self._advance, self._init_error = stepper, stepper.step_inputs, None
 
     def do_step(self, current_time, step_size):
@@ -136,18 +136,6 @@ class CoalShearer(Fmi2Slave):
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
-
-
-def _views(backend, buffer):
-    """(inputs, outputs): views of the buffer's input and output slots (same memory),
-    of the kind the engine steps on: numpy arrays for numba, ctypes arrays else."""
-    if backend == "numba":
-        import numpy
-        array = numpy.frombuffer(buffer, dtype=numpy.float64)
-        return array[_INPUTS], array[_OUTPUTS]
-    size = ctypes.sizeof(ctypes.c_double)
-    return tuple((ctypes.c_double * (part.stop - part.start)).from_buffer(buffer, part.start * size)
-                 for part in (_INPUTS, _OUTPUTS))
 
 
 def platform_name() -> str | None:

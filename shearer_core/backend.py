@@ -68,6 +68,12 @@ class PythonBackend:
         """Scratch for do_step and outputs."""
         return self.zeros(dostep.WORK_ROWS, dostep.WORK_COLS)
 
+    @staticmethod
+    def view(buffer, start, stop):
+        """Doubles start..stop of a writable buffer (an FMU's ctypes variable buffer),
+        same memory, as this engine indexes them."""
+        return memoryview(buffer).cast("B").cast("d")[start:stop]
+
     def bind(self, x, inputs, p, external, outputs, work, where):
         """step(H, n) -> status: do_step on these buffers (what a stepper calls per doStep)."""
         do_step = self.do_step
@@ -149,6 +155,10 @@ class NumbaBackend(PythonBackend):
     @staticmethod
     def index():
         return np.zeros(1, dtype=np.int64)
+
+    @staticmethod
+    def view(buffer, start, stop):
+        return np.frombuffer(buffer, dtype=np.float64)[start:stop]
 
 
 def _rebound(jit, function, **globals_):

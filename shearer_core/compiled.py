@@ -17,6 +17,7 @@ when there is none, RuntimeError with the compiler's output when it fails.
 A CompiledDoStep has the doStep interface of the `shearer_core.backend`
 engines, on ctypes buffers it makes itself:
 
+- `view(buffer, start, stop)`: a ctypes array over part of a buffer (the FMU's);
 - `bind(x, inputs, p, external, outputs, work, where) -> step(H, n) -> int`:
   do_step on fixed buffers, for a caller that steps many times (the FMU);
 - `do_step(x, H, n, inputs, p, external, outputs, work, where) -> int` and
@@ -112,6 +113,13 @@ class CompiledDoStep:
 
     def outputs(self, x, inputs, p, external, out, work=None) -> None:
         self._outputs(x, inputs, p, 1 if external else 0, out)
+
+    @staticmethod
+    def view(buffer, start, stop):
+        """Doubles start..stop of a writable buffer (an FMU's ctypes variable buffer) as a
+        ctypes array over the same memory."""
+        size = ctypes.sizeof(ctypes.c_double)
+        return (ctypes.c_double * (stop - start)).from_buffer(buffer, start * size)
 
     def bind(self, x, inputs, p, external, outputs, work, where):
         """step(H, n) -> status: do_step on these buffers (ctypes arrays of this

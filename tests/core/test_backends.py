@@ -96,7 +96,8 @@ def test_the_default_backend_is_numba_when_installed(monkeypatch):
 
 
 def _jit_stats(fmu, cache_dir):
-    env = dict(os.environ, SHEARER_CACHE_DIR=str(cache_dir))
+    # numba inside the FMU: its fallback backend (it steps with the compiled C by default)
+    env = dict(os.environ, SHEARER_CACHE_DIR=str(cache_dir), SHEARER_FMU_BACKEND="numba")
     env.pop("SHEARER_JIT", None)
     ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"},
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}, {"op": "jit_stats", "id": "a"},

@@ -183,6 +183,8 @@ def assert_logged_once_at_initialization(fmu, expected, reals, output, booleans=
                           capture_output=True, text=True, timeout=600)
     results = json.loads(done.stdout)[-5:]   # get, exit_init, step, instantiate b, init b
     assert "PlausibilityWarning" not in done.stderr and "plausible" not in done.stderr, done.stderr
+    for result in results:   # CoalShearer's instantiation line (which doStep backend) is not about the values
+        result["log"] = [e for e in result["log"] if "doStep backend:" not in e["message"]]
     read_early, exit_init, step, defaults = results[0], results[1], results[2], results[-1]
     assert read_early["log"] == []
     assert [(e["status"], e["message"]) for e in exit_init["log"]] == [(WARNING, m) for m in expected]
