@@ -4,7 +4,8 @@
 
 shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
 loads), each run in a fresh process (bench/fmu_probe.py), the variants taking
-turns, best of 5 (the medians beside the ratios).
+turns for 5 rounds: figures are medians, ratios the median over the rounds of
+the ratio within a round (and of the best runs, beside it).
 NullShearer has CoalShearer's variables, the same glue (the same variable
 access through the value-reference table) and does nothing in doStep: what
 is left is the cost of fmpy, pythonfmu and variable access. Start-up (to the
@@ -26,17 +27,19 @@ T_END, DT, REPEAT = 30.0, 1e-3, 5
 TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
 
 
-def _runs(variants) -> dict:
-    """key -> the best (least disturbed) and the median of REPEAT whole runs; the
-    variants take turns (A B A B ...) so that the machine's load falls on all alike."""
+def _runs(variants) -> tuple:
+    """(key -> medians of REPEAT whole runs, key -> the REPEAT runs). The variants take
+    turns (A B A B ...), so that each round's runs meet the same load on this shared
+    machine and ratios can be taken within a round."""
     runs = {key: [] for key, *_ in variants}
     for _ in range(REPEAT):
         for key, _label, fmu, env in variants:
             runs[key].append(fresh(["simulate", fmu, T_END, DT], env))
     names = ("seconds", "startup_s", "per_step_us")
-    return {key: {name: min(run[name] for run in done) for name in names}
-            | {f"median_{name}": statistics.median(run[name] for run in done) for name in names}
-            | {"backend": done[0]["backend"]} for key, done in runs.items()}
+    medians = {key: {name: statistics.median(run[name] for run in done) for name in names}
+               | {"best_" + name: min(run[name] for run in done) for name in names}
+               | {"backend": done[0]["backend"]} for key, done in runs.items()}
+    return medians, runs
 
 
 def measure(variants) -> tuple:
@@ -44,8 +47,8 @@ def measure(variants) -> tuple:
     for key, _label, fmu, env in variants:
         if key == "numba":
             fresh(["startup", fmu], env)   # fill the JIT cache (if cold) outside the timings
-    runs = _runs(variants)
-    figures, rows = {}, []
+    runs, rounds = _runs(variants)
+    figures, rows = {"rounds": rounds}, []
     for key, label, fmu, env in variants:
         run = runs[key]
         split = fresh(["split", fmu, 5_000 if key == "python" else 20_000], env)
@@ -60,32 +63,35 @@ def measure(variants) -> tuple:
                   f"us = {split['host_us']:.2f} + {split['pythonfmu_us']:.2f} + {split['ours_us']:.2f}"),
                  ("  setReal (4 loads) / getReal (all outputs)", calls["setReal_us"],
                   f"us / {calls['getReal_us']:.2f} us")]
-    return figures, rows, runs
+    return figures, rows, (runs, rounds)
 
 
-def ratios(figures, runs, baseline="null") -> list:
-    """Whole-run and per-step ratios of every variant to the baseline, best runs and
-    (in brackets) medians; added to figures."""
+def ratios(figures, measured, baseline="null") -> list:
+    """Whole-run and per-step ratios of every variant to the baseline: the median over
+    the rounds of the ratio within a round (robust to the load drifting between rounds),
+    with the ratio of the best runs beside it; added to figures."""
+    runs, rounds = measured
     rows = []
     for key in runs:
         if key == baseline:
             continue
-        ratio = lambda name: runs[key][name] / runs[baseline][name]
-        total = figures[f"ratio_{key}_null_total"] = ratio("seconds")
-        step = figures[f"ratio_{key}_null_stepping"] = ratio("per_step_us")
-        figures[f"ratio_{key}_null_total_median"] = ratio("median_seconds")
-        figures[f"ratio_{key}_null_stepping_median"] = ratio("median_per_step_us")
+        paired = lambda name: statistics.median(a[name] / b[name] for a, b in zip(rounds[key], rounds[baseline]))
+        best = lambda name: runs[key]["best_" + name] / runs[baseline]["best_" + name]
+        total = figures[f"ratio_{key}_null_total"] = paired("seconds")
+        step = figures[f"ratio_{key}_null_stepping"] = paired("per_step_us")
+        figures[f"ratio_{key}_null_total_best"] = best("seconds")
+        figures[f"ratio_{key}_null_stepping_best"] = best("per_step_us")
         targets = (f" (target <= {TARGET_TOTAL})", f" (target <= {TARGET_STEP})") if key == "c" else ("", "")
-        rows += [(f"{key} / null, whole run{targets[0]}", total, f"x (medians: {ratio('median_seconds'):.3f} x)"),
-                 (f"{key} / null, per step{targets[1]}", step, f"x (medians: {ratio('median_per_step_us'):.3f} x)")]
+        rows += [(f"{key} / null, whole run{targets[0]}", total, f"x (best runs: {best('seconds'):.3f} x)"),
+                 (f"{key} / null, per step{targets[1]}", step, f"x (best runs: {best('per_step_us'):.3f} x)")]
     return rows
 
 
 def main() -> dict:
-    figures, rows, runs = measure(pythonfmu_variants())
-    rows += ratios(figures, runs)
+    figures, rows, measured = measure(pythonfmu_variants())
+    rows += ratios(figures, measured)
     show(f"FMU: simulate_fmu, {T_END:g} s at {DT * 1e3:g} ms ({round(T_END / DT):,} doSteps), "
-         f"fresh process each, best of {REPEAT} taking turns", rows)
+         f"fresh process each, medians of {REPEAT} rounds taking turns", rows)
     return figures
 
 

@@ -7,7 +7,8 @@ empty per-user cache (SHEARER_CACHE_DIR a new directory), so numba, if it
 runs, compiles; warm: a second process on the same directory. The FMU's
 files are extracted anew by every process. CoalShearer runs its compiled C
 doStep by default; the numba and python fallbacks (SHEARER_FMU_BACKEND) for
-reference.
+reference. The variants take turns; ratios are the median over the rounds of
+the ratio within a round.
 """
 from __future__ import annotations
 
@@ -31,9 +32,12 @@ def cold_and_warm(variants) -> dict:
                 cold[key].append(fresh(["startup", fmu], env | {"SHEARER_CACHE_DIR": cache}))
                 warm[key].append(fresh(["startup", fmu], env | {"SHEARER_CACHE_DIR": cache}))
     median = lambda runs, name: statistics.median(run[name] for run in runs)
+    base = variants[0][0]
+    paired = lambda runs, key: statistics.median(a[KEY] / b[KEY] for a, b in zip(runs[key], runs[base]))
     return {key: {"cold_s": median(cold[key], KEY), "warm_s": median(warm[key], KEY),
                   "cold_first_step_s": median(cold[key], "first_step_s"),
-                  "cold_instantiate_s": median(cold[key], "instantiate_s"), "backend": cold[key][0]["backend"]}
+                  "cold_instantiate_s": median(cold[key], "instantiate_s"), "backend": cold[key][0]["backend"],
+                  "cold_ratio": paired(cold, key), "warm_ratio": paired(warm, key)}
             for key in cold}
 
 
@@ -50,8 +54,8 @@ def main() -> dict:
                   f"s / {run['cold_first_step_s']:.4f} s"),
                  ("  warm", run["warm_s"], "s")]
         if run is not baseline:
-            cold = figures[f"ratio_{key}_null_cold"] = run["cold_s"] / baseline["cold_s"]
-            warm = figures[f"ratio_{key}_null_warm"] = run["warm_s"] / baseline["warm_s"]
+            cold = figures[f"ratio_{key}_null_cold"] = run["cold_ratio"]   # within each round, median
+            warm = figures[f"ratio_{key}_null_warm"] = run["warm_ratio"]
             target = f" (target <= {TARGET_COLD:g})" if key == "c" else ""
             rows += [(f"  {key} / null, cold{target}", cold, "x"), (f"  {key} / null, warm", warm, "x")]
     show(f"FMU start-up: instantiate .. first doStep done, fresh process each, median of {REPEAT}", rows)

@@ -169,7 +169,10 @@ def choose_engine(resources):
 
 
 def _fallback(why, name, status=Fmi2Status.warning):
-    engine = backends.get(name)
+    try:
+        engine = backends.get(name)
+    except Exception as error:   # a broken numba install: the plain Python always works
+        engine, why, status = backends.get("python"), f"{why}; numba failed: {error!r}", Fmi2Status.warning
     return engine, f"doStep backend: {engine.name} ({why})", status
 
 
