@@ -49,6 +49,10 @@ DESCRIPTIONS = {
 # or a unit slip (mm for m) and would only produce a meaningless simulation.
 _ABSURD = {"m": 1e3, "N/m": 1e12, "N.s/m": 1e10, "kg": 1e7, "kg/m2": 1e6, "m/s2": 1e3}
 
+# The spec's "guided" traction values (model-spec.md, "Traction element"): a machine held on its
+# track by its haulage drive. Defined here only; everything else asks ShearerParams.guided().
+GUIDED_TRACTION = {"k5": 1e8, "k6": 1e8, "c5": 2e5, "c6": 2e5}
+
 
 @dataclass(frozen=True)
 class ShearerParams:
@@ -95,6 +99,19 @@ class ShearerParams:
         for name in field_names():   # plain floats, so numpy scalars and ints behave alike downstream
             object.__setattr__(self, name, float(getattr(self, name)))
 
+    @classmethod
+    def guided(cls, **changes) -> "ShearerParams":
+        """The paper's case held on its track: `GUIDED_TRACTION` (k5 = k6 = 1e8 N/m,
+        c5 = c6 = 2e5 N s/m), then `changes`."""
+        return cls.preset("guided", **changes)
+
+    @classmethod
+    def preset(cls, name: str, **changes) -> "ShearerParams":
+        """A named parameter set, one of `PRESETS` ("paper": the defaults; "guided"), then `changes`."""
+        if name not in PRESETS:
+            raise ValueError(f"unknown preset {name!r}: choose one of {', '.join(PRESETS)}")
+        return cls().replace(**{**PRESETS[name], **changes})
+
     def replace(self, **changes) -> "ShearerParams":
         """A copy with some fields changed (validated again)."""
         unknown = set(changes) - set(field_names())
@@ -127,6 +144,10 @@ class ShearerParams:
                             ("k5", "k6"), ("c5", "c6"), ("m1", "m2")):
             swap[left], swap[right] = getattr(self, right), getattr(self, left)
         return self.replace(**swap)
+
+
+# name -> the fields a preset changes from the defaults (the paper's Figure 6 case).
+PRESETS = {"paper": {}, "guided": GUIDED_TRACTION}
 
 
 def field_names() -> tuple:

@@ -4,6 +4,9 @@
 
 - ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
   `shearer` (CoalShearer.fmu) through f1..f4.
+- ShearerWithCuttingLoadGuided.ssp: the same with the guided preset's values
+  (`ShearerParams.guided()`: the traction element k5, k6, c5, c6) bound as
+  parameter bindings of `shearer`; the FMU itself keeps the paper's defaults.
 - ShearerWithHydraulics.ssp: the same plus `shearer.external_hydraulics =
   true` and two HydraulicCylinder.fmu instances, `cylinder_left` (s3, s3_dot
   -> F_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2), in mode 2 (oil
@@ -36,7 +39,7 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 PARAMETER_SET = "initialValues"
 VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
              "HydraulicCylinder": HYDRAULIC_CYLINDER}
-SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics")
 
 
 @dataclass
@@ -59,11 +62,19 @@ class System:
 OBSERVED = COORDINATES + RATES + ("s3", "s4", "F_hyd1", "F_hyd2")
 
 
-def shearer_with_cutting_load() -> System:
+def shearer_with_cutting_load(params: ShearerParams = None, name="ShearerWithCuttingLoad") -> System:
+    """params: bound as `shearer`'s parameters where they differ from the FMU's defaults."""
     components = [Component("cutting_load", "CuttingLoad"),
-                  Component("shearer", "CoalShearer", observed=OBSERVED)]
-    return System("ShearerWithCuttingLoad", components,
-                  [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
+                  Component("shearer", "CoalShearer", changed_parameters(params), OBSERVED)]
+    return System(name, components, [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
+
+
+def changed_parameters(params: ShearerParams = None) -> dict:
+    """The fields of params that differ from ShearerParams() (the FMU's start values)."""
+    if params is None:
+        return {}
+    default = ShearerParams().as_dict()
+    return {name: value for name, value in params.as_dict().items() if value != default[name]}
 
 
 def shearer_with_hydraulics(pressure_dynamics=True) -> System:
@@ -155,9 +166,11 @@ def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
 
 
 def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write both systems into out; returns their paths."""
-    return [write_ssp(shearer_with_cutting_load(), Path(out) / "ShearerWithCuttingLoad.ssp", fmu_dir),
-            write_ssp(shearer_with_hydraulics(), Path(out) / "ShearerWithHydraulics.ssp", fmu_dir)]
+    """Write every system of SYSTEMS into out; returns their paths."""
+    systems = (shearer_with_cutting_load(),
+               shearer_with_cutting_load(ShearerParams.guided(), "ShearerWithCuttingLoadGuided"),
+               shearer_with_hydraulics())
+    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir) for system in systems]
 
 
 def main() -> int:

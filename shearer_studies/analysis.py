@@ -8,12 +8,12 @@ docs/analysis.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import optimize
 
-from shearer_core.model import COORDINATES, accelerations, state_problem
+from shearer_core.model import COORDINATES, accelerations, points, state_problem
 from shearer_core.params import ShearerParams
 
 N_Q = len(COORDINATES)
@@ -21,6 +21,7 @@ ZERO_FREQUENCY = 1e-2     # rad/s: slower than one cycle per 10 min, a mechanism
 RESIDUAL_TOL = 1e-9       # max |qdd| (m/s^2, rad/s^2) accepted as static equilibrium
 SAME_POINT = 1e-6         # m or rad: two solutions closer than this are the same one
 SINGULAR_RATIO = 1e-8     # smallest / largest singular value of d(qdd)/dq: not isolated
+UPRIGHT_TILT = math.radians(5.0)   # a walking unit tilted less than this from vertical stands upright
 _CBRT_EPS = np.finfo(float).eps ** (1.0 / 3.0)
 
 
@@ -45,7 +46,8 @@ class EquilibriumReport:
     stable ones first, then nearest rest; residuals: max |qdd| at each;
     isolated: False where the static Jacobian is singular (a continuum);
     stable: every mode of the linearisation decays or is a neutral mechanism;
-    unique: exactly one solution and it is isolated.
+    unique: exactly one solution and it is isolated;
+    tilts: each solution's `walking_unit_tilts` (rad, from vertical).
     """
 
     f: tuple
@@ -55,10 +57,22 @@ class EquilibriumReport:
     stable: tuple
     unique: bool
     message: str
+    tilts: tuple = ()
 
     @property
     def found(self) -> bool:
         return bool(self.solutions)
+
+    @property
+    def admissible(self) -> tuple:
+        """Per solution: both walking units' body ends above their ground ends (|tilt| < 90 deg).
+        A unit past the horizontal puts the machine below its own track: solvable, not a machine."""
+        return tuple(bool(np.all(np.abs(t) < math.pi / 2)) for t in self.tilts)
+
+    @property
+    def upright(self) -> tuple:
+        """Per solution: both walking units within `UPRIGHT_TILT` of vertical."""
+        return tuple(bool(np.all(np.abs(t) < UPRIGHT_TILT)) for t in self.tilts)
 
     @property
     def q(self) -> np.ndarray:
@@ -81,6 +95,17 @@ def swing_starts(params: ShearerParams, angles_deg=(0, -30, 30, -60, 60, -85, 85
         q[0], q[1] = params.h * math.sin(psi), params.h * (math.cos(psi) - 1.0)
         starts.append(q)
     return starts
+
+
+def walking_unit_tilts(q, params: ShearerParams) -> np.ndarray:
+    """Angles (rad) of walking units 1, 2 from the vertical, ground end to body end
+    (positive: body end on the +x side); 0 at rest, +-pi when hanging straight down."""
+    P = points(q, params)
+    tilts = []
+    for i in (1, 2):
+        (xg, yg), (xt, yt) = P[f"walking{i}_ground"], P[f"walking{i}_top"]
+        tilts.append(math.atan2(xt - xg, yt - yg))
+    return np.array(tilts)
 
 
 def _solve(f, params, start):
@@ -126,11 +151,12 @@ def find_equilibria(params: ShearerParams, f, starts=None) -> EquilibriumReport:
     solutions, residuals, isolated, stable = (tuple(column) for column in zip(*found)) \
         if found else ((), (), (), ())
     unique = len(solutions) == 1 and isolated[0]
-    return EquilibriumReport(f, solutions, residuals, isolated, stable, unique,
-                             _describe(isolated, stable, rejected))
+    tilts = tuple(walking_unit_tilts(q, params) for q in solutions)
+    report = EquilibriumReport(f, solutions, residuals, isolated, stable, unique, "", tilts)
+    return replace(report, message=_describe(isolated, stable, rejected, report.admissible))
 
 
-def _describe(isolated, stable, rejected) -> str:
+def _describe(isolated, stable, rejected, admissible) -> str:
     if not isolated:
         extra = f" ({len(rejected)} unphysical: {rejected[0]})" if rejected else ""
         return f"no static equilibrium found{extra}"
@@ -141,6 +167,8 @@ def _describe(isolated, stable, rejected) -> str:
         parts.append(f"{len(isolated)} distinct equilibria, {sum(stable)} stable")
     if not all(isolated):
         parts.append("singular static Jacobian (a continuum of equilibria: a mechanism)")
+    if not all(admissible):
+        parts.append(f"{sum(admissible)} admissible (the others have a walking unit past the horizontal)")
     return "not unique: " + "; ".join(parts)
 
 

@@ -119,3 +119,37 @@ def figure_walking_mode(scales, omegas, predicted, path, load_text):
     ax.legend(fontsize=8)
     ax.set_title("Walking-unit swing mode under load")
     return _save(fig, path)
+
+
+def figure_traction(rows, path, guided_k=None):
+    """`traction.TractionRow`s over k5 = k6 (log axis): the two slowest modes' frequency and
+    damping, each coordinate's settling time, and its steady amplitude relative to the
+    stiffest row's (1 = no longer depends on k). guided_k: a vertical marker (N/m)."""
+    plt = _pyplot()
+    k = np.array([r.k for r in rows])
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    (freq, damp), (settle, amp) = axes
+    for j, marker in ((0, "o-"), (1, "s--")):
+        freq.plot(k, [r.slow_modes[j][0] for r in rows], marker, label=f"mode {j + 1} (slowest first)")
+        damp.plot(k, [r.slow_modes[j][1] for r in rows], marker, label=f"mode {j + 1}")
+    freq.set_ylabel("ω_n (rad/s)")
+    damp.set_ylabel("ζ (-)")
+    damp.set_yscale("log")
+    names = list(rows[0].settling)
+    for name in names:
+        label = SYMBOLS.get(name, name)
+        settle.plot(k, [r.settling[name] for r in rows], "o-", ms=3, label=label)
+        amp.plot(k, [r.amplitude[name] / rows[-1].amplitude[name] for r in rows], "o-", ms=3, label=label)
+    settle.set_ylabel("settling time (s)")
+    amp.set_ylabel(f"steady amplitude / value at k = {rows[-1].k:.0e} N/m")
+    amp.set_yscale("log")
+    for ax in axes.flat:
+        ax.set_xscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        if guided_k:
+            ax.axvline(guided_k, color="k", lw=0.6, ls=":")
+    for ax in axes[1]:
+        ax.set_xlabel("traction stiffness k5 = k6 (N/m)")
+    fig.suptitle("Sensitivity to the assumed traction stiffness (c5, c6 held; dotted: guided value)")
+    return _save(fig, path)

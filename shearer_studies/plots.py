@@ -61,3 +61,24 @@ def plot_geometry(params, states, path, labels=None, title="Shearer geometry"):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_side_by_side(runs, path, title="Displacement responses"):
+    """Runs side by side, one column each (runs: label -> columns as for `plot_coordinates`),
+    u, w, theta, phi1, phi2 down the rows; every panel keeps its own scale, since a held
+    machine moves micrometres where the paper's model swings centimetres."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(COORDINATES), len(runs), figsize=(5.5 * len(runs), 10), sharex=True,
+                             squeeze=False)
+    for j, (label, columns) in enumerate(runs.items()):
+        for ax, name in zip(axes[:, j], COORDINATES):
+            ax.plot(columns["time"], columns[name], lw=0.8, color=f"C{j}")
+            ax.set_ylabel(AXIS_LABELS[name])
+            ax.grid(True, alpha=0.3)
+        axes[0, j].set_title(label)
+        axes[-1, j].set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -71,9 +71,10 @@ class Study:
     figures: tuple   # (figure number, coordinate), e.g. ((8, "u"), (9, "w"), (10, "theta"))
 
 
-def _cases(t_end=PAPER_T_END):
-    """All runs, by name; t_end sets Figure 6's duration, the 60 s studies get twice that."""
-    p, long = ShearerParams(), 2 * t_end
+def _cases(t_end=PAPER_T_END, base=None):
+    """All runs, by name; t_end sets Figure 6's duration, the 60 s studies get twice that.
+    base: the reference parameters (default the paper's; e.g. ShearerParams.guided())."""
+    p, long = (ShearerParams() if base is None else base), 2 * t_end
     return {c.name: c for c in (
         Case("base", "paper's Figure 6 case", p, t_end),
         Case("alpha2_45", "α2 = 45°", p.replace(alpha2=math.radians(45.0)), t_end),
@@ -86,9 +87,10 @@ def _cases(t_end=PAPER_T_END):
     )}
 
 
-def paper_setup(t_end=PAPER_T_END):
-    """(cases by name, studies, metric case names, sensitivity pairs) of the paper's Section 3."""
-    c = _cases(t_end)
+def paper_setup(t_end=PAPER_T_END, base=None):
+    """(cases by name, studies, metric case names, sensitivity pairs) of the paper's Section 3,
+    each case the base parameters (default the paper's) with the study's change."""
+    c = _cases(t_end, base)
     studies = (
         Study("alpha2", "right rocker inclination α2",
               replace(c["base"], label="α2 = 30°"), c["alpha2_45"], ((8, "u"), (9, "w"), (10, "theta"))),
@@ -161,10 +163,11 @@ class PairSensitivity:
     fit: GrowthFit | None          # None when there is no growth phase to fit
 
 
-def sensitivity(runs, pairs, reference="base_60s") -> list:
-    """`PairSensitivity` of each (case name, label) in pairs against the reference run."""
+def sensitivity(runs, pairs, reference="base_60s", params=None) -> list:
+    """`PairSensitivity` of each (case name, label) in pairs against the reference run
+    (params: the geometry that turns angles into displacements, default the paper's)."""
     ref = runs[reference]
-    weights = levers(ShearerParams())
+    weights = levers(ShearerParams() if params is None else params)
     out = []
     for name, label in pairs:
         other = runs[name]
@@ -213,11 +216,12 @@ def linear_forced_amplitudes(params=None, loads=None) -> np.ndarray:
     return np.abs(X[:5])
 
 
-def paper_comparison(runs) -> list:
+def paper_comparison(runs, params=None) -> list:
     """Every number the paper's Section 3 reports, with the project's value (rows of dicts).
 
-    project values are floats, None (not settled within the run) or a tuple
-    (one value per coordinate, or reference and varied case).
+    project values are floats, None (not settled within the run), "never" (runs never part) or a tuple
+    (one value per coordinate, or reference and varied case). params: the
+    base case's parameters (default the paper's), for the linear forced response.
     """
     b = runs["base"]
     t = b["time"]
@@ -229,7 +233,8 @@ def paper_comparison(runs) -> list:
     window = steady_window(t)
     forced = {c: component_amplitude(t[window], b[c][window], 2 * math.pi / PAPER_PERIOD)
               for c in COORDINATES}
-    linear = dict(zip(COORDINATES, linear_forced_amplitudes()))
+    linear = dict(zip(COORDINATES, linear_forced_amplitudes(params)))
+    parted = parting_time(ref["time"], ref["u"], c950["u"], 0.05 * float(np.ptp(ref["u"])))
     return [
         _row("Fig. 6: transient duration of u, w, θ", 15.0,
              tuple(m[c].settling_time_s for c in ("u", "w", "theta")), "s"),
@@ -263,5 +268,5 @@ def paper_comparison(runs) -> list:
         _row("Fig. 14: u's transient, c3 = c4 = 1000 vs 950 (950 much longer)", "~15 vs 60",
              (_settling(runs, "base_60s", "u"), _settling(runs, "c34_950", "u")), "s"),
         _row("Fig. 14: u of c = 950 and c = 1000 part (|du| > 5 % of u's range)", "after 10",
-             parting_time(ref["time"], ref["u"], c950["u"], 0.05 * float(np.ptp(ref["u"]))), "s"),
+             "never" if parted is None else parted, "s"),
     ]

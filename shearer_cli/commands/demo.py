@@ -1,7 +1,11 @@
-"""`shearer demo`: the paper's Figure 6 case through the built FMU with fmpy."""
+"""`shearer demo`: the paper's Figure 6 case through the built FMU with fmpy, on the paper's
+model and on the guided preset (the machine held by its traction element), side by side."""
 from __future__ import annotations
 
 from pathlib import Path
+
+# preset -> how the demo names it
+CASES = {"paper": "paper's model", "guided": "guided preset (held on its track)"}
 
 
 def add_arguments(parser):
@@ -20,21 +24,25 @@ def run(args) -> int:
 
     from shearer_core.loads import HarmonicLoads
     from shearer_core.params import ShearerParams
-    from shearer_studies.plots import plot_coordinates
+    from shearer_studies.plots import plot_side_by_side
     from .summary import print_summary
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fmu = Path(args.fmu) if args.fmu else DEFAULT_FMU
-    print(f"running {fmu} with fmpy: paper Figure 6 case, {args.t_end:g} s, step {args.dt:g} s")
-    started = time.perf_counter()
-    columns = simulate_fmu(ShearerParams(), HarmonicLoads(), args.t_end, args.dt, fmu=fmu)
-    elapsed = time.perf_counter() - started
-    structured = _structured(columns)
-    write_csv(str(out / "paper_case.csv"), structured)
-    plot_coordinates(columns, out / "paper_case.png", "CoalShearer FMU (fmpy): paper Figure 6 case")
-    print(f"wrote {out / 'paper_case.csv'} and {out / 'paper_case.png'} ({elapsed:.1f} s)")
-    print_summary(columns)
+    runs = {}
+    for preset, label in CASES.items():
+        print(f"running {fmu} with fmpy: paper Figure 6 loads, {label}, {args.t_end:g} s, step {args.dt:g} s")
+        started = time.perf_counter()
+        columns = simulate_fmu(ShearerParams.preset(preset), HarmonicLoads(), args.t_end, args.dt, fmu=fmu)
+        elapsed = time.perf_counter() - started
+        write_csv(str(out / f"{preset}_case.csv"), _structured(columns))
+        print(f"wrote {out / f'{preset}_case.csv'} ({elapsed:.1f} s)")
+        print_summary(columns)
+        runs[label] = columns
+    figure = plot_side_by_side(runs, out / "demo.png",
+                               "CoalShearer FMU (fmpy), paper Figure 6 loads: each panel its own scale")
+    print(f"wrote {figure}")
     return 0
 
 

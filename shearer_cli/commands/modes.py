@@ -11,6 +11,8 @@ import math
 import sys
 from pathlib import Path
 
+from . import parameters
+
 SHAPE_HEADER = ("u", "w", "θ·L/2", "φ1·L1", "φ2·L2")
 
 
@@ -26,27 +28,14 @@ def add_arguments(parser):
                         help="constant drum loads f1,f2,f3,f4 in N (default: the paper's F_i0 = 800)")
     parser.add_argument("--scales", default="0,0.05,0.25,0.5,1,2",
                         help="load scales for the walking-mode table (default 0,0.05,0.25,0.5,1,2)")
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="change a ShearerParams field (SI units, angles in rad); repeatable")
+    parameters.add_arguments(parser)
     parser.add_argument("--out", help="folder for modes.md and the figures (optional)")
-
-
-def _params(settings):
-    from shearer_core.params import ShearerParams
-
-    changes = {}
-    for setting in settings:
-        name, sep, value = setting.partition("=")
-        if not sep:
-            raise ValueError(f"--param needs NAME=VALUE, got {setting!r}")
-        changes[name.strip()] = float(value)
-    return ShearerParams().replace(**changes)
 
 
 def run(args) -> int:
     try:
         loads, scales = _floats(args.loads, 4), _floats(args.scales)
-        params = _params(args.param)
+        params = parameters.params_from(args)
     except ValueError as error:
         print(f"shearer modes: {error}", file=sys.stderr)
         return 2
@@ -69,12 +58,15 @@ def _section(params, f, title) -> list:
     lines = [f"## {title}", "", f"Static equilibrium: {report.message}.", ""]
     if not report.found:
         return lines
-    lines += ["| # | u (m) | w (m) | θ (rad) | φ1 (rad) | φ2 (rad) | max abs(qdd) | stable | isolated |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for i, (q, res, stab, iso) in enumerate(zip(report.solutions, report.residuals,
-                                                  report.stable, report.isolated), start=1):
+    lines += ["| # | u (m) | w (m) | θ (rad) | φ1 (rad) | φ2 (rad) | max abs(qdd) | stable | isolated "
+              "| walking-unit tilts (deg) | admissible |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for i, (q, res, stab, iso, tilt, ok) in enumerate(zip(report.solutions, report.residuals, report.stable,
+                                                          report.isolated, report.tilts, report.admissible),
+                                                      start=1):
         cells = [f"{v:.6g}" if abs(v) > 1e-12 else "0" for v in q]   # round-off shown as 0
-        cells += [f"{res:.1e}", "yes" if stab else "no", "yes" if iso else "no"]
+        cells += [f"{res:.1e}", "yes" if stab else "no", "yes" if iso else "no",
+                  " / ".join(f"{math.degrees(a):.3g}" for a in tilt),
+                  "yes" if ok else "no (a unit past the horizontal)"]
         lines.append(f"| {i} | " + " | ".join(cells) + " |")
     lines += ["", "Modes about equilibrium #1 (shape: equivalent displacements, largest = 1):", ""]
     return lines + _mode_table(params, report.q, f) + [""]

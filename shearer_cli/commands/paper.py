@@ -3,12 +3,17 @@
 Writes into --out: fig06.png .. fig16.png, metrics.csv and metrics.md (the
 definitions are in docs/analysis.md), comparison.md (the paper's numbers
 beside ours), sensitivity.png/.md, spectra.png and load_spectrum.png.
+--preset guided asks the same questions of the machine held by its traction
+element, and also writes traction.md/.csv/.png: the answers over k5 = k6 from
+1e5 to 1e9 N/m (shearer_studies.traction; shearer_core runs, whatever --engine).
 """
 from __future__ import annotations
 
 import csv
 import sys
 from pathlib import Path
+
+from . import parameters
 
 METRIC_HEADER = ("case", "coordinate", "max_abs", "ss_center", "ss_amplitude",
                  "settling_time_s", "dominant_freq_rad_s")
@@ -22,6 +27,7 @@ def add_arguments(parser):
     parser.add_argument("--t-end", type=float, default=30.0,
                         help="Figure 6's duration, s (default 30; the 60 s studies run twice this)")
     parser.add_argument("--trace", help="a load trace CSV (time,f1..f4) for the Fig. 5b-like spectrum")
+    parameters.add_arguments(parser)
 
 
 def run(args) -> int:
@@ -29,31 +35,45 @@ def run(args) -> int:
 
     from shearer_studies.studies import ENGINES, EngineUnavailable, paper_setup, run_cases
 
+    try:
+        params = parameters.params_from(args)
+    except ValueError as error:
+        print(f"shearer paper: {error}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cases, studies, metric_cases, pairs = paper_setup(args.t_end)
+    cases, studies, metric_cases, pairs = paper_setup(args.t_end, params)
+    label = _case_label(args)
     try:
         runs = run_cases(list(cases.values()), ENGINES[args.engine], args.dt,
                          progress=lambda items: tqdm(items, desc=f"runs ({args.engine})", unit="run"))
     except EngineUnavailable as error:
         print(f"shearer paper: {error}", file=sys.stderr)
         return 2
-    written = _figures(runs, studies, out)
+    written = _figures(runs, studies, out, label)
     written += _metrics(runs, metric_cases, out)
-    written += _comparison(runs, out)
-    written += _sensitivity(runs, pairs, out)
-    written += _spectra(runs, out, args.trace)
+    written += _comparison(runs, out, params, label)
+    written += _sensitivity(runs, pairs, out, params)
+    written += _spectra(runs, out, args.trace, label)
+    if params.k5 > 0 or params.k6 > 0:
+        written += _traction(params, args, out)
     for path in written:
         print(f"wrote {path}")
     return 0
 
 
-def _figures(runs, studies, out) -> list:
+def _case_label(args) -> str:
+    """How the figures name the base case: the preset, and any --param changes."""
+    text = "paper's case" if args.preset == "paper" else f"{args.preset} preset"
+    return text + "".join(f", {setting}" for setting in args.param)
+
+
+def _figures(runs, studies, out, label) -> list:
     from shearer_studies import paper_figures as pf
     from shearer_studies.metrics import steady_window
 
     base = runs["base"]
-    paths = [pf.figure_response(base, out / "fig06.png", "Fig. 6: displacement responses, paper's case"),
+    paths = [pf.figure_response(base, out / "fig06.png", f"Fig. 6: displacement responses, {label}"),
              pf.figure_zoom(base, "u", steady_window(base["time"]), out / "fig07.png",
                             "Fig. 7: u over the steady window (local amplification)")]
     for study in studies:
@@ -94,27 +114,29 @@ def _metrics(runs, names, out) -> list:
 def _project(value):
     if isinstance(value, tuple):
         return " / ".join(_project(v) for v in value)
+    if isinstance(value, str):
+        return value
     return "not settled" if value is None else f"{value:.4g}"
 
 
-def _comparison(runs, out) -> list:
+def _comparison(runs, out, params, label) -> list:
     from shearer_studies.studies import paper_comparison
 
-    lines = ["# The paper's Section 3 numbers beside the project's", "",
+    lines = ["# The paper's Section 3 numbers beside the project's", "", f"Base case: {label}.", "",
              "A/B: one value per coordinate or per case, in the order named. "
              "'not settled': no settling within the run (docs/analysis.md).", "",
              "| quantity | paper | project | unit |", "|---|---|---|---|"]
-    for row in paper_comparison(runs):
+    for row in paper_comparison(runs, params):
         lines.append(f"| {row['quantity']} | {row['paper']} | {_project(row['project'])} | {row['unit']} |")
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
     return [out / "comparison.md"]
 
 
-def _sensitivity(runs, pairs, out) -> list:
+def _sensitivity(runs, pairs, out, params) -> list:
     from shearer_studies.paper_figures import figure_sensitivity
     from shearer_studies.studies import sensitivity
 
-    results = sensitivity(runs, pairs)
+    results = sensitivity(runs, pairs, params=params)
     lines = ["# Sensitivity: separation from the reference run (c3 = c4 = 1000 N·s/m)", "",
              "d(t) = |(u, w, θ·L/2, φ1·L1, φ2·L2)_a - (...)_b| in m; growth rate: least-squares slope "
              "of ln(per-period max of d) over the growth phase (docs/analysis.md).", "",
@@ -133,7 +155,7 @@ def _sensitivity(runs, pairs, out) -> list:
     return [out / "sensitivity.md", figure_sensitivity(results, out / "sensitivity.png")]
 
 
-def _spectra(runs, out, trace) -> list:
+def _spectra(runs, out, trace, label) -> list:
     import numpy as np
 
     from shearer_core.loads import LOAD_COLUMNS, TraceLoads
@@ -145,7 +167,7 @@ def _spectra(runs, out, trace) -> list:
     window = steady_window(base["time"])
     coords = {c: amplitude_spectrum(base["time"][window], base[c][window]) for c in COORDINATES}
     paths = [figure_spectra(coords, out / "spectra.png",
-                            "Amplitude spectra over the steady window, paper's case")]
+                            f"Amplitude spectra over the steady window, {label}")]
     if trace:
         source = TraceLoads.from_csv(trace)
         spectra = load_spectra(source.time, source.loads)
@@ -155,3 +177,37 @@ def _spectra(runs, out, trace) -> list:
         title, omega_max = "Load spectrum, paper's harmonic loads (Eq. 8)", 40.0
     paths.append(figure_spectra(spectra, out / "load_spectrum.png", title, omega_max=omega_max))
     return paths
+
+
+TRACTION_HEADER = ("k5 = k6 (N/m)", "admissible equilibria", "upright", "stable",
+                   "slowest ω_n (rad/s)", "slowest ζ", "second ω_n (rad/s)", "second ζ", "settling time (s)",
+                   "settling u / w / θ / φ1 / φ2 (s)", "amplitude u (m)", "amplitude w (m)", "amplitude θ (rad)",
+                   "amplitude φ1 (rad)", "amplitude φ2 (rad)")
+
+
+def _traction(params, args, out) -> list:
+    from shearer_studies.paper_figures import figure_traction
+    from shearer_studies.traction import traction_sensitivity
+
+    rows = traction_sensitivity(params, t_end=args.t_end, dt=args.dt)
+    table = []
+    for r in rows:
+        (w1, z1), (w2, z2) = r.slow_modes[:2]
+        table.append([f"{r.k:.3g}", str(r.admissible), "yes" if r.upright else "no", "yes" if r.stable else "no",
+                      f"{w1:.4g}", f"{z1:.3g}", f"{w2:.4g}", f"{z2:.3g}", _value(r.settling_time, "not settled"),
+                      " / ".join(f"{v:.3g}" for v in r.settling.values())]
+                     + [f"{v:.3g}" for v in r.amplitude.values()])
+    with open(out / "traction.csv", "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(TRACTION_HEADER)
+        writer.writerows(table)
+    lines = ["# Sensitivity to the traction stiffness k5 = k6", "",
+             f"Everything else as the base case (c5 = {params.c5:g}, c6 = {params.c6:g} N·s/m); the paper's "
+             f"loads, {args.t_end:g} s at dt = {args.dt:g} s (shearer_core). Modes about the admissible "
+             "equilibrium under the mean loads; settling time: the slowest coordinate's (docs/analysis.md); "
+             "amplitude: half range over the steady window.", "",
+             "| " + " | ".join(TRACTION_HEADER) + " |", "|" + "---|" * len(TRACTION_HEADER)]
+    lines += ["| " + " | ".join(row) + " |" for row in table]
+    (out / "traction.md").write_text("\n".join(lines) + "\n")
+    return [out / "traction.csv", out / "traction.md",
+            figure_traction(rows, out / "traction.png", guided_k=params.k5)]

@@ -3,7 +3,8 @@
 Writes DIR/sweep.csv (and sweep.parquet with pyarrow), DIR/summary.png (a
 metric over two swept parameters), DIR/trajectories.npz with keep_every, and
 a copy of the spec. --workers N runs on a LocalCluster of N processes,
---scheduler tcp://HOST:PORT on an existing dask cluster.
+--scheduler tcp://HOST:PORT on an existing dask cluster. The base parameters:
+the spec's `preset` (or --preset), then its [base] table, then each --param.
 """
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ import math
 import sys
 from pathlib import Path
 
-_TABLES = {"run", "base", "loads", "grid", "samples", "same", "plot"}
+from . import parameters
+
+_TOP_LEVEL = {"preset", "run", "base", "loads", "grid", "samples", "same", "plot"}
 _RUN_KEYS = {"t_end", "dt", "backend", "keep_every", "coordinates", "chunk_size"}
 
 
@@ -21,6 +24,7 @@ def add_arguments(parser):
     parser.add_argument("--workers", type=int, help="run on a LocalCluster of this many worker processes")
     parser.add_argument("--scheduler", help="address of a running dask scheduler, tcp://HOST:PORT")
     parser.add_argument("--no-plot", action="store_true", help="skip summary.png")
+    parameters.add_arguments(parser, default_preset=None)
 
 
 def _read_toml(path: Path) -> dict:
@@ -78,14 +82,15 @@ def _loads(spec, folder: Path):
     return HarmonicLoads(**loads)
 
 
-def load_spec(path) -> dict:
+def load_spec(path, preset=None, changes=None) -> dict:
     """sweep() arguments from a TOML spec: base_params, grid_or_samples, loads, t_end, dt, ...;
-    plus 'plot' (metric, coordinate, x, y). Unknown tables or keys are errors."""
-    from shearer_core.params import ShearerParams
+    plus 'plot' (metric, coordinate, x, y). Unknown tables or keys are errors.
+    base_params: preset (default: the spec's `preset`, else "paper"), then [base], then changes."""
+    from shearer_core.params import PRESETS, ShearerParams
 
     path = Path(path)
     spec = _read_toml(path)
-    unknown = set(spec) - _TABLES
+    unknown = set(spec) - _TOP_LEVEL
     run = spec.get("run", {})
     unknown |= {f"run.{key}" for key in set(run) - _RUN_KEYS}
     if unknown:
@@ -101,7 +106,11 @@ def load_spec(path) -> dict:
     if "coordinates" in run:
         kwargs["coordinates"] = tuple(run["coordinates"])
     plot = _plot(spec.get("plot", {}), swept, kwargs.get("coordinates"), path)
-    return dict(base_params=ShearerParams().replace(**spec.get("base", {})), grid_or_samples=members,
+    preset = preset or spec.get("preset", "paper")
+    if preset not in PRESETS:
+        raise ValueError(f"{path}: preset = {preset!r} is not one of {list(PRESETS)}")
+    base = ShearerParams.preset(preset, **spec.get("base", {})).replace(**(changes or {}))
+    return dict(base_params=base, grid_or_samples=members,
                 loads=_loads(spec, path.parent), t_end=float(run["t_end"]), dt=float(run["dt"]),
                 plot=plot, **kwargs)
 
@@ -194,7 +203,7 @@ def run(args) -> int:
         print("shearer sweep: give --scheduler or --workers, not both", file=sys.stderr)
         return 2
     try:
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, args.preset, parameters.changes(args.param))
     except (OSError, ValueError, TypeError) as error:
         print(f"shearer sweep: {error}", file=sys.stderr)
         return 2

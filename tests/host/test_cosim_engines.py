@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from cosim_tools import COORDINATES, ROOT, build_all, fmpy_input_run, relative_difference, run_parallel
-from shearer_core import HarmonicLoads
+from shearer_core import HarmonicLoads, ShearerParams
+from shearer_host import ssp
+from shearer_host.engines import ssd_parameters
 
 T, DT = 1.0, 1e-3
 N = round(T / DT)
@@ -49,7 +51,16 @@ def runs(paths):
     trace = f"TraceLoads.from_csv({str(TRACE)!r})"
     jobs["trace", "input"] = (fmpy_input_run, (paths["CoalShearer"], trace, T, DT), {})
     jobs["harmonic", "input"] = (fmpy_input_run, (paths["CoalShearer"], "HarmonicLoads()", T, DT), {})
+    guided = GUIDED_RECORD + ["shearer.F_trac1", "shearer.F_trac2"]
+    for engine in ("fmpy_master", "libcosim_ssp"):
+        jobs["guided", engine] = (engine, (paths["ShearerWithCuttingLoadGuided"], T, DT, guided), {})
+    four = {name: getattr(ShearerParams.guided(), name) for name in ("k5", "k6", "c5", "c6")}
+    jobs["guided", "fmpy_fmu"] = ("fmpy_fmu", (paths["CoalShearer"], T, DT, [n[8:] for n in guided]),
+                                  {"start_values": four, "inputs": single["inputs"]})
     return run_parallel(jobs)
+
+
+GUIDED_RECORD = [f"shearer.{n}" for n in COORDINATES]
 
 
 def _shearer(run, prefix="shearer."):
@@ -129,3 +140,24 @@ def test_hydraulic_port_is_coupled_the_jacobi_way_in_every_engine(runs, engine):
             assert run[f"shearer.F_hyd{j}"][0] == 0.0
         assert np.max(np.abs(applied - given)) <= 1e-12 * np.max(np.abs(given))
         assert np.max(np.abs(given)) > 1e3
+
+
+def test_guided_ssp_binds_exactly_the_four_traction_values(paths):
+    from fmpy.ssp.ssd import read_ssd
+
+    bound = {key: float(value) for key, (_, value) in ssd_parameters(read_ssd(str(paths["ShearerWithCuttingLoadGuided"]))).items()}
+    guided = ShearerParams.guided()
+    assert bound == {f"shearer.{n}": getattr(guided, n) for n in ("k5", "k6", "c5", "c6")}
+    assert ssp.changed_parameters(ShearerParams()) == {}
+
+
+@pytest.mark.parametrize("engine", ["fmpy_master", "libcosim_ssp"])
+def test_guided_ssp_equals_the_shearer_fmu_run_with_the_four_start_values(runs, engine):
+    """ShearerWithCuttingLoadGuided.ssp in two engines = CoalShearer.fmu alone, its
+    k5, k6, c5, c6 start values set to the guided preset and fed Eq. 8 as input arrays."""
+    run, alone = runs["guided", engine], runs["guided", "fmpy_fmu"]
+    names = COORDINATES + ["F_trac1", "F_trac2"]
+    assert relative_difference(_shearer(run) | {n: run[f"shearer.{n}"] for n in names[5:]}, alone, names) < AGREE
+    # the bindings took effect: the held machine is not the paper's (whose F_trac is 0)
+    assert relative_difference(_shearer(run), _shearer(runs["ShearerWithCuttingLoad", engine]), COORDINATES) > 0.5
+    assert np.max(np.abs(alone["F_trac1"])) > 1e3
