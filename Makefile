@@ -35,6 +35,7 @@ test: $(STAMP)
 
 paper: fmu
 	$(PY) -m shearer_cli.cli paper --out out/paper
+	$(PY) -m shearer_cli.cli paper --preset guided --out out/paper-guided
 
 # Figures and ratios measured side by side in one run (bench/README.md); never asserts a time.
 bench: fmu

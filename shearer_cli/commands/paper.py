@@ -185,6 +185,10 @@ TRACTION_HEADER = ("k5 = k6 (N/m)", "admissible equilibria", "upright", "stable"
                    "amplitude φ1 (rad)", "amplitude φ2 (rad)")
 
 
+def _seconds(value, missing="not settled"):
+    return missing if value != value else f"{value:.4g}"   # nan: not settled
+
+
 def _traction(params, args, out) -> list:
     from shearer_studies.paper_figures import figure_traction
     from shearer_studies.traction import traction_sensitivity
@@ -194,8 +198,8 @@ def _traction(params, args, out) -> list:
     for r in rows:
         (w1, z1), (w2, z2) = r.slow_modes[:2]
         table.append([f"{r.k:.3g}", str(r.admissible), "yes" if r.upright else "no", "yes" if r.stable else "no",
-                      f"{w1:.4g}", f"{z1:.3g}", f"{w2:.4g}", f"{z2:.3g}", _value(r.settling_time, "not settled"),
-                      " / ".join(f"{v:.3g}" for v in r.settling.values())]
+                      f"{w1:.4g}", f"{z1:.3g}", f"{w2:.4g}", f"{z2:.3g}", _seconds(r.settling_time),
+                      " / ".join(_seconds(v, "-") for v in r.settling.values())]
                      + [f"{v:.3g}" for v in r.amplitude.values()])
     with open(out / "traction.csv", "w", newline="") as stream:
         writer = csv.writer(stream)

@@ -104,3 +104,55 @@ def test_studies_are_the_papers_cases():
     assert cases["c34_950"].t_end == 60.0 and cases["base_60s"].t_end == 60.0
     assert set(metric_cases) == CASES
     assert [n for s in studies for n, _ in s.figures] == list(range(8, 17))
+
+
+@pytest.fixture(scope="module")
+def short_guided_run(tmp_path_factory):
+    from figure_tools import capture_figures
+    out = tmp_path_factory.mktemp("paper-guided")
+    monkeypatch = pytest.MonkeyPatch()
+    saved = capture_figures(monkeypatch)
+    try:
+        code = main(["paper", "--engine", "core", "--preset", "guided", "--t-end", "3", "--dt", "2e-3",
+                     "--out", str(out)])
+    finally:
+        monkeypatch.undo()
+    return code, out, saved
+
+
+def test_guided_paper_run_writes_the_same_reports_and_the_traction_study(short_guided_run, short_paper_run):
+    code, out, _ = short_guided_run
+    assert code == 0
+    names = {p.name for p in short_paper_run[1].iterdir()}
+    assert names < {p.name for p in out.iterdir()}
+    assert {"traction.md", "traction.csv", "traction.png"} <= {p.name for p in out.iterdir()}
+    assert (out / "metrics.csv").read_text().splitlines()[0] == ",".join(METRIC_HEADER)
+    assert "Base case: guided preset." in (out / "comparison.md").read_text()
+    assert "Base case: paper's case." in (short_paper_run[1] / "comparison.md").read_text()
+    assert not (short_paper_run[1] / "traction.md").exists()
+
+
+def test_guided_paper_runs_are_the_guided_parameters(short_guided_run):
+    """Fig. 6's plotted u is the guided run's (not the paper's)."""
+    from figure_tools import figure_for
+    _, _, saved = short_guided_run
+    u = figure_for(saved, "fig06.png").axes[0].get_lines()[0].get_ydata()
+    expected = core_engine(ShearerParams.guided(), HarmonicLoads(), 3.0, 2e-3)["u"]
+    np.testing.assert_array_equal(u, expected)
+
+
+def test_traction_table_and_figure_cover_k_from_1e5_to_1e9(short_guided_run):
+    from figure_tools import data_axes, figure_for, inked_panels
+    from shearer_studies.traction import STIFFNESSES
+    _, out, saved = short_guided_run
+    with open(out / "traction.csv", newline="") as stream:
+        rows = list(csv.reader(stream))[1:]
+    assert [float(r[0]) for r in rows] == pytest.approx(STIFFNESSES, rel=1e-2)
+    assert STIFFNESSES[0] == 1e5 and STIFFNESSES[-1] == pytest.approx(1e9)
+    figure = figure_for(saved, "traction.png")
+    axes = data_axes(figure)
+    assert len(axes) == 4
+    slowest = axes[0].get_lines()[0]
+    np.testing.assert_allclose(slowest.get_xdata(), STIFFNESSES)
+    np.testing.assert_allclose(slowest.get_ydata(), [float(r[4]) for r in rows], rtol=1e-3)
+    assert min(inked_panels(str(out / "traction.png"), figure)) > 0.002

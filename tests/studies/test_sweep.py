@@ -160,6 +160,7 @@ def test_cli_writes_the_table_and_the_plot(tmp_path):
     (("[run]", "[base]\nk7 = 1.0\n[run]"), "k7"),
     (("[run]", "[loads]\nF1 = 3.0\n[run]"), "F1"),
     (("dt = 1e-3", "dt = 1e-3\nbackend = \"jit\""), "backend"),
+    (("[run]", "preset = \"held\"\n[run]"), "preset = 'held'"),
 ])
 def test_cli_refuses_a_bad_spec_and_says_why(tmp_path, capsys, change, word):
     (tmp_path / "bad.toml").write_text(SPEC.replace(*change))
@@ -188,3 +189,59 @@ def test_cli_workers_option_runs_on_a_local_cluster_with_the_same_result(tmp_pat
     assert cli_main(["sweep", str(tmp_path / "spec.toml"), "--out", str(there), "--no-plot",
                      "--workers", "2"]) == 0
     assert (here / "sweep.csv").read_bytes() == (there / "sweep.csv").read_bytes()
+
+
+def test_a_spec_may_name_a_preset_and_base_then_options_change_it(tmp_path):
+    (tmp_path / "spec.toml").write_text('preset = "guided"\n' + SPEC.replace("[grid]", "[base]\nc5 = 1e5\n[grid]"))
+    spec = load_spec(tmp_path / "spec.toml")
+    assert spec["base_params"] == ShearerParams.guided(c5=1e5)
+    assert load_spec(tmp_path / "spec.toml", preset="paper")["base_params"] == ShearerParams(c5=1e5)
+    assert load_spec(tmp_path / "spec.toml", changes={"k5": 3e7})["base_params"] == ShearerParams.guided(c5=1e5, k5=3e7)
+    (tmp_path / "plain.toml").write_text(SPEC)
+    assert load_spec(tmp_path / "plain.toml")["base_params"] == ShearerParams()
+
+
+GUIDED_EXAMPLE = ROOT / "examples" / "sweep_k3_c3_guided.toml"
+
+
+def _example_map(preset=None):
+    """(spec, plot, table, k3 values, c3 values, the [plot] metric as cells[k3, c3]) of the
+    guided example spec's sweep."""
+    spec = load_spec(GUIDED_EXAMPLE, preset)
+    plot = spec.pop("plot")
+    table = sweep(**spec).table
+    c = table_columns(table)
+    rows = c["coordinate"] == plot["coordinate"]
+    k3, c3 = np.unique(c["k3"][rows]), np.unique(c["c3"][rows])
+    cells = np.full((k3.size, c3.size), np.nan)
+    cells[np.searchsorted(k3, c["k3"][rows]), np.searchsorted(c3, c["c3"][rows])] = c[plot["metric"]][rows]
+    return spec, plot, table, k3, c3, cells
+
+
+def test_the_guided_example_map_is_smooth_and_falls_with_cylinder_stiffness(monkeypatch, tmp_path):
+    """The rocker's steady swing under the 6 rad/s loads, far below the ~30 rad/s cylinder modes,
+    is quasi-static: about the load over the cylinder stiffness. So it falls with k3 at every
+    c3, hardly depends on c3, and neighbouring cells differ by a small factor."""
+    spec, plot, table, k3, c3, cells = _example_map()
+    assert spec["base_params"] == ShearerParams.guided() and cells.shape == (7, 7)
+    assert (plot["metric"], plot["coordinate"]) == ("ss_amplitude", "phi1")
+    assert np.all(np.diff(cells, axis=0) < 0)                                  # falls with k3
+    assert cells[0].max() / cells[-1].min() > 3                                # k3 x 4: swing / 3 at least
+    assert np.max(cells.max(axis=1) / cells.min(axis=1)) < 1.15               # c3 x 4: within 15 %
+    neighbours = np.concatenate([(cells[1:] / cells[:-1]).ravel(), (cells[:, 1:] / cells[:, :-1]).ravel()])
+    assert np.all((neighbours > 1 / 1.7) & (neighbours < 1.7))
+    # the summary plot draws exactly these cells
+    from figure_tools import capture_figures, figure_for
+    from shearer_cli.commands.sweep import plot_summary
+    saved = capture_figures(monkeypatch)
+    plot_summary(table, plot, tmp_path / "summary.png")
+    mesh = figure_for(saved, "summary.png").axes[0].collections[0]
+    np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(c3.size, k3.size), cells.T)
+
+
+def test_the_same_map_on_the_paper_model_is_noise():
+    """The contrast: without the traction element the same grid gives no pattern."""
+    *_, cells = _example_map(preset="paper")
+    assert not np.all(np.diff(cells, axis=0) < 0)
+    neighbours = np.concatenate([(cells[1:] / cells[:-1]).ravel(), (cells[:, 1:] / cells[:, :-1]).ravel()])
+    assert np.max(np.maximum(neighbours, 1 / neighbours)) > 2

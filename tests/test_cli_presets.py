@@ -1,0 +1,36 @@
+"""--preset and --param on every `shearer` command that takes model parameters."""
+import pytest
+
+from shearer_cli.cli import build_parser, main
+from shearer_cli.commands import parameters
+from shearer_core import ShearerParams
+
+COMMANDS = {"run": ["run"], "paper": ["paper"], "modes": ["modes"], "sweep": ["sweep", "x.toml", "--out", "o"]}
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_preset_then_param_gives_the_parameters(command):
+    parser = build_parser()
+    args = parser.parse_args(COMMANDS[command] + ["--preset", "guided", "--param", "k5=3e7", "--param", "c3=900"])
+    assert parameters.params_from(args) == ShearerParams.guided(k5=3e7, c3=900.0)
+    args = parser.parse_args(COMMANDS[command] + ["--param", "k5=2e6"])
+    # sweep's default is the spec's preset; the others default to the paper's model
+    assert parameters.params_from(args, "paper" if command == "sweep" else None) == ShearerParams(k5=2e6)
+
+
+@pytest.mark.parametrize("setting, word", [("k5", "NAME=VALUE"), ("k5=lots", "'k5=lots'"), ("k7=1", "k7"),
+                                           ("k5=-1", "k5")])
+def test_a_bad_param_is_refused_naming_it(setting, word, capsys, tmp_path):
+    assert main(["run", "--param", setting, "--out", str(tmp_path), "--no-plot"]) == 2
+    assert word in capsys.readouterr().err
+
+
+def test_an_unknown_preset_is_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["modes", "--preset", "held"])
+    assert "held" in capsys.readouterr().err
+
+
+def test_run_with_the_guided_preset_writes_its_own_files(tmp_path):
+    assert main(["run", "--preset", "guided", "--t-end", "0.5", "--no-plot", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "core_case_guided.csv").is_file() and not (tmp_path / "core_case.csv").exists()
