@@ -32,12 +32,14 @@ def data_axes(figure):
 
 
 def inked_panels(path, figure) -> list:
-    """For each data axes: the fraction of its area in the PNG that is not background white."""
+    """For each data axes: the fraction of its area in the PNG drawn in colour. Data lines,
+    bars and colour maps are coloured (C0, C1, ..., viridis); background, grid, spines and
+    text are grey, so a panel whose data is missing or drawn blank scores 0."""
     from matplotlib.image import imread
 
     image = imread(path)[..., :3]
     height, width = image.shape[:2]
-    ink = np.any(image < 0.9, axis=-1)
+    ink = np.ptp(image, axis=-1) > 0.15
     fractions = []
     for ax in data_axes(figure):
         box = ax.get_position()        # figure fraction, origin bottom left

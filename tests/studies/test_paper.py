@@ -18,23 +18,40 @@ COORDS = {"u", "w", "theta", "phi1", "phi2"}
 
 @pytest.fixture(scope="module")
 def short_paper_run(tmp_path_factory):
+    from figure_tools import capture_figures
     out = tmp_path_factory.mktemp("paper")
-    code = main(["paper", "--engine", "core", "--t-end", "3", "--dt", "2e-3", "--out", str(out)])
-    return code, out
+    monkeypatch = pytest.MonkeyPatch()
+    saved = capture_figures(monkeypatch)
+    try:
+        code = main(["paper", "--engine", "core", "--t-end", "3", "--dt", "2e-3", "--out", str(out)])
+    finally:
+        monkeypatch.undo()
+    return code, out, saved
+
+
+# figure -> data axes it draws (Fig. 6: five coordinates; spectra: five coordinates, four loads)
+AXES = {**{name: 1 for name in FIGURES}, "fig06.png": 5, "sensitivity.png": 1, "spectra.png": 5,
+        "load_spectrum.png": 4}
 
 
 def test_paper_command_writes_every_figure_and_report(short_paper_run):
-    code, out = short_paper_run
+    from figure_tools import data_axes, figure_for, inked_panels
+    code, out, saved = short_paper_run
     assert code == 0
-    for name in FIGURES + ["metrics.csv", "metrics.md", "comparison.md", "sensitivity.md",
-                           "sensitivity.png", "spectra.png", "load_spectrum.png"]:
-        path = out / name
-        assert path.is_file() and path.stat().st_size > 0, name
-    assert (out / "fig06.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ["metrics.csv", "metrics.md", "comparison.md", "sensitivity.md"]:
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    for name, count in AXES.items():
+        figure = figure_for(saved, name)
+        axes = data_axes(figure)
+        assert len(axes) == count, name
+        assert all(ax.get_lines() for ax in axes), name              # every panel plots data
+        assert min(inked_panels(str(out / name), figure)) > 0.002, name
+    # the comparison figures draw both runs of their study
+    assert len(figure_for(saved, "fig08.png").axes[0].get_lines()) == 2
 
 
 def test_metrics_csv_has_the_columns_and_one_row_per_case_and_coordinate(short_paper_run):
-    _, out = short_paper_run
+    _, out, _ = short_paper_run
     with open(out / "metrics.csv", newline="") as stream:
         rows = list(csv.reader(stream))
     assert tuple(rows[0]) == METRIC_HEADER == ("case", "coordinate", "max_abs", "ss_center",
@@ -51,7 +68,7 @@ def test_metrics_csv_has_the_columns_and_one_row_per_case_and_coordinate(short_p
 
 
 def test_metrics_markdown_says_not_settled_exactly_where_the_csv_is_empty(short_paper_run):
-    _, out = short_paper_run
+    _, out, _ = short_paper_run
     with open(out / "metrics.csv", newline="") as stream:
         empty = {(r[0], r[1]) for r in list(csv.reader(stream))[1:] if r[5] == ""}
     table = [line.strip("|").split("|") for line in (out / "metrics.md").read_text().splitlines()

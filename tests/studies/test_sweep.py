@@ -134,7 +134,9 @@ def read_csv(path):
     return rows[0], rows[1:]
 
 
-def test_cli_writes_the_table_and_the_plot(tmp_path):
+def test_cli_writes_the_table_and_the_plot(tmp_path, monkeypatch):
+    from figure_tools import capture_figures, figure_for, inked_panels
+    saved = capture_figures(monkeypatch)
     (tmp_path / "spec.toml").write_text(SPEC)
     out = tmp_path / "out"
     assert cli_main(["sweep", str(tmp_path / "spec.toml"), "--out", str(out)]) == 0
@@ -145,7 +147,11 @@ def test_cli_writes_the_table_and_the_plot(tmp_path):
     for j, name in enumerate(header):
         if expected[name].dtype.kind == "f":   # written with repr precision: reads back exactly
             assert np.array_equal(bits([float(r[j]) for r in rows]), bits(expected[name])), name
-    assert (out / "summary.png").stat().st_size > 1000
+    figure = figure_for(saved, "summary.png")     # u's ss_amplitude over k3 (x) and c3 (y)
+    u = expected["coordinate"] == "u"
+    cells = np.asarray(figure.axes[0].collections[0].get_array()).reshape(2, 3)
+    np.testing.assert_array_equal(cells, expected["ss_amplitude"][u].reshape(3, 2).T)
+    assert inked_panels(str(out / "summary.png"), figure)[0] > 0.5
     if importlib.util.find_spec("pyarrow"):
         import pandas as pd
         assert_same_tables(pd.read_parquet(out / "sweep.parquet"), pd.DataFrame(expected))
