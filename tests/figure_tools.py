@@ -47,3 +47,11 @@ def inked_panels(path, figure) -> list:
         cols = slice(int(box.x0 * width) + 2, int(box.x1 * width) - 2)
         fractions.append(float(ink[rows, cols].mean()))
     return fractions
+
+
+def coloured_fraction(path) -> float:
+    """The fraction of a whole PNG drawn in colour (see `inked_panels`), for figures drawn in
+    another process."""
+    from matplotlib.image import imread
+
+    return float((np.ptp(imread(path)[..., :3], axis=-1) > 0.15).mean())

@@ -20,7 +20,7 @@ METRIC_HEADER = ("case", "coordinate", "max_abs", "ss_center", "ss_amplitude",
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
+    parser.add_argument("--out", help="output folder (default: out/paper, out/paper-guided with --preset guided)")
     parser.add_argument("--engine", choices=("core", "fmu"), default="fmu",
                         help="core: shearer_core.simulate; fmu: build/CoalShearer.fmu via fmpy (default)")
     parser.add_argument("--dt", type=float, default=1e-3, help="RK4 step, s (default 1e-3)")
@@ -40,7 +40,7 @@ def run(args) -> int:
     except ValueError as error:
         print(f"shearer paper: {error}", file=sys.stderr)
         return 2
-    out = Path(args.out)
+    out = Path(args.out or ("out/paper" if args.preset == "paper" else f"out/paper-{args.preset}"))
     out.mkdir(parents=True, exist_ok=True)
     cases, studies, metric_cases, pairs = paper_setup(args.t_end, params)
     label = _case_label(args)

@@ -1,13 +1,19 @@
 """`--preset` and `--param`, shared by every subcommand that takes model parameters."""
 from __future__ import annotations
 
-from shearer_core.params import PRESETS   # stdlib only: cheap at parse time
+from shearer_core.params import PRESETS, UNITS   # stdlib only: cheap at parse time
+
+
+def _described(name) -> str:
+    changes = ", ".join(f"{field} = {value:g} {UNITS[field]}" for field, value in PRESETS[name].items())
+    return f"{name} (the paper's Figure 6 case{', plus ' + changes if changes else ''})"
 
 
 def add_arguments(parser, default_preset="paper"):
+    default = "the spec's preset, else paper" if default_preset is None else default_preset
     parser.add_argument("--preset", choices=tuple(PRESETS), default=default_preset,
-                        help="parameter set: paper (the paper's Figure 6 case) or guided (plus the "
-                             f"traction element k5 = k6 = 1e8 N/m, c5 = c6 = 2e5 N.s/m); default {default_preset}")
+                        help="parameter set: " + "; ".join(_described(name) for name in PRESETS)
+                             + f". Default: {default}")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="change a ShearerParams field after the preset (SI units, angles in rad); "
                              "repeatable")
