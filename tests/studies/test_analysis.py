@@ -165,12 +165,19 @@ def test_linear_forced_response_matches_a_weakly_forced_nonlinear_run():
     assert np.all(error < 1e-2)
 
 
-def test_modes_command_reports_the_mechanism_and_writes_its_figures(tmp_path, capsys):
+def test_modes_command_reports_the_mechanism_and_writes_its_figures(tmp_path, capsys, monkeypatch):
+    from figure_tools import capture_figures, data_axes, figure_for, inked_panels
     from shearer_cli.cli import main
 
+    saved = capture_figures(monkeypatch)
     assert main(["modes", "--scales", "0,1", "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "singular static Jacobian" in text and "| zero |" in text
-    for name in ("modes.md", "modes.png", "modes_unloaded.png", "walking_mode.png"):
-        assert (tmp_path / name).stat().st_size > 0
+    assert (tmp_path / "modes.md").read_text().count("| oscillatory |") >= 4
+    for name in ("modes.png", "modes_unloaded.png"):   # one panel of bars per mode: five modes
+        axes = data_axes(figure_for(saved, name))
+        assert len(axes) == 5 and all(len(ax.patches) == 5 for ax in axes), name
+        assert min(inked_panels(str(tmp_path / name), figure_for(saved, name))) > 0.005, name
+    walking = figure_for(saved, "walking_mode.png").axes[0].get_lines()
+    assert [list(line.get_xdata()) for line in walking] == [[0.0, 1.0]] * 2   # the two load scales
     assert main(["modes", "--param", "nonsense=1"]) == 2

@@ -25,6 +25,16 @@ def test_drawing_points_reproduce_the_element_deformations_and_rocker_lengths():
         assert abs(math.dist(P["corner1"], P["corner2"]) - params.L) < 1e-12
 
 
-def test_geometry_figure_is_written(tmp_path):
-    path = plot_geometry(ShearerParams(), [[0.0] * 5, [0.01, 0, 0.01, 0.1, 0.1]], tmp_path / "g.png")
-    assert path.stat().st_size > 10_000
+def test_geometry_figure_draws_the_machine_at_each_configuration(tmp_path, monkeypatch):
+    from figure_tools import capture_figures, figure_for, inked_panels
+    saved = capture_figures(monkeypatch)
+    params, states = ShearerParams(), [[0.0] * 5, [0.01, 0, 0.01, 0.1, 0.1]]
+    path = plot_geometry(params, states, tmp_path / "g.png")
+    figure = figure_for(saved, "g.png")
+    drawn = {(round(x, 9), round(y, 9)) for line in figure.axes[0].get_lines()
+             for x, y in zip(line.get_xdata(), line.get_ydata())}
+    for q in states:   # every drum, hinge and body corner of each configuration is drawn
+        P = points(q, params)
+        for name in ("drum1", "drum2", "hinge1", "hinge2", "corner1", "corner3"):
+            assert (round(P[name][0], 9), round(P[name][1], 9)) in drawn, name
+    assert inked_panels(str(path), figure)[0] > 0.005
