@@ -3,7 +3,7 @@
     python -m shearer_host.build [CoalShearer ...]
 
 Each FMU bundles, in its resources/, the slave script, the shared glue module
-and the shearer_core modules it imports (RUNTIME_MODULES), so it runs in any
+and the shearer_core modules the slaves import (RUNTIME_MODULES), so it runs in any
 Python that has numpy, with the project not installed. CoalShearer also
 carries the compiled doStep (shearer_core/_dostep.c, built here with
 shearer_core.compiled) in resources/dostep/<platform>/: linux64 with the
@@ -32,14 +32,17 @@ FMUS = {
     "HydraulicCylinder": "hydraulic_cylinder_fmu.py",
 }
 _GLUE = "shearer_fmi_glue.py"
-# What each FMU bundles of shearer_core: exactly the modules its slave imports
-# (with the glue's), named here so that a look at this table tells what a change
-# rebuilds; tests/host/test_bundles.py checks it against the import statements
-# and against the built FMUs. "__init__" is the package itself.
-_STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
-             "model", "params", "stepper", "trace_csv")
-RUNTIME_MODULES = {"CoalShearer": _STEPPING + ("compiled",), "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
-                   "NullShearer": _STEPPING}
+# What each FMU bundles of shearer_core: the modules its slave or any other slave
+# imports (with the glue's), named here so that a look at this table tells what a
+# change rebuilds; tests/host/test_bundles.py checks it against the import
+# statements and against the built FMUs. The same list for every FMU: pythonfmu
+# FMUs share the host's sys.modules, so a process that loads several imports
+# shearer_core from whichever it loads first (ecos loads CuttingLoad before
+# CoalShearer), and that copy must hold what every slave needs (CoalShearer's
+# `compiled` too). "__init__" is the package itself.
+_RUNTIME = ("__init__", "_kernel", "backend", "compiled", "dostep", "hydraulics", "integrator", "interface",
+            "loads", "model", "params", "stepper", "trace_csv")
+RUNTIME_MODULES = dict.fromkeys(("CoalShearer", "CuttingLoad", "HydraulicCylinder", "NullShearer"), _RUNTIME)
 # FMUs that carry the compiled doStep, and where in resources/ (the slave looks there).
 COMPILED = frozenset({"CoalShearer"})
 DOSTEP_DIR = "dostep"
