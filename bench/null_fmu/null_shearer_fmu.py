@@ -9,6 +9,7 @@ without the model.
 """
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 import shearer_fmi_glue as glue
 from shearer_core import interface
@@ -36,6 +37,22 @@ class NullShearer(Fmi2Slave):
         self._time = current_time + step_size
         self._real[_U] = self._real[_F1]
         return True
+
+    # FMU state, as the other slaves (never raising): the values and the time
+    def _get_fmu_state(self):
+        return {"values": glue.values_state(self), "time": self._time}
+
+    def _set_fmu_state(self, state):
+        try:
+            values, time = glue.checked_values_state(self, state["values"]), float(state["time"])
+        except Exception as error:
+            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            return
+        glue.restore_values(self, *values)
+        self._time = time
+
+    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
+    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _TABLE = glue.Table(interface.VARIABLES, "NullShearer")
