@@ -1,7 +1,8 @@
 """CoalShearer: FMI 2.0 co-simulation slave over shearer_core (pythonfmu 0.7).
 
 A thin adapter: variables come from shearer_core.interface, one doStep is
-shearer_core.stepper.HeldInputStepper.step. No physics here. Nothing raises
+shearer_core.stepper.HeldInputStepper.step, with the hydraulic port referred to
+where the cylinders evaluated it (shearer_core.port). No physics here. Nothing raises
 out of a slave method: errors are logged with fmi2Error status and doStep
 returns False (fmi2Discard), leaving the state as it was.
 """
@@ -14,6 +15,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 import shearer_fmi_glue as glue
 from shearer_core import interface
 from shearer_core.params import ShearerParams, field_names
+from shearer_core.port import PortReference, strokes_of
 from shearer_core.stepper import HeldInputStepper
 
 
@@ -27,6 +29,7 @@ class CoalShearer(Fmi2Slave):
         super().__init__(**kwargs)
         self._values = {v.name: v.start for v in interface.INPUTS + interface.PARAMETERS}
         self._stepper = None       # set by a successful exit_initialization_mode
+        self._port = None          # where the cylinders' F_cyl, K_cyl, C_cyl refer to (with the stepper)
         self._init_error = None    # why initialization failed, repeated by every doStep
         self._provisional = (None, None)   # (start values, their outputs) before initialization
         self._start_time = 0.0
@@ -59,6 +62,7 @@ class CoalShearer(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             self._stepper, self._init_error = self._new_stepper(self._values), None
+            self._port = PortReference(strokes_of(self._stepper.outputs))
             self._outputs = self._stepper.outputs
         except ValueError as error:
             self._stepper, self._init_error = None, f"initialization failed: {error}"
@@ -83,28 +87,30 @@ class CoalShearer(Fmi2Slave):
 
     def _advance(self, current_time, step_size):
         v = self._values
-        self._stepper.step(current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
-                           (v["F_cyl1"], v["F_cyl2"]))
+        self._port.step(self._stepper, current_time, step_size, (v["f1"], v["f2"], v["f3"], v["f4"]),
+                        (v["F_cyl1"], v["F_cyl2"]), (v["K_cyl1"], v["K_cyl2"]), (v["C_cyl1"], v["C_cyl2"]))
 
     # -- FMU state: a full deep copy, so a master can roll back ----------------------
     def _get_fmu_state(self):
         return {"values": dict(self._values), "outputs": list(self._outputs),
                 "init_error": self._init_error, "start_time": self._start_time,
-                "stepper": None if self._stepper is None else self._stepper.get_state()}
+                "stepper": None if self._stepper is None else self._stepper.get_state(),
+                "port": None if self._port is None else list(self._port.reference)}
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
             values, start_time = dict(state["values"]), state["start_time"]
             outputs, stepper, init_error = list(state["outputs"]), None, state["init_error"]
+            port = None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
                 stepper = self._new_stepper(values, start_time)
                 stepper.set_state(state["stepper"])
-                outputs = stepper.outputs
+                outputs, port = stepper.outputs, PortReference(state["port"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
             return
         self._values, self._start_time, self._outputs = values, start_time, outputs
-        self._stepper, self._init_error = stepper, init_error
+        self._stepper, self._init_error, self._port = stepper, init_error, port
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)

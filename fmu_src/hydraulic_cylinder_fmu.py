@@ -2,10 +2,11 @@
 
 A thin adapter over shearer_core.hydraulics.CylinderStepper: inputs the stroke
 deviation s and rate s_dot (connect shearer.s3, s3_dot or s4, s4_dot), output
-F_cyl (connect to shearer.F_cyl1 or F_cyl2). Mode 1 (pressure_dynamics =
+F_cyl (connect to shearer.F_cyl1 or F_cyl2) and its impedance K_cyl, C_cyl
+(to shearer.K_cyl1, C_cyl1 or K_cyl2, C_cyl2). Mode 1 (pressure_dynamics =
 false) is the spring-damper -(k s + c s_dot); mode 2 an oil chamber with a
-supply orifice. Outputs change only at initialization and in doStep (F_cyl
-at the end of the step, s extrapolated with the held s_dot), so none depends
+supply orifice. Outputs change only at initialization and in doStep (at the
+end of the step, s extrapolated with the held s_dot), so none depends
 directly on an input. Nothing raises out of a slave method.
 """
 import math
@@ -31,7 +32,7 @@ class HydraulicCylinder(Fmi2Slave):
         self._stepper = None
         self._init_error = None
         self._start_time = 0.0
-        self._outputs = {"F_cyl": 0.0, "p": self._values["p_s"]}
+        self._outputs = {"F_cyl": 0.0, "p": self._values["p_s"], "K_cyl": 0.0, "C_cyl": 0.0}
         self._provisional = (None, None)   # (start values, their outputs) before initialization
         glue.register(self, HYDRAULIC_CYLINDER, self._get, self._set)
 
@@ -74,7 +75,8 @@ class HydraulicCylinder(Fmi2Slave):
 
     def _outputs_of(self, stepper):
         p = stepper.p
-        return {"F_cyl": stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p}
+        return {"F_cyl": stepper.F_cyl, "p": self._values["p_s"] if math.isnan(p) else p,
+                "K_cyl": stepper.K_cyl, "C_cyl": stepper.C_cyl}
 
     def do_step(self, current_time, step_size):
         return glue.guarded_step(self, self._stepper is not None,

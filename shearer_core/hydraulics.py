@@ -27,8 +27,10 @@ pushing it longer). Two laws:
 is held and s is extrapolated linearly, s(t + tau) = s + tau s_dot (the
 inputs a fixed-step master hands over); z is integrated with
 ceil(H / max_step) classical RK4 substeps. The output after the step is
-F_cyl at t + H for the extrapolated stroke s + H s_dot. A step that fails
-leaves the state as it was.
+F_cyl at t + H for the extrapolated stroke s + H s_dot, with the impedance
+K_cyl = dF_cyl/ds (N/m) and C_cyl = dF_cyl/ds_dot (N.s/m) of the law at that
+same state and point (the shearer's impedance port, docs/cosimulation.md).
+A step that fails leaves the state as it was.
 """
 from __future__ import annotations
 
@@ -69,6 +71,10 @@ class SpringDamper:
 
     def force(self, state, s, s_dot) -> float:
         return -(self.k * s + self.c * s_dot)
+
+    def impedance(self, state, s) -> tuple:
+        """(dF_cyl/ds, dF_cyl/ds_dot) = (-k, -c), exactly: the law is linear."""
+        return -self.k, -self.c
 
     def problem(self, state, s):
         return None
@@ -145,6 +151,11 @@ class Chamber:
     def force(self, state, s, s_dot) -> float:
         return self.A * (self.pressure(state, s) - self.p_s) - self.c_v * s_dot
 
+    def impedance(self, state, s) -> tuple:
+        """(dF_cyl/ds, dF_cyl/ds_dot) at the state z and stroke s, in N/m and N.s/m:
+        A dp/ds = -beta_e A^2 / V(s) (p = z - beta_e ln(V / V0) at a given z) and -c_v."""
+        return -self.beta_e * self.A ** 2 / self.volume(s), -self.c_v
+
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
         if not self.volume(s) > 0:
@@ -160,7 +171,8 @@ class CylinderStepper:
 
     law: SpringDamper or Chamber; max_step (s): largest RK4 substep;
     s, s_dot: the inputs at the start time, for the initial output.
-    Attributes after each step: F_cyl (N), p (Pa, Chamber only, else nan), time (s).
+    Attributes after each step: F_cyl (N), its impedance K_cyl (N/m) and C_cyl
+    (N.s/m) at the same state and stroke, p (Pa, Chamber only, else nan), time (s).
     """
 
     def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
@@ -171,8 +183,7 @@ class CylinderStepper:
         problem = law.problem(self.state, s)
         if problem:
             raise ValueError(f"initial stroke s = {s!r} m gives {problem}")
-        self.F_cyl = law.force(self.state, s, s_dot)
-        self.p = law.pressure(self.state, s)
+        self._publish(s, s_dot)
 
     def step(self, current_time, H, s, s_dot) -> None:
         """Advance from current_time by H with s_dot held, s extrapolated. Raises StepError."""
@@ -192,15 +203,22 @@ class CylinderStepper:
             raise StepError(f"cylinder step from t = {current_time!r} s by {H!r} s refused, it would give "
                             f"{problem}; state kept at the start of the step")
         self.state, self.time = state, current_time + H
-        self.F_cyl = self.law.force(state, s_end, s_dot)
-        self.p = self.law.pressure(state, s_end)
+        self._publish(s_end, s_dot)
+
+    def _publish(self, s, s_dot):
+        """The outputs for the current state at stroke s, rate s_dot (the point the port refers to)."""
+        self.F_cyl = self.law.force(self.state, s, s_dot)
+        self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
+        self.p = self.law.pressure(self.state, s)
 
     def get_state(self) -> dict:
-        return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p}
+        return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
+                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl}
 
     def set_state(self, saved: dict) -> None:
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
+        self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
 
 
 def _checked_inputs(s, s_dot):

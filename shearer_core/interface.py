@@ -16,7 +16,7 @@ from .hydraulics import Chamber, SpringDamper
 from .loads import LOAD_COLUMNS, HarmonicLoads
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
-from .stepper import OUTPUT_NAMES
+from .stepper import OUTPUT_NAMES, PORT_INPUTS
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,15 @@ def _inputs():
              ("f3", "horizontal load on the right drum"), ("f4", "vertical load on the right drum")]
     cylinders = [("F_cyl1", "left cylinder force, pushing it longer (used when external_hydraulics)"),
                  ("F_cyl2", "right cylinder force, pushing it longer (used when external_hydraulics)")]
-    return [Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
+    out = [Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
+    for side, i in (("left", 1), ("right", 2)):   # the impedance port, in the kernel's port order
+        out.append(Variable(f"K_cyl{i}", "input", "N/m",
+                            f"{side} cylinder stiffness dF_cyl{i}/ds{i + 2} where F_cyl{i} was evaluated "
+                            "(used when external_hydraulics; 0: force-only port)", 0.0))
+        out.append(Variable(f"C_cyl{i}", "input", "N.s/m",
+                            f"{side} cylinder damping dF_cyl{i}/ds{i + 2}_dot where F_cyl{i} was evaluated "
+                            "(used when external_hydraulics; 0: force-only port)", 0.0))
+    return out
 
 
 def _outputs():
@@ -105,7 +113,8 @@ def _parameters():
                            "largest RK4 substep; a doStep of length H runs ceil(H / rk4_max_step) "
                            "equal substeps with the inputs held", 1e-3, 0.0))
     params.append(Variable("external_hydraulics", "parameter", "",
-                           "true: the cylinders' k3, c3, k4, c4 are replaced by the inputs F_cyl1, F_cyl2",
+                           "true: the cylinders' k3, c3, k4, c4 are replaced by the inputs F_cyl1, F_cyl2 "
+                           "(with K_cyl1, C_cyl1, K_cyl2, C_cyl2, the impedance port)",
                            False, type="Boolean"))
     return params
 
@@ -113,6 +122,7 @@ def _parameters():
 INPUTS = _inputs()
 OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
+assert tuple((v.name, v.unit) for v in INPUTS[4:]) == PORT_INPUTS   # the stepper's checks name them
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
 
@@ -148,6 +158,9 @@ def _hydraulic_cylinder():
            Variable("F_cyl", "output", "N",
                     "force along the cylinder, positive pushing it longer, at the communication point"),
            Variable("p", "output", "Pa", "chamber pressure (mode 2); p_s in mode 1"),
+           Variable("K_cyl", "output", "N/m",
+                    "dF_cyl/ds at the state and stroke of F_cyl: -k (mode 1), -beta_e A^2 / V (mode 2)"),
+           Variable("C_cyl", "output", "N.s/m", "dF_cyl/ds_dot: -c (mode 1), -c_v (mode 2)"),
            Variable("pressure_dynamics", "parameter", "",
                     "false: mode 1, F_cyl = -(k s + c s_dot); true: mode 2, the oil chamber", False,
                     type="Boolean")]

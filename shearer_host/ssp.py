@@ -6,8 +6,13 @@
   `shearer` (CoalShearer.fmu) through f1..f4.
 - ShearerWithHydraulics.ssp: the same plus `shearer.external_hydraulics =
   true` and two HydraulicCylinder.fmu instances, `cylinder_left` (s3, s3_dot
-  -> F_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2), in mode 2 (oil
-  chamber) unless written with `pressure_dynamics=False`.
+  -> F_cyl1, K_cyl1, C_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2,
+  K_cyl2, C_cyl2), in mode 2 (oil chamber) unless written with
+  `pressure_dynamics=False`; `impedance=False` leaves K and C unconnected
+  (the force-only port, what a cylinder FMU without those outputs gives).
+- ShearerWithSpringCylinders.ssp: the hydraulic system with mode-1 cylinders
+  bound to the paper's k3, c3, k4, c4: through the impedance port it equals
+  the CoalShearer alone with its internal cylinders.
 
 The SSD is the form that fmpy.ssp, libcosim and ecos all accept: the ssd,
 ssc, ssv prefixes exactly, version="1.0", a type element (<ssc:Real/> ...) in
@@ -36,7 +41,7 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 PARAMETER_SET = "initialValues"
 VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
              "HydraulicCylinder": HYDRAULIC_CYLINDER}
-SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics", "ShearerWithSpringCylinders")
 
 
 @dataclass
@@ -66,19 +71,34 @@ def shearer_with_cutting_load() -> System:
                   [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
 
 
-def shearer_with_hydraulics(pressure_dynamics=True) -> System:
+def shearer_with_hydraulics(pressure_dynamics=True, impedance=True, name="ShearerWithHydraulics") -> System:
+    """cutting_load -> shearer <-> two HydraulicCylinder; impedance=False: F_cyl only (K = C = 0)."""
     params = ShearerParams()
     sides = (("cylinder_left", "3", "1", params.k3, params.c3),
              ("cylinder_right", "4", "2", params.k4, params.c4))
     components = [Component("cutting_load", "CuttingLoad"),
                   Component("shearer", "CoalShearer", {"external_hydraulics": True}, OBSERVED)]
     connections = [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS]
-    for name, j, side, k, c in sides:
-        components.append(Component(name, "HydraulicCylinder",
+    for cylinder, j, side, k, c in sides:
+        components.append(Component(cylinder, "HydraulicCylinder",
                                     {"pressure_dynamics": pressure_dynamics, "k": k, "c": c}, ("p",)))
-        connections += [("shearer", f"s{j}", name, "s"), ("shearer", f"s{j}_dot", name, "s_dot"),
-                        (name, "F_cyl", "shearer", f"F_cyl{side}")]
-    return System("ShearerWithHydraulics", components, connections)
+        connections += hydraulic_port_connections(cylinder, j, side, impedance)
+    return System(name, components, connections)
+
+
+def hydraulic_port_connections(cylinder, j, side, impedance=True) -> list:
+    """shearer.s<j>, s<j>_dot -> cylinder; cylinder.F_cyl (and K_cyl, C_cyl) -> shearer's port <side>."""
+    out = [("shearer", f"s{j}", cylinder, "s"), ("shearer", f"s{j}_dot", cylinder, "s_dot"),
+           (cylinder, "F_cyl", "shearer", f"F_cyl{side}")]
+    if impedance:
+        out += [(cylinder, "K_cyl", "shearer", f"K_cyl{side}"), (cylinder, "C_cyl", "shearer", f"C_cyl{side}")]
+    return out
+
+
+def shearer_with_spring_cylinders() -> System:
+    """The hydraulic system with mode-1 cylinders bound to the paper's k3, c3, k4, c4: the
+    CoalShearer with its internal cylinders, to round-off (docs/cosimulation.md)."""
+    return shearer_with_hydraulics(pressure_dynamics=False, name="ShearerWithSpringCylinders")
 
 
 def ssd_xml(system: System) -> bytes:
@@ -155,9 +175,10 @@ def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
 
 
 def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write both systems into out; returns their paths."""
-    return [write_ssp(shearer_with_cutting_load(), Path(out) / "ShearerWithCuttingLoad.ssp", fmu_dir),
-            write_ssp(shearer_with_hydraulics(), Path(out) / "ShearerWithHydraulics.ssp", fmu_dir)]
+    """Write the SYSTEMS into out; returns their paths."""
+    systems = (shearer_with_cutting_load(), shearer_with_hydraulics(), shearer_with_spring_cylinders())
+    assert tuple(s.name for s in systems) == SYSTEMS
+    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir) for system in systems]
 
 
 def main() -> int:

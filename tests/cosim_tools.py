@@ -10,23 +10,26 @@ from pathlib import Path
 
 import numpy as np
 
-from shearer_core import HarmonicLoads, ShearerParams
-from shearer_core.hydraulics import CylinderStepper, SpringDamper
-from shearer_core.stepper import HeldInputStepper
-from shearer_host import engines, ssp
+from shearer_host import engines, jacobi, ssp
+from shearer_host.jacobi import jacobi_run  # noqa: F401  (the tests' core coupling)
 from shearer_host.build import FMUS, build
 
 ROOT = Path(__file__).resolve().parent.parent
 COORDINATES = ["u", "w", "theta", "phi1", "phi2"]
 
 
+# The force-only variants (K_cyl, C_cyl left unconnected), as a cylinder FMU without those outputs gives.
+FORCE_ONLY = {"ShearerWithHydraulicsForceOnly": dict(pressure_dynamics=True, impedance=False),
+              "ShearerWithSpringCylindersForceOnly": dict(pressure_dynamics=False, impedance=False)}
+
+
 def build_all(dest: Path) -> dict:
-    """name -> path for every FMU, both SSPs and ShearerWithHydraulicsMode1.ssp (mode 1 cylinders)."""
+    """name -> path for every FMU, the SSPs of `make ssp` and the FORCE_ONLY variants."""
     paths = {name: build(name, dest) for name in FMUS}
     for path in ssp.build_all(dest, dest):
         paths[path.stem] = path
-    paths["ShearerWithHydraulicsMode1"] = ssp.write_ssp(
-        ssp.shearer_with_hydraulics(pressure_dynamics=False), dest / "ShearerWithHydraulicsMode1.ssp", dest)
+    for name, options in FORCE_ONLY.items():
+        paths[name] = ssp.write_ssp(ssp.shearer_with_hydraulics(**options, name=name), dest / f"{name}.ssp", dest)
     return paths
 
 
@@ -63,27 +66,6 @@ def relative_difference(a: dict, b: dict, names) -> float:
     return worst
 
 
-def jacobi_run(H, t_end, law=None):
-    """shearer_core alone, the way the hydraulic SSP couples it: the shearer steps with the
-    paper's loads at t_k held and, unless law is None (internal k3, c3, k4, c4), with
-    external hydraulics fed by two CylinderStepper(law) that step with the shearer's
-    outputs at t_k. Returns the coordinates at t_0..t_n (n+1, 5)."""
-    params, loads = ShearerParams(), HarmonicLoads()
-    shearer = HeldInputStepper(params, None, H, external_hydraulics=law is not None, backend="python")
-    names = list(shearer.output_dict())
-    index = [names.index(n) for n in ("s3", "s3_dot", "s4", "s4_dot")]
-    left, right = (CylinderStepper(law or SpringDamper(), max_step=1e-3) for _ in range(2))
-    q = [shearer.x[:5]]
-    for k in range(round(t_end / H)):
-        s3, s3_dot, s4, s4_dot = (shearer.outputs[i] for i in index)
-        shearer.step(k * H, H, loads(k * H), (left.F_cyl, right.F_cyl))
-        left.step(k * H, H, s3, s3_dot)
-        right.step(k * H, H, s4, s4_dot)
-        q.append(shearer.x[:5])
-    return np.array(q)
-
-
 def coupling_error(coupled, internal) -> float:
     """Largest deviation of any coordinate, relative to its peak in the internal run."""
-    coupled, internal = np.asarray(coupled), np.asarray(internal)
-    return float(np.max(np.max(np.abs(coupled - internal), axis=0) / np.max(np.abs(internal), axis=0)))
+    return float(np.max(jacobi.coupling_error(coupled, internal)))
