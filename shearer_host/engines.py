@@ -9,7 +9,9 @@ except `fmpy_ssp`, which has no initial row (k = 1..n).
 - fmpy_fmu: fmpy.simulate_fmu.
 - fmpy_master: a fixed-step Jacobi master on fmpy's FMU2Slave that does what
   libcosim and ecos do (applies the SSD's parameter bindings, hands the
-  outputs computed at initialization to the first step).
+  outputs computed at initialization to the first step). It can also give a
+  foreign cylinder FMU that has no K and C outputs the impedance port, by
+  finite differences through its state save/restore (`FOREIGN_CYLINDERS`).
 - fmpy_ssp: fmpy.ssp.simulate_ssp. It differs by design: its first step gets
   0 on every connected input (not the initial outputs), it ignores parameter
   bindings (we pass them in by hand) and labels each row with the start time
@@ -113,11 +115,25 @@ def ssd_parameters(ssd) -> dict:
     return out
 
 
-def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=False):
+# A cylinder FMU treated as foreign: its stroke input, rate input, force output, and the
+# shearer's port inputs that get the estimated K and C (see fmpy_master's impedance_by_differences).
+FOREIGN_CYLINDERS = {"cylinder_left": ["s", "s_dot", "F_cyl", "shearer.K_cyl1", "shearer.C_cyl1"],
+                     "cylinder_right": ["s", "s_dot", "F_cyl", "shearer.K_cyl2", "shearer.C_cyl2"]}
+# Differences for the estimate: stroke ds (m), rate dv (m/s), and the probe step as a fraction of dt.
+DIFFERENCES = {"ds": 1e-6, "dv": 1e-4, "probe": 1e-6}
+
+
+def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=False,
+                impedance_by_differences=None, differences=None):
     """Fixed-step Jacobi master: every component steps [t_k, t_k + dt] with the inputs
     it was given at t_k, then all outputs are passed on together. parameters:
     'component.variable' -> value, applied after the SSD's bindings. zero_first_step:
-    reproduce fmpy.ssp (no exchange at initialization, 0 on every input in step 0)."""
+    reproduce fmpy.ssp (no exchange at initialization, 0 on every input in step 0).
+    impedance_by_differences: {component: [stroke input, rate input, force output,
+    K target, C target]} (e.g. FOREIGN_CYLINDERS; targets 'component.variable'): at
+    every communication point estimate that component's K = dF/ds and C = dF/ds_dot
+    by central differences through fmi2GetFMUstate / fmi2SetFMUstate (`_impedance`)
+    and set them on the targets; differences: overrides of DIFFERENCES."""
     from fmpy.ssp.ssd import read_ssd
 
     n = _steps(t_end, dt)
@@ -132,14 +148,50 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
                  for c in ssd.system.connections]
         values = {key: value for key, (_, value) in ssd_parameters(ssd).items()}
         values.update(parameters or {})
-        return _jacobi(inst, links, values, n, dt, record, zero_first_step)
+        steps = dict(DIFFERENCES, **(differences or {}))
+        foreign = {name: spec for name, spec in (impedance_by_differences or {}).items()}
+        return _jacobi(inst, links, values, n, dt, record, zero_first_step,
+                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps))
     finally:
         for c in inst.values():
             shutil.rmtree(c.unzipdir, ignore_errors=True)
         shutil.rmtree(root, ignore_errors=True)
 
 
-def _jacobi(inst, links, values, n, dt, record, zero_first_step):
+def _impedance(instance, spec, t, dt, steps) -> tuple:
+    """(K, C) of a foreign cylinder FMU at its current state and inputs, by central
+    differences: save its state, and for each of s +- ds and s_dot +- dv set the input,
+    doStep(t, probe dt), read the force, restore the state. A probe step this short
+    reads the force law at the current state (its own dynamics move it by O(probe dt));
+    restoring leaves the FMU as it was, so its real step follows unchanged."""
+    stroke, rate, force = spec[:3]
+    fmu, h = instance.fmu, steps["probe"] * dt
+    base = {stroke: instance.get_real(stroke), rate: instance.get_real(rate)}
+    saved = fmu.getFMUstate()
+    try:
+        probes = []
+        for name, delta in ((stroke, steps["ds"]), (rate, steps["dv"])):
+            for sign in (1.0, -1.0):
+                instance.set(name, base[name] + sign * delta)
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+                probes.append(instance.get_real(force))
+                fmu.setFMUstate(saved)
+                for key, value in base.items():
+                    instance.set(key, value)
+    finally:
+        fmu.freeFMUstate(saved)
+    return ((probes[0] - probes[1]) / (2.0 * steps["ds"]), (probes[2] - probes[3]) / (2.0 * steps["dv"]))
+
+
+def _estimate_impedances(inst, foreign, t, dt, steps):
+    for name, spec in foreign.items():
+        K, C = _impedance(inst[name], spec, t, dt, steps)
+        for target, value in zip(spec[3:5], (K, C)):
+            component, variable = target.split(".", 1)
+            inst[component].set(variable, value)
+
+
+def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=None):
     def exchange(zero=False):
         outputs = [0.0 if zero else inst[a].get_real(ao) for a, ao, _, _ in links]
         for (_, _, b, bi), x in zip(links, outputs):
@@ -161,6 +213,8 @@ def _jacobi(inst, links, values, n, dt, record, zero_first_step):
     pairs = [key.split(".", 1) for key in record]
     rows = [[inst[a].get_real(v) for a, v in pairs]]
     for k in range(n):
+        if before_step:
+            before_step(k)
         for c in inst.values():
             c.fmu.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
         exchange()

@@ -107,3 +107,85 @@ def test_port_inputs_are_ignored_with_the_internal_hydraulics():
     stepper.step(0.0, 1e-3, (800.0,) * 4, (5e4, 5e4), (math.nan, 1e6), (1e3, 1e3))
     reference.step(0.0, 1e-3, (800.0,) * 4)
     assert stepper.outputs == reference.outputs
+
+
+# -- where the cylinders' numbers refer to (shearer_core.port), the Jacobi coupling ----------
+
+def _jacobi_spring_cylinders(params, steps, referred=True, impedance=True):
+    """HeldInputStepper with external hydraulics and two mode-1 CylinderSteppers coupled the
+    Jacobi way (each steps from t_k with the other's outputs at t_k), the port referred to
+    where the cylinders evaluated (PortReference) or, referred=False, taken as if at the
+    shearer's own start. Returns the outputs after each step."""
+    from shearer_core.hydraulics import CylinderStepper, SpringDamper
+    from shearer_core.port import PortReference, strokes_of
+
+    shearer = HeldInputStepper(params, X0, 1e-3, external_hydraulics=True, backend="python")
+    cylinders = [CylinderStepper(SpringDamper(k, c), s=s, s_dot=v) for k, c, s, v in
+                 zip((params.k3, params.k4), (params.c3, params.c4), *[strokes_of(shearer.outputs)[i::2]
+                                                                       for i in (0, 1)])]
+    port, t, rows = PortReference(strokes_of(shearer.outputs)), 0.0, []
+    for k, H in enumerate(steps):
+        strokes = strokes_of(shearer.outputs)
+        F = [c.F_cyl for c in cylinders]
+        K, C = ([c.K_cyl for c in cylinders], [c.C_cyl for c in cylinders]) if impedance else ([0.0] * 2,) * 2
+        if referred:
+            port.step(shearer, t, H, held_loads(k), F, K, C)
+        else:
+            shearer.step(t, H, held_loads(k), F, K, C)
+        for i, cylinder in enumerate(cylinders):
+            cylinder.step(t, H, strokes[2 * i], strokes[2 * i + 1])
+        t += H
+        rows.append(list(shearer.outputs))
+    return np.array(rows)
+
+
+def _internal(params, steps):
+    stepper, t, rows = HeldInputStepper(params, X0, 1e-3, backend="python"), 0.0, []
+    for k, H in enumerate(steps):
+        stepper.step(t, H, held_loads(k))
+        t += H
+        rows.append(list(stepper.outputs))
+    return np.array(rows)
+
+
+def test_jacobi_coupled_spring_cylinders_equal_the_internal_ones_when_the_port_is_referred():
+    """In a Jacobi master a cylinder's F_cyl at t_k is for the stroke it extrapolated,
+    s_{k-1} + H s_dot_{k-1}, not for the shearer's s_k. Applied about that point the mode-1
+    law is exact (round-off, variable steps included, so each step's own H is used); taken
+    as if at s_k it is not (the rate's O(H) mismatch times c), which is why PortReference exists."""
+    params = ShearerParams()
+    steps = [1e-3, 5e-4, 1e-3, 2e-3, 7e-4] * 160
+    internal = _internal(params, steps)
+    amplitude = np.max(np.abs(internal[:, :5]), axis=0)
+    error = lambda rows: np.max(np.abs(rows[:, :5] - internal[:, :5]), axis=0) / amplitude
+    referred = error(_jacobi_spring_cylinders(params, steps))
+    at_start = error(_jacobi_spring_cylinders(params, steps, referred=False))
+    print(f"referred: {np.max(referred):.2g}, taken at the shearer's start: {np.max(at_start):.2g}")
+    assert np.all(referred < 1e-9), referred
+    assert np.max(at_start) > 1e-3
+
+
+def test_force_only_through_the_port_reference_is_the_held_force_bit_for_bit():
+    params = ShearerParams()
+    steps = [1e-3] * 200
+    a = _jacobi_spring_cylinders(params, steps, impedance=False)
+    b = _jacobi_spring_cylinders(params, steps, referred=False, impedance=False)
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name, position", [("K_cyl1", 2), ("C_cyl2", 5), ("F_cyl2", 1)])
+def test_bad_port_inputs_reach_the_stepper_by_name_through_the_port_reference(name, position):
+    from shearer_core.port import PortReference, strokes_of
+
+    stepper = HeldInputStepper(ShearerParams(), X0, 1e-3, external_hydraulics=True, backend="python")
+    port = PortReference([1.0, 2.0, 3.0, 4.0])   # far from the strokes: a shift would be large
+    values = [10.0, 20.0, -1e5, -1e3, -1e5, -1e3]
+    values[position] = math.nan
+    with pytest.raises(StepError, match=rf"\b{name}\b.*not finite"):
+        port.step(stepper, 0.0, 1e-3, (0.0,) * 4, values[0:2], (values[2], values[4]), (values[3], values[5]))
+    assert port.reference == [1.0, 2.0, 3.0, 4.0] and stepper.time == 0.0
+    # with good values the reference moves on to the extrapolated strokes at the start
+    values[position] = 0.0 if position != 1 else 5.0
+    start = strokes_of(stepper.outputs)
+    port.step(stepper, 0.0, 1e-3, (0.0,) * 4, values[0:2], (values[2], values[4]), (values[3], values[5]))
+    assert port.reference == [start[0] + 1e-3 * start[1], start[1], start[2] + 1e-3 * start[3], start[3]]

@@ -1,0 +1,82 @@
+"""The hydraulic coupling's error against the step size H, force-only vs impedance port.
+
+    .venv/bin/python bench/coupling_error.py        # prints the tables of docs/cosimulation.md
+
+Accuracy, not speed: both tables come from shearer_host.jacobi.jacobi_run, the
+Jacobi coupling that every engine runs with the FMU systems (the tests show the
+FMU systems equal it to 1e-9), over 1 s, with the numba backend.
+
+1. Mode 1 (the paper's k3, c3, k4, c4 as spring-damper cylinders) against the
+   internal cylinders at the same H: the coupling error alone, the exact answer known.
+2. Mode 2 (the oil chamber) against a run at H_REF with the impedance port. The
+   loads are held on one 2 ms grid in every run (`load_period`), so the runs differ
+   by the coupling alone, not by how finely the loads are sampled.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from shearer_core import ShearerParams  # noqa: E402
+from shearer_core.hydraulics import Chamber, SpringDamper  # noqa: E402
+from shearer_host.jacobi import coupling_error, jacobi_run, observed_orders  # noqa: E402
+
+T = 1.0
+STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+H_REF = 1e-3 / 64
+LOAD_PERIOD = 2e-3
+NAMES = ("u", "w", "theta", "phi1", "phi2")
+
+
+
+def _table(title, steps, runs):
+    """runs: coupling -> list of per-coordinate error arrays, one per H."""
+    lines = [title, "", "| H (s) | coupling | " + " | ".join(NAMES) + " | order (worst) |",
+             "| --- | --- | " + " | ".join("---" for _ in NAMES) + " | --- |"]
+    orders = {c: [""] + [f"{o:.2f}" for o in observed_orders(steps, [max(e) for e in errors])]
+              for c, errors in runs.items()}
+    for i, H in enumerate(steps):
+        for coupling, errors in runs.items():
+            lines.append(f"| {H:g} | {coupling} | " + " | ".join(f"{e:.2g}" for e in errors[i])
+                         + f" | {orders[coupling][i]} |")
+    return "\n".join(lines)
+
+
+def spring_cylinders():
+    p = ShearerParams()
+    law = SpringDamper(p.k3, p.c3)
+    runs = {"force-only": [], "impedance": []}
+    for H in STEPS:
+        internal = jacobi_run(H, T, backend="numba")
+        for coupling in runs:
+            coupled = jacobi_run(H, T, law, impedance=coupling == "impedance", backend="numba")
+            runs[coupling].append(coupling_error(coupled, internal))
+    return _table("Mode 1 (paper's k3, c3) against the internal cylinders at the same H, over 1 s, "
+                  "max |difference| / peak of each coordinate:", STEPS, runs)
+
+
+def chamber():
+    law = Chamber()
+    reference = jacobi_run(H_REF, T, law, backend="numba", load_period=LOAD_PERIOD)
+    runs = {"force-only": [], "impedance": []}
+    for H in STEPS:
+        every = round(H / H_REF)
+        for coupling in runs:
+            coupled = jacobi_run(H, T, law, impedance=coupling == "impedance", backend="numba",
+                                 load_period=LOAD_PERIOD)
+            runs[coupling].append(coupling_error(coupled, reference[::every]))
+    return _table(f"Mode 2 (oil chamber) against the impedance coupling at H = {H_REF:g} s, loads held on "
+                  f"a {LOAD_PERIOD:g} s grid in every run, over 1 s, max |difference| / peak:", STEPS, runs)
+
+
+def main() -> int:
+    print(spring_cylinders())
+    print()
+    print(chamber())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
