@@ -16,7 +16,8 @@ from .hydraulics import Chamber, SpringDamper
 from .loads import LOAD_COLUMNS, HarmonicLoads
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
-from .stepper import OUTPUT_NAMES, PORT_INPUTS
+from .dostep import INPUT_UNITS, INPUTS as DOSTEP_INPUTS
+from .stepper import OUTPUT_NAMES
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ def _parameters():
 INPUTS = _inputs()
 OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
-assert tuple((v.name, v.unit) for v in INPUTS[4:]) == PORT_INPUTS   # the stepper's checks name them
+assert tuple((v.name, v.unit) for v in INPUTS) == tuple(zip(DOSTEP_INPUTS, INPUT_UNITS))   # the doStep's order
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
 

@@ -130,15 +130,92 @@ def test_invalid_parameters_are_named(law, kwargs, name):
         law(**kwargs)
 
 
+# -- the impedance K_cyl, C_cyl against the force law ---------------------------------------
+
+def test_spring_damper_impedance_is_minus_k_and_minus_c():
+    law = SpringDamper(k=3e5, c=200.0)
+    assert law.impedance((), 0.01) == (-3e5, -200.0)
+    stepper = CylinderStepper(law, s=0.002, s_dot=0.1)
+    stepper.step(0.0, 1e-3, 0.002, 0.1)
+    assert (stepper.K_cyl, stepper.C_cyl) == (-3e5, -200.0)
+
+
+@pytest.mark.parametrize("s", [0.0, 0.04, -0.05])     # V from 0.88 V0 to 1.13 V0
+def test_chamber_impedance_is_the_derivative_of_its_force_law(s):
+    """K = A dp/ds = -beta_e A^2 / V(s) at a fixed state z, C = -c_v: against central
+    differences of Chamber.force itself (relative truncation (A ds / V)^2 / 6)."""
+    law = Chamber()
+    state = (law.p_s + 3e5,)
+    K, C = law.impedance(state, s)
+    ds, dv, s_dot = 1e-5, 1e-3, 0.02
+    K_fd = (law.force(state, s + ds, s_dot) - law.force(state, s - ds, s_dot)) / (2 * ds)
+    C_fd = (law.force(state, s, s_dot + dv) - law.force(state, s, s_dot - dv)) / (2 * dv)
+    assert K == pytest.approx(K_fd, rel=1e-8)
+    assert C == pytest.approx(C_fd, rel=1e-9) and C == -law.c_v
+    if s:
+        assert abs(K / law.k_linear + 1) > 0.1     # V, not V0: the stroke matters
+
+
+@pytest.mark.parametrize("lambda_s, rel", [(0.0, 1e-8), (0.1, 1e-4), (1.0, 1e-3)])
+def test_chamber_impedance_matches_a_difference_through_its_state(lambda_s, rel):
+    """Perturb the stroke handed to a step, step, compare the outputs: dF_cyl/ds through the
+    chamber's state and extrapolation is K_cyl, up to the supply flow's dependence on s over
+    the step (relative ~ lambda_s H: exact for a closed chamber); the rate's difference is
+    C_cyl + H K_cyl (the stroke is extrapolated with the held rate)."""
+    law = Chamber(lambda_s=lambda_s)
+    H, ds, dv = 1e-3, 1e-6, 1e-4
+    stepper = CylinderStepper(law, max_step=H)
+    for k in range(200):        # move the stroke well away from 0, V well away from V0
+        stepper.step(k * H, H, 2e-4 * k, 0.2)
+    saved, t, s, s_dot = stepper.get_state(), 200 * H, 0.04, 0.2
+
+    def F_after(s_in, v_in):
+        stepper.set_state(saved)
+        stepper.step(t, H, s_in, v_in)
+        return stepper.F_cyl
+
+    K_fd = (F_after(s + ds, s_dot) - F_after(s - ds, s_dot)) / (2 * ds)
+    C_fd = (F_after(s, s_dot + dv) - F_after(s, s_dot - dv)) / (2 * dv)
+    F_after(s, s_dot)
+    assert stepper.K_cyl == pytest.approx(K_fd, rel=rel)
+    assert stepper.C_cyl + H * stepper.K_cyl == pytest.approx(C_fd, rel=rel)
+    assert abs(stepper.K_cyl / law.k_linear + 1) > 0.1
+
+
 # -- explicit coupling against the internal k3, c3 model ------------------------------------
 
-def test_explicit_cylinder_coupling_converges_to_the_internal_model_with_first_order():
-    """The cylinder's force lags the stroke by about H/2 (held rate, zero-order hold on the
-    shearer side): a first-order coupling error, which halves with H."""
+def test_force_only_cylinder_coupling_converges_to_the_internal_model_with_first_order():
+    """With the force-only port (K = C = 0) the cylinder's force lags the stroke by about H/2
+    (held rate, zero-order hold on the shearer side): a first-order coupling error, which
+    halves with H."""
     params = ShearerParams()
     law = SpringDamper(params.k3, params.c3)
     steps = (1e-3, 5e-4, 2.5e-4)
-    errors = [coupling_error(jacobi_run(H, 1.0, law), jacobi_run(H, 1.0)) for H in steps]
+    errors = [coupling_error(jacobi_run(H, 1.0, law, impedance=False), jacobi_run(H, 1.0)) for H in steps]
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert all(0.9 < order < 1.25 for order in orders), (errors, orders)
     assert errors[-1] < 0.05
+
+
+def test_impedance_coupled_spring_cylinders_are_the_internal_model_at_every_step_size():
+    params = ShearerParams()
+    law = SpringDamper(params.k3, params.c3)
+    for H in (2e-3, 1e-3, 5e-4):
+        assert coupling_error(jacobi_run(H, 1.0, law), jacobi_run(H, 1.0)) < 1e-12
+
+
+def test_impedance_coupled_chamber_error_is_first_order_in_the_supply_rate():
+    """Mode 2 through the impedance port: what remains is the chamber's own motion within a
+    step, which K, C at the communication point cannot carry: the supply flow moves p by
+    ~lambda_s H (p_s - p) over a step (first order, proportional to lambda_s); a closed
+    chamber (lambda_s = 0) leaves only the ln law's curvature, second order. Same held loads
+    in all runs, reference at H / 16."""
+    def error(law, H):
+        reference = jacobi_run(H / 16, 1.0, law, load_period=2e-3)[::16]
+        return coupling_error(jacobi_run(H, 1.0, law, load_period=2e-3), reference)
+
+    supplied = [error(Chamber(lambda_s=1.0), H) for H in (2e-3, 1e-3)]
+    closed = [error(Chamber(lambda_s=0.0), H) for H in (2e-3, 1e-3)]
+    assert 0.9 < math.log2(supplied[0] / supplied[1]) < 1.2, supplied
+    assert 1.8 < math.log2(closed[0] / closed[1]) < 2.3, closed
+    assert closed[1] < 1e-2 * supplied[1] and supplied[1] < 5e-3

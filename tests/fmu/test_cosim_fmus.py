@@ -49,7 +49,7 @@ def _runs(results):
 
 
 def _outputs(id):
-    return LOADS if id.startswith("load") else ["F_cyl", "p"]
+    return LOADS if id.startswith("load") else ["F_cyl", "p", "K_cyl", "C_cyl"]
 
 
 # -- model descriptions ---------------------------------------------------------------------
@@ -135,13 +135,15 @@ def test_spring_damper_mode_gives_the_force_at_the_end_of_each_step(cylinder_fmu
     inputs = [_stroke(k) for k in range(50)]
     ops = _start("cyl", {"k": 3e6, "c": 500.0, **inputs[0]}) + [
         {"op": "run", "id": "cyl", "t": 0.0, "steps": [1e-3] * 50, "inputs_per_step": inputs,
-         "record": ["F_cyl", "p"]}]
+         "record": ["F_cyl", "p", "K_cyl", "C_cyl"]}]
     results = run_script(cylinder_fmu, ops)
     assert results[-2]["values"]["F_cyl"] == -(3e6 * inputs[0]["s"] + 500.0 * inputs[0]["s_dot"])
+    assert (results[-2]["values"]["K_cyl"], results[-2]["values"]["C_cyl"]) == (-3e6, -500.0)
     for row, x in zip(results[-1]["rows"], inputs):
         s_end = x["s"] + 1e-3 * x["s_dot"]      # the stroke extrapolated to the step's end
         assert row[0] == pytest.approx(-(3e6 * s_end + 500.0 * x["s_dot"]), rel=1e-14)
         assert row[1] == 1e7                     # no chamber: p stays at p_s
+        assert row[2:] == [-3e6, -500.0]         # the law's exact impedance
 
 
 def test_chamber_mode_is_the_core_cylinder_stepper(cylinder_fmu):
@@ -149,14 +151,17 @@ def test_chamber_mode_is_the_core_cylinder_stepper(cylinder_fmu):
     inputs = [_stroke(k) for k in range(60)]
     ops = _start("cyl", {"A": 0.025, "lambda_s": 3.0, "rk4_max_step": 4e-4}, booleans={"pressure_dynamics": True})
     ops.append({"op": "run", "id": "cyl", "t": 0.0, "steps": [1e-3] * 60, "inputs_per_step": inputs,
-                "record": ["F_cyl", "p"]})
+                "record": ["F_cyl", "p", "K_cyl", "C_cyl"]})
     rows = run_script(cylinder_fmu, ops)[-1]["rows"]
     core = CylinderStepper(law, max_step=4e-4)
     expected = []
     for k, x in enumerate(inputs):
         core.step(k * 1e-3, 1e-3, x["s"], x["s_dot"])
-        expected.append([core.F_cyl, core.p])
+        expected.append([core.F_cyl, core.p, core.K_cyl, core.C_cyl])
+        # K at the extrapolated stroke's volume, C = -c_v
+        assert core.K_cyl == -law.beta_e * law.A ** 2 / law.volume(x["s"] + 1e-3 * x["s_dot"])
     assert rows == expected
+    assert expected[0][2] != expected[-1][2] and expected[-1][3] == -law.c_v
 
 
 def test_invalid_chamber_parameter_is_named_and_every_step_refused(cylinder_fmu):
@@ -182,7 +187,7 @@ def test_bad_stroke_input_is_refused_and_the_state_kept(cylinder_fmu):
 def test_cylinder_state_rollback_replays_bit_for_bit(cylinder_fmu):
     inputs = [_stroke(k) for k in range(40)]
     run = lambda t, part: {"op": "run", "id": "cyl", "t": t, "steps": [1e-3] * 20,
-                           "inputs_per_step": part, "record": ["F_cyl", "p"]}
+                           "inputs_per_step": part, "record": ["F_cyl", "p", "K_cyl", "C_cyl"]}
     ops = _start("cyl", {"lambda_s": 4.0}, booleans={"pressure_dynamics": True}) + [
         run(0.0, inputs[:20]), {"op": "get_state", "id": "cyl", "slot": "a"},
         {"op": "serialize", "id": "cyl", "slot": "a", "blob": "b"},

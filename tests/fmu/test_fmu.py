@@ -289,3 +289,57 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(coal_shearer_fm
     assert "setting the FMU state failed" in _logs(refused) and refused["log"][0]["status"] == 3
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
+
+
+# -- the hydraulic impedance port ------------------------------------------------------------
+
+def _port_inputs(i):
+    """Cylinder numbers as a master would hand them over at step i (N, N/m, N.s/m)."""
+    return {"F_cyl1": 300.0 * math.sin(0.1 * i), "F_cyl2": -200.0 + 50.0 * math.cos(0.07 * i),
+            "K_cyl1": -2e6, "C_cyl1": -1000.0, "K_cyl2": -1.5e6 - 1e4 * i, "C_cyl2": -800.0}
+
+
+def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback(coal_shearer_fmu):
+    """The FMU refers F_cyl, K_cyl, C_cyl to where the cylinders evaluated them
+    (shearer_core.port): equal to the core doing so; a restored state carries that point
+    (else the replay after set_state would differ); K and C change the result."""
+    from shearer_core.port import PortReference, strokes_of
+    from shearer_core.stepper import HeldInputStepper
+
+    n, m = 60, 30
+    inputs = [_inputs(1, i)[0] | _port_inputs(i) for i in range(n)]
+    run = lambda start, stop: {"op": "run", "id": "a", "t": start * 1e-3, "steps": [1e-3] * (stop - start),
+                               "inputs_per_step": inputs[start:stop], "record": OUTPUT_NAMES}
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}},
+           {"op": "init", "id": "a", "start_time": 0.0}, run(0, m), {"op": "get_state", "id": "a", "slot": "s"},
+           run(m, n), {"op": "set_state", "id": "a", "slot": "s"}, run(m, n)]
+    results = run_script(coal_shearer_fmu, ops)
+    rows = np.array(results[3]["rows"] + results[5]["rows"])
+    assert np.array_equal(np.array(results[5]["rows"]), np.array(results[7]["rows"]))
+
+    def core(impedance):
+        stepper = HeldInputStepper(ShearerParams(), None, 1e-3, external_hydraulics=True)
+        port, out = PortReference(strokes_of(stepper.outputs)), []
+        for i, x in enumerate(inputs):
+            K = (x["K_cyl1"], x["K_cyl2"]) if impedance else (0.0, 0.0)
+            C = (x["C_cyl1"], x["C_cyl2"]) if impedance else (0.0, 0.0)
+            port.step(stepper, i * 1e-3, 1e-3, [x[f] for f in ("f1", "f2", "f3", "f4")],
+                      (x["F_cyl1"], x["F_cyl2"]), K, C)
+            out.append(list(stepper.outputs))
+        return np.array(out)
+
+    reference = core(True)
+    scale = np.max(np.abs(reference), axis=0) + 1e-300
+    assert np.max(np.abs(rows - reference) / scale) < 1e-12
+    assert np.max(np.abs(core(False) - reference) / scale) > 1e-3
+
+
+@pytest.mark.parametrize("name", ["K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2"])
+def test_bad_impedance_input_is_discarded_and_named(coal_shearer_fmu, name):
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}},
+           {"op": "init", "id": "a", "start_time": 0.0}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
+           {"op": "set_real", "id": "a", "values": {name: float("nan")}},
+           {"op": "step", "id": "a", "t": 1e-3, "h": 1e-3}]
+    results = run_script(coal_shearer_fmu, ops)
+    assert results[3]["status"] == 0
+    assert results[-1]["status"] == DISCARD and f"input {name} = nan" in _logs(results[-1])

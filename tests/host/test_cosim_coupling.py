@@ -1,5 +1,7 @@
-"""The hydraulic SSP against shearer_core: the FMUs and the master implement exactly the
-documented Jacobi coupling, and mode 1 converges to the internal k3, c3 model with first order."""
+"""The hydraulic SSPs against shearer_core: the FMUs and the master implement exactly the
+documented Jacobi coupling; the force-only port converges to the internal k3, c3 model with
+first order, the impedance port makes mode 2 accurate at 1 ms; and the fmpy master gives a
+cylinder without K, C outputs the impedance port by differences through its state."""
 from __future__ import annotations
 
 import math
@@ -10,35 +12,72 @@ import pytest
 from cosim_tools import COORDINATES, build_all, coupling_error, jacobi_run, run_parallel
 from shearer_core import ShearerParams
 from shearer_core.hydraulics import Chamber, SpringDamper
+from shearer_host import jacobi
+from shearer_host.engines import FOREIGN_CYLINDERS
 
 T = 1.0       # s: long enough to see the coupling error, short of the model's sensitive regime
+H = 1e-3
 STEPS = (1e-3, 5e-4)
 SHEARER = [f"shearer.{n}" for n in COORDINATES]
+# a foreign cylinder's K, C by differences against the connected outputs (measured 6e-8)
+DIFFERENCES_AGREE = 1e-6
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     paths = build_all(tmp_path_factory.mktemp("coupling"))
     jobs = {}
-    for H in STEPS:
-        jobs["mode1", H] = ("fmpy_master", (paths["ShearerWithHydraulicsMode1"], T, H, SHEARER), {})
-        jobs["internal", H] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, H, SHEARER), {})
-    jobs["mode2", STEPS[0]] = ("fmpy_master", (paths["ShearerWithHydraulics"], T, STEPS[0], SHEARER), {})
+    for h in STEPS:
+        jobs["mode1 force-only", h] = ("fmpy_master", (paths["ShearerWithSpringCylindersForceOnly"], T, h, SHEARER), {})
+        jobs["internal", h] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, h, SHEARER), {})
+    jobs["mode1", H] = ("fmpy_master", (paths["ShearerWithSpringCylinders"], T, H, SHEARER), {})
+    jobs["mode2", H] = ("fmpy_master", (paths["ShearerWithHydraulics"], T, H, SHEARER), {})
+    jobs["mode2", H / 16] = ("fmpy_master", (paths["ShearerWithHydraulics"], T, H / 16, SHEARER), {})
+    jobs["mode2 force-only", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER), {})
+    jobs["mode2 differences", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
+                                    {"impedance_by_differences": FOREIGN_CYLINDERS})
     return {key: np.column_stack([run[n] for n in SHEARER]) for key, run in run_parallel(jobs).items()}
 
 
-@pytest.mark.parametrize("mode, law", [("mode1", SpringDamper(ShearerParams().k3, ShearerParams().c3)),
-                                       ("mode2", Chamber())])
-def test_cosimulation_is_the_core_jacobi_coupling(runs, mode, law):
+@pytest.mark.parametrize("mode, law, impedance", [
+    ("mode1", SpringDamper(ShearerParams().k3, ShearerParams().c3), True),
+    ("mode1 force-only", SpringDamper(ShearerParams().k3, ShearerParams().c3), False),
+    ("mode2", Chamber(), True), ("mode2 force-only", Chamber(), False)])
+def test_cosimulation_is_the_core_jacobi_coupling(runs, mode, law, impedance):
     """The FMUs in the SSP equal shearer_core's HeldInputStepper and CylinderStepper coupled
-    by hand: loads at t_k held, strokes at t_k in, cylinder forces at t_k out."""
-    H = STEPS[0]
-    assert coupling_error(runs[mode, H], jacobi_run(H, T, law)) < 1e-9
+    by hand (shearer_host.jacobi): loads at t_k held, strokes at t_k in, the cylinders'
+    outputs at t_k on the port, referred to where they were evaluated."""
+    assert coupling_error(runs[mode, H], jacobi_run(H, T, law, impedance=impedance)) < 1e-9
 
 
-def test_mode1_cosimulation_converges_to_the_internal_model_with_first_order(runs):
-    errors = [coupling_error(runs["mode1", H], runs["internal", H]) for H in STEPS]
+def test_force_only_cosimulation_converges_to_the_internal_model_with_first_order(runs):
+    errors = [coupling_error(runs["mode1 force-only", h], runs["internal", h]) for h in STEPS]
     order = math.log(errors[0] / errors[1]) / math.log(STEPS[0] / STEPS[1])
     assert 0.9 < order < 1.3, (errors, order)
     assert errors[1] < errors[0] < 0.2
 
+
+def test_impedance_port_makes_mode2_at_1ms_agree_with_a_run_at_h_over_16_within_1_percent(runs):
+    """The issue's criterion, on the FMU system as shipped (loads held at each t_k): at most
+    1 % on every coordinate over 1 s. What remains at 1 ms is mostly the loads' hold, which
+    the internal cylinders see as well; the force-only port is ~12 % off."""
+    reference = runs["mode2", H / 16][::16]
+    impedance = jacobi.coupling_error(runs["mode2", H], reference)
+    force_only = jacobi.coupling_error(runs["mode2 force-only", H], reference)
+    internal_hold = jacobi.coupling_error(jacobi_run(H, T), jacobi_run(H / 16, T, backend="numba")[::16])
+    print("mode 2 at 1 ms against H/16, impedance: " + " ".join(f"{e:.2g}" for e in impedance)
+          + "; force-only: " + " ".join(f"{e:.2g}" for e in force_only)
+          + "; internal cylinders, the loads' hold alone: " + " ".join(f"{e:.2g}" for e in internal_hold))
+    assert np.all(impedance <= 1e-2), impedance
+    assert np.max(force_only) > 5e-2
+    assert np.max(impedance) < 1.2 * np.max(internal_hold)   # the hydraulic coupling adds little
+
+
+def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_differences(runs):
+    """HydraulicCylinder treated as foreign (K_cyl, C_cyl unconnected): the master's estimate
+    through fmi2GetFMUstate / fmi2SetFMUstate gives the run with K, C connected, within
+    DIFFERENCES_AGREE of each coordinate's peak, and not the force-only one."""
+    estimated = jacobi.coupling_error(runs["mode2 differences", H], runs["mode2", H])
+    print("differences against connected K, C: " + " ".join(f"{e:.2g}" for e in estimated))
+    assert np.all(estimated < DIFFERENCES_AGREE), estimated
+    assert coupling_error(runs["mode2 force-only", H], runs["mode2", H]) > 1e-2

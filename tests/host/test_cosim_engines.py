@@ -13,12 +13,16 @@ from shearer_core import HarmonicLoads
 T, DT = 1.0, 1e-3
 N = round(T / DT)
 TRACE = ROOT / "examples" / "traces" / "cutting_load_trace.csv"
-SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
+HYDRAULIC = ("ShearerWithHydraulics", "ShearerWithSpringCylinders", "ShearerWithHydraulicsForceOnly")
+SYSTEMS = ("ShearerWithCuttingLoad",) + HYDRAULIC
 SHEARER = [f"shearer.{n}" for n in COORDINATES] + ["shearer.F_hyd1", "shearer.F_hyd2"]
 LOADS = [f"cutting_load.f{i}" for i in range(1, 5)]
-RECORD = {"ShearerWithCuttingLoad": SHEARER + LOADS,
-          "ShearerWithHydraulics": SHEARER + LOADS + ["cylinder_left.F_cyl", "cylinder_right.F_cyl",
-                                                      "cylinder_left.p"]}
+PORT = [f"{c}.{v}" for c in ("cylinder_left", "cylinder_right") for v in ("F_cyl", "K_cyl", "C_cyl")] + \
+    ["cylinder_left.p"] + [f"shearer.{v}" for v in ("s3", "s3_dot", "s4", "s4_dot")]
+RECORD = {"ShearerWithCuttingLoad": SHEARER + LOADS, **{system: SHEARER + LOADS + PORT for system in HYDRAULIC}}
+# fmpy.ssp records connectors only, and the force-only system leaves K_cyl, C_cyl unconnected
+RECORD["ShearerWithHydraulicsForceOnly"] = [n for n in RECORD["ShearerWithHydraulicsForceOnly"]
+                                            if not n.endswith(("K_cyl", "C_cyl"))]
 ENGINES = ("fmpy_master", "libcosim_ssp", "ecos_ssp")
 AGREE = 1e-9            # relative to each signal's peak
 # fmpy.ssp feeds 0 to every input during the first step (the loads are missing for 1 ms):
@@ -44,6 +48,8 @@ def runs(paths):
             jobs[system, engine] = (engine, (paths[system], T, DT, RECORD[system]), {})
         jobs[system, "zero_first_step"] = ("fmpy_master", (paths[system], T, DT, RECORD[system]),
                                            {"zero_first_step": True})
+    jobs["ShearerWithSpringCylindersForceOnly", "fmpy_master"] = (
+        "fmpy_master", (paths["ShearerWithSpringCylindersForceOnly"], T, DT, SHEARER), {})
     jobs["trace", "fmpy_master"] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, DT, SHEARER),
                                     {"parameters": {"cutting_load.trace_file": str(TRACE)}})
     trace = f"TraceLoads.from_csv({str(TRACE)!r})"
@@ -116,12 +122,44 @@ def test_fmpy_ssp_differs_only_by_its_zero_first_step(runs, system):
     assert 1e-4 < offset < FMPY_SSP_TOLERANCE
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_spring_cylinders_through_the_impedance_port_equal_the_internal_cylinders(runs, engine):
+    """ShearerWithSpringCylinders (mode-1 cylinders bound to k3, c3, k4, c4, external
+    hydraulics) equals the CoalShearer alone with its internal cylinders fed the same held
+    loads, to round-off; the force-only connection of the same cylinders does not."""
+    reference = runs["harmonic", "input"]
+    run = runs["ShearerWithSpringCylinders", engine]
+    errors = [relative_difference(_shearer(run), reference, [n]) for n in COORDINATES]
+    print(engine, "ShearerWithSpringCylinders vs internal cylinders:", " ".join(f"{e:.2g}" for e in errors))
+    assert max(errors) < AGREE
+    force_only = runs["ShearerWithSpringCylindersForceOnly", "fmpy_master"]
+    assert relative_difference(_shearer(force_only), reference, COORDINATES) > 1e-2
+
+
 @pytest.mark.parametrize("engine", ENGINES + ("fmpy_ssp",))
-def test_hydraulic_port_is_coupled_the_jacobi_way_in_every_engine(runs, engine):
-    """shearer.F_hyd1 at t_{k+1} reports -F_cyl1 applied over step k, which must be the
-    cylinder's output at t_k; it also shows external_hydraulics = true was bound (else
-    F_hyd1 would be k3 s3 + c3 s3_dot)."""
-    run = runs["ShearerWithHydraulics", engine]
+def test_impedance_port_applies_the_cylinders_linearization_in_every_engine(runs, engine):
+    """-shearer.F_hyd1 at t_{k+1} is the port's force at the end of step k: the cylinder's
+    F_cyl + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref) at t_k's outputs, about the point
+    it evaluated them, s_ref = s_{k-1} + H s_dot_{k-1}, s_dot_ref = s_dot_{k-1}."""
+    run = {k: np.asarray(v) for k, v in runs["ShearerWithHydraulics", engine].items()}
+    for j, side in ((1, "left"), (2, "right")):
+        s, v = run[f"shearer.s{j + 2}"], run[f"shearer.s{j + 2}_dot"]
+        F, K, C = (run[f"cylinder_{side}.{name}"] for name in ("F_cyl", "K_cyl", "C_cyl"))
+        k = np.arange(1, len(s) - 1)        # row k: the step from row k's time (fmpy.ssp's rows start at t_1)
+        expected = F[k] + K[k] * (s[k + 1] - (s[k - 1] + DT * v[k - 1])) + C[k] * (v[k + 1] - v[k - 1])
+        applied = -run[f"shearer.F_hyd{j}"][k + 1]
+        assert np.max(np.abs(applied - expected)) <= 1e-9 * np.max(np.abs(F))
+        assert np.max(np.abs(applied - F[k])) > 1e-3 * np.max(np.abs(F))   # K and C did act
+        assert np.all(K < -1e6) and np.all(C == -1000.0)
+
+
+@pytest.mark.parametrize("engine", ENGINES + ("fmpy_ssp",))
+def test_force_only_hydraulic_port_is_coupled_the_jacobi_way_in_every_engine(runs, engine):
+    """Without the K, C connections (a cylinder FMU that has no such outputs): shearer.F_hyd1
+    at t_{k+1} reports -F_cyl1 applied over step k, which must be the cylinder's output at
+    t_k; it also shows external_hydraulics = true was bound (else F_hyd1 would be
+    k3 s3 + c3 s3_dot)."""
+    run = runs["ShearerWithHydraulicsForceOnly", engine]
     for j, side in ((1, "left"), (2, "right")):
         applied = -np.asarray(run[f"shearer.F_hyd{j}"][1:])
         given = np.asarray(run[f"cylinder_{side}.F_cyl"][:-1])
