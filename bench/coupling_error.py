@@ -11,6 +11,7 @@ FMU systems equal it to 1e-9), over 1 s, with the numba backend.
 2. Mode 2 (the oil chamber) against a run at H_REF with the impedance port. The
    loads are held on one 2 ms grid in every run (`load_period`), so the runs differ
    by the coupling alone, not by how finely the loads are sampled.
+3. Mode 2 at 1 ms against H / 16 for several supply rates lambda_s.
 """
 from __future__ import annotations
 
@@ -35,8 +36,11 @@ def _table(title, steps, runs):
     """runs: coupling -> list of per-coordinate error arrays, one per H."""
     lines = [title, "", "| H (s) | coupling | " + " | ".join(NAMES) + " | order (worst) |",
              "| --- | --- | " + " | ".join("---" for _ in NAMES) + " | --- |"]
-    orders = {c: [""] + [f"{o:.2f}" for o in observed_orders(steps, [max(e) for e in errors])]
-              for c, errors in runs.items()}
+    orders = {}
+    for coupling, errors in runs.items():
+        worst = [max(e) for e in errors]
+        orders[coupling] = [""] + (["round-off"] * (len(worst) - 1) if max(worst) < 1e-12 else
+                                   [f"{o:.2f}" for o in observed_orders(steps, worst)])
     for i, H in enumerate(steps):
         for coupling, errors in runs.items():
             lines.append(f"| {H:g} | {coupling} | " + " | ".join(f"{e:.2g}" for e in errors[i])
@@ -71,10 +75,27 @@ def chamber():
                   f"a {LOAD_PERIOD:g} s grid in every run, over 1 s, max |difference| / peak:", STEPS, runs)
 
 
+def supply_rates(rates=(0.0, 0.1, 1.0, 5.0, 10.0), H=1e-3):
+    """Mode 2 at H against H / 16 (same held loads) for several supply rates lambda_s: what
+    K, C at the communication point cannot carry is the chamber's own motion within a step."""
+    lines = [f"Mode 2 at H = {H:g} s against H / 16, loads held on a {LOAD_PERIOD:g} s grid, over 1 s, worst "
+             "coordinate, by supply rate:", "", "| lambda_s (1/s) | force-only | impedance |", "| --- | --- | --- |"]
+    for rate in rates:
+        law = Chamber(lambda_s=rate)
+        reference = jacobi_run(H / 16, T, law, backend="numba", load_period=LOAD_PERIOD)[::16]
+        errors = [max(coupling_error(jacobi_run(H, T, law, impedance=impedance, backend="numba",
+                                                load_period=LOAD_PERIOD), reference))
+                  for impedance in (False, True)]
+        lines.append(f"| {rate:g} | {errors[0]:.2g} | {errors[1]:.2g} |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     print(spring_cylinders())
     print()
     print(chamber())
+    print()
+    print(supply_rates())
     return 0
 
 

@@ -62,9 +62,11 @@ _FORCE_MEANING = {
     "F_walk1": "left walking unit force k1 s1 + c1 s1_dot (tension positive)",
     "F_walk2": "right walking unit force k2 s2 + c2 s2_dot (tension positive)",
     "F_hyd1": "left cylinder force, tension positive: k3 s3 + c3 s3_dot, or with external hydraulics minus "
-              "the port's force at the end of the step, -(F_cyl1 + K_cyl1 (s3 - s3_k) + C_cyl1 (s3_dot - s3_dot_k))",
+              "the port's force at the end of the step, -(F_cyl1 + K_cyl1 (s3 - s_ref) + C_cyl1 (s3_dot - "
+              "s_dot_ref)) about where the cylinder evaluated F_cyl1 (docs/cosimulation.md)",
     "F_hyd2": "right cylinder force, tension positive: k4 s4 + c4 s4_dot, or with external hydraulics minus "
-              "the port's force at the end of the step, -(F_cyl2 + K_cyl2 (s4 - s4_k) + C_cyl2 (s4_dot - s4_dot_k))",
+              "the port's force at the end of the step, -(F_cyl2 + K_cyl2 (s4 - s_ref) + C_cyl2 (s4_dot - "
+              "s_dot_ref)) about where the cylinder evaluated F_cyl2 (docs/cosimulation.md)",
     "F_trac1": "left traction force k5 s5 + c5 s5_dot, s5 the horizontal displacement of walking unit 1's "
                "attachment (0 unless k5 or c5 is set)",
     "F_trac2": "right traction force k6 s6 + c6 s6_dot, s6 the horizontal displacement of walking unit 2's "

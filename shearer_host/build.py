@@ -32,8 +32,8 @@ _GLUE = "shearer_fmi_glue.py"
 # rebuilds; tests/host/test_bundles.py checks it against the import statements
 # and against the built FMUs. "__init__" is the package itself.
 _STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
-             "model", "params", "port", "stepper")
-RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
+             "model", "params", "stepper")
+RUNTIME_MODULES = {"CoalShearer": _STEPPING + ("port",), "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
