@@ -174,14 +174,15 @@ def test_force_only_through_the_port_reference_is_the_held_force_bit_for_bit():
 
 
 @pytest.mark.parametrize("name, position", [("K_cyl1", 2), ("C_cyl2", 5), ("F_cyl2", 1)])
-def test_bad_port_inputs_reach_the_stepper_by_name_through_the_port_reference(name, position):
+@pytest.mark.parametrize("bad, word", [(math.nan, "not finite"), (2e12, "beyond any physical value")])
+def test_bad_port_inputs_reach_the_stepper_by_name_through_the_port_reference(name, position, bad, word):
     from shearer_core.port import PortReference, strokes_of
 
     stepper = HeldInputStepper(ShearerParams(), X0, 1e-3, external_hydraulics=True, backend="python")
     port = PortReference([1.0, 2.0, 3.0, 4.0])   # far from the strokes: a shift would be large
     values = [10.0, 20.0, -1e5, -1e3, -1e5, -1e3]
-    values[position] = math.nan
-    with pytest.raises(StepError, match=rf"\b{name}\b.*not finite"):
+    values[position] = bad
+    with pytest.raises(StepError, match=rf"\b{name}\b.*{word}"):
         port.step(stepper, 0.0, 1e-3, (0.0,) * 4, values[0:2], (values[2], values[4]), (values[3], values[5]))
     assert port.reference == [1.0, 2.0, 3.0, 4.0] and stepper.time == 0.0
     # with good values the reference moves on to the extrapolated strokes at the start
