@@ -23,6 +23,7 @@ SUBCOMMANDS = {
     "modes": ("shearer_cli.commands.modes", "static equilibrium, natural frequencies, mode shapes"),
     "sweep": ("shearer_cli.commands.sweep", "run a parameter sweep from a TOML spec"),
     "ssp": ("shearer_cli.commands.ssp", "write the SSP systems from built FMUs"),
+    "trace": ("shearer_cli.commands.trace", "load traces: normalize a data logger's CSV to fmpy's input format"),
 }
 
 

@@ -4,6 +4,9 @@
 
 - ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
   `shearer` (CoalShearer.fmu) through f1..f4.
+- ShearerWithCuttingLoadGuided.ssp: the same with the guided preset's values
+  (`ShearerParams.guided()`: the traction element k5, k6, c5, c6) bound as
+  parameter bindings of `shearer`; the FMU itself keeps the paper's defaults.
 - ShearerWithHydraulics.ssp: the same plus `shearer.external_hydraulics =
   true` and two HydraulicCylinder.fmu instances, `cylinder_left` (s3, s3_dot
   -> F_cyl1, K_cyl1, C_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2,
@@ -41,7 +44,8 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 PARAMETER_SET = "initialValues"
 VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
              "HydraulicCylinder": HYDRAULIC_CYLINDER}
-SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics", "ShearerWithSpringCylinders")
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
+           "ShearerWithSpringCylinders")
 
 
 @dataclass
@@ -64,11 +68,19 @@ class System:
 OBSERVED = COORDINATES + RATES + ("s3", "s4", "F_hyd1", "F_hyd2")
 
 
-def shearer_with_cutting_load() -> System:
+def shearer_with_cutting_load(params: ShearerParams = None, name="ShearerWithCuttingLoad") -> System:
+    """params: bound as `shearer`'s parameters where they differ from the FMU's defaults."""
     components = [Component("cutting_load", "CuttingLoad"),
-                  Component("shearer", "CoalShearer", observed=OBSERVED)]
-    return System("ShearerWithCuttingLoad", components,
-                  [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
+                  Component("shearer", "CoalShearer", changed_parameters(params), OBSERVED)]
+    return System(name, components, [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS])
+
+
+def changed_parameters(params: ShearerParams = None) -> dict:
+    """The fields of params that differ from ShearerParams() (the FMU's start values)."""
+    if params is None:
+        return {}
+    default = ShearerParams().as_dict()
+    return {name: value for name, value in params.as_dict().items() if value != default[name]}
 
 
 def shearer_with_hydraulics(pressure_dynamics=True, impedance=True, name="ShearerWithHydraulics") -> System:
@@ -175,8 +187,10 @@ def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
 
 
 def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write the SYSTEMS into out; returns their paths."""
-    systems = (shearer_with_cutting_load(), shearer_with_hydraulics(), shearer_with_spring_cylinders())
+    """Write every system of SYSTEMS into out; returns their paths."""
+    systems = (shearer_with_cutting_load(),
+               shearer_with_cutting_load(ShearerParams.guided(), "ShearerWithCuttingLoadGuided"),
+               shearer_with_hydraulics(), shearer_with_spring_cylinders())
     assert tuple(s.name for s in systems) == SYSTEMS
     return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir) for system in systems]
 
