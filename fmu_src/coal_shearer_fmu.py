@@ -1,9 +1,9 @@
 """CoalShearer: FMI 2.0 co-simulation slave over shearer_core (pythonfmu 0.7).
 
 A thin adapter: variables come from shearer_core.interface, one doStep is
-shearer_core.stepper.HeldInputStepper.step, with the hydraulic port referred to
-where the cylinders evaluated it (shearer_core.port). No physics here. Nothing raises
-out of a slave method: errors are logged with fmi2Error status and doStep
+shearer_core.stepper.HeldInputStepper.step, with the hydraulic port referred
+to where the cylinders evaluated it (shearer_core.hydraulics.PortReference).
+No physics here. Nothing raises out of a slave method: errors are logged with fmi2Error status and doStep
 returns False (fmi2Discard), leaving the state as it was.
 """
 import math
@@ -15,7 +15,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 import shearer_fmi_glue as glue
 from shearer_core import interface
 from shearer_core.params import ShearerParams, field_names
-from shearer_core.port import PortReference, strokes_of
+from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.stepper import HeldInputStepper
 
 

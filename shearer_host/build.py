@@ -33,7 +33,7 @@ _GLUE = "shearer_fmi_glue.py"
 # and against the built FMUs. "__init__" is the package itself.
 _STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
              "model", "params", "stepper", "trace_csv")
-RUNTIME_MODULES = {"CoalShearer": _STEPPING + ("port",), "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
+RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)

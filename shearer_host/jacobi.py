@@ -4,7 +4,7 @@ What every engine does with ShearerWithHydraulics / ShearerWithSpringCylinders
 (docs/cosimulation.md), written out once so that tests and bench/ can compare
 the FMU systems with it and measure the coupling error cheaply: at each t_k the
 shearer steps with the loads at t_k held and the cylinders' outputs at t_k on its
-port (`shearer_core.port`), the cylinders step with the shearer's strokes at t_k.
+port (`shearer_core.hydraulics.PortReference`), the cylinders step with the shearer's strokes at t_k.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from shearer_core import HarmonicLoads, ShearerParams
 from shearer_core.hydraulics import CylinderStepper, SpringDamper
-from shearer_core.port import PortReference, strokes_of
+from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.stepper import HeldInputStepper
 
 

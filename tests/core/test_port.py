@@ -109,7 +109,7 @@ def test_port_inputs_are_ignored_with_the_internal_hydraulics():
     assert stepper.outputs == reference.outputs
 
 
-# -- where the cylinders' numbers refer to (shearer_core.port), the Jacobi coupling ----------
+# -- where the cylinders' numbers refer to (hydraulics.PortReference), the Jacobi coupling ----------
 
 def _jacobi_spring_cylinders(params, steps, referred=True, impedance=True):
     """HeldInputStepper with external hydraulics and two mode-1 CylinderSteppers coupled the
@@ -117,7 +117,7 @@ def _jacobi_spring_cylinders(params, steps, referred=True, impedance=True):
     where the cylinders evaluated (PortReference) or, referred=False, taken as if at the
     shearer's own start. Returns the outputs after each step."""
     from shearer_core.hydraulics import CylinderStepper, SpringDamper
-    from shearer_core.port import PortReference, strokes_of
+    from shearer_core.hydraulics import PortReference, strokes_of
 
     shearer = HeldInputStepper(params, X0, 1e-3, external_hydraulics=True, backend="python")
     cylinders = [CylinderStepper(SpringDamper(k, c), s=s, s_dot=v) for k, c, s, v in
@@ -176,7 +176,7 @@ def test_force_only_through_the_port_reference_is_the_held_force_bit_for_bit():
 @pytest.mark.parametrize("name, position", [("K_cyl1", 2), ("C_cyl2", 5), ("F_cyl2", 1)])
 @pytest.mark.parametrize("bad, word", [(math.nan, "not finite"), (2e12, "beyond any physical value")])
 def test_bad_port_inputs_reach_the_stepper_by_name_through_the_port_reference(name, position, bad, word):
-    from shearer_core.port import PortReference, strokes_of
+    from shearer_core.hydraulics import PortReference, strokes_of
 
     stepper = HeldInputStepper(ShearerParams(), X0, 1e-3, external_hydraulics=True, backend="python")
     port = PortReference([1.0, 2.0, 3.0, 4.0])   # far from the strokes: a shift would be large

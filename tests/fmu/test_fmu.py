@@ -301,9 +301,9 @@ def _port_inputs(i):
 
 def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback(coal_shearer_fmu):
     """The FMU refers F_cyl, K_cyl, C_cyl to where the cylinders evaluated them
-    (shearer_core.port): equal to the core doing so; a restored state carries that point
+    (hydraulics.PortReference): equal to the core doing so; a restored state carries that point
     (else the replay after set_state would differ); K and C change the result."""
-    from shearer_core.port import PortReference, strokes_of
+    from shearer_core.hydraulics import PortReference, strokes_of
     from shearer_core.stepper import HeldInputStepper
 
     n, m = 60, 30

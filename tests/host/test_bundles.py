@@ -38,3 +38,10 @@ def test_the_built_fmu_holds_exactly_the_listed_modules(built, name):
     others = sorted(p for p in python if not p.startswith(("shearer_core/", "pythonfmu/")))
     assert core == sorted(RUNTIME_MODULES[name])
     assert others == sorted([FMUS[name], _GLUE])
+
+
+def test_every_fmu_bundles_the_same_runtime():
+    """The first pythonfmu FMU a host loads provides shearer_core to all of them (one
+    sys.modules per process): a module only one FMU carries would be missing when another
+    FMU is loaded first (the ecos CLI then segfaults on instantiation)."""
+    assert len({frozenset(modules) for modules in RUNTIME_MODULES.values()}) == 1
