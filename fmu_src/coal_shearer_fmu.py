@@ -18,10 +18,9 @@ from shearer_core.stepper import HeldInputStepper
 
 
 class CoalShearer(Fmi2Slave):
-    author = "shearer-fmu"
-    description = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
-                   "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+    author = interface.AUTHOR
+    description = interface.MODEL_DESCRIPTION
+    default_experiment = DefaultExperiment(**interface.DEFAULT_EXPERIMENT)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -2,35 +2,24 @@
 
 pythonfmu 0.7 writes no units, min/max, UnitDefinitions or InitialUnknowns, so
 `fmpy validate` fails on a plain build; `complete_model_description` adds them
-at build time. `register` maps a table of `shearer_core.interface.Variable`
-onto pythonfmu variables with getters and setters that never raise (an
+at build time (with shearer_host.model_description, shared with the native
+FMU). `register` maps a table of `shearer_core.interface.Variable` onto
+pythonfmu variables with getters and setters that never raise (an
 exception escaping a slave method is fmi2Fatal and kills the instance).
 """
 from __future__ import annotations
 
-import math
 import pickle
-from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from shearer_core.interface import VARIABILITY
 from shearer_core.stepper import StepError
 
-# unit -> SI base-unit exponents (FMI 2.0 BaseUnit attributes) and an optional display unit.
-_UNITS = {
-    "m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "N": {"kg": 1, "m": 1, "s": -2},
-    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "kg/m2": {"kg": 1, "m": -2},
-    "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
-    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "1/s": {"s": -1}, "Pa": {"kg": 1, "m": -1, "s": -2},
-    "m3": {"m": 3}, "m3/s": {"m": 3, "s": -1}, "m2": {"m": 2},
-}
-_DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi),
-                  "Pa": ("bar", 1e-5)}
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
               "parameter": Fmi2Causality.parameter}
-_VARIABILITY = {"input": Fmi2Variability.continuous, "output": Fmi2Variability.continuous,
-                "parameter": Fmi2Variability.fixed}
+_VARIABILITY = {causality: Fmi2Variability[name] for causality, name in VARIABILITY.items()}
 
 
 def register(slave, variables, get_value, set_value):
@@ -104,46 +93,10 @@ def state_from_bytes(data: bytes):
         return {"not_a_state": repr(error)}
 
 
-def complete_model_description(root: Element, variables) -> Element:
-    """Add UnitDefinitions, unit/displayUnit/min attributes and ModelStructure
-    InitialUnknowns to the XML that pythonfmu's `Fmi2Slave.to_xml` made."""
-    by_name = {v.name: v for v in variables}
-    used = sorted({v.unit for v in variables if v.unit})
-    unknown = [u for u in used if u not in _UNITS]
-    if unknown:
-        raise ValueError(f"no unit definition for {unknown}")
-    definitions = Element("UnitDefinitions")
-    for unit in used:
-        node = SubElement(definitions, "Unit", name=unit)
-        SubElement(node, "BaseUnit", {k: str(e) for k, e in _UNITS[unit].items()})
-        if unit in _DISPLAY_UNITS:
-            display, factor = _DISPLAY_UNITS[unit]
-            SubElement(node, "DisplayUnit", name=display, factor=repr(factor))
-    # FMI 2.0 element order: CoSimulation, UnitDefinitions, ..., ModelVariables.
-    root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+def complete_model_description(root, variables):
+    """pythonfmu's XML completed with units, min, exact starts and ModelStructure, by the
+    code the native FMU uses too (shearer_host.model_description). Build time only: the
+    FMU's resources have no shearer_host, and pythonfmu calls to_xml only when building."""
+    from shearer_host.model_description import complete_model_description as complete
 
-    outputs = []
-    for index, scalar in enumerate(root.find("ModelVariables"), start=1):
-        var = by_name[scalar.get("name")]
-        typed = scalar.find("Real")
-        if typed is not None and var.unit:
-            typed.set("unit", var.unit)
-            if var.unit in _DISPLAY_UNITS:
-                typed.set("displayUnit", _DISPLAY_UNITS[var.unit][0])
-            if var.min is not None:
-                typed.set("min", repr(float(var.min)))
-        if var.causality == "output":
-            outputs.append(index)
-
-    # Outputs are functions of the state only (updated by doStep and at
-    # initialization), so none depends directly on an input.
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
-    if outputs:
-        out_node = SubElement(structure, "Outputs")
-        init_node = SubElement(structure, "InitialUnknowns")
-        for index in outputs:
-            SubElement(out_node, "Unknown", index=str(index), dependencies="")
-            SubElement(init_node, "Unknown", index=str(index))
-    return root
+    return complete(root, variables)

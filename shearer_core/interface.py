@@ -57,6 +57,8 @@ _FORCE_MEANING = {
     "F_hyd1": "left cylinder force, tension positive: k3 s3 + c3 s3_dot, or -F_cyl1 with external hydraulics",
     "F_hyd2": "right cylinder force, tension positive: k4 s4 + c4 s4_dot, or -F_cyl2 with external hydraulics",
 }
+# Variable.causality -> FMI variability: inputs and outputs vary, parameters are fixed.
+VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "fixed"}
 INITIAL_STATE = tuple(f"{n}0" if n in ("u", "w", "theta") else f"{n}_0" for n in COORDINATES) + \
     tuple(f"{n}0" for n in RATES)
 
@@ -104,6 +106,12 @@ assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper 
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
 ANGLE_NAMES = frozenset(v.name for v in VARIABLES if v.unit in ("rad", "rad/s"))
+# What both CoalShearer FMUs (pythonfmu and native) declare about themselves.
+MODEL_NAME = "CoalShearer"
+AUTHOR = "shearer-fmu"
+MODEL_DESCRIPTION = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
+                     "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
+DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 30.0, "step_size": 1e-3}   # s
 
 
 def markdown_table(variables=VARIABLES) -> str:

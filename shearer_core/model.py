@@ -19,6 +19,7 @@ OBSERVABLES = _kernel.OBSERVABLES
 ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")   # among the OBSERVABLES
 assert set(ELEMENT_FORCES) <= set(OBSERVABLES)
 _NO_CYLINDER_FORCE = (0.0, 0.0)
+RATE_LIMITS = (100.0, 100.0, 1e3, 1e3, 1e3)   # m/s, m/s, rad/s x 3: bounds of RATES in state_problem
 
 
 def _vector(values, length, what):
@@ -110,7 +111,7 @@ def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
     for j, b in ((3, params.b1), (4, params.b2)):
         if b + s[j - 1] <= 0.1 * b:
             return f"cylinder {j - 2} length {b + s[j - 1]:.6g} m is below 0.1 b{j - 2}"
-    for name, value, limit in zip(names[5:], values[5:], (100.0, 100.0, 1e3, 1e3, 1e3)):
+    for name, value, limit in zip(names[5:], values[5:], RATE_LIMITS):
         if abs(value) >= limit:
             return f"state {name} = {value:.6g} exceeds {limit:g}"
     return None

@@ -1,8 +1,24 @@
 """Shared fixtures: FMUs are built once per session into a temporary folder."""
 import pytest
 
+from fmu_tools import ShearerFmu
+
 
 @pytest.fixture(scope="session")
 def coal_shearer_fmu(tmp_path_factory):
     from shearer_fmu.build import build
     return build("CoalShearer", tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def native_shearer_fmu(tmp_path_factory):
+    """build/native/CoalShearer.fmu's twin: the C FMI layer over the generated doStep."""
+    from shearer_host.native import build
+    return build(tmp_path_factory.mktemp("native"))
+
+
+@pytest.fixture(params=["pythonfmu", "native"])
+def shearer(request):
+    """Each CoalShearer build in turn, as a fmu_tools.ShearerFmu."""
+    fixture = {"pythonfmu": "coal_shearer_fmu", "native": "native_shearer_fmu"}[request.param]
+    return ShearerFmu(request.param, request.getfixturevalue(fixture))

@@ -100,6 +100,8 @@ class Harness:
         self.states[slot] = self.instances[id].getFMUstate()
 
     def op_set_state(self, id, slot):
+        if slot not in self.states:   # its deserialization was refused
+            return {"skipped": f"no state {slot!r}"}
         self.instances[id].setFMUstate(self.states[slot])
 
     def op_serialize(self, id, slot, blob):

@@ -5,12 +5,48 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from shearer_core.integrator import rk4_step
 from shearer_core.stepper import substep_count
 
 HARNESS = Path(__file__).with_name("fmu_harness.py")
+OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class ShearerFmu:
+    """One build of CoalShearer under test: "pythonfmu" (build/CoalShearer.fmu) or
+    "native" (build/native/CoalShearer.fmu). Where pythonfmu 0.7 cannot return a
+    status (docs/fmu.md, Errors) the native FMU returns the one FMI intends; the
+    properties say which status each build gives."""
+    kind: str
+    path: Path
+
+    @property
+    def native(self) -> bool:
+        return self.kind == "native"
+
+    @property
+    def init_error_status(self) -> int:
+        """exitInitializationMode with invalid parameters."""
+        return ERROR if self.native else OK
+
+    @property
+    def out_of_order_status(self) -> int:
+        """doStep before (or after a failed) initialization."""
+        return ERROR if self.native else DISCARD
+
+    @property
+    def fixed_parameter_status(self) -> int:
+        """setReal of a fixed parameter after initialization."""
+        return ERROR if self.native else OK
+
+    @property
+    def refusal_log_status(self) -> int:
+        """The status of the log line that explains a discarded doStep."""
+        return DISCARD if self.native else ERROR
 
 
 def run_script(fmu, ops, python=sys.executable, env=None):

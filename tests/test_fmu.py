@@ -1,4 +1,5 @@
-"""The built CoalShearer FMU, driven through FMI in fresh processes."""
+"""Both CoalShearer builds (pythonfmu and native, the `shearer` fixture), driven
+through FMI in fresh processes: the same script, the same results."""
 from __future__ import annotations
 
 import math
@@ -8,14 +9,13 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_tools import held_input_reference, run_script
+from fmu_tools import DISCARD, ERROR, held_input_reference, run_script
 from shearer_core import ShearerParams, observables
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
 
 STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
                "u_dot", "w_dot", "theta_dot", "phi1_dot", "phi2_dot"]
 OUTPUT_NAMES = [v.name for v in OUTPUTS]
-DISCARD = 2
 
 
 def _loads(i):
@@ -42,12 +42,12 @@ def _logs(result):
 
 # -- model description ---------------------------------------------------------------
 
-def test_fmpy_validate_finds_no_problems(coal_shearer_fmu):
-    assert validate_fmu(str(coal_shearer_fmu)) == []
+def test_fmpy_validate_finds_no_problems(shearer):
+    assert validate_fmu(str(shearer.path)) == []
 
 
-def test_model_description_declares_units_capabilities_and_structure(coal_shearer_fmu):
-    md = read_model_description(str(coal_shearer_fmu))
+def test_model_description_declares_units_capabilities_and_structure(shearer):
+    md = read_model_description(str(shearer.path))
     cs = md.coSimulation
     assert cs.needsExecutionTool is False
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
@@ -73,15 +73,18 @@ def test_model_description_declares_units_capabilities_and_structure(coal_sheare
 
 # -- equivalence with the core -----------------------------------------------------------
 
-def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer_fmu):
+def test_fmu_runs_its_own_physics_and_equals_core_with_held_inputs(shearer):
     params = ShearerParams().replace(alpha2=math.radians(45), k3=2.5e6, c4=800.0)
     x0 = [0.002, -0.001, 0.0005, 0.003, -0.002, 0.01, 0.0, 0.0, 0.02, 0.0]
     steps = [1e-3, 2.5e-3, 5e-4, 3e-3, 1e-3] * 40          # variable step sizes
     start = params.as_dict() | dict(zip(INITIAL_STATE, x0)) | {"rk4_max_step": 1e-3}
     ops = _setup("a", start) + [{"op": "run", "id": "a", "t": 0.0, "steps": steps,
                                  "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES}]
-    results = run_script(coal_shearer_fmu, ops)
-    assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
+    results = run_script(shearer.path, ops)
+    if shearer.native:   # no Python at all: nothing imported shearer_core into the host
+        assert results[0]["shearer_core_file"] is None
+    else:                # the FMU's bundled copy, not the project's
+        assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
     rows = np.array(results[-1]["rows"])
     reference = np.array(held_input_reference(params, x0, steps, [_loads(i) for i in range(len(steps))], 1e-3))
     state_cols = [OUTPUT_NAMES.index(n) for n in STATE_NAMES]
@@ -97,7 +100,7 @@ def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer
     assert [last[n] for n in ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")] == pytest.approx(forces, rel=1e-12)
 
 
-def test_substep_count_follows_rk4_max_step(coal_shearer_fmu):
+def test_substep_count_follows_rk4_max_step(shearer):
     params = ShearerParams()
     steps = [2.5e-3] * 40
     loads = [_loads(i) for i in range(len(steps))]
@@ -106,7 +109,7 @@ def test_substep_count_follows_rk4_max_step(coal_shearer_fmu):
         ops += _setup(id, {"rk4_max_step": max_step})
         ops.append({"op": "run", "id": id, "t": 0.0, "steps": steps,
                     "inputs_per_step": _inputs(len(steps)), "record": STATE_NAMES})
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     coarse, fine = np.array(results[3]["rows"]), np.array(results[7]["rows"])
     x0 = [0.0] * 10
     # 2.5 ms with rk4_max_step 1 ms is ceil(2.5) = 3 substeps: equal to that, not to 1, 2 or 4
@@ -122,7 +125,7 @@ def test_substep_count_follows_rk4_max_step(coal_shearer_fmu):
 
 # -- state save / restore -------------------------------------------------------------------
 
-def test_fmu_state_roundtrip_and_serialization_continue_bit_for_bit(coal_shearer_fmu):
+def test_fmu_state_roundtrip_and_serialization_continue_bit_for_bit(shearer):
     steps, n0 = [1e-3] * 60, 150
     warmup = {"op": "run", "id": "a", "t": 0.0, "steps": [1e-3] * n0, "inputs_per_step": _inputs(n0),
               "record": ["u"]}
@@ -134,7 +137,7 @@ def test_fmu_state_roundtrip_and_serialization_continue_bit_for_bit(coal_shearer
     ops += _setup("other", {"k3": 3.0e6, "alpha1": 0.5}) + [
         {"op": "deserialize", "id": "other", "blob": "b", "slot": "t"},
         {"op": "set_state", "id": "other", "slot": "t"}, cont("other")]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     first, replay, transplant = (np.array(r["rows"]) for r in (results[6], results[8], results[-1]))
     assert results[5]["size"] > 0
     assert np.array_equal(first, replay)
@@ -142,7 +145,7 @@ def test_fmu_state_roundtrip_and_serialization_continue_bit_for_bit(coal_shearer
     assert not np.array_equal(first[0], first[-1])   # it moved
 
 
-def test_interleaved_instances_equal_their_solo_runs(coal_shearer_fmu):
+def test_interleaved_instances_equal_their_solo_runs(shearer):
     n = 80
     configs = {"a": {}, "b": {"k3": 2.5e6, "alpha2": math.radians(45)}}
     def step(id, i):
@@ -150,12 +153,12 @@ def test_interleaved_instances_equal_their_solo_runs(coal_shearer_fmu):
                 "inputs_per_step": _inputs(1, i + (7 if id == "b" else 0)), "record": STATE_NAMES}
     solo = {}
     for id, values in configs.items():
-        results = run_script(coal_shearer_fmu, _setup(id, values) + [step(id, i) for i in range(n)])
+        results = run_script(shearer.path, _setup(id, values) + [step(id, i) for i in range(n)])
         solo[id] = np.array([r["rows"][0] for r in results[-n:]])
     ops = _setup("a", configs["a"]) + _setup("b", configs["b"])
     for i in range(n):
         ops += [step("a", i), step("b", i)]
-    results = run_script(coal_shearer_fmu, ops)[-2 * n:]
+    results = run_script(shearer.path, ops)[-2 * n:]
     together = {"a": np.array([r["rows"][0] for r in results[0::2]]),
                 "b": np.array([r["rows"][0] for r in results[1::2]])}
     for id in configs:
@@ -163,7 +166,7 @@ def test_interleaved_instances_equal_their_solo_runs(coal_shearer_fmu):
     assert not np.allclose(solo["a"], solo["b"])
 
 
-def test_reset_returns_to_the_freshly_instantiated_state(coal_shearer_fmu):
+def test_reset_returns_to_the_freshly_instantiated_state(shearer):
     run = {"op": "run", "id": "a", "t": 0.0, "steps": [1e-3] * 50, "inputs_per_step": _inputs(50),
            "record": STATE_NAMES}
     defaults = {"k1": None, "u0": None, "rk4_max_step": None}
@@ -171,7 +174,7 @@ def test_reset_returns_to_the_freshly_instantiated_state(coal_shearer_fmu):
                                                   {"op": "get", "id": "a", "names": list(defaults)},
                                                   {"op": "init", "id": "a"}, run]
     ops += _setup("fresh") + [run | {"id": "fresh"}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     assert results[5]["values"] == {"k1": 5e6, "u0": 0.0, "rk4_max_step": 1e-3}
     after_reset, fresh = np.array(results[7]["rows"]), np.array(results[-1]["rows"])
     assert np.array_equal(after_reset, fresh)
@@ -187,7 +190,7 @@ def _stepped(id="a", values=None, n=20):
 
 @pytest.mark.parametrize("name,value", [("f1", float("nan")), ("f2", float("inf")),
                                         ("f3", -float("inf")), ("f4", 1e20)])
-def test_bad_input_is_discarded_named_and_state_kept(coal_shearer_fmu, name, value):
+def test_bad_input_is_discarded_named_and_state_kept(shearer, name, value):
     n = 20
     get = {"op": "get", "id": "a", "names": OUTPUT_NAMES}
     ops = _stepped(n=n) + [get, {"op": "set_real", "id": "a", "values": {name: value}},
@@ -195,10 +198,10 @@ def test_bad_input_is_discarded_named_and_state_kept(coal_shearer_fmu, name, val
                            {"op": "set_real", "id": "a", "values": _inputs(1, n)[0]},
                            {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3},
                            {"op": "get", "id": "a", "names": STATE_NAMES}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     before, refused, after_refusal, good = results[3], results[5], results[6], results[-1]
     assert refused["status"] == DISCARD
-    assert name in _logs(refused) and any(e["status"] == 3 for e in refused["log"])
+    assert name in _logs(refused) and any(e["status"] == shearer.refusal_log_status for e in refused["log"])
     assert after_refusal["values"] == before["values"]
     # still usable, and the refused step left no trace
     reference = held_input_reference(ShearerParams(), [0.0] * 10, [1e-3] * (n + 1),
@@ -207,13 +210,13 @@ def test_bad_input_is_discarded_named_and_state_kept(coal_shearer_fmu, name, val
     assert list(good["values"].values()) == pytest.approx(reference, rel=1e-12, abs=1e-300)
 
 
-def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(coal_shearer_fmu):
+def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(shearer):
     get = {"op": "get", "id": "a", "names": STATE_NAMES}
     ops = _stepped() + [get, {"op": "set_real", "id": "a", "values": {"f2": -5e9}},
                         {"op": "step", "id": "a", "t": 0.02, "h": 0.05}, get,
                         {"op": "set_real", "id": "a", "values": {"f2": 800.0}},
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     assert results[5]["status"] == DISCARD
     assert "state kept" in _logs(results[5])
     assert results[6]["values"] == results[3]["values"]
@@ -227,26 +230,27 @@ def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(coal_shearer_f
     ({"rk4_max_step": 1e-320}, "rk4_max_step"),
     ({"u0": float("inf")}, "u0"), ({"theta0": 1.0}, "theta"),
 ])
-def test_invalid_parameters_fail_initialization_and_no_step_runs(coal_shearer_fmu, values, named):
+def test_invalid_parameters_fail_initialization_and_no_step_runs(shearer, values, named):
     ops = _setup("a", values) + [{"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
                                  {"op": "get", "id": "a", "names": ["u"]}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     init, step = results[2], results[3]
-    assert named in _logs(init) and init["log"][0]["status"] == 3
-    assert step["status"] == DISCARD and named in _logs(step)
+    assert named in _logs(init) and init["log"][0]["status"] == ERROR
+    assert init["status"] == shearer.init_error_status
+    assert step["status"] == shearer.out_of_order_status and named in _logs(step)
     assert results[4]["status"] == 0   # the instance still answers
 
 
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf")])
-def test_non_positive_or_non_finite_step_size_is_refused(coal_shearer_fmu, h):
+def test_non_positive_or_non_finite_step_size_is_refused(shearer, h):
     ops = _stepped() + [{"op": "step", "id": "a", "t": 0.02, "h": h},
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     assert results[-2]["status"] == DISCARD and "step size" in _logs(results[-2])
     assert results[-1]["status"] == 0
 
 
-def test_calls_out_of_order_are_refused_without_crashing(coal_shearer_fmu):
+def test_calls_out_of_order_are_refused_without_crashing(shearer):
     ops = [{"op": "instantiate", "id": "a"},
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},           # before initialization
            {"op": "init", "id": "a"},
@@ -254,21 +258,22 @@ def test_calls_out_of_order_are_refused_without_crashing(coal_shearer_fmu):
            {"op": "set_real", "id": "a", "values": {"k1": 1.0}},     # fixed parameter after init
            {"op": "get", "id": "a", "names": ["k1"]},
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}]
-    results = run_script(coal_shearer_fmu, ops)
-    assert results[1]["status"] == DISCARD and "before initialization" in _logs(results[1])
+    results = run_script(shearer.path, ops)
+    assert results[1]["status"] == shearer.out_of_order_status and "before initialization" in _logs(results[1])
     assert results[3]["status"] == DISCARD and "t = 0.5" in _logs(results[3])
+    assert results[4]["status"] == shearer.fixed_parameter_status
     assert "k1" in _logs(results[4]) and results[5]["values"]["k1"] == 5e6
     assert results[-1]["status"] == 0
 
 
-def test_outputs_follow_the_start_values_during_initialization_mode(coal_shearer_fmu):
+def test_outputs_follow_the_start_values_during_initialization_mode(shearer):
     # Masters pass outputs on to other FMUs before exitInitializationMode.
     start = {"phi1_0": 0.01, "u0": 0.002, "phi2_dot0": 0.05}
     names = ["u", "phi1", "s3", "F_hyd1", "s4_dot", "E_kin"]
     ops = [{"op": "instantiate", "id": "a"}, {"op": "set_real", "id": "a", "values": start},
            {"op": "enter_init", "id": "a"}, {"op": "get", "id": "a", "names": names},
            {"op": "exit_init", "id": "a"}, {"op": "get", "id": "a", "names": names}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     during, after = results[3]["values"], results[5]["values"]
     assert during == after
     q = [start["u0"], 0.0, 0.0, start["phi1_0"], 0.0]
@@ -279,13 +284,16 @@ def test_outputs_follow_the_start_values_during_initialization_mode(coal_shearer
         assert during[name] == pytest.approx(expected[name], rel=1e-12) and during[name] != 0.0
 
 
-def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(coal_shearer_fmu):
+def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(shearer):
     get = {"op": "get", "id": "a", "names": STATE_NAMES}
     ops = _stepped() + [get, {"op": "deserialize_raw", "id": "a", "hex": b"not a state".hex(), "slot": "bad"},
                         {"op": "set_state", "id": "a", "slot": "bad"}, get,
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
-    results = run_script(coal_shearer_fmu, ops)
-    refused = results[5]
-    assert "setting the FMU state failed" in _logs(refused) and refused["log"][0]["status"] == 3
+    results = run_script(shearer.path, ops)
+    # pythonfmu unpickles anything and refuses it when set; the native FMU checks the bytes
+    refused = results[4] if shearer.native else results[5]
+    expected = "fmi2DeSerializeFMUstate: refused" if shearer.native else "setting the FMU state failed"
+    assert expected in _logs(refused) and refused["log"][0]["status"] == ERROR
+    assert refused["status"] == (ERROR if shearer.native else 0)
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0

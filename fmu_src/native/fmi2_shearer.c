@@ -1,0 +1,826 @@
+/* The FMI 2.0 co-simulation layer of the native CoalShearer FMU.
+
+   Hand-written and free of physics: the variables (value references, types,
+   start values, checks) come from shearer_config.h, generated at build time
+   by shearer_host.native from shearer_core/interface.py; one doStep is one
+   call of shearer_do_step from the generated shearer_core/_dostep.c. The
+   semantics are those of the pythonfmu CoalShearer (fmu_src/coal_shearer_fmu.py,
+   docs/fmu.md): held inputs, ceil(H / rk4_max_step) substeps, refused steps
+   answered fmi2Discard with the state kept, and every problem explained
+   through the logger, naming the variable. Where pythonfmu cannot return a
+   status (invalid parameters, calls out of order, fixed parameters set late)
+   this layer returns fmi2Error, as FMI intends.
+
+   No function here trusts its arguments: NULL pointers, unknown value
+   references, NaN and absurd values, calls out of order and foreign FMU
+   state bytes are refused with a status and a log line, never a crash. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "_dostep.h"
+#include "shearer_config.h"
+
+#define INSTANCE_MAGIC 0x53484541u   /* marks a live Instance */
+#define STATE_MAGIC 0x53544154u      /* marks an FMU state made by fmi2GetFMUstate */
+#define BLOB_MAGIC "SHEARFMU"        /* 8 bytes at the head of a serialized FMU state */
+#define BLOB_VERSION 1u
+#define TOKEN_BYTES 64
+
+enum { T_INTEGER = 2, T_STRING = 3 };   /* beside the config's T_REAL, T_BOOLEAN: types no variable has */
+static const char *const TYPE_NAMES[] = {"Real", "Boolean", "Integer", "String"};
+
+enum Mode {   /* FMI 2.0 co-simulation states this layer tells apart */
+    MODE_INSTANTIATED = 1, MODE_INITIALIZATION = 2, MODE_STEP = 4, MODE_TERMINATED = 8, MODE_ERROR = 16
+};
+
+/* Everything an FMU state saves: a later fmi2SetFMUstate, in this or any other
+   instance of the FMU, continues from it bit for bit. */
+typedef struct {
+    uint32_t magic;
+    int32_t mode;
+    double time;                    /* s: the model time (the start time before initialization) */
+    double values[N_VARIABLES];     /* by value reference; Booleans as 0.0 / 1.0 */
+    double x[SHEARER_N_STATES];     /* q then qd */
+    char init_error[512];           /* why exitInitializationMode failed ("" if it did not) */
+} Snapshot;
+
+typedef struct {
+    uint32_t magic;
+    Snapshot s;
+    char *name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment environment;
+    int logging_on;
+    unsigned categories;            /* bit i: LOG_CATEGORIES[i] enabled */
+    double work[SHEARER_WORK_SIZE];
+} Instance;
+
+static const char *const LOG_CATEGORIES[] = {
+    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"
+};
+#define N_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
+#define LOG_ALL 4u
+
+/* -- messages ---------------------------------------------------------------------- */
+
+/* The shortest decimal that reads back as v (as Python's repr), into buf[32]. */
+static const char *real_text(double v, char *buf)
+{
+    if (isnan(v)) return "nan";
+    if (isinf(v)) return v > 0 ? "inf" : "-inf";
+    for (int digits = 1; digits <= 17; digits++) {
+        snprintf(buf, 32, "%.*g", digits, v);
+        if (strtod(buf, NULL) == v) break;
+    }
+    return buf;
+}
+
+static unsigned category_of(fmi2Status status)
+{
+    switch (status) {
+    case fmi2Warning: return 0;
+    case fmi2Discard: return 1;
+    case fmi2Error: return 2;
+    case fmi2Fatal: return 3;
+    default: return LOG_ALL;
+    }
+}
+
+/* Send one message to the host. Problems (any status but fmi2OK) are always
+   sent unless the host disabled their category; information only with
+   logging on. The text goes out as the logger's format, so '%' is doubled. */
+static void log_message(Instance *m, fmi2Status status, const char *format, ...)
+{
+    char text[1200], safe[2400];
+    unsigned category = category_of(status);
+    if (!m->logger) return;
+    if (status == fmi2OK ? !(m->logging_on && (m->categories >> LOG_ALL & 1u))
+                         : !(m->categories >> category & 1u)) return;
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    size_t j = 0;
+    for (size_t i = 0; text[i] && j + 2 < sizeof safe; i++) {
+        if (text[i] == '%') safe[j++] = '%';
+        safe[j++] = text[i];
+    }
+    safe[j] = '\0';
+    m->logger(m->environment, m->name, status, LOG_CATEGORIES[category], safe);
+}
+
+static Instance *instance_of(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    return m && m->magic == INSTANCE_MAGIC ? m : NULL;
+}
+
+/* -- values and checks ---------------------------------------------------------------- */
+
+static void fresh_snapshot(Snapshot *s)
+{
+    memset(s, 0, sizeof *s);
+    s->magic = STATE_MAGIC;
+    s->mode = MODE_INSTANTIATED;
+    s->time = 0.0;
+    for (int vr = 0; vr < N_VARIABLES; vr++) s->values[vr] = VARIABLES[vr].start;
+}
+
+/* The checks of params.validation_errors, stepper.checked_max_step and the
+   finiteness of the initial values, in that order; 0 if all pass, else the
+   first problem in msg. */
+static int parameter_problem(const double *values, char *msg, size_t size)
+{
+    char a[32];
+    for (int vr = 0; vr < N_VARIABLES; vr++) {
+        const VariableInfo *v = &VARIABLES[vr];
+        double value = values[vr];
+        const char *text = real_text(value, a);
+        switch (v->check) {
+        case CHECK_NONE:
+            continue;
+        case CHECK_MIN_STEP:
+            if (!(isfinite(value) && value >= MIN_SUBSTEP)) {
+                snprintf(msg, size, "parameter %s = %s %s must be finite and >= %g", v->name, text, v->unit,
+                         MIN_SUBSTEP);
+                return 1;
+            }
+            continue;
+        default:
+            break;
+        }
+        if (!isfinite(value)) {
+            snprintf(msg, size, "parameter %s = %s is not finite", v->name, text);
+            return 1;
+        }
+        if (v->check == CHECK_POSITIVE && value <= 0.0) {
+            snprintf(msg, size, "parameter %s = %s must be > 0 (%s)", v->name, text, v->description);
+            return 1;
+        }
+        if (v->check == CHECK_NON_NEGATIVE && value < 0.0) {
+            snprintf(msg, size, "parameter %s = %s must be >= 0 (%s)", v->name, text, v->description);
+            return 1;
+        }
+        if (v->check == CHECK_ANGLE) {
+            if (!(v->low <= value && value <= v->high)) {
+                snprintf(msg, size, "parameter %s = %s rad must be in [-pi/2, pi/2]", v->name, text);
+                return 1;
+            }
+            continue;
+        }
+        if (v->check != CHECK_FINITE && fabs(value) > v->limit) {
+            snprintf(msg, size, "parameter %s = %s %s is beyond any physical value (|%s| <= %g)", v->name, text,
+                     v->unit, v->name, v->limit);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* 0 if the current start values make a valid initial state, its outputs in
+   `outputs`; else why in msg. The state bounds are checked by the doStep
+   itself, with no substep (n = 0) and no input. */
+static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
+{
+    const double *values = m->s.values;
+    double x[SHEARER_N_STATES], no_inputs[SHEARER_N_INPUTS] = {0.0};
+    long where = -1;
+    if (parameter_problem(values, msg, size)) return 1;
+    memcpy(x, values + VR_X0, sizeof x);
+    int status = shearer_do_step(x, 0.0, 0, no_inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
+                                 outputs, m->work, &where);
+    if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
+        snprintf(msg, size, "initial %s", STATE_CHECKS[where]);
+        return 1;
+    }
+    if (status != SHEARER_OK) {
+        snprintf(msg, size, "internal error: the doStep refused the initial state (status %d, code %ld)", status,
+                 where);
+        return 1;
+    }
+    return 0;
+}
+
+static int known_vr(Instance *m, fmi2ValueReference vr, int type, const char *function)
+{
+    if (vr >= N_VARIABLES) {
+        log_message(m, fmi2Error, "%s: unknown value reference %u (this FMU has 0 .. %d)", function, vr,
+                    N_VARIABLES - 1);
+        return 0;
+    }
+    if (VARIABLES[vr].type != type) {
+        log_message(m, fmi2Error, "%s: variable %s (value reference %u) is %s, not %s", function,
+                    VARIABLES[vr].name, vr, TYPE_NAMES[VARIABLES[vr].type], TYPE_NAMES[type]);
+        return 0;
+    }
+    return 1;
+}
+
+static int arrays_given(Instance *m, const void *vr, size_t nvr, const void *value, const char *function)
+{
+    if (nvr > 0 && (!vr || !value)) {
+        log_message(m, fmi2Error, "%s: %s is NULL with nvr = %zu", function, vr ? "value" : "vr", nvr);
+        return 0;
+    }
+    return 1;
+}
+
+static int before_initialization(const Instance *m)
+{
+    return m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION;
+}
+
+/* Outputs read before exitInitializationMode follow the start values (masters
+   pass them on to other FMUs); zeros while the start values are invalid. */
+static double output_value(Instance *m, fmi2ValueReference vr, double *provisional, int *ready)
+{
+    if (!before_initialization(m)) return m->s.values[vr];
+    if (!*ready) {
+        char ignored[512];
+        if (initial_outputs(m, provisional, ignored, sizeof ignored))
+            memset(provisional, 0, sizeof(double) * SHEARER_N_OUTPUTS);
+        *ready = 1;
+    }
+    return provisional[vr - VR_OUTPUTS];
+}
+
+static fmi2Status get_values(Instance *m, const fmi2ValueReference vr[], size_t nvr, double *out, int type,
+                             const char *function)
+{
+    double provisional[SHEARER_N_OUTPUTS];
+    int ready = 0;
+    if (!arrays_given(m, vr, nvr, out, function)) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (!known_vr(m, vr[i], type, function)) return fmi2Error;
+        out[i] = VARIABLES[vr[i]].causality == C_OUTPUT ? output_value(m, vr[i], provisional, &ready)
+                                                        : m->s.values[vr[i]];
+    }
+    return fmi2OK;
+}
+
+/* Store one value the host set; refused for outputs, for parameters after
+   initialization, and after fmi2Terminate. */
+static fmi2Status set_value(Instance *m, fmi2ValueReference vr, double value, int type, const char *function)
+{
+    char a[32];
+    if (!known_vr(m, vr, type, function)) return fmi2Error;
+    const VariableInfo *v = &VARIABLES[vr];
+    if (v->causality == C_OUTPUT) {
+        log_message(m, fmi2Error, "%s: %s is an output and cannot be set", function, v->name);
+        return fmi2Error;
+    }
+    if (v->causality == C_PARAMETER && !before_initialization(m)) {
+        log_message(m, fmi2Error, "parameter %s is fixed after initialization; set to %s ignored", v->name,
+                    type == T_BOOLEAN ? (value != 0.0 ? "true" : "false") : real_text(value, a));
+        return fmi2Error;
+    }
+    if (m->s.mode == MODE_TERMINATED) {
+        log_message(m, fmi2Error, "%s: %s set after fmi2Terminate; ignored", function, v->name);
+        return fmi2Error;
+    }
+    m->s.values[vr] = value;
+    return fmi2OK;
+}
+
+/* -- FMI: creation, logging, life cycle ---------------------------------------------- */
+
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                          fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation;   /* nothing is read from resources/ */
+    (void)visible;
+    if (!functions) return NULL;
+    Instance probe = {0};   /* logs before the instance exists */
+    probe.logger = functions->logger;
+    probe.environment = functions->componentEnvironment;
+    probe.name = (char *)(instanceName ? instanceName : "?");
+    probe.categories = ~0u;
+    if (!instanceName || !*instanceName) {
+        log_message(&probe, fmi2Error, "fmi2Instantiate: instanceName must be a non-empty string");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        log_message(&probe, fmi2Error, "fmi2Instantiate: %s is a co-simulation FMU (fmuType %d requested)",
+                    MODEL_IDENTIFIER, (int)fmuType);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
+        log_message(&probe, fmi2Error, "fmi2Instantiate: GUID %s is not this FMU's %s", fmuGUID ? fmuGUID : "NULL",
+                    INSTANTIATION_TOKEN);
+        return NULL;
+    }
+    Instance *m = calloc(1, sizeof *m);
+    char *name = malloc(strlen(instanceName) + 1);
+    if (!m || !name) {
+        free(m);
+        free(name);
+        log_message(&probe, fmi2Fatal, "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    strcpy(name, instanceName);
+    m->magic = INSTANCE_MAGIC;
+    m->name = name;
+    m->logger = functions->logger;
+    m->environment = functions->componentEnvironment;
+    m->logging_on = loggingOn != fmi2False;
+    m->categories = ~0u;
+    fresh_snapshot(&m->s);
+    log_message(m, fmi2OK, "%s %s: native FMU, the generated C doStep (%d variables)", MODEL_IDENTIFIER,
+                INSTANTIATION_TOKEN, N_VARIABLES);
+    return m;
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    if (!m) return;
+    m->magic = 0;   /* a second free of the same pointer is then ignored while the memory lasts */
+    free(m->name);
+    free(m);
+}
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                                           const fmi2String categories[])
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (nCategories == 0) {
+        m->logging_on = loggingOn != fmi2False;
+        m->categories = ~0u;
+        return fmi2OK;
+    }
+    if (!categories) {
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %zu", nCategories);
+        return fmi2Error;
+    }
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < nCategories; i++) {
+        unsigned k = 0;
+        while (k < N_CATEGORIES && !(categories[i] && strcmp(categories[i], LOG_CATEGORIES[k]) == 0)) k++;
+        if (k == N_CATEGORIES) {
+            log_message(m, fmi2Error, "fmi2SetDebugLogging: unknown log category %s",
+                        categories[i] ? categories[i] : "NULL");
+            status = fmi2Error;
+            continue;
+        }
+        unsigned bits = k == LOG_ALL ? ~0u : 1u << k;
+        m->categories = loggingOn ? m->categories | bits : m->categories & ~bits;
+    }
+    if (loggingOn) m->logging_on = 1;
+    return status;
+}
+
+static fmi2Status refuse_call(Instance *m, const char *function)
+{
+    static const char *const NAMES[] = {"", "instantiated", "initialization mode", "", "step mode", "", "", "",
+                                        "terminated", "", "", "", "", "", "", "", "error (initialization failed)"};
+    int mode = m->s.mode;
+    log_message(m, fmi2Error, "%s is not allowed when the FMU is %s", function,
+                mode > 0 && mode <= MODE_ERROR ? NAMES[mode] : "?");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Instance *m = instance_of(c);
+    char a[32];
+    (void)toleranceDefined, (void)tolerance, (void)stopTimeDefined, (void)stopTime;   /* fixed-step RK4 */
+    if (!m) return fmi2Error;
+    if (m->s.mode != MODE_INSTANTIATED) return refuse_call(m, "fmi2SetupExperiment");
+    if (!isfinite(startTime)) {
+        log_message(m, fmi2Error, "fmi2SetupExperiment: start time %s s is not finite", real_text(startTime, a));
+        return fmi2Error;
+    }
+    m->s.time = startTime;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (m->s.mode != MODE_INSTANTIATED) return refuse_call(m, "fmi2EnterInitializationMode");
+    m->s.mode = MODE_INITIALIZATION;
+    return fmi2OK;
+}
+
+/* Invalid parameters or initial state: fmi2Error, the reason logged here and
+   repeated by every later doStep until fmi2Reset. */
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    char why[480];
+    if (!m) return fmi2Error;
+    if (m->s.mode != MODE_INITIALIZATION) return refuse_call(m, "fmi2ExitInitializationMode");
+    if (initial_outputs(m, m->s.values + VR_OUTPUTS, why, sizeof why)) {
+        memset(m->s.values + VR_OUTPUTS, 0, sizeof(double) * SHEARER_N_OUTPUTS);
+        memset(m->s.init_error, 0, sizeof m->s.init_error);
+        snprintf(m->s.init_error, sizeof m->s.init_error, "initialization failed: %s", why);
+        m->s.mode = MODE_ERROR;
+        log_message(m, fmi2Error, "%s", m->s.init_error);
+        return fmi2Error;
+    }
+    memcpy(m->s.x, m->s.values + VR_X0, sizeof m->s.x);
+    m->s.mode = MODE_STEP;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (m->s.mode != MODE_STEP && m->s.mode != MODE_ERROR) return refuse_call(m, "fmi2Terminate");
+    m->s.mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    fresh_snapshot(&m->s);
+    return fmi2OK;
+}
+
+/* -- FMI: variables -------------------------------------------------------------------- */
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    Instance *m = instance_of(c);
+    return m ? get_values(m, vr, nvr, value, T_REAL, "fmi2GetReal") : fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Real value[])
+{
+    Instance *m = instance_of(c);
+    fmi2Status status = fmi2OK;
+    if (!m) return fmi2Error;
+    if (!arrays_given(m, vr, nvr, value, "fmi2SetReal")) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++)   /* every value is tried, as the pythonfmu FMU does */
+        if (set_value(m, vr[i], value[i], T_REAL, "fmi2SetReal") != fmi2OK) status = fmi2Error;
+    return status;
+}
+
+FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                      fmi2Boolean value[])
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (!arrays_given(m, vr, nvr, value, "fmi2GetBoolean")) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (!known_vr(m, vr[i], T_BOOLEAN, "fmi2GetBoolean")) return fmi2Error;
+        value[i] = m->s.values[vr[i]] != 0.0 ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                      const fmi2Boolean value[])
+{
+    Instance *m = instance_of(c);
+    fmi2Status status = fmi2OK;
+    if (!m) return fmi2Error;
+    if (!arrays_given(m, vr, nvr, value, "fmi2SetBoolean")) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++)
+        if (set_value(m, vr[i], value[i] != fmi2False ? 1.0 : 0.0, T_BOOLEAN, "fmi2SetBoolean") != fmi2OK)
+            status = fmi2Error;
+    return status;
+}
+
+/* CoalShearer has no Integer or String variable: any value reference is refused. */
+static fmi2Status no_variable_of_type(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                      const void *value, int type, const char *function)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (!arrays_given(m, vr, nvr, value, function)) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    known_vr(m, vr[0], type, function);   /* logs why */
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                      fmi2Integer value[])
+{
+    return no_variable_of_type(c, vr, nvr, value, T_INTEGER, "fmi2GetInteger");
+}
+
+FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                      const fmi2Integer value[])
+{
+    return no_variable_of_type(c, vr, nvr, value, T_INTEGER, "fmi2SetInteger");
+}
+
+FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                     fmi2String value[])
+{
+    return no_variable_of_type(c, vr, nvr, value, T_STRING, "fmi2GetString");
+}
+
+FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                     const fmi2String value[])
+{
+    return no_variable_of_type(c, vr, nvr, value, T_STRING, "fmi2SetString");
+}
+
+/* -- FMI: the step ------------------------------------------------------------------------ */
+
+/* As stepper.checked_step and HeldInputStepper.step: the step size, then the
+   time, then the substep count; the inputs and the resulting state are checked
+   by shearer_do_step, which changes nothing when it refuses. */
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Instance *m = instance_of(c);
+    const double t = currentCommunicationPoint, H = communicationStepSize;
+    char a[32], b[32], d[32];
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!m) return fmi2Error;
+    if (m->s.mode == MODE_ERROR) {
+        log_message(m, fmi2Error, "%s", m->s.init_error);
+        return fmi2Error;
+    }
+    if (m->s.mode != MODE_STEP) {
+        log_message(m, fmi2Error, before_initialization(m)
+                    ? "doStep called before initialization finished (call exitInitializationMode first)"
+                    : "doStep called after fmi2Terminate");
+        return fmi2Error;
+    }
+    if (!(isfinite(H) && H > 0.0)) {
+        log_message(m, fmi2Discard, "communication step size %s s must be finite and > 0", real_text(H, a));
+        return fmi2Discard;
+    }
+    if (!isfinite(t) || fabs(t - m->s.time) > 1e-9 * fmax(1.0, fabs(m->s.time))) {
+        log_message(m, fmi2Discard, "doStep at t = %s s, but the model is at t = %s s", real_text(t, a),
+                    real_text(m->s.time, b));
+        return fmi2Discard;
+    }
+    double *values = m->s.values;
+    const double max_step = values[VR_RK4_MAX_STEP];
+    const double substeps = ceil(H / max_step * (1.0 - 1e-12));   /* stepper.substep_count */
+    if (!(substeps <= (double)MAX_SUBSTEPS)) {
+        log_message(m, fmi2Discard, "communication step %s s needs more than %ld RK4 substeps of rk4_max_step = %s s",
+                    real_text(H, a), (long)MAX_SUBSTEPS, real_text(max_step, b));
+        return fmi2Discard;
+    }
+    const long n = substeps < 1.0 ? 1 : (long)substeps;
+    long where = -1;
+    int status = shearer_do_step(m->s.x, H, n, values + VR_INPUTS, values + VR_PARAMS,
+                                 values[VR_EXTERNAL_HYDRAULICS] != 0.0, values + VR_OUTPUTS, m->work, &where);
+    if (status == SHEARER_OK) {
+        m->s.time = t + H;
+        return fmi2OK;
+    }
+    if ((status == SHEARER_INPUT_NOT_FINITE || status == SHEARER_INPUT_TOO_LARGE) && where >= 0 &&
+        where < N_FMU_INPUTS) {
+        const VariableInfo *v = &VARIABLES[VR_INPUTS + where];
+        const char *value = real_text(values[VR_INPUTS + where], a);
+        if (status == SHEARER_INPUT_NOT_FINITE)
+            log_message(m, fmi2Discard, "input %s = %s is not finite; step refused, state unchanged", v->name, value);
+        else
+            log_message(m, fmi2Discard, "input %s = %s %s is beyond any physical value (|%s| <= %g); step refused, "
+                        "state unchanged", v->name, value, v->unit, v->name, (double)SHEARER_MAX_INPUT);
+    } else if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
+        log_message(m, fmi2Discard, "step from t = %s s by %s s refused, it would give %s; state kept at the start "
+                    "of the step", real_text(t, a), real_text(H, b), STATE_CHECKS[where]);
+    } else {
+        log_message(m, fmi2Discard, "doStep at t = %s s: the generated doStep returned status %d (code %ld); "
+                    "state unchanged", real_text(t, d), status, where);
+    }
+    return fmi2Discard;
+}
+
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    log_message(m, fmi2Discard, "fmi2CancelStep: no step is running (fmi2DoStep never returns fmi2Pending)");
+    return fmi2Discard;
+}
+
+/* Statuses of an asynchronous step: this FMU never has one. fmi2Discard
+   answers a status kind that does not apply, as FMI 2.0 says. */
+FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s, (void)value;
+    return instance_of(c) ? fmi2Discard : fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    Instance *m = instance_of(c);
+    if (!m || !value) return fmi2Error;
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = m->s.time;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s, (void)value;
+    return instance_of(c) ? fmi2Discard : fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    Instance *m = instance_of(c);
+    if (!m || !value) return fmi2Error;
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = fmi2False;   /* the FMU never asks the master to stop */
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s, (void)value;
+    return instance_of(c) ? fmi2Discard : fmi2Error;
+}
+
+static fmi2Status not_provided(fmi2Component c, const char *function, const char *why)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    log_message(m, fmi2Error, "%s is not provided: %s", function, why);
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                   const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return not_provided(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false (inputs are held)");
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return not_provided(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+}
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                                    size_t nUnknown, const fmi2ValueReference vKnown_ref[],
+                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
+    return not_provided(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+}
+
+/* -- FMI: FMU state ------------------------------------------------------------------------- */
+
+static Snapshot *state_of(Instance *m, fmi2FMUstate state, const char *function)
+{
+    Snapshot *s = (Snapshot *)state;
+    if (!s || s->magic != STATE_MAGIC) {
+        log_message(m, fmi2Error, "%s: %s is not an FMU state of %s", function, s ? "the pointer" : "NULL",
+                    MODEL_IDENTIFIER);
+        return NULL;
+    }
+    return s;
+}
+
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (!FMUstate) {
+        log_message(m, fmi2Error, "fmi2GetFMUstate: FMUstate is NULL");
+        return fmi2Error;
+    }
+    Snapshot *s = *FMUstate ? state_of(m, *FMUstate, "fmi2GetFMUstate") : malloc(sizeof *s);
+    if (!s) {
+        if (!*FMUstate) log_message(m, fmi2Error, "fmi2GetFMUstate: out of memory");
+        return fmi2Error;
+    }
+    memcpy(s, &m->s, sizeof *s);
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    Snapshot *s = state_of(m, FMUstate, "setting the FMU state failed, the instance is unchanged");
+    if (!s) return fmi2Error;
+    memcpy(&m->s, s, sizeof *s);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (!FMUstate || !*FMUstate) return fmi2OK;   /* nothing to free */
+    Snapshot *s = state_of(m, *FMUstate, "fmi2FreeFMUstate");
+    if (!s) return fmi2Error;
+    s->magic = 0;
+    free(s);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+/* Serialized state: magic, version, payload size, the instantiation token
+   (so only this FMU's instances accept it), an FNV-1a checksum, the Snapshot. */
+#define HEADER_BYTES (8 + 4 + 4 + 8 + TOKEN_BYTES)
+#define BLOB_BYTES (HEADER_BYTES + sizeof(Snapshot))
+
+static uint64_t checksum(const unsigned char *bytes, size_t n)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (size_t i = 0; i < n; i++) h = (h ^ bytes[i]) * 1099511628211ull;
+    return h;
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    if (!size) {
+        log_message(m, fmi2Error, "fmi2SerializedFMUstateSize: size is NULL");
+        return fmi2Error;
+    }
+    if (!state_of(m, FMUstate, "fmi2SerializedFMUstateSize")) return fmi2Error;
+    *size = BLOB_BYTES;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                             size_t size)
+{
+    Instance *m = instance_of(c);
+    if (!m) return fmi2Error;
+    const Snapshot *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
+    if (!s) return fmi2Error;
+    if (!serializedState || size != BLOB_BYTES) {
+        log_message(m, fmi2Error, "fmi2SerializeFMUstate: needs a buffer of %zu bytes (got %s, %zu bytes)",
+                    (size_t)BLOB_BYTES, serializedState ? "one" : "NULL", size);
+        return fmi2Error;
+    }
+    unsigned char *out = (unsigned char *)serializedState;
+    const uint32_t version = BLOB_VERSION, zero = 0;
+    const uint64_t sum = checksum((const unsigned char *)s, sizeof *s);
+    char token[TOKEN_BYTES] = {0};
+    strncpy(token, INSTANTIATION_TOKEN, TOKEN_BYTES - 1);
+    memcpy(out, BLOB_MAGIC, 8);
+    memcpy(out + 8, &version, 4);
+    memcpy(out + 12, &zero, 4);
+    memcpy(out + 16, &sum, 8);
+    memcpy(out + 24, token, TOKEN_BYTES);
+    memcpy(out + HEADER_BYTES, s, sizeof *s);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                               fmi2FMUstate *FMUstate)
+{
+    Instance *m = instance_of(c);
+    const unsigned char *in = (const unsigned char *)serializedState;
+    const char *problem = NULL;
+    uint32_t version = 0;
+    uint64_t sum = 0;
+    Snapshot s;
+    if (!m) return fmi2Error;
+    if (!FMUstate) problem = "FMUstate is NULL";
+    else if (!in) problem = "serializedState is NULL";
+    else if (size != BLOB_BYTES || memcmp(in, BLOB_MAGIC, 8) != 0) problem = "not a serialized state of this FMU";
+    else {
+        char token[TOKEN_BYTES] = {0};
+        strncpy(token, INSTANTIATION_TOKEN, TOKEN_BYTES - 1);
+        memcpy(&version, in + 8, 4);
+        memcpy(&sum, in + 16, 8);
+        memcpy(&s, in + HEADER_BYTES, sizeof s);
+        if (version != BLOB_VERSION) problem = "a state of another version of this FMU";
+        else if (memcmp(in + 24, token, TOKEN_BYTES) != 0) problem = "a state of another build of this FMU";
+        else if (checksum((const unsigned char *)&s, sizeof s) != sum) problem = "checksum mismatch (damaged bytes)";
+        else if (s.magic != STATE_MAGIC || s.init_error[sizeof s.init_error - 1] != '\0' ||
+                 (s.mode != MODE_INSTANTIATED && s.mode != MODE_INITIALIZATION && s.mode != MODE_STEP &&
+                  s.mode != MODE_TERMINATED && s.mode != MODE_ERROR))
+            problem = "inconsistent contents";
+    }
+    if (problem) {
+        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s (%zu bytes)", problem, size);
+        return fmi2Error;
+    }
+    Snapshot *copy = malloc(sizeof *copy);
+    if (!copy) {
+        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
+        return fmi2Error;
+    }
+    memcpy(copy, &s, sizeof s);
+    *FMUstate = copy;
+    return fmi2OK;
+}

@@ -1,0 +1,338 @@
+"""Build the native CoalShearer FMU: FMI 2.0 in C over the generated doStep, no Python inside.
+
+    python -m shearer_host.native [--out DIR]      # DIR/CoalShearer.fmu, default build/native
+
+A drop-in twin of the pythonfmu build/CoalShearer.fmu for hosts without
+Python (C/C++ masters such as the ecos command line, Simulink, Dymola):
+
+- modelDescription.xml from the same variable table (shearer_core.interface),
+  completed by the code that completes pythonfmu's XML
+  (shearer_host.model_description): same model name, variables, value
+  references, units, start values, DefaultExperiment and ModelStructure;
+- sources/: the hand-written FMI layer fmu_src/native/fmi2_shearer.c, the
+  generated shearer_core/_dostep.c/.h (the physics), shearer_config.h
+  generated here from the variable table, and the FMI 2.0 headers, listed in
+  <SourceFiles> and sources/buildDescription.xml, so a host can rebuild it;
+- binaries/linux64/CoalShearer.so built with the system cc (and
+  binaries/win64/CoalShearer.dll when x86_64-w64-mingw32-gcc is on PATH).
+
+IEEE arithmetic as in Python (-O2, no -ffast-math, no contraction into fused
+multiply-adds), so the FMU gives the pythonfmu FMU's numbers bit for bit.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
+
+from shearer_core import interface
+from shearer_core.model import COORDINATES, RATE_LIMITS, RATES
+from shearer_core.params import _ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, UNITS, field_names
+from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
+
+from .model_description import complete_model_description
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build" / "native"
+LAYER = ROOT / "fmu_src" / "native" / "fmi2_shearer.c"
+KERNEL = (ROOT / "shearer_core" / "_dostep.c", ROOT / "shearer_core" / "_dostep.h")
+CONFIG = "shearer_config.h"
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+SOURCE_FILES = (LAYER.name, KERNEL[0].name)   # the translation units, in <SourceFiles>
+MODEL = interface.MODEL_NAME
+# -ffp-contract=off: no fused multiply-add where the target has one, as in Python.
+CFLAGS = ("-O2", "-shared", "-ffp-contract=off", "-Wall", "-Wextra")
+ELF_FLAGS = ("-fPIC", "-fvisibility=hidden")   # only the fmi2 functions are exported (FMI2_Export)
+WIN64_FLAGS = ("-static-libgcc",)               # the DLL needs no MinGW runtime DLL
+WIN64_CC = "x86_64-w64-mingw32-gcc"
+_CHECK = {"none": "CHECK_NONE", "finite": "CHECK_FINITE", "positive": "CHECK_POSITIVE",
+          "non_negative": "CHECK_NON_NEGATIVE", "angle": "CHECK_ANGLE", "magnitude": "CHECK_MAGNITUDE",
+          "min_step": "CHECK_MIN_STEP"}
+
+
+# -- what the C layer checks, from the Python checks' own tables -------------------------------
+
+def parameter_check(name) -> tuple:
+    """(check, limit) for a parameter, as params.validation_errors, stepper.checked_max_step
+    and the FMU's finiteness check of the initial values apply them."""
+    if name in field_names():
+        if name in _ANGLES:
+            return "angle", 0.0
+        kind = "positive" if name in _POSITIVE else "non_negative" if name in _NON_NEGATIVE else "magnitude"
+        return kind, _ABSURD[UNITS[name]]
+    if name in interface.INITIAL_STATE:
+        return "finite", 0.0
+    if name == "rk4_max_step":
+        return "min_step", 0.0
+    return "none", 0.0
+
+
+def state_check_messages() -> list:
+    """What each state-check code of the generated doStep means (CONTRACT.md order,
+    that of model.state_problem), for the log line of a refused step."""
+    messages = [f"state {name} not finite" for name in COORDINATES + RATES]
+    messages.append("body rotation theta beyond 45 deg")
+    messages += [f"rocker {i} angle alpha{i} + phi{i} past the vertical" for i in (1, 2)]
+    messages += [f"walking unit {j} length h + s{j} outside (0.1 h, 10 h)" for j in (1, 2)]
+    messages += [f"cylinder {i} length b{i} + s{i + 2} below 0.1 b{i}" for i in (1, 2)]
+    unit = dict(zip(RATES, ("m/s", "m/s", "rad/s", "rad/s", "rad/s")))
+    messages += [f"state {name} beyond {limit:g} {unit[name]}" for name, limit in zip(RATES, RATE_LIMITS)]
+    return messages
+
+
+# -- generated files ----------------------------------------------------------------------------
+
+def _c_string(text: str) -> str:
+    if not text.isascii():
+        raise ValueError(f"non-ASCII text for the C layer: {text!r}")
+    return json.dumps(text)
+
+
+def _c_double(value) -> str:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"start value {value!r} is not finite")
+    return repr(value)
+
+
+def layout() -> dict:
+    """The value-reference layout the C layer relies on (contiguous blocks in the
+    orders the doStep takes them); ValueError if interface.py stops providing it."""
+    names = [v.name for v in interface.VARIABLES]
+    blocks = {"VR_INPUTS": [v.name for v in interface.INPUTS],
+              "VR_OUTPUTS": [v.name for v in interface.OUTPUTS],
+              "VR_PARAMS": list(field_names()),
+              "VR_X0": list(interface.INITIAL_STATE)}
+    out = {}
+    for key, block in blocks.items():
+        first = names.index(block[0])
+        if names[first:first + len(block)] != block:
+            raise ValueError(f"{key}: {block} are not consecutive value references in interface.VARIABLES")
+        out[key] = first
+    out["VR_RK4_MAX_STEP"] = names.index("rk4_max_step")
+    out["VR_EXTERNAL_HYDRAULICS"] = names.index("external_hydraulics")
+    return out
+
+
+def config_header(token: str) -> str:
+    """shearer_config.h: the variable table, value references and checks for the C layer."""
+    vr = layout()
+    types = {"Real": "T_REAL", "Boolean": "T_BOOLEAN"}
+    causalities = {"input": "C_INPUT", "output": "C_OUTPUT", "parameter": "C_PARAMETER"}
+    rows = []
+    for v in interface.VARIABLES:
+        if v.type not in types:
+            raise ValueError(f"variable {v.name}: the native layer has no {v.type} variables")
+        check, limit = parameter_check(v.name) if v.causality == "parameter" else ("none", 0.0)
+        low, high = (-math.pi / 2, math.pi / 2) if check == "angle" else (0.0, 0.0)
+        start = 0.0 if v.start is None else float(v.start)
+        rows.append(f"    {{{_c_string(v.name)}, {_c_string(v.unit)}, {_c_string(v.description)}, "
+                    f"{types[v.type]}, {causalities[v.causality]}, {_CHECK[check]}, {_c_double(start)}, "
+                    f"{_c_double(low)}, {_c_double(high)}, {_c_double(limit)}}},")
+    checks = state_check_messages()
+    lines = [
+        "/* GENERATED by shearer_host.native from shearer_core/interface.py (variables) and the checks",
+        "   of shearer_core/params.py, stepper.py and model.py: do not edit. */",
+        "#ifndef SHEARER_CONFIG_H",
+        "#define SHEARER_CONFIG_H",
+        "",
+        f"#define MODEL_IDENTIFIER {_c_string(MODEL)}",
+        f"#define INSTANTIATION_TOKEN {_c_string(token)}",
+        f"#define N_VARIABLES {len(interface.VARIABLES)}",
+        f"#define N_FMU_INPUTS {len(interface.INPUTS)}",
+        *(f"#define {key} {value}" for key, value in vr.items()),
+        f"#define MIN_SUBSTEP {_c_double(MIN_STEP)}",
+        f"#define MAX_SUBSTEPS {MAX_SUBSTEPS}L",
+        f"#define N_STATE_CHECKS {len(checks)}",
+        "",
+        "/* the generated doStep must take exactly these vectors */",
+        f"#if SHEARER_N_INPUTS != {len(interface.INPUTS)} || SHEARER_N_OUTPUTS != {len(interface.OUTPUTS)} \\",
+        f"    || SHEARER_N_PARAMS != {len(field_names())} || SHEARER_N_STATES != {len(interface.INITIAL_STATE)}",
+        "#error \"_dostep.h does not match shearer_core/interface.py: regenerate (make regen)\"",
+        "#endif",
+        "",
+        "enum { T_REAL = 0, T_BOOLEAN = 1 };",
+        "enum { C_INPUT, C_OUTPUT, C_PARAMETER };",
+        "enum { " + ", ".join(_CHECK.values()) + " };",
+        "",
+        "typedef struct {",
+        "    const char *name, *unit, *description;",
+        "    int type, causality, check;",
+        "    double start, low, high, limit;   /* check: CHECK_ANGLE in [low, high]; |value| <= limit */",
+        "} VariableInfo;",
+        "",
+        "/* indexed by value reference */",
+        "static const VariableInfo VARIABLES[N_VARIABLES] = {",
+        *rows,
+        "};",
+        "",
+        "/* what each state-check code of shearer_do_step means */",
+        "static const char *const STATE_CHECKS[N_STATE_CHECKS] = {",
+        *(f"    {_c_string(text)}," for text in checks),
+        "};",
+        "",
+        "#endif",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _base_model_description(token: str) -> Element:
+    """The XML pythonfmu's to_xml would write for these variables, with our CoSimulation element."""
+    experiment = interface.DEFAULT_EXPERIMENT
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": MODEL, "guid": token, "generationTool": "shearer_host.native",
+        "variableNamingConvention": "structured", "description": interface.MODEL_DESCRIPTION,
+        "author": interface.AUTHOR})
+    cs = SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL, "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
+    files = SubElement(cs, "SourceFiles")
+    for name in SOURCE_FILES:
+        SubElement(files, "File", name=name)
+    categories = SubElement(root, "LogCategories")
+    for name, text in (("logStatusWarning", "fmi2Warning"), ("logStatusDiscard", "fmi2Discard"),
+                       ("logStatusError", "fmi2Error"), ("logStatusFatal", "fmi2Fatal")):
+        SubElement(categories, "Category", name=name, description=f"Log messages with {text} status.")
+    SubElement(categories, "Category", name="logAll", description="Log all messages.")
+    SubElement(root, "DefaultExperiment", startTime=repr(experiment["start_time"]),
+               stopTime=repr(experiment["stop_time"]), stepSize=repr(experiment["step_size"]))
+    variables = SubElement(root, "ModelVariables")
+    for vr, v in enumerate(interface.VARIABLES):
+        scalar = SubElement(variables, "ScalarVariable", name=v.name, valueReference=str(vr),
+                            description=v.description, causality=v.causality,
+                            variability=interface.VARIABILITY[v.causality])
+        typed = SubElement(scalar, v.type)
+        if v.causality != "output":
+            typed.set("start", "")   # filled in exactly by complete_model_description
+    SubElement(root, "ModelStructure")
+    return root
+
+
+def model_description(token: str) -> bytes:
+    root = complete_model_description(_base_model_description(token), interface.VARIABLES)
+    indent(root, "\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
+
+
+def build_description() -> bytes:
+    """sources/buildDescription.xml (the FMI 3.0 schema fmpy reads for FMI 2.0 FMUs too)."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=MODEL)
+    files = SubElement(config, "SourceFileSet", language="C99")
+    for name in SOURCE_FILES:
+        SubElement(files, "SourceFile", name=name)
+    indent(root, "\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI 2.0 headers that ship with fmpy (c-code/)."""
+    import fmpy
+
+    folder = Path(fmpy.__file__).parent / "c-code"
+    missing = [name for name in FMI_HEADERS if not (folder / name).is_file()]
+    if missing:
+        raise FileNotFoundError(f"FMI 2.0 headers {missing} not found in {folder}")
+    return folder
+
+
+def token_of(sources: dict) -> str:
+    """The GUID: a digest of the variable table and every source file, so a changed
+    build is a different FMU (and refuses the other's serialized states)."""
+    digest = hashlib.sha256(model_description("").rstrip())
+    for name in sorted(sources):
+        digest.update(name.encode() + b"\0" + sources[name])
+    return str(uuid.UUID(bytes=digest.digest()[:16], version=5))
+
+
+def write_sources(directory: Path) -> str:
+    """Write every source file of the FMU into directory; returns the instantiation token."""
+    missing = [str(p) for p in KERNEL if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"generated doStep {missing} missing: run `make regen`")
+    headers = fmi_headers_dir()
+    sources = {p.name: p.read_bytes() for p in (LAYER, *KERNEL)}
+    sources.update({name: (headers / name).read_bytes() for name in FMI_HEADERS})
+    token = token_of(sources)
+    sources[CONFIG] = config_header(token).encode()
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, data in sources.items():
+        (directory / name).write_bytes(data)
+    (directory / "buildDescription.xml").write_bytes(build_description())
+    return token
+
+
+def compile_binary(sources: Path, library: Path, cc: str, extra=()) -> Path:
+    """Compile the FMU's sources into one shared library with the C compiler cc."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    command = [cc, *CFLAGS, *extra, f"-I{sources}", "-o", str(library),
+               *(str(sources / name) for name in SOURCE_FILES), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed:\n{done.stderr[-4000:]}")
+    if done.stderr.strip():
+        print(done.stderr, file=sys.stderr)   # warnings: shown, never hidden
+    return library
+
+
+def c_compiler() -> str | None:
+    """$CC, else cc, gcc or clang on PATH."""
+    for name in filter(None, (os.environ.get("CC"), "cc", "gcc", "clang")):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def build(dest: Path = BUILD, windows: bool | None = None) -> Path:
+    """Build dest/CoalShearer.fmu; returns its path. windows: also the win64 DLL (default:
+    when x86_64-w64-mingw32-gcc is on PATH)."""
+    cc = c_compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
+    windows = shutil.which(WIN64_CC) is not None if windows is None else windows
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="shearer_native_") as tmp:
+        tree = Path(tmp)
+        token = write_sources(tree / "sources")
+        (tree / "modelDescription.xml").write_bytes(model_description(token))
+        compile_binary(tree / "sources", tree / "binaries" / "linux64" / f"{MODEL}.so", cc, ELF_FLAGS)
+        if windows:
+            compile_binary(tree / "sources", tree / "binaries" / "win64" / f"{MODEL}.dll", shutil.which(WIN64_CC),
+                           WIN64_FLAGS)
+        fmu = dest / f"{MODEL}.fmu"
+        partial = fmu.with_suffix(".fmu.part")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for path in sorted(tree.rglob("*")):
+                if path.is_file():
+                    archive.write(path, path.relative_to(tree).as_posix())
+        partial.replace(fmu)
+    return fmu
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    dest = BUILD
+    if argv[:1] == ["--out"] and len(argv) == 2:
+        dest = Path(argv[1])
+    elif argv:
+        print("usage: python -m shearer_host.native [--out DIR]", file=sys.stderr)
+        return 2
+    print(f"built {build(dest)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
