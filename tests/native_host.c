@@ -1,0 +1,292 @@
+/* A C host with no Python: loads the native CoalShearer binary with dlopen and
+   drives it through FMI 2.0, including every kind of bad call (NULL pointers,
+   unknown value references, calls out of order, NaN and absurd values, foreign
+   FMU state bytes). Built and run by tests/test_native_fmu.py, also under
+   valgrind. Compiled against the FMU's own sources/ (for shearer_config.h).
+
+       cc -I SOURCES native_host.c -ldl -o native_host && ./native_host BINARY
+
+   Prints one line per failed check and "N passed, M failed"; exit status 1 if
+   any check failed. */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2FunctionTypes.h"
+#include "_dostep.h"
+#include "shearer_config.h"
+
+static int passed, failed, logged;
+static char last_message[2048];
+
+#define CHECK(condition) check((condition), #condition, __LINE__)
+static void check(int ok, const char *what, int line)
+{
+    if (ok) {
+        passed++;
+    } else {
+        failed++;
+        printf("FAILED line %d: %s (last log: %s)\n", line, what, last_message);
+    }
+}
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...)
+{
+    (void)env, (void)name, (void)status, (void)category;
+    logged++;
+    snprintf(last_message, sizeof last_message, "%s", message);
+}
+
+static struct {
+    fmi2GetVersionTYPE *GetVersion;
+    fmi2InstantiateTYPE *Instantiate;
+    fmi2FreeInstanceTYPE *FreeInstance;
+    fmi2SetDebugLoggingTYPE *SetDebugLogging;
+    fmi2SetupExperimentTYPE *SetupExperiment;
+    fmi2EnterInitializationModeTYPE *EnterInitializationMode;
+    fmi2ExitInitializationModeTYPE *ExitInitializationMode;
+    fmi2TerminateTYPE *Terminate;
+    fmi2ResetTYPE *Reset;
+    fmi2GetRealTYPE *GetReal;
+    fmi2SetRealTYPE *SetReal;
+    fmi2GetBooleanTYPE *GetBoolean;
+    fmi2SetBooleanTYPE *SetBoolean;
+    fmi2GetIntegerTYPE *GetInteger;
+    fmi2GetStringTYPE *GetString;
+    fmi2DoStepTYPE *DoStep;
+    fmi2CancelStepTYPE *CancelStep;
+    fmi2GetStatusTYPE *GetStatus;
+    fmi2GetRealStatusTYPE *GetRealStatus;
+    fmi2GetBooleanStatusTYPE *GetBooleanStatus;
+    fmi2GetFMUstateTYPE *GetFMUstate;
+    fmi2SetFMUstateTYPE *SetFMUstate;
+    fmi2FreeFMUstateTYPE *FreeFMUstate;
+    fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
+    fmi2SerializeFMUstateTYPE *SerializeFMUstate;
+    fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
+    fmi2GetDirectionalDerivativeTYPE *GetDirectionalDerivative;
+} F;
+
+static void *symbol(void *library, const char *name)
+{
+    void *address = dlsym(library, name);
+    if (!address) {
+        printf("FAILED: %s is not exported\n", name);
+        exit(2);
+    }
+    return address;
+}
+
+static fmi2ValueReference vr_of(const char *name)
+{
+    for (fmi2ValueReference vr = 0; vr < N_VARIABLES; vr++)
+        if (strcmp(VARIABLES[vr].name, name) == 0) return vr;
+    printf("FAILED: no variable %s\n", name);
+    exit(2);
+}
+
+static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
+
+static fmi2Component initialized(const char *name)
+{
+    fmi2Component c = F.Instantiate(name, fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False,
+                                    fmi2False);
+    CHECK(c != NULL);
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    CHECK(F.ExitInitializationMode(c) == fmi2OK);
+    return c;
+}
+
+/* n steps of h from t with the paper's loads (Eq. 8); returns the new time. */
+static double run(fmi2Component c, double t, int n, double h)
+{
+    const fmi2ValueReference loads[4] = {vr_of("f1"), vr_of("f2"), vr_of("f3"), vr_of("f4")};
+    for (int k = 0; k < n; k++) {
+        const double f[4] = {800 + 500 * sin(6 * t), 800 + 500 * cos(6 * t), 800 + 500 * sin(6 * t),
+                             800 + 500 * cos(6 * t)};
+        CHECK(F.SetReal(c, loads, 4, f) == fmi2OK);
+        CHECK(F.DoStep(c, t, h, fmi2True) == fmi2OK);
+        t += h;
+    }
+    return t;
+}
+
+static void outputs(fmi2Component c, double *out)
+{
+    fmi2ValueReference vr[SHEARER_N_OUTPUTS];
+    for (int i = 0; i < SHEARER_N_OUTPUTS; i++) vr[i] = VR_OUTPUTS + i;
+    CHECK(F.GetReal(c, vr, SHEARER_N_OUTPUTS, out) == fmi2OK);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 2) {
+        fprintf(stderr, "usage: native_host BINARY.so\n");
+        return 2;
+    }
+    void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!library) {
+        printf("FAILED: dlopen: %s\n", dlerror());
+        return 2;
+    }
+#define LOAD(name) F.name = (fmi2##name##TYPE *)symbol(library, "fmi2" #name)
+    LOAD(GetVersion); LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetDebugLogging); LOAD(SetupExperiment);
+    LOAD(EnterInitializationMode); LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(Reset);
+    LOAD(GetReal); LOAD(SetReal); LOAD(GetBoolean); LOAD(SetBoolean); LOAD(GetInteger); LOAD(GetString);
+    LOAD(DoStep); LOAD(CancelStep); LOAD(GetStatus); LOAD(GetRealStatus); LOAD(GetBooleanStatus);
+    LOAD(GetFMUstate); LOAD(SetFMUstate); LOAD(FreeFMUstate); LOAD(SerializedFMUstateSize);
+    LOAD(SerializeFMUstate); LOAD(DeSerializeFMUstate); LOAD(GetDirectionalDerivative);
+    CHECK(strcmp(F.GetVersion(), "2.0") == 0);
+    CHECK(dlsym(library, "shearer_do_step") == NULL);   /* only the fmi2 functions are exported */
+
+    /* instantiation refused: wrong GUID, model exchange, no callbacks, no name */
+    CHECK(F.Instantiate("a", fmi2CoSimulation, "{not-the-guid}", NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+    CHECK(strstr(last_message, "GUID") != NULL);
+    CHECK(F.Instantiate("a", fmi2ModelExchange, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+    CHECK(F.Instantiate("a", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, NULL, fmi2False, fmi2False) == NULL);
+    CHECK(F.Instantiate(NULL, fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+    CHECK(F.Instantiate("a", fmi2CoSimulation, NULL, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+
+    /* a NULL instance is refused by every function */
+    fmi2ValueReference u = vr_of("u"), k1 = vr_of("k1"), f1 = vr_of("f1");
+    double value = 0.0;
+    CHECK(F.GetReal(NULL, &u, 1, &value) == fmi2Error);
+    CHECK(F.DoStep(NULL, 0.0, 1e-3, fmi2True) == fmi2Error);
+    CHECK(F.Reset(NULL) == fmi2Error);
+    F.FreeInstance(NULL);
+
+    fmi2Component c = F.Instantiate("a", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False,
+                                    fmi2True);
+    CHECK(c != NULL);
+    CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error);            /* before initialization */
+    CHECK(strstr(last_message, "before initialization") != NULL);
+    CHECK(F.ExitInitializationMode(c) == fmi2Error);                  /* not in initialization mode */
+    /* bad arrays and value references */
+    CHECK(F.GetReal(c, NULL, 1, &value) == fmi2Error);
+    CHECK(F.GetReal(c, &u, 1, NULL) == fmi2Error);
+    CHECK(F.GetReal(c, NULL, 0, NULL) == fmi2OK);
+    const fmi2ValueReference unknown = 999999, ext = VR_EXTERNAL_HYDRAULICS;
+    CHECK(F.GetReal(c, &unknown, 1, &value) == fmi2Error);
+    CHECK(strstr(last_message, "unknown value reference 999999") != NULL);
+    CHECK(F.GetReal(c, &ext, 1, &value) == fmi2Error);               /* a Boolean */
+    fmi2Boolean flag = fmi2True;
+    CHECK(F.GetBoolean(c, &u, 1, &flag) == fmi2Error);                /* a Real */
+    CHECK(F.GetBoolean(c, &ext, 1, &flag) == fmi2OK && flag == fmi2False);
+    fmi2Integer integer = 0;
+    fmi2String string = NULL;
+    CHECK(F.GetInteger(c, &u, 1, &integer) == fmi2Error);
+    CHECK(F.GetString(c, &u, 1, &string) == fmi2Error);
+    CHECK(F.GetString(c, NULL, 0, NULL) == fmi2OK);
+    CHECK(F.SetReal(c, &u, 1, &value) == fmi2Error);                  /* an output */
+    CHECK(F.SetDebugLogging(c, fmi2True, 1, NULL) == fmi2Error);
+    const fmi2String categories[] = {"logStatusError", "noSuchCategory"};
+    CHECK(F.SetDebugLogging(c, fmi2True, 2, categories) == fmi2Error);
+    CHECK(F.SetDebugLogging(c, fmi2True, 0, NULL) == fmi2OK);
+    CHECK(F.GetDirectionalDerivative(c, &u, 1, &f1, 1, &value, &value) == fmi2Error);
+
+    /* invalid parameter: exitInitializationMode fails, doStep repeats why, reset recovers */
+    const double bad = -1.0;
+    CHECK(F.SetReal(c, &k1, 1, &bad) == fmi2OK);
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    CHECK(F.ExitInitializationMode(c) == fmi2Error);
+    CHECK(strstr(last_message, "k1") != NULL);
+    CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error && strstr(last_message, "k1") != NULL);
+    CHECK(F.Reset(c) == fmi2OK);
+    CHECK(F.GetReal(c, &k1, 1, &value) == fmi2OK && value == VARIABLES[k1].start);
+    F.FreeInstance(c);
+
+    /* a run, then every bad step refused with the state kept */
+    c = initialized("b");
+    double t = run(c, 0.0, 300, 1e-3), before[SHEARER_N_OUTPUTS], after[SHEARER_N_OUTPUTS];
+    outputs(c, before);
+    CHECK(before[0] != 0.0 && isfinite(before[0]));
+    const double steps[] = {0.0, -1e-3, NAN, INFINITY, -INFINITY, 1e30, 1e300};
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) CHECK(F.DoStep(c, t, steps[i], fmi2True) == fmi2Discard);
+    CHECK(F.DoStep(c, t + 1.0, 1e-3, fmi2True) == fmi2Discard);       /* not the model's time */
+    CHECK(F.DoStep(c, NAN, 1e-3, fmi2True) == fmi2Discard);
+    const double inputs[] = {NAN, INFINITY, -INFINITY, 1e13, -1e300};
+    for (size_t i = 0; i < sizeof inputs / sizeof inputs[0]; i++) {
+        CHECK(F.SetReal(c, &f1, 1, &inputs[i]) == fmi2OK);
+        CHECK(F.DoStep(c, t, 1e-3, fmi2True) == fmi2Discard);
+        CHECK(strstr(last_message, "input f1") != NULL);
+    }
+    const double crush = -5e9;
+    fmi2ValueReference f2 = vr_of("f2");
+    CHECK(F.SetReal(c, &f1, 1, &(double){800.0}) == fmi2OK);
+    CHECK(F.SetReal(c, &f2, 1, &crush) == fmi2OK);
+    CHECK(F.DoStep(c, t, 0.05, fmi2True) == fmi2Discard);
+    CHECK(strstr(last_message, "state kept") != NULL);
+    outputs(c, after);
+    CHECK(memcmp(before, after, sizeof before) == 0);
+    CHECK(F.SetReal(c, &k1, 1, &(double){1.0}) == fmi2Error);        /* fixed after initialization */
+    CHECK(F.CancelStep(c) == fmi2Discard);
+    fmi2Status status = fmi2OK;
+    CHECK(F.GetStatus(c, fmi2DoStepStatus, &status) == fmi2Discard);
+    CHECK(F.GetRealStatus(c, fmi2LastSuccessfulTime, &value) == fmi2OK && value == t);
+    CHECK(F.GetBooleanStatus(c, fmi2Terminated, &flag) == fmi2OK && flag == fmi2False);
+
+    /* FMU state: save, serialize, restore here and in another instance: the same continuation */
+    fmi2FMUstate state = NULL, copy = NULL, foreign = NULL;
+    CHECK(F.GetFMUstate(c, NULL) == fmi2Error);
+    CHECK(F.GetFMUstate(c, &state) == fmi2OK && state != NULL);
+    size_t size = 0;
+    CHECK(F.SerializedFMUstateSize(c, state, NULL) == fmi2Error);
+    CHECK(F.SerializedFMUstateSize(c, state, &size) == fmi2OK && size > sizeof(double) * N_VARIABLES);
+    fmi2Byte *blob = malloc(size + 1);
+    CHECK(F.SerializeFMUstate(c, state, blob, size - 1) == fmi2Error);
+    CHECK(F.SerializeFMUstate(c, state, NULL, size) == fmi2Error);
+    CHECK(F.SerializeFMUstate(c, state, blob, size) == fmi2OK);
+    /* bytes that are not ours: refused, nothing allocated */
+    CHECK(F.DeSerializeFMUstate(c, NULL, size, &foreign) == fmi2Error && foreign == NULL);
+    CHECK(F.DeSerializeFMUstate(c, blob, 0, &foreign) == fmi2Error && foreign == NULL);
+    CHECK(F.DeSerializeFMUstate(c, blob, size - 1, &foreign) == fmi2Error && foreign == NULL);
+    CHECK(F.DeSerializeFMUstate(c, blob, size, NULL) == fmi2Error);
+    fmi2Byte *noise = calloc(size, 1);
+    for (size_t i = 0; i < size; i++) noise[i] = (fmi2Byte)(i * 131u + 7u);
+    CHECK(F.DeSerializeFMUstate(c, noise, size, &foreign) == fmi2Error && foreign == NULL);
+    memcpy(noise, blob, size);
+    noise[size - 100] ^= 1;                                             /* one flipped bit */
+    CHECK(F.DeSerializeFMUstate(c, noise, size, &foreign) == fmi2Error && foreign == NULL);
+    CHECK(strstr(last_message, "checksum") != NULL);
+    free(noise);
+    CHECK(F.SetFMUstate(c, NULL) == fmi2Error);
+    double fake[64] = {0.0};
+    CHECK(F.SetFMUstate(c, fake) == fmi2Error);
+    CHECK(F.DeSerializeFMUstate(c, blob, size, &copy) == fmi2OK && copy != NULL);
+
+    double first[SHEARER_N_OUTPUTS], replay[SHEARER_N_OUTPUTS], transplant[SHEARER_N_OUTPUTS];
+    CHECK(F.SetReal(c, &f2, 1, &(double){800.0}) == fmi2OK);
+    run(c, t, 100, 1e-3);
+    outputs(c, first);
+    CHECK(F.SetFMUstate(c, state) == fmi2OK);
+    run(c, t, 100, 1e-3);
+    outputs(c, replay);
+    CHECK(memcmp(first, replay, sizeof first) == 0);
+    fmi2Component other = initialized("c");
+    CHECK(F.SetFMUstate(other, copy) == fmi2OK);
+    run(other, t, 100, 1e-3);
+    outputs(other, transplant);
+    CHECK(memcmp(first, transplant, sizeof first) == 0);
+    CHECK(memcmp(first, before, sizeof first) != 0);                   /* it moved */
+    CHECK(F.GetFMUstate(c, &state) == fmi2OK);                         /* reuses the state */
+    CHECK(F.FreeFMUstate(c, &state) == fmi2OK && state == NULL);
+    CHECK(F.FreeFMUstate(c, &copy) == fmi2OK && copy == NULL);
+    CHECK(F.FreeFMUstate(c, &state) == fmi2OK);                        /* already NULL */
+    free(blob);
+
+    CHECK(F.Terminate(c) == fmi2OK);
+    CHECK(F.DoStep(c, t, 1e-3, fmi2True) == fmi2Error);                /* after terminate */
+    CHECK(F.Terminate(other) == fmi2OK);
+    F.FreeInstance(c);
+    F.FreeInstance(other);
+    CHECK(logged > 0);
+    dlclose(library);
+    printf("%d passed, %d failed\n", passed, failed);
+    return failed ? 1 : 0;
+}

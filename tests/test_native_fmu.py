@@ -1,0 +1,258 @@
+"""The native CoalShearer FMU against its pythonfmu twin, and on its own as a C library.
+
+tests/test_fmu.py runs the FMI suite on both builds; here: the two model
+descriptions agree, the binary holds no Python, the numbers equal the pythonfmu
+FMU's bit for bit (the paper's case, every input and the external port), the C
+parameter checks make the same decisions as params.validation_errors, a C host
+(tests/native_host.c) survives every bad call (also under valgrind), and a
+rebuild from sources/ alone gives the same numbers.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from types import SimpleNamespace
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+from cosim_tools import fmpy_input_run
+from fmu_tools import run_script
+from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, VARIABLES
+from shearer_core.params import ShearerParams, field_names, validation_errors
+from shearer_core.stepper import HeldInputStepper
+from shearer_host import native
+
+HERE = Path(__file__).resolve().parent
+OUTPUT_NAMES = [v.name for v in OUTPUTS]
+
+
+def _xml(fmu):
+    with zipfile.ZipFile(fmu) as archive:
+        return ElementTree.fromstring(archive.read("modelDescription.xml"))
+
+
+def _extract(fmu, directory):
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(directory)
+    return Path(directory)
+
+
+# -- a drop-in twin ------------------------------------------------------------------------------
+
+def test_model_description_declares_what_the_pythonfmu_one_declares(native_shearer_fmu, coal_shearer_fmu):
+    ours, theirs = _xml(native_shearer_fmu), _xml(coal_shearer_fmu)
+    for key in ("fmiVersion", "modelName", "description", "author", "variableNamingConvention"):
+        assert ours.get(key) == theirs.get(key), key
+    for tag in ("DefaultExperiment", "UnitDefinitions", "LogCategories", "ModelStructure"):
+        assert ElementTree.tostring(ours.find(tag)) == ElementTree.tostring(theirs.find(tag)), tag
+    cs_ours, cs_theirs = ours.find("CoSimulation"), theirs.find("CoSimulation")
+    assert cs_ours.attrib == cs_theirs.attrib
+    assert [f.get("name") for f in cs_ours.find("SourceFiles")] == list(native.SOURCE_FILES)
+    ours_vars, theirs_vars = list(ours.find("ModelVariables")), list(theirs.find("ModelVariables"))
+    assert len(ours_vars) == len(theirs_vars) == len(VARIABLES)
+    for vr, (a, b, v) in enumerate(zip(ours_vars, theirs_vars, VARIABLES)):
+        # the value reference is the position in interface.VARIABLES in both
+        assert a.attrib == b.attrib and a.get("valueReference") == str(vr) and a.get("name") == v.name
+        assert [(c.tag, c.attrib) for c in a] == [(c.tag, c.attrib) for c in b], v.name
+        if v.start is not None and v.type == "Real":   # exact, not pythonfmu's 16 digits
+            assert float(a.find("Real").get("start")) == v.start, v.name
+    assert ours.get("guid") != theirs.get("guid")
+
+
+def test_the_fmu_holds_no_python_and_exports_only_fmi2(native_shearer_fmu, tmp_path):
+    unzipped = _extract(native_shearer_fmu, tmp_path)
+    files = sorted(p.relative_to(unzipped).as_posix() for p in unzipped.rglob("*") if p.is_file())
+    assert not [f for f in files if f.endswith((".py", ".pyc")) or f.startswith("resources/")]
+    assert {f"sources/{n}" for n in native.SOURCE_FILES} | {"sources/shearer_config.h"} <= set(files)
+    binary = unzipped / "binaries" / "linux64" / "CoalShearer.so"
+    needed = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True).stdout
+    libraries = {line.split("[")[1].rstrip("]") for line in needed.splitlines() if "(NEEDED)" in line}
+    assert libraries <= {"libm.so.6", "libc.so.6"}, libraries
+    dynamic = subprocess.run(["nm", "-D", str(binary)], capture_output=True, text=True, check=True).stdout
+    defined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[-2:-1] == ["T"]]
+    undefined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[0] == "U"]
+    assert defined and all(name.startswith("fmi2") for name in defined), defined
+    assert not [name for name in undefined if name.startswith(("Py", "_Py"))]
+
+
+def test_windows_dll_is_built_when_mingw_is_there(native_shearer_fmu):
+    names = zipfile.ZipFile(native_shearer_fmu).namelist()
+    has_mingw = shutil.which(native.WIN64_CC) is not None
+    assert ("binaries/win64/CoalShearer.dll" in names) == has_mingw
+    if not has_mingw:
+        pytest.skip(f"{native.WIN64_CC} not installed: no win64 binary to check")
+
+
+# -- the same numbers --------------------------------------------------------------------------
+
+def test_paper_case_equals_the_pythonfmu_fmu(native_shearer_fmu, coal_shearer_fmu):
+    """2 s of the paper's case at 1 ms through fmpy, each FMU in its own process."""
+    runs = [fmpy_input_run(fmu, "HarmonicLoads()", 2.0, 1e-3) for fmu in (native_shearer_fmu, coal_shearer_fmu)]
+    ours, theirs = ({k: np.asarray(v) for k, v in run.items()} for run in runs)
+    assert set(ours) == set(theirs) and len(ours["time"]) == 2001
+    for name in theirs:
+        amplitude = np.max(np.abs(theirs[name]))
+        assert np.max(np.abs(ours[name] - theirs[name])) <= 1e-12 * amplitude, name
+        assert np.array_equal(ours[name], theirs[name]), name   # in fact bit for bit
+    assert np.max(np.abs(theirs["phi1"])) > 1e-4
+
+
+def _every_path_script(id):
+    """Every input non-zero (drum loads and the external cylinder port), parameters
+    off their defaults, variable step sizes; outputs read in initialization mode too."""
+    start = {"alpha2": math.radians(40), "k1": 4.5e6, "c2": 1.2e4, "rho": 900.0, "phi1_0": 0.004,
+             "u_dot0": 0.01, "rk4_max_step": 4e-4}
+    start.update({n: 1e5 if n[0] == "k" else 1e3 for n in ("k5", "k6", "c5", "c6") if n in field_names()})
+    inputs = []
+    for i in range(120):
+        inputs.append({v.name: (500.0 + 40.0 * j) * math.sin(0.07 * i + j) + (1e5 if v.name.startswith("K") else 0)
+                       for j, v in enumerate(INPUTS)})
+    steps = [1e-3, 2.5e-3, 7e-4] * 40
+    return ([{"op": "instantiate", "id": id}, {"op": "set_real", "id": id, "values": start},
+             {"op": "set_boolean", "id": id, "values": {"external_hydraulics": True}},
+             {"op": "set_real", "id": id, "values": inputs[0]},
+             {"op": "enter_init", "id": id}, {"op": "get", "id": id, "names": OUTPUT_NAMES},
+             {"op": "exit_init", "id": id}, {"op": "get", "id": id, "names": OUTPUT_NAMES},
+             {"op": "run", "id": id, "t": 0.0, "steps": steps, "inputs_per_step": inputs,
+              "record": OUTPUT_NAMES}])
+
+
+def test_every_input_and_the_external_port_equal_the_pythonfmu_fmu(native_shearer_fmu, coal_shearer_fmu):
+    ours, theirs = (run_script(fmu, _every_path_script("a")) for fmu in (native_shearer_fmu, coal_shearer_fmu))
+    assert [r["status"] for r in ours] == [r["status"] for r in theirs] == [0] * len(ours)
+    assert ours[5]["values"] == theirs[5]["values"]         # during initialization mode
+    assert ours[7]["values"] == theirs[7]["values"]         # after it
+    a, b = np.array(ours[-1]["rows"]), np.array(theirs[-1]["rows"])
+    assert np.array_equal(a, b)
+    hyd = OUTPUT_NAMES.index("F_hyd1")
+    assert np.all(b[:, hyd] != 0.0) and np.max(np.abs(b[:, 0])) > 0.0   # the port was used, it moved
+
+
+# -- the C checks make Python's decisions -------------------------------------------------------
+
+def _candidates(name, default):
+    if name == "rk4_max_step":
+        return [1e-12, math.nextafter(1e-12, 0), 0.0, -1e-3, 1e-320, float("nan"), float("inf"), 10.0]
+    values = [-1.0, 0.0, 1e-300, 0.5 * default, 2.0 * default, float("nan"), float("inf"), -float("inf"),
+              0.1, 1e3, 1e6 + 1, 1e7 + 1, 1e10 + 1, 1e12 + 1, 1e30, math.pi / 2, -math.pi / 2,
+              math.nextafter(math.pi / 2, 9), math.nextafter(-math.pi / 2, -9)]
+    return [v for v in values if v != default]
+
+
+def _python_refuses(values) -> str | None:
+    """What the pythonfmu CoalShearer's exitInitializationMode does with these values:
+    its own checks (validation_errors, finite initial values, checked_max_step, the
+    initial state's bounds), through HeldInputStepper as the slave builds it."""
+    errors = validation_errors(SimpleNamespace(**{n: values[n] for n in field_names()}))
+    if errors:
+        return errors[0]
+    x0 = [values[n] for n in INITIAL_STATE]
+    if not all(math.isfinite(v) for v in x0):
+        return "initial value not finite"
+    try:
+        HeldInputStepper(ShearerParams(**{n: values[n] for n in field_names()}), x0, values["rk4_max_step"],
+                         backend="python")
+    except Exception as error:   # the slave turns any exception into a failed initialization
+        return f"{type(error).__name__}: {error}"
+    return None
+
+
+def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
+    """Every parameter at values around each of its bounds: the native FMU's
+    initialization fails exactly when the Python checks refuse, and names the parameter
+    when it is the parameter itself (not the initial state it leads to) that is wrong."""
+    defaults = {v.name: v.start for v in PARAMETERS}
+    cases, ops = [], []
+    for name in [n for n, v in defaults.items() if isinstance(v, float)]:
+        for value in _candidates(name, defaults[name]):
+            why = _python_refuses(defaults | {name: value})
+            id = f"{name}={value!r}"
+            cases.append((id, name, why))
+            ops += [{"op": "instantiate", "id": id, "logging": False},
+                    {"op": "set_real", "id": id, "values": {name: value}}, {"op": "init", "id": id},
+                    {"op": "terminate", "id": id}]
+    results = run_script(native_shearer_fmu, ops)
+    disagreements = []
+    for k, (id, name, why) in enumerate(cases):
+        init = results[4 * k + 2]
+        log = " ".join(entry["message"] for entry in init["log"])
+        named = why is None or not why.startswith("parameter") or f"parameter {name} =" in log
+        if (init["status"] != 0) != (why is not None) or not named:
+            disagreements.append((id, why, init["status"], log))
+    assert not disagreements
+    refused = [why for _, _, why in cases if why]
+    assert len(refused) > 4 * len(field_names()) and any(why.startswith("initial") for why in refused)
+
+
+# -- a C host, and valgrind ---------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def c_host(native_shearer_fmu, tmp_path_factory):
+    """tests/native_host.c compiled against the FMU's own sources/; (host, binary)."""
+    cc = native.c_compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    unzipped = _extract(native_shearer_fmu, tmp_path_factory.mktemp("native_host"))
+    host = unzipped / "native_host"
+    subprocess.run([cc, "-O1", "-g", "-Wall", "-Wextra", "-Werror", f"-I{unzipped / 'sources'}",
+                    str(HERE / "native_host.c"), "-ldl", "-lm", "-o", str(host)], check=True)
+    return host, unzipped / "binaries" / "linux64" / "CoalShearer.so"
+
+
+def _summary(done):
+    tail = done.stdout.strip().splitlines()[-1]
+    passed, failed = (int(part.split()[0]) for part in tail.split(","))
+    return passed, failed
+
+
+def test_a_c_host_survives_every_bad_call(c_host):
+    host, binary = c_host
+    done = subprocess.run([str(host), str(binary)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    passed, failed = _summary(done)
+    assert failed == 0 and passed > 1000
+
+
+def test_valgrind_memcheck_is_clean(c_host):
+    """The same C host under valgrind: no invalid access, no uninitialised value used, no leak."""
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not installed (apt-get install valgrind)")
+    host, binary = c_host
+    done = subprocess.run(["valgrind", "-q", "--error-exitcode=99", "--leak-check=full",
+                           "--errors-for-leak-kinds=definite,indirect", str(host), str(binary)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert _summary(done)[1] == 0 and "==" not in done.stderr   # valgrind reports as ==pid==
+
+
+# -- rebuilt by a host from sources/ alone ------------------------------------------------------
+
+def test_fmpy_rebuilds_the_binary_from_sources_with_the_same_numbers(native_shearer_fmu, tmp_path, monkeypatch):
+    """fmpy.build (CMake, as `fmpy compile`) from sources/ and the FMU's build description,
+    without our build script: the rebuilt FMU runs the same numbers."""
+    from fmpy.build import build_platform_binary
+
+    # the cmake of the `cmake` wheel (an fmpy dependency) when there is no system one
+    monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    unzipped = _extract(native_shearer_fmu, tmp_path / "unzipped")
+    shutil.rmtree(unzipped / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
+    assert (unzipped / "binaries" / "linux64" / "CoalShearer.so").is_file()
+    rebuilt = tmp_path / "rebuilt" / "CoalShearer.fmu"
+    rebuilt.parent.mkdir()
+    with zipfile.ZipFile(rebuilt, "w") as archive:
+        for path in unzipped.rglob("*"):
+            if path.is_file():
+                archive.write(path, path.relative_to(unzipped).as_posix())
+    ours, original = (fmpy_input_run(fmu, "HarmonicLoads()", 0.5, 1e-3) for fmu in (rebuilt, native_shearer_fmu))
+    for name in original:
+        assert np.array_equal(ours[name], original[name]), name
+    assert max(abs(v) for v in original["phi1"]) > 0.0
