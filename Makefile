@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell cksum < pyproject.toml | cut -d' ' -f1)
 
-.PHONY: all demo test fmu ssp paper bench regen clean venv
+.PHONY: all demo test fmu fmu-native ssp ssp-native paper bench regen clean venv
 
 all: demo
 
@@ -23,9 +23,21 @@ build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_
 
 fmu: build/CoalShearer.fmu
 
+# The native twin: C FMI layer + the generated doStep, no Python inside (docs/fmu.md).
+build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.c) $(wildcard shearer_core/_dostep.*) \
+		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/model_description.py
+	$(PY) -m shearer_host.native
+
+fmu-native: build/native/CoalShearer.fmu
+
 ssp: $(STAMP)
 	$(PY) -m shearer_host.build
 	$(PY) -m shearer_host.ssp
+
+# The same systems with the native CoalShearer swapped in: build/native/*.ssp.
+ssp-native: fmu-native
+	$(PY) -m shearer_host.build CuttingLoad HydraulicCylinder
+	$(PY) -m shearer_cli.cli ssp --native
 
 demo: fmu
 	$(PY) -m shearer_cli.cli demo --out out
@@ -37,7 +49,7 @@ paper: fmu
 	$(PY) -m shearer_cli.cli paper --out out/paper
 
 # Figures and ratios measured side by side in one run (bench/README.md); never asserts a time.
-bench: fmu
+bench: fmu fmu-native
 	$(PY) bench/run_all.py --out out/bench
 
 regen: $(STAMP)

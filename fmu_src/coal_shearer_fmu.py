@@ -32,9 +32,6 @@ class CoalShearer(Fmi2Slave):
         self._outputs = [0.0] * len(interface.OUTPUTS)   # the stepper's list once initialized
         glue.register(self, interface.VARIABLES, self._get, self._set)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
-
     # -- variable access (never raises) ---------------------------------------------
     def _get(self, name):
         index = _OUTPUT_INDEX.get(name)

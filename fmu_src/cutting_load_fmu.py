@@ -35,9 +35,6 @@ class CuttingLoad(Fmi2Slave):
         self._outputs = [0.0] * 4
         glue.register(self, CUTTING_LOAD, self._get, self._set)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), CUTTING_LOAD)
-
     def _get(self, name):
         index = _OUTPUT_INDEX.get(name)
         return self._values[name] if index is None else self._outputs[index]

@@ -35,9 +35,6 @@ class HydraulicCylinder(Fmi2Slave):
         self._provisional = (None, None)   # (start values, their outputs) before initialization
         glue.register(self, HYDRAULIC_CYLINDER, self._get, self._set)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), HYDRAULIC_CYLINDER)
-
     def _get(self, name):
         if name not in self._outputs:
             return self._values[name]

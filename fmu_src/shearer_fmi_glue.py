@@ -1,9 +1,8 @@
 """pythonfmu glue shared by the project's FMUs (bundled into each FMU's resources).
 
-pythonfmu 0.7 writes no units, min/max, UnitDefinitions or InitialUnknowns, so
-`fmpy validate` fails on a plain build; `complete_model_description` adds them
-at build time (with shearer_host.model_description, shared with the native
-FMU). `register` maps a table of `shearer_core.interface.Variable` onto
+(pythonfmu's modelDescription.xml lacks units, min, exact start values and
+InitialUnknowns: shearer_host.build completes it after the build, with the
+code that writes the native FMU's.) `register` maps a table of `shearer_core.interface.Variable` onto
 pythonfmu variables with getters and setters that never raise (an
 exception escaping a slave method is fmi2Fatal and kills the instance).
 """
@@ -91,12 +90,3 @@ def state_from_bytes(data: bytes):
         return pickle.loads(data)
     except Exception as error:
         return {"not_a_state": repr(error)}
-
-
-def complete_model_description(root, variables):
-    """pythonfmu's XML completed with units, min, exact starts and ModelStructure, by the
-    code the native FMU uses too (shearer_host.model_description). Build time only: the
-    FMU's resources have no shearer_host, and pythonfmu calls to_xml only when building."""
-    from shearer_host.model_description import complete_model_description as complete
-
-    return complete(root, variables)

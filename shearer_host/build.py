@@ -13,7 +13,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from shearer_core import interface
+
 from .binary_patch import patch_fmu
+from .model_description import complete_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -35,6 +38,9 @@ _STEPPING = ("__init__", "_kernel", "backend", "hydraulics", "integrator", "inte
              "model", "params", "stepper")
 RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}
+# FMU name -> its variables (shearer_core.interface): what its modelDescription.xml declares.
+VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": interface.CUTTING_LOAD,
+             "HydraulicCylinder": interface.HYDRAULIC_CYLINDER, "NullShearer": interface.VARIABLES}
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
@@ -60,6 +66,7 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None) -> Path:
         core = bundle_core(Path(tmp), RUNTIME_MODULES[name])
         fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[core, FMU_SRC / _GLUE],
                                         **_OPTIONS))
+    complete_fmu(fmu, VARIABLES[name])   # units, min, exact starts, ModelStructure
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)

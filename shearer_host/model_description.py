@@ -5,14 +5,18 @@ UnitDefinitions (unit -> SI base-unit exponents, display units), unit,
 displayUnit, min and exact start attributes, and ModelStructure
 (Outputs, InitialUnknowns), all from a table of `shearer_core.interface.Variable`.
 pythonfmu 0.7 writes none of these (and rounds start values to 16 digits), so
-`fmpy validate` fails on a plain build; `complete_model_description` is run at
-build time on pythonfmu's XML (through fmu_src/shearer_fmi_glue.py) and on the
-native FMU's (shearer_host.native), so the two describe the same variables.
+`fmpy validate` fails on a plain build; `complete_fmu` runs on every FMU that
+shearer_host.build makes, and `complete_model_description` on the native FMU's
+XML (shearer_host.native), so the two kinds describe the same variables.
 """
 from __future__ import annotations
 
 import math
-from xml.etree.ElementTree import Element, SubElement
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, fromstring, indent, tostring
+
+MODEL_DESCRIPTION = "modelDescription.xml"
 
 # unit -> SI base-unit exponents (FMI 2.0 BaseUnit attributes) and an optional display unit.
 UNITS = {
@@ -81,3 +85,23 @@ def complete_model_description(root: Element, variables) -> Element:
             SubElement(out_node, "Unknown", index=str(index), dependencies="")
             SubElement(init_node, "Unknown", index=str(index))
     return root
+
+
+def to_bytes(root: Element) -> bytes:
+    """A model description as the file's bytes (UTF-8, tab-indented)."""
+    indent(root, "\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
+
+
+def complete_fmu(fmu, variables) -> None:
+    """Complete the modelDescription.xml inside a built FMU (in place)."""
+    fmu = Path(fmu)
+    with zipfile.ZipFile(fmu) as archive:
+        entries = [(info, archive.read(info)) for info in archive.infolist()]
+    partial = fmu.with_name(fmu.name + ".part")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        for info, data in entries:
+            if info.filename == MODEL_DESCRIPTION:
+                data = to_bytes(complete_model_description(fromstring(data), variables))
+            archive.writestr(info, data)
+    partial.replace(fmu)

@@ -32,14 +32,14 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from xml.etree.ElementTree import Element, SubElement, indent, tostring
+from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import interface
 from shearer_core.model import COORDINATES, RATE_LIMITS, RATES
 from shearer_core.params import _ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, UNITS, field_names
 from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
 
-from .model_description import complete_model_description
+from .model_description import complete_model_description, to_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "native"
@@ -187,7 +187,7 @@ def config_header(token: str) -> str:
 
 
 def _base_model_description(token: str) -> Element:
-    """The XML pythonfmu's to_xml would write for these variables, with our CoSimulation element."""
+    """The XML pythonfmu's Fmi2Slave.to_xml writes for these variables, with our CoSimulation element."""
     experiment = interface.DEFAULT_EXPERIMENT
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": MODEL, "guid": token, "generationTool": "shearer_host.native",
@@ -221,9 +221,7 @@ def _base_model_description(token: str) -> Element:
 
 
 def model_description(token: str) -> bytes:
-    root = complete_model_description(_base_model_description(token), interface.VARIABLES)
-    indent(root, "\t")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
+    return to_bytes(complete_model_description(_base_model_description(token), interface.VARIABLES))
 
 
 def build_description() -> bytes:
@@ -233,8 +231,7 @@ def build_description() -> bytes:
     files = SubElement(config, "SourceFileSet", language="C99")
     for name in SOURCE_FILES:
         SubElement(files, "SourceFile", name=name)
-    indent(root, "\t")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
+    return to_bytes(root)
 
 
 def fmi_headers_dir() -> Path:

@@ -1,6 +1,7 @@
 """Write the project's SSP 1.0 systems (SystemStructure.ssd + FMUs under resources/).
 
     python -m shearer_host.ssp        # build/*.fmu -> build/*.ssp (`shearer ssp` takes folders)
+    shearer ssp --native              # the same systems with the native CoalShearer -> build/native/
 
 - ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
   `shearer` (CoalShearer.fmu) through f1..f4.
@@ -13,6 +14,10 @@ The SSD is the form that fmpy.ssp, libcosim and ecos all accept: the ssd,
 ssc, ssv prefixes exactly, version="1.0", a type element (<ssc:Real/> ...) in
 every connector, parameter sets inline (named `initialValues`, the name ecos
 must be told), and the OSP fixed-step annotation.
+
+Any FMU of a system can be taken from another file than <fmu_dir>/<name>.fmu
+(`fmus=`): `NATIVE` swaps in the native CoalShearer (shearer_host.native),
+a drop-in twin with the same variables, so the SSD does not change.
 """
 from __future__ import annotations
 
@@ -21,21 +26,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from shearer_core import interface
-from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
 from shearer_core.loads import LOAD_COLUMNS
 from shearer_core.model import COORDINATES, RATES
 from shearer_core.params import ShearerParams
 
-from .build import BUILD
+from .build import BUILD, VARIABLES
+from .native import BUILD as NATIVE_BUILD
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 PARAMETER_SET = "initialValues"
-VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
-             "HydraulicCylinder": HYDRAULIC_CYLINDER}
+NATIVE = {"CoalShearer": NATIVE_BUILD / "CoalShearer.fmu"}   # `make fmu-native`
 SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithHydraulics")
 
 
@@ -140,24 +143,25 @@ def _el(tag, **attributes):
     return ET.Element(_q(tag), attributes)
 
 
-def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
-    """Zip the SSD and each FMU the system uses (once) into path."""
+def write_ssp(system: System, path, fmu_dir=BUILD, fmus=None) -> Path:
+    """Zip the SSD and each FMU the system uses (once) into path. fmus: FMU name ->
+    file, for the FMUs not taken from fmu_dir (e.g. NATIVE)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("SystemStructure.ssd", ssd_xml(system))
         for fmu in dict.fromkeys(c.fmu for c in system.components):
-            source = Path(fmu_dir) / f"{fmu}.fmu"
+            source = Path((fmus or {}).get(fmu) or Path(fmu_dir) / f"{fmu}.fmu")
             if not source.exists():
                 raise FileNotFoundError(f"{source} not found: build it with `python -m shearer_host.build {fmu}`")
             archive.write(source, f"resources/{fmu}.fmu")
     return path
 
 
-def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write both systems into out; returns their paths."""
-    return [write_ssp(shearer_with_cutting_load(), Path(out) / "ShearerWithCuttingLoad.ssp", fmu_dir),
-            write_ssp(shearer_with_hydraulics(), Path(out) / "ShearerWithHydraulics.ssp", fmu_dir)]
+def build_all(out=BUILD, fmu_dir=BUILD, fmus=None) -> list:
+    """Write both systems into out; returns their paths. fmus: as in write_ssp."""
+    return [write_ssp(shearer_with_cutting_load(), Path(out) / "ShearerWithCuttingLoad.ssp", fmu_dir, fmus),
+            write_ssp(shearer_with_hydraulics(), Path(out) / "ShearerWithHydraulics.ssp", fmu_dir, fmus)]
 
 
 def main() -> int:

@@ -25,9 +25,6 @@ class NullShearer(Fmi2Slave):
         self._time = 0.0
         glue.register(self, interface.VARIABLES, self._get, self._set)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
-
     def _get(self, name):
         index = _OUTPUT_INDEX.get(name)
         return self._values[name] if index is None else self._outputs[index]

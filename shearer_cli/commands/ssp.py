@@ -4,12 +4,15 @@ from __future__ import annotations
 
 def add_arguments(parser):
     parser.add_argument("--fmus", default=None, help="folder with the built FMUs (default build/)")
-    parser.add_argument("--out", default=None, help="output folder (default build/)")
+    parser.add_argument("--out", default=None, help="output folder (default build/, build/native/ with --native)")
+    parser.add_argument("--native", action="store_true",
+                        help="the native CoalShearer (build/native/CoalShearer.fmu, `make fmu-native`) as the shearer")
 
 
 def run(args) -> int:
-    from shearer_host.ssp import BUILD, build_all
+    from shearer_host.ssp import BUILD, NATIVE, NATIVE_BUILD, build_all
 
-    for path in build_all(args.out or BUILD, args.fmus or BUILD):
+    out = args.out or (NATIVE_BUILD if args.native else BUILD)
+    for path in build_all(out, args.fmus or BUILD, NATIVE if args.native else None):
         print(f"wrote {path}")
     return 0
