@@ -92,8 +92,8 @@ def ssd_xml(system: System) -> bytes:
     elements = ET.SubElement(body, _q("ssd:Elements"))
     for component in system.components:
         _component(elements, component, system.connections)
-    connections = ET.SubElement(body, _q("ssd:Connections"))
-    for a, ao, b, bi in system.connections:
+    connections = ET.SubElement(body, _q("ssd:Connections")) if system.connections else None
+    for a, ao, b, bi in system.connections:   # (none: the schema wants no empty Connections)
         ET.SubElement(connections, _q("ssd:Connection"),
                       startElement=a, startConnector=ao, endElement=b, endConnector=bi)
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime="0.0", stopTime=repr(system.stop))
