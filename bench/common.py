@@ -71,6 +71,14 @@ def coal_shearer_fmu() -> Path:
     return fmu
 
 
+def native_fmu() -> Path:
+    """build/native/CoalShearer.fmu (what `make fmu-native` builds); built here if missing."""
+    from shearer_host.native import BUILD as NATIVE_BUILD, build
+
+    fmu = NATIVE_BUILD / "CoalShearer.fmu"
+    return fmu if fmu.exists() else build(NATIVE_BUILD)
+
+
 def null_fmu() -> Path:
     """The no-physics NullShearer FMU, rebuilt when its script is newer."""
     fmu = BENCH_BUILD / "NullShearer.fmu"
