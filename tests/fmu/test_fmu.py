@@ -10,6 +10,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmu_tools import DISCARD, ERROR, held_input_reference, run_script
+from shearer_core.stepper import substep_count
 from shearer_core import ShearerParams, observables
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
 
@@ -121,6 +122,20 @@ def test_substep_count_follows_rk4_max_step(shearer):
                 assert error == 0.0
             else:
                 assert error > 1e-14
+
+
+def test_substeps_are_counted_as_stepper_substep_count(shearer):
+    """3e-3 / 3e-4 is 10.000000000000002 in binary: ten substeps (substep_count's
+    round-off guard), not the eleven a plain ceil would give."""
+    assert 3e-3 / 3e-4 > 10 and substep_count(3e-3, 3e-4) == 10
+    steps = [3e-3] * 20
+    ops = _setup("a", {"rk4_max_step": 3e-4}) + [{"op": "run", "id": "a", "t": 0.0, "steps": steps,
+                                                  "inputs_per_step": _inputs(len(steps)), "record": STATE_NAMES}]
+    rows = np.array(run_script(shearer.path, ops)[-1]["rows"])
+    loads, x0 = [_loads(i) for i in range(len(steps))], [0.0] * 10
+    ten = np.array(held_input_reference(ShearerParams(), x0, steps, loads, 3e-4))
+    eleven = np.array(held_input_reference(ShearerParams(), x0, steps, loads, 3e-3 / 11))
+    assert np.max(np.abs(rows - ten)) == 0.0 and np.max(np.abs(rows - eleven)) > 1e-14
 
 
 # -- state save / restore -------------------------------------------------------------------

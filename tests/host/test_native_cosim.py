@@ -9,8 +9,10 @@
 """
 from __future__ import annotations
 
+import io
 import math
 import os
+import zipfile
 
 import numpy as np
 import pytest
@@ -84,6 +86,9 @@ def test_libcosim_and_ecos_run_it_alone_with_the_pythonfmu_numbers(paths):
 
 @pytest.mark.parametrize("system", ("ShearerWithCuttingLoad", "ShearerWithHydraulics"))
 def test_systems_with_the_native_shearer_equal_the_pythonfmu_systems(paths, system):
+    with zipfile.ZipFile(paths["native", system]) as archive:   # the native shearer is the one inside
+        inner = zipfile.ZipFile(io.BytesIO(archive.read("resources/CoalShearer.fmu"))).namelist()
+    assert "sources/fmi2_shearer.c" in inner and not [n for n in inner if n.endswith(".py")]
     jobs = {}
     for engine in ENGINES:
         jobs["native", engine] = (engine, (paths["native", system], T, DT, RECORD[system]), {})
