@@ -13,7 +13,8 @@
 
    No function here trusts its arguments: NULL pointers, unknown value
    references, NaN and absurd values, calls out of order and foreign FMU
-   state bytes are refused with a status and a log line, never a crash. */
+   state bytes are refused with a status and a log line, never a crash.
+   Portable C99 (no %zu: the MinGW runtime's printf may lack it). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -224,7 +225,7 @@ static int known_vr(Instance *m, fmi2ValueReference vr, int type, const char *fu
 static int arrays_given(Instance *m, const void *vr, size_t nvr, const void *value, const char *function)
 {
     if (nvr > 0 && (!vr || !value)) {
-        log_message(m, fmi2Error, "%s: %s is NULL with nvr = %zu", function, vr ? "value" : "vr", nvr);
+        log_message(m, fmi2Error, "%s: %s is NULL with nvr = %lu", function, vr ? "value" : "vr", (unsigned long)nvr);
         return 0;
     }
     return 1;
@@ -361,7 +362,8 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
         return fmi2OK;
     }
     if (!categories) {
-        log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %zu", nCategories);
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %lu",
+                    (unsigned long)nCategories);
         return fmi2Error;
     }
     fmi2Status status = fmi2OK;
@@ -766,8 +768,8 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
     const Snapshot *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
     if (!s) return fmi2Error;
     if (!serializedState || size != BLOB_BYTES) {
-        log_message(m, fmi2Error, "fmi2SerializeFMUstate: needs a buffer of %zu bytes (got %s, %zu bytes)",
-                    (size_t)BLOB_BYTES, serializedState ? "one" : "NULL", size);
+        log_message(m, fmi2Error, "fmi2SerializeFMUstate: needs a buffer of %lu bytes (got %s, %lu bytes)",
+                    (unsigned long)BLOB_BYTES, serializedState ? "one" : "NULL", (unsigned long)size);
         return fmi2Error;
     }
     unsigned char *out = (unsigned char *)serializedState;
@@ -812,7 +814,8 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
             problem = "inconsistent contents";
     }
     if (problem) {
-        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s (%zu bytes)", problem, size);
+        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s (%lu bytes)", problem,
+                    (unsigned long)size);
         return fmi2Error;
     }
     Snapshot *copy = malloc(sizeof *copy);

@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -88,6 +89,16 @@ def test_windows_dll_is_built_when_mingw_is_there(native_shearer_fmu):
     assert ("binaries/win64/CoalShearer.dll" in names) == has_mingw
     if not has_mingw:
         pytest.skip(f"{native.WIN64_CC} not installed: no win64 binary to check")
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    if objdump:
+        with tempfile.TemporaryDirectory() as folder:
+            dll = Path(zipfile.ZipFile(native_shearer_fmu).extract("binaries/win64/CoalShearer.dll", folder))
+            table = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
+        exported = {line.split()[-1] for line in table.splitlines() if "] fmi2" in line or "] shearer" in line}
+        imported = {line.split()[-1] for line in table.splitlines() if "DLL Name" in line}
+        assert {"fmi2Instantiate", "fmi2DoStep", "fmi2SerializeFMUstate"} <= exported
+        assert all(name.startswith("fmi2") for name in exported)
+        assert imported <= {"KERNEL32.dll", "msvcrt.dll"}, imported   # no MinGW runtime DLL, no Python
 
 
 # -- the same numbers --------------------------------------------------------------------------
