@@ -615,10 +615,27 @@ FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c)
 
 /* Statuses of an asynchronous step: this FMU never has one. fmi2Discard
    answers a status kind that does not apply, as FMI 2.0 says. */
+static fmi2Status no_such_status(fmi2Component c)
+{
+    return instance_of(c) ? fmi2Discard : fmi2Error;
+}
+
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     (void)s, (void)value;
-    return instance_of(c) ? fmi2Discard : fmi2Error;
+    return no_such_status(c);
+}
+
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s, (void)value;
+    return no_such_status(c);
+}
+
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s, (void)value;
+    return no_such_status(c);
 }
 
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
@@ -630,12 +647,6 @@ FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
     return fmi2OK;
 }
 
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    (void)s, (void)value;
-    return instance_of(c) ? fmi2Discard : fmi2Error;
-}
-
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     Instance *m = instance_of(c);
@@ -643,12 +654,6 @@ FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKin
     if (s != fmi2Terminated) return fmi2Discard;
     *value = fmi2False;   /* the FMU never asks the master to stop */
     return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    (void)s, (void)value;
-    return instance_of(c) ? fmi2Discard : fmi2Error;
 }
 
 static fmi2Status not_provided(fmi2Component c, const char *function, const char *why)
