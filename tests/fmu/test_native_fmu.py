@@ -267,3 +267,48 @@ def test_fmpy_rebuilds_the_binary_from_sources_with_the_same_numbers(native_shea
     for name in original:
         assert np.array_equal(ours[name], original[name]), name
     assert max(abs(v) for v in original["phi1"]) > 0.0
+
+
+def _random_calls(seed, n=400):
+    """FMI calls in random order with random, often absurd, arguments."""
+    rng = np.random.default_rng(seed)
+    settable = [v.name for v in VARIABLES if v.causality != "output" and v.type == "Real"]
+    values = [float("nan"), float("inf"), -float("inf"), 0.0, -1.0, 1e300, -1e-300, 1e12 + 1, 2e-3, 0.3]
+    ops, saved, t = [{"op": "instantiate", "id": "a"}], False, 0.0
+    for _ in range(n):
+        kind = rng.integers(12)
+        if kind < 3:
+            names = rng.choice(settable, size=rng.integers(1, 5), replace=False)
+            ops.append({"op": "set_real", "id": "a", "values": {str(k): float(rng.choice(values)) for k in names}})
+        elif kind == 3:
+            ops.append({"op": "set_boolean", "id": "a", "values": {"external_hydraulics": bool(rng.integers(2))}})
+        elif kind == 4:
+            ops.append({"op": ("enter_init", "exit_init", "init")[rng.integers(3)], "id": "a"})
+        elif kind < 8:
+            h = float(rng.choice([1e-3, 1e-3, 2.5e-3, 0.0, -1e-3, float("nan"), 1e9, 0.05]))
+            ops.append({"op": "step", "id": "a", "t": t if rng.integers(4) else float(rng.normal()), "h": h})
+            t += h if math.isfinite(h) and h > 0 else 0.0
+        elif kind == 8:
+            ops.append({"op": "get", "id": "a", "names": OUTPUT_NAMES + ["k1", "rk4_max_step"]})
+        elif kind == 9:
+            ops.append({"op": "get_state", "id": "a", "slot": "s"})
+            saved = True
+        elif kind == 10 and saved:
+            ops += [{"op": "serialize", "id": "a", "slot": "s", "blob": "b"},
+                    {"op": "deserialize", "id": "a", "blob": "b", "slot": "s"}, {"op": "set_state", "id": "a", "slot": "s"}]
+        else:
+            ops.append({"op": "reset", "id": "a"})
+            t = 0.0
+    return ops + [{"op": "terminate", "id": "a"}]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_random_call_sequences_never_crash_the_host(native_shearer_fmu, seed):
+    """Whatever the order and the arguments: a status (never fmi2Fatal), values that are
+    numbers, and a host process that ends normally (run_script raises if it does not)."""
+    results = run_script(native_shearer_fmu, _random_calls(seed))
+    assert all(r["status"] in (0, 1, 2, 3) for r in results[:-1])
+    assert sum(r["status"] == 0 for r in results) > len(results) // 3     # not all refused
+    assert any(r["status"] == 0 and r.get("values") for r in results)
+    for r in results:
+        assert all(isinstance(v, float) for v in r.get("values", {}).values())
