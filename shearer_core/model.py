@@ -20,7 +20,6 @@ OBSERVABLES = _kernel.OBSERVABLES
 ELEMENT_FORCES = ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2", "F_trac1", "F_trac2")
 assert set(ELEMENT_FORCES) <= set(OBSERVABLES)
 _NO_CYLINDER_FORCE = (0.0, 0.0)
-RATE_LIMITS = (100.0, 100.0, 1e3, 1e3, 1e3)   # m/s, m/s, rad/s x 3: bounds of RATES in state_problem
 
 # The physical validity bounds of state_problem (docs/model.md), also used by the
 # compiled doStep (shearer_core.dostep, and the C printed from it) that mirrors it.

@@ -67,6 +67,11 @@ static const char *const LOG_CATEGORIES[] = {
 #define N_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
 #define LOG_ALL 4u
 
+/* The generated doStep's own words for its refusals (_dostep.h). */
+static const char *const STATE_CHECKS[] = SHEARER_STATE_CHECKS;
+static const char *const KERNEL_INPUTS[] = SHEARER_INPUT_NAMES;
+#define N_STATE_CHECKS ((long)(sizeof STATE_CHECKS / sizeof STATE_CHECKS[0]))
+
 /* -- messages ---------------------------------------------------------------------- */
 
 /* The shortest decimal that reads back as v (as Python's repr), into buf[32]. */
@@ -122,6 +127,14 @@ static Instance *instance_of(fmi2Component c)
 }
 
 /* -- values and checks ---------------------------------------------------------------- */
+
+/* The doStep's input vector from the FMU's inputs (INPUT_SLOTS: where each goes;
+   the doStep's inputs the FMU does not have stay 0, e.g. K_cyl, C_cyl). */
+static void kernel_inputs(const double *values, double *inputs)
+{
+    for (int i = 0; i < SHEARER_N_INPUTS; i++) inputs[i] = 0.0;
+    for (int i = 0; i < N_FMU_INPUTS; i++) inputs[INPUT_SLOTS[i]] = values[VR_INPUTS + i];
+}
 
 static void fresh_snapshot(Snapshot *s)
 {
@@ -205,6 +218,20 @@ static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
         return 1;
     }
     return 0;
+}
+
+/* "u = ..., w = ..., ..." for the state the doStep refused, named as the outputs. */
+static void refused_state_text(const double *x, char *text, size_t size)
+{
+    char a[32];
+    size_t used = 0;
+    text[0] = '\0';
+    for (int i = 0; i < SHEARER_N_STATES && used < size; i++) {
+        int n = snprintf(text + used, size - used, "%s%s = %s", i ? ", " : "", VARIABLES[VR_OUTPUTS + i].name,
+                         real_text(x[i], a));
+        if (n < 0) break;
+        used += (size_t)n;
+    }
 }
 
 static int known_vr(Instance *m, fmi2ValueReference vr, int type, const char *function)
@@ -570,7 +597,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                     real_text(m->s.time, b));
         return fmi2Discard;
     }
-    double *values = m->s.values;
+    double *values = m->s.values, inputs[SHEARER_N_INPUTS];
     const double max_step = values[VR_RK4_MAX_STEP];
     const double substeps = ceil(H / max_step * (1.0 - 1e-12));   /* stepper.substep_count */
     if (!(substeps <= (double)MAX_SUBSTEPS)) {
@@ -580,24 +607,29 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     }
     const long n = substeps < 1.0 ? 1 : (long)substeps;
     long where = -1;
-    int status = shearer_do_step(m->s.x, H, n, values + VR_INPUTS, values + VR_PARAMS,
-                                 values[VR_EXTERNAL_HYDRAULICS] != 0.0, values + VR_OUTPUTS, m->work, &where);
+    kernel_inputs(values, inputs);
+    int status = shearer_do_step(m->s.x, H, n, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
+                                 values + VR_OUTPUTS, m->work, &where);
     if (status == SHEARER_OK) {
         m->s.time = t + H;
         return fmi2OK;
     }
     if ((status == SHEARER_INPUT_NOT_FINITE || status == SHEARER_INPUT_TOO_LARGE) && where >= 0 &&
-        where < N_FMU_INPUTS) {
-        const VariableInfo *v = &VARIABLES[VR_INPUTS + where];
-        const char *value = real_text(values[VR_INPUTS + where], a);
+        where < SHEARER_N_INPUTS) {
+        const char *name = KERNEL_INPUTS[where], *unit = "";
+        for (int i = 0; i < N_FMU_INPUTS; i++)
+            if (INPUT_SLOTS[i] == where) name = VARIABLES[VR_INPUTS + i].name, unit = VARIABLES[VR_INPUTS + i].unit;
+        const char *value = real_text(inputs[where], a);
         if (status == SHEARER_INPUT_NOT_FINITE)
-            log_message(m, fmi2Discard, "input %s = %s is not finite; step refused, state unchanged", v->name, value);
+            log_message(m, fmi2Discard, "input %s = %s is not finite; step refused, state unchanged", name, value);
         else
             log_message(m, fmi2Discard, "input %s = %s %s is beyond any physical value (|%s| <= %g); step refused, "
-                        "state unchanged", v->name, value, v->unit, v->name, (double)SHEARER_MAX_INPUT);
+                        "state unchanged", name, value, unit, name, (double)SHEARER_MAX_INPUT);
     } else if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
-        log_message(m, fmi2Discard, "step from t = %s s by %s s refused, it would give %s; state kept at the start "
-                    "of the step", real_text(t, a), real_text(H, b), STATE_CHECKS[where]);
+        char state[640];
+        refused_state_text(m->work + SHEARER_TRIAL_OFFSET, state, sizeof state);
+        log_message(m, fmi2Discard, "step from t = %s s by %s s refused, it would give %s (%s); state kept at the "
+                    "start of the step", real_text(t, a), real_text(H, b), STATE_CHECKS[where], state);
     } else {
         log_message(m, fmi2Discard, "doStep at t = %s s: the generated doStep returned status %d (code %ld); "
                     "state unchanged", real_text(t, d), status, where);

@@ -234,6 +234,8 @@ def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(shearer):
     results = run_script(shearer.path, ops)
     assert results[5]["status"] == DISCARD
     assert "state kept" in _logs(results[5])
+    if shearer.native:   # the refused state, named as the outputs
+        assert "phi1 = " in _logs(results[5]) and "theta_dot = " in _logs(results[5])
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
 

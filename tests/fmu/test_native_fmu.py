@@ -83,6 +83,18 @@ def test_the_fmu_holds_no_python_and_exports_only_fmi2(native_shearer_fmu, tmp_p
     assert not [name for name in undefined if name.startswith(("Py", "_Py"))]
 
 
+def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path):
+    """The hand-written C, with the strict warnings it is built with, as errors."""
+    cc = native.c_compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    sources = _extract(native_shearer_fmu, tmp_path) / "sources"
+    done = subprocess.run([cc, *native.CFLAGS, *native.WARNINGS[native.LAYER.name], "-Werror", f"-I{sources}", "-c",
+                           str(sources / native.LAYER.name), "-o", str(tmp_path / "layer.o")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and not done.stderr, done.stderr
+
+
 def test_windows_dll_is_built_when_mingw_is_there(native_shearer_fmu):
     names = zipfile.ZipFile(native_shearer_fmu).namelist()
     has_mingw = shutil.which(native.WIN64_CC) is not None
