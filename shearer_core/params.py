@@ -70,6 +70,9 @@ PLAUSIBLE = {
     "m1": (10.0, 1e5, False), "m2": (10.0, 1e5, False),
     "rho": (50.0, 1e5, False), "g": (9.7, 9.9, True),       # g = 0: motion about static equilibrium
 }
+# The slips tried when no wrong unit of SLIP_UNITS fits (the first that fits is named).
+GENERIC_SLIPS = ((1e3, "is it 1000 times too small?"), (1e-3, "is it 1000 times too large?"),
+                 (-1.0, "is the sign wrong?"))
 # SI unit -> {factor: unit}: a value typed in that unit is `factor` times its SI value.
 SLIP_UNITS = {
     "m": {1e-3: "mm", 1e3: "km"}, "N/m": {1e3: "N/mm (kN/m)"}, "N.s/m": {1e3: "N.s/mm (kN.s/m)"},
@@ -235,9 +238,7 @@ def slip_hint(name, value, ranges=None, units=None):
     unit = units[name]
     fits = lambda f: low <= value * f <= high
     named = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items() if fits(f)]
-    generic = [(f, question) for f, question in ((1e3, "is it 1000 times too small?"),
-                                                 (1e-3, "is it 1000 times too large?"),
-                                                 (-1.0, "is the sign wrong?")) if fits(f)]
+    generic = [(f, question) for f, question in GENERIC_SLIPS if fits(f)]
     hints = [f"{question} ({name} = {_short(value * f)} {unit} would be plausible)"
              for f, question in (named or generic[:1])]
     return " or ".join(hints) or None

@@ -35,7 +35,8 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import dostep, interface
-from shearer_core.params import _ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, UNITS, field_names
+from shearer_core.params import (_ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, GENERIC_SLIPS, PLAUSIBLE, SLIP_UNITS,
+                                 UNITS, field_names, plausible_range)
 from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
 
 from .model_description import complete_model_description, to_bytes
@@ -129,6 +130,37 @@ def input_slots() -> list:
     return slots
 
 
+def plausibility_table() -> list:
+    """C of params.PLAUSIBLE for the parameters, with each one's wrong units (SLIP_UNITS)
+    and the generic slips, for the warnings of params.plausibility_warnings."""
+    names = [v.name for v in interface.VARIABLES]
+    slips, rows = [], []
+    for name in field_names():
+        if name not in PLAUSIBLE:
+            continue
+        low, high, zero = PLAUSIBLE[name]
+        unit = UNITS[name]
+        named = [(factor, f"did you give {slip} as {unit}?") for factor, slip in SLIP_UNITS.get(unit, {}).items()]
+        rows.append(f"    {{{names.index(name)}, {_c_double(low)}, {_c_double(high)}, {int(zero)}, "
+                    f"{_c_string(plausible_range(PLAUSIBLE[name]))}, {len(slips)}, {len(named)}}},")
+        slips += named
+    first_generic = len(slips)
+    slips += list(GENERIC_SLIPS)
+    return ["/* params.PLAUSIBLE: parameters accepted but warned outside [low, high] (or 0 if allowed) */",
+            "typedef struct { double factor; const char *question; } Slip;",
+            "typedef struct { int vr; double low, high; int zero_allowed; const char *range; int first_slip, n_slips; } "
+            "Plausible;",
+            f"#define N_PLAUSIBLE {len(rows)}",
+            f"#define FIRST_GENERIC_SLIP {first_generic}",
+            f"#define N_GENERIC_SLIPS {len(GENERIC_SLIPS)}",
+            "static const Slip SLIPS[] = {",
+            *(f"    {{{_c_double(factor)}, {_c_string(question)}}}," for factor, question in slips),
+            "};",
+            f"static const Plausible PLAUSIBLE[N_PLAUSIBLE] = {{",
+            *rows,
+            "};"]
+
+
 def config_header(token: str) -> str:
     """shearer_config.h: the variable table, value references and checks for the C layer."""
     vr = layout()
@@ -177,6 +209,8 @@ def config_header(token: str) -> str:
         "    int type, causality, check;",
         "    double start, low, high, limit;   /* check: CHECK_ANGLE in [low, high]; |value| <= limit */",
         "} VariableInfo;",
+        "",
+        *plausibility_table(),
         "",
         "/* indexed by value reference */",
         "static const VariableInfo VARIABLES[N_VARIABLES] = {",

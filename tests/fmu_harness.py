@@ -66,7 +66,7 @@ class Harness:
         fmu = self.instances[id]
         fmu.setupExperiment(startTime=start_time)
         fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        return {"returned": int(fmu.exitInitializationMode() or 0)}   # 0 ok or 1 warning
 
     def op_enter_init(self, id, start_time=0.0):
         fmu = self.instances[id]
@@ -74,7 +74,7 @@ class Harness:
         fmu.enterInitializationMode()
 
     def op_exit_init(self, id):
-        self.instances[id].exitInitializationMode()
+        return {"returned": int(self.instances[id].exitInitializationMode() or 0)}
 
     def op_step(self, id, t, h):
         self.instances[id].doStep(currentCommunicationPoint=t, communicationStepSize=h)

@@ -74,14 +74,44 @@ static const char *const KERNEL_INPUTS[] = SHEARER_INPUT_NAMES;
 
 /* -- messages ---------------------------------------------------------------------- */
 
-/* The shortest decimal that reads back as v (as Python's repr), into buf[32]. */
+/* v as Python's repr writes it (the shortest decimal that reads back as v; fixed
+   notation for exponents -4 .. 15, with ".0" if integral), into buf[32], so the
+   messages read as the pythonfmu FMU's. */
 static const char *real_text(double v, char *buf)
 {
+    char e[32];
+    int digits = 1;
     if (isnan(v)) return "nan";
     if (isinf(v)) return v > 0 ? "inf" : "-inf";
-    for (int digits = 1; digits <= 17; digits++) {
-        snprintf(buf, 32, "%.*g", digits, v);
-        if (strtod(buf, NULL) == v) break;
+    for (; digits <= 17; digits++) {
+        snprintf(e, sizeof e, "%.*e", digits - 1, v);
+        if (strtod(e, NULL) == v) break;
+    }
+    const int exponent = atoi(strchr(e, 'e') + 1);
+    if (exponent < -4 || exponent >= 16) {
+        memcpy(buf, e, sizeof e);
+        return buf;
+    }
+    snprintf(buf, 32, "%.*f", digits - 1 - exponent > 0 ? digits - 1 - exponent : 0, v);
+    if (!strchr(buf, '.')) strcat(buf, ".0");
+    return buf;
+}
+
+/* x as params._short writes it in ranges and hints: 5e6 as "5e6", 0.05 as "0.05". */
+static const char *short_text(double x, char *buf)
+{
+    if (x != 0.0 && !(1e-3 <= fabs(x) && fabs(x) < 1e4)) {
+        char mantissa[32];
+        snprintf(mantissa, sizeof mantissa, "%.5e", x);
+        char *e = strchr(mantissa, 'e');
+        const int exponent = atoi(e + 1);
+        *e = '\0';
+        size_t n = strlen(mantissa);
+        while (n > 0 && mantissa[n - 1] == '0') mantissa[--n] = '\0';
+        if (n > 0 && mantissa[n - 1] == '.') mantissa[--n] = '\0';
+        snprintf(buf, 48, "%se%d", mantissa, exponent);
+    } else {
+        snprintf(buf, 48, "%g", x);
     }
     return buf;
 }
@@ -445,6 +475,47 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     return fmi2OK;
 }
 
+/* Hints for a value outside its plausible range: the slips SLIPS[first .. first + n)
+   whose factor makes it plausible, all of them or only the first; 0 if none fits. */
+static int slip_hints(const Plausible *p, const VariableInfo *v, double value, int first, int n, int all,
+                      char *hint, size_t size)
+{
+    char a[48];
+    int found = 0;
+    for (int i = first; i < first + n; i++) {
+        const double fixed = value * SLIPS[i].factor;
+        if (!(p->low <= fixed && fixed <= p->high)) continue;
+        const size_t used = strlen(hint);
+        snprintf(hint + used, size - used, "%s%s (%s = %s %s would be plausible)", found ? " or " : "",
+                 SLIPS[i].question, v->name, short_text(fixed, a), v->unit);
+        found = 1;
+        if (!all) break;
+    }
+    return found;
+}
+
+/* As params.plausibility_warnings: a value accepted but far outside what a coal
+   shearer has, logged as fmi2Warning with the likely unit slip. */
+static fmi2Status plausibility_warnings(Instance *m)
+{
+    fmi2Status status = fmi2OK;
+    char a[32], hint[800];
+    for (int k = 0; k < N_PLAUSIBLE; k++) {
+        const Plausible *p = &PLAUSIBLE[k];
+        const VariableInfo *v = &VARIABLES[p->vr];
+        const double value = m->s.values[p->vr];
+        if ((p->low <= value && value <= p->high) || (p->zero_allowed && value == 0.0)) continue;
+        hint[0] = '\0';
+        if (!slip_hints(p, v, value, p->first_slip, p->n_slips, 1, hint, sizeof hint) &&
+            !slip_hints(p, v, value, FIRST_GENERIC_SLIP, N_GENERIC_SLIPS, 0, hint, sizeof hint))
+            snprintf(hint, sizeof hint, "check its value and unit");
+        log_message(m, fmi2Warning, "parameter %s = %s %s is outside the plausible range %s %s for a coal "
+                    "shearer: %s; used as given", v->name, real_text(value, a), v->unit, p->range, v->unit, hint);
+        status = fmi2Warning;
+    }
+    return status;
+}
+
 /* Invalid parameters or initial state: fmi2Error, the reason logged here and
    repeated by every later doStep until fmi2Reset. */
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
@@ -463,7 +534,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     }
     memcpy(m->s.x, m->s.values + VR_X0, sizeof m->s.x);
     m->s.mode = MODE_STEP;
-    return fmi2OK;
+    return plausibility_warnings(m);
 }
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)

@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 import zipfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -26,7 +27,8 @@ import pytest
 from cosim_tools import fmpy_input_run
 from fmu_tools import run_script
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, VARIABLES
-from shearer_core.params import ShearerParams, field_names, validation_errors
+from shearer_core.params import (PlausibilityWarning, ShearerParams, field_names, plausibility_warnings,
+                                 validation_errors)
 from shearer_core.stepper import HeldInputStepper
 from shearer_host import native
 
@@ -180,8 +182,10 @@ def _python_refuses(values) -> str | None:
     if not all(math.isfinite(v) for v in x0):
         return "initial value not finite"
     try:
-        HeldInputStepper(ShearerParams(**{n: values[n] for n in field_names()}), x0, values["rk4_max_step"],
-                         backend="python")
+        with warnings.catch_warnings():   # plausibility is a warning, not a refusal
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            HeldInputStepper(ShearerParams(**{n: values[n] for n in field_names()}), x0, values["rk4_max_step"],
+                             backend="python")
     except Exception as error:   # the slave turns any exception into a failed initialization
         return f"{type(error).__name__}: {error}"
     return None
@@ -190,27 +194,35 @@ def _python_refuses(values) -> str | None:
 def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
     """Every parameter at values around each of its bounds: the native FMU's
     initialization fails exactly when the Python checks refuse, and names the parameter
-    when it is the parameter itself (not the initial state it leads to) that is wrong."""
+    when it is the parameter itself (not the initial state it leads to) that is wrong;
+    when it succeeds, it warns (fmi2Warning) exactly what params.plausibility_warnings says."""
     defaults = {v.name: v.start for v in PARAMETERS}
     cases, ops = [], []
     for name in [n for n, v in defaults.items() if isinstance(v, float)]:
         for value in _candidates(name, defaults[name]):
             why = _python_refuses(defaults | {name: value})
             id = f"{name}={value!r}"
-            cases.append((id, name, why))
+            cases.append((id, name, value, why))
             ops += [{"op": "instantiate", "id": id, "logging": False},
                     {"op": "set_real", "id": id, "values": {name: value}}, {"op": "init", "id": id},
                     {"op": "terminate", "id": id}]
     results = run_script(native_shearer_fmu, ops)
-    disagreements = []
-    for k, (id, name, why) in enumerate(cases):
+    disagreements, warned_cases = [], 0
+    for k, (id, name, value, why) in enumerate(cases):
         init = results[4 * k + 2]
         log = " ".join(entry["message"] for entry in init["log"])
         named = why is None or not why.startswith("parameter") or f"parameter {name} =" in log
         if (init["status"] != 0) != (why is not None) or not named:
             disagreements.append((id, why, init["status"], log))
+        elif why is None:   # accepted: the plausibility warnings are Python's, word for word
+            expected = plausibility_warnings({n: (value if n == name else defaults[n]) for n in field_names()})
+            warned = [entry["message"] for entry in init["log"] if entry["status"] == 1]
+            if warned != expected or init["returned"] != (1 if expected else 0):
+                disagreements.append((id, expected, init["returned"], warned))
+            warned_cases += bool(expected)
     assert not disagreements
-    refused = [why for _, _, why in cases if why]
+    assert warned_cases > 2 * len(field_names())   # many unit slips said
+    refused = [why for *_, why in cases if why]
     assert len(refused) > 4 * len(field_names()) and any(why.startswith("initial") for why in refused)
 
 
