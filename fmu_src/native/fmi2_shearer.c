@@ -47,7 +47,7 @@ typedef struct {
     double time;                    /* s: the model time (the start time before initialization) */
     double values[N_VARIABLES];     /* by value reference; Booleans as 0.0 / 1.0 */
     double x[SHEARER_N_STATES];     /* q then qd */
-    char init_error[512];           /* why exitInitializationMode failed ("" if it did not) */
+    char init_error[640];           /* why exitInitializationMode failed ("" if it did not) */
 } Snapshot;
 
 typedef struct {
@@ -226,6 +226,21 @@ static int parameter_problem(const double *values, char *msg, size_t size)
     return 0;
 }
 
+/* "u = ..., w = ..., ..." for a state the doStep refused, named as the variables
+   from value reference first_vr on (the outputs, or the initial values). */
+static void state_text(const double *x, int first_vr, char *text, size_t size)
+{
+    char a[32];
+    size_t used = 0;
+    text[0] = '\0';
+    for (int i = 0; i < SHEARER_N_STATES && used < size; i++) {
+        int n = snprintf(text + used, size - used, "%s%s = %s", i ? ", " : "", VARIABLES[first_vr + i].name,
+                         real_text(x[i], a));
+        if (n < 0) break;
+        used += (size_t)n;
+    }
+}
+
 /* 0 if the current start values make a valid initial state, its outputs in
    `outputs`; else why in msg. The state bounds are checked by the doStep
    itself, with no substep (n = 0) and no input. */
@@ -239,7 +254,9 @@ static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
     int status = shearer_do_step(x, 0.0, 0, no_inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
                                  outputs, m->work, &where);
     if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
-        snprintf(msg, size, "initial %s", STATE_CHECKS[where]);
+        char state[400];
+        state_text(values + VR_X0, VR_X0, state, sizeof state);
+        snprintf(msg, size, "initial state refused: %s (%s)", STATE_CHECKS[where], state);
         return 1;
     }
     if (status != SHEARER_OK) {
@@ -248,20 +265,6 @@ static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
         return 1;
     }
     return 0;
-}
-
-/* "u = ..., w = ..., ..." for the state the doStep refused, named as the outputs. */
-static void refused_state_text(const double *x, char *text, size_t size)
-{
-    char a[32];
-    size_t used = 0;
-    text[0] = '\0';
-    for (int i = 0; i < SHEARER_N_STATES && used < size; i++) {
-        int n = snprintf(text + used, size - used, "%s%s = %s", i ? ", " : "", VARIABLES[VR_OUTPUTS + i].name,
-                         real_text(x[i], a));
-        if (n < 0) break;
-        used += (size_t)n;
-    }
 }
 
 static int known_vr(Instance *m, fmi2ValueReference vr, int type, const char *function)
@@ -299,7 +302,7 @@ static double output_value(Instance *m, fmi2ValueReference vr, double *provision
 {
     if (!before_initialization(m)) return m->s.values[vr];
     if (!*ready) {
-        char ignored[512];
+        char ignored[600];
         if (initial_outputs(m, provisional, ignored, sizeof ignored))
             memset(provisional, 0, sizeof(double) * SHEARER_N_OUTPUTS);
         *ready = 1;
@@ -521,7 +524,7 @@ static fmi2Status plausibility_warnings(Instance *m)
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     Instance *m = instance_of(c);
-    char why[480];
+    char why[600];
     if (!m) return fmi2Error;
     if (m->s.mode != MODE_INITIALIZATION) return refuse_call(m, "fmi2ExitInitializationMode");
     if (initial_outputs(m, m->s.values + VR_OUTPUTS, why, sizeof why)) {
@@ -697,8 +700,8 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
             log_message(m, fmi2Discard, "input %s = %s %s is beyond any physical value (|%s| <= %g); step refused, "
                         "state unchanged", name, value, unit, name, (double)SHEARER_MAX_INPUT);
     } else if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
-        char state[640];
-        refused_state_text(m->work + SHEARER_TRIAL_OFFSET, state, sizeof state);
+        char state[400];
+        state_text(m->work + SHEARER_TRIAL_OFFSET, VR_OUTPUTS, state, sizeof state);
         log_message(m, fmi2Discard, "step from t = %s s by %s s refused, it would give %s (%s); state kept at the "
                     "start of the step", real_text(t, a), real_text(H, b), STATE_CHECKS[where], state);
     } else {
