@@ -22,7 +22,6 @@ from shearer_core import HarmonicLoads
 from shearer_host import ssp
 from shearer_host.engines import ecos_cli
 from shearer_host.host_env import PYTHON_VARIABLES
-from shearer_host.native import build as build_native
 
 T, DT = 0.5, 1e-3
 N = round(T / DT)
@@ -39,11 +38,10 @@ def _no_python_environment():
 
 
 @pytest.fixture(scope="module")
-def paths(tmp_path_factory):
+def paths(tmp_path_factory, native_shearer_fmu):
     folder = tmp_path_factory.mktemp("native_cosim")
     paths = build_all(folder)
-    native = build_native(folder / "native")
-    paths["native"] = native
+    paths["native"] = native = native_shearer_fmu
     for path in ssp.build_all(folder / "native", folder, {"CoalShearer": native}):
         paths["native", path.stem] = path
     alone = ssp.System("NativeShearerAlone", [ssp.Component("shearer", "CoalShearer", FREE, ssp.OBSERVED)], [])
