@@ -4,8 +4,8 @@
   PYTHONHOME, PYTHONPATH (the pythonfmu FMU cannot even load there);
 - libcosim and ecos (through their Python packages, with those variables
   removed too) run it alone and give the pythonfmu FMU's numbers;
-- both SSP systems, written with the native shearer (`shearer ssp --native`),
-  give the pythonfmu systems' numbers in fmpy's master, libcosim and ecos.
+- every SSP system, written with the native shearer (`shearer ssp --native`),
+  gives the pythonfmu system's numbers in fmpy's master, libcosim and ecos.
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ T, DT = 0.5, 1e-3
 N = round(T / DT)
 SHEARER = [f"shearer.{n}" for n in COORDINATES] + ["shearer.F_hyd1", "shearer.s3_dot"]
 RECORD = {"ShearerWithCuttingLoad": SHEARER + ["cutting_load.f2"],
+          "ShearerWithCuttingLoadGuided": SHEARER + ["cutting_load.f2"],
           "ShearerWithHydraulics": SHEARER + ["cylinder_left.F_cyl", "cylinder_right.p"]}
 ENGINES = ("fmpy_master", "libcosim_ssp", "ecos_ssp")
 # free vibration from a deflected rocker: a system of the native shearer alone
@@ -82,7 +83,7 @@ def test_libcosim_and_ecos_run_it_alone_with_the_pythonfmu_numbers(paths):
     assert max(abs(v) for v in reference["phi1"]) > 1e-4
 
 
-@pytest.mark.parametrize("system", ("ShearerWithCuttingLoad", "ShearerWithHydraulics"))
+@pytest.mark.parametrize("system", ssp.SYSTEMS)
 def test_systems_with_the_native_shearer_equal_the_pythonfmu_systems(paths, system):
     with zipfile.ZipFile(paths["native", system]) as archive:   # the native shearer is the one inside
         inner = zipfile.ZipFile(io.BytesIO(archive.read("resources/CoalShearer.fmu"))).namelist()
