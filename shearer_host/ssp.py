@@ -1,6 +1,7 @@
 """Write the project's SSP 1.0 systems (SystemStructure.ssd + FMUs under resources/).
 
     python -m shearer_host.ssp        # build/*.fmu -> build/*.ssp (`shearer ssp` takes folders)
+    shearer ssp --native              # the same systems with the native CoalShearer -> build/native/
 
 - ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
   `shearer` (CoalShearer.fmu) through f1..f4.
@@ -21,6 +22,10 @@ The SSD is the form that fmpy.ssp, libcosim and ecos all accept: the ssd,
 ssc, ssv prefixes exactly, version="1.0", a type element (<ssc:Real/> ...) in
 every connector, parameter sets inline (named `initialValues`, the name ecos
 must be told), and the OSP fixed-step annotation.
+
+Any FMU of a system can be taken from another file than <fmu_dir>/<name>.fmu
+(`fmus=`): `NATIVE` swaps in the native CoalShearer (shearer_host.native),
+a drop-in twin with the same variables, so the SSD does not change.
 """
 from __future__ import annotations
 
@@ -29,21 +34,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from shearer_core import interface
-from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
 from shearer_core.loads import LOAD_COLUMNS
 from shearer_core.model import COORDINATES, RATES
 from shearer_core.params import ShearerParams
 
-from .build import BUILD
+from .build import BUILD, VARIABLES
+from .native import BUILD as NATIVE_BUILD
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 PARAMETER_SET = "initialValues"
-VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
-             "HydraulicCylinder": HYDRAULIC_CYLINDER}
+NATIVE = {"CoalShearer": NATIVE_BUILD / "CoalShearer.fmu"}   # `make fmu-native`
 SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
            "ShearerWithSpringCylinders")
 
@@ -121,8 +124,8 @@ def ssd_xml(system: System) -> bytes:
     elements = ET.SubElement(body, _q("ssd:Elements"))
     for component in system.components:
         _component(elements, component, system.connections)
-    connections = ET.SubElement(body, _q("ssd:Connections"))
-    for a, ao, b, bi in system.connections:
+    connections = ET.SubElement(body, _q("ssd:Connections")) if system.connections else None
+    for a, ao, b, bi in system.connections:   # (none: the schema wants no empty Connections)
         ET.SubElement(connections, _q("ssd:Connection"),
                       startElement=a, startConnector=ao, endElement=b, endConnector=bi)
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime="0.0", stopTime=repr(system.stop))
@@ -172,27 +175,28 @@ def _el(tag, **attributes):
     return ET.Element(_q(tag), attributes)
 
 
-def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
-    """Zip the SSD and each FMU the system uses (once) into path."""
+def write_ssp(system: System, path, fmu_dir=BUILD, fmus=None) -> Path:
+    """Zip the SSD and each FMU the system uses (once) into path. fmus: FMU name ->
+    file, for the FMUs not taken from fmu_dir (e.g. NATIVE)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("SystemStructure.ssd", ssd_xml(system))
         for fmu in dict.fromkeys(c.fmu for c in system.components):
-            source = Path(fmu_dir) / f"{fmu}.fmu"
+            source = Path((fmus or {}).get(fmu) or Path(fmu_dir) / f"{fmu}.fmu")
             if not source.exists():
                 raise FileNotFoundError(f"{source} not found: build it with `python -m shearer_host.build {fmu}`")
             archive.write(source, f"resources/{fmu}.fmu")
     return path
 
 
-def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write every system of SYSTEMS into out; returns their paths."""
+def build_all(out=BUILD, fmu_dir=BUILD, fmus=None) -> list:
+    """Write every system of SYSTEMS into out; returns their paths. fmus: as in write_ssp."""
     systems = (shearer_with_cutting_load(),
                shearer_with_cutting_load(ShearerParams.guided(), "ShearerWithCuttingLoadGuided"),
                shearer_with_hydraulics(), shearer_with_spring_cylinders())
     assert tuple(s.name for s in systems) == SYSTEMS
-    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir) for system in systems]
+    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir, fmus) for system in systems]
 
 
 def main() -> int:
