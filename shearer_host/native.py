@@ -37,6 +37,7 @@ from xml.etree.ElementTree import Element, SubElement
 from shearer_core import dostep, interface
 from shearer_core.params import (_ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, GENERIC_SLIPS, PLAUSIBLE, SLIP_UNITS,
                                  UNITS, field_names, plausible_range)
+from shearer_core.hydraulics import STROKES
 from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
 
 from .model_description import complete_model_description, to_bytes
@@ -161,6 +162,18 @@ def plausibility_table() -> list:
             "};"]
 
 
+def port_reference_tables() -> list:
+    """What the C layer needs to refer the port as shearer_core.hydraulics.PortReference does:
+    the outputs the cylinders are handed (STROKES) and the doStep's F, K, C slots per cylinder."""
+    outputs = [v.name for v in interface.OUTPUTS]
+    strokes = [outputs.index(name) for name in STROKES]
+    slots = [[dostep.INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)] for kind in ("F", "K", "C")]
+    return ["/* hydraulics.PortReference: the outputs s3, s3_dot, s4, s4_dot handed to the cylinders, and the",
+            "   doStep's F_cyl, K_cyl, C_cyl slots of cylinders 1, 2 */",
+            f"static const int PORT_STROKES[4] = {{{', '.join(map(str, strokes))}}};",
+            "static const int PORT_SLOTS[3][2] = {" + ", ".join("{%d, %d}" % tuple(s) for s in slots) + "};"]
+
+
 def config_header(token: str) -> str:
     """shearer_config.h: the variable table, value references and checks for the C layer."""
     vr = layout()
@@ -199,6 +212,7 @@ def config_header(token: str) -> str:
         "",
         "/* the doStep's input index of each FMU input (shearer_core.dostep.INPUTS) */",
         f"static const int INPUT_SLOTS[N_FMU_INPUTS] = {{{', '.join(map(str, slots))}}};",
+        *port_reference_tables(),
         "",
         "enum { T_REAL = 0, T_BOOLEAN = 1 };",
         "enum { C_INPUT, C_OUTPUT, C_PARAMETER };",

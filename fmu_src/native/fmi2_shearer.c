@@ -47,6 +47,7 @@ typedef struct {
     double time;                    /* s: the model time (the start time before initialization) */
     double values[N_VARIABLES];     /* by value reference; Booleans as 0.0 / 1.0 */
     double x[SHEARER_N_STATES];     /* q then qd */
+    double port_ref[4];             /* s_ref1, s_dot_ref1, s_ref2, s_dot_ref2: where the cylinders evaluated */
     char init_error[640];           /* why exitInitializationMode failed ("" if it did not) */
 } Snapshot;
 
@@ -159,11 +160,30 @@ static Instance *instance_of(fmi2Component c)
 /* -- values and checks ---------------------------------------------------------------- */
 
 /* The doStep's input vector from the FMU's inputs (INPUT_SLOTS: where each goes;
-   the doStep's inputs the FMU does not have stay 0, e.g. K_cyl, C_cyl). */
+   a doStep input the FMU does not have would stay 0). */
 static void kernel_inputs(const double *values, double *inputs)
 {
     for (int i = 0; i < SHEARER_N_INPUTS; i++) inputs[i] = 0.0;
     for (int i = 0; i < N_FMU_INPUTS; i++) inputs[INPUT_SLOTS[i]] = values[VR_INPUTS + i];
+}
+
+/* As shearer_core.hydraulics.PortReference: the cylinders' F_cyl, K_cyl, C_cyl refer to the
+   point they evaluated them, s_ref = s_k + H s_dot_k, s_dot_ref = s_dot_k of the strokes they
+   were handed a step earlier; move F_cyl to the strokes at this step's start (the doStep
+   applies the impedance about those). Unusable port inputs are left for the doStep to refuse. */
+static void refer_port(double *inputs, const double *strokes, const double *ref)
+{
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 2; i++)
+            if (!(isfinite(inputs[PORT_SLOTS[k][i]]) && fabs(inputs[PORT_SLOTS[k][i]]) <= SHEARER_MAX_INPUT)) return;
+    for (int i = 0; i < 2; i++)
+        inputs[PORT_SLOTS[0][i]] = inputs[PORT_SLOTS[0][i]] + inputs[PORT_SLOTS[1][i]] * (strokes[2 * i] - ref[2 * i])
+                                   + inputs[PORT_SLOTS[2][i]] * (strokes[2 * i + 1] - ref[2 * i + 1]);
+}
+
+static void port_strokes(const double *values, double *strokes)
+{
+    for (int i = 0; i < 4; i++) strokes[i] = values[VR_OUTPUTS + PORT_STROKES[i]];
 }
 
 static void fresh_snapshot(Snapshot *s)
@@ -536,6 +556,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return fmi2Error;
     }
     memcpy(m->s.x, m->s.values + VR_X0, sizeof m->s.x);
+    port_strokes(m->s.values, m->s.port_ref);   /* the cylinders evaluate at the initial strokes */
     m->s.mode = MODE_STEP;
     return plausibility_warnings(m);
 }
@@ -681,11 +702,18 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     }
     const long n = substeps < 1.0 ? 1 : (long)substeps;
     long where = -1;
+    double strokes[4];
     kernel_inputs(values, inputs);
+    port_strokes(values, strokes);
+    refer_port(inputs, strokes, m->s.port_ref);
     int status = shearer_do_step(m->s.x, H, n, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
                                  values + VR_OUTPUTS, m->work, &where);
     if (status == SHEARER_OK) {
         m->s.time = t + H;
+        for (int i = 0; i < 2; i++) {   /* where the cylinders, stepping from these strokes, will evaluate */
+            m->s.port_ref[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1];
+            m->s.port_ref[2 * i + 1] = strokes[2 * i + 1];
+        }
         return fmi2OK;
     }
     if ((status == SHEARER_INPUT_NOT_FINITE || status == SHEARER_INPUT_TOO_LARGE) && where >= 0 &&

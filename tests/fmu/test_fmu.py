@@ -324,7 +324,7 @@ def _port_inputs(i):
             "K_cyl1": -2e6, "C_cyl1": -1000.0, "K_cyl2": -1.5e6 - 1e4 * i, "C_cyl2": -800.0}
 
 
-def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback(coal_shearer_fmu):
+def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback(shearer):
     """The FMU refers F_cyl, K_cyl, C_cyl to where the cylinders evaluated them
     (hydraulics.PortReference): equal to the core doing so; a restored state carries that point
     (else the replay after set_state would differ); K and C change the result."""
@@ -338,7 +338,7 @@ def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback
     ops = [{"op": "instantiate", "id": "a"}, {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}},
            {"op": "init", "id": "a", "start_time": 0.0}, run(0, m), {"op": "get_state", "id": "a", "slot": "s"},
            run(m, n), {"op": "set_state", "id": "a", "slot": "s"}, run(m, n)]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     rows = np.array(results[3]["rows"] + results[5]["rows"])
     assert np.array_equal(np.array(results[5]["rows"]), np.array(results[7]["rows"]))
 
@@ -360,11 +360,11 @@ def test_impedance_port_is_the_core_port_reference_and_survives_a_state_rollback
 
 
 @pytest.mark.parametrize("name", ["K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2"])
-def test_bad_impedance_input_is_discarded_and_named(coal_shearer_fmu, name):
+def test_bad_impedance_input_is_discarded_and_named(shearer, name):
     ops = [{"op": "instantiate", "id": "a"}, {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}},
            {"op": "init", "id": "a", "start_time": 0.0}, {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
            {"op": "set_real", "id": "a", "values": {name: float("nan")}},
            {"op": "step", "id": "a", "t": 1e-3, "h": 1e-3}]
-    results = run_script(coal_shearer_fmu, ops)
+    results = run_script(shearer.path, ops)
     assert results[3]["status"] == 0
     assert results[-1]["status"] == DISCARD and f"input {name} = nan" in _logs(results[-1])

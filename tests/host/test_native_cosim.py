@@ -28,7 +28,8 @@ N = round(T / DT)
 SHEARER = [f"shearer.{n}" for n in COORDINATES] + ["shearer.F_hyd1", "shearer.s3_dot"]
 RECORD = {"ShearerWithCuttingLoad": SHEARER + ["cutting_load.f2"],
           "ShearerWithCuttingLoadGuided": SHEARER + ["cutting_load.f2"],
-          "ShearerWithHydraulics": SHEARER + ["cylinder_left.F_cyl", "cylinder_right.p"]}
+          "ShearerWithHydraulics": SHEARER + ["cylinder_left.F_cyl", "cylinder_right.p", "cylinder_left.K_cyl"],
+          "ShearerWithSpringCylinders": SHEARER + ["cylinder_left.F_cyl", "cylinder_right.C_cyl"]}
 ENGINES = ("fmpy_master", "libcosim_ssp", "ecos_ssp")
 # free vibration from a deflected rocker: a system of the native shearer alone
 FREE = {"phi1_0": 0.02, "u_dot0": 0.05, "theta_dot0": -0.02}
