@@ -15,13 +15,15 @@ its compiled C doStep by default; the numba and python fallbacks
 run first. Then, through FMU2Slave directly: one doStep split into host
 (fmpy's wrapper), pythonfmu (its C++ layer and the call into Python) and
 ours (the slave's do_step), and the time of setReal of the loads and getReal
-of every output.
+of every output. The native CoalShearer (build/native, C, no Python inside)
+beside them: the same variables, so fmpy does the same work around it (its
+doStep has no pythonfmu part: all of it after fmpy's wrapper is "ours").
 """
 from __future__ import annotations
 
 import statistics
 
-from common import fresh, pythonfmu_variants, show
+from common import fresh, native_variants, pythonfmu_variants, show
 
 T_END, DT, REPEAT = 30.0, 1e-3, 5
 TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
@@ -60,7 +62,7 @@ def measure(variants) -> tuple:
                  ("  start-up (instantiate .. first doStep done)", run["startup_s"], "s"),
                  ("  per step after the first", run["per_step_us"], "us"),
                  ("  doStep: host (fmpy) + pythonfmu + ours", split["doStep_us"],
-                  f"us = {split['host_us']:.2f} + {split['pythonfmu_us']:.2f} + {split['ours_us']:.2f}"),
+                  f"us = {split['host_us']:.2f} + {split['pythonfmu_us'] or 0.0:.2f} + {split['ours_us']:.2f}"),
                  ("  setReal (4 loads) / getReal (all outputs)", calls["setReal_us"],
                   f"us / {calls['getReal_us']:.2f} us")]
     return figures, rows, (runs, rounds)
@@ -88,7 +90,7 @@ def ratios(figures, measured, baseline="null") -> list:
 
 
 def main() -> dict:
-    figures, rows, measured = measure(pythonfmu_variants())
+    figures, rows, measured = measure(pythonfmu_variants() + native_variants())
     rows += ratios(figures, measured)
     show(f"FMU: simulate_fmu, {T_END:g} s at {DT * 1e3:g} ms ({round(T_END / DT):,} doSteps), "
          f"fresh process each, medians of {REPEAT} rounds taking turns", rows)

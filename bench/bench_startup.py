@@ -15,7 +15,7 @@ from __future__ import annotations
 import statistics
 import tempfile
 
-from common import fresh, pythonfmu_variants, show
+from common import fresh, native_variants, pythonfmu_variants, show
 
 REPEAT = 3
 TARGET_COLD = 3.0   # issue 12: cold start <= 3 x the no-physics FMU
@@ -43,7 +43,7 @@ def cold_and_warm(variants) -> dict:
 
 def main() -> dict:
     figures, rows, baseline = {}, [], None
-    variants = pythonfmu_variants()
+    variants = pythonfmu_variants() + native_variants()
     runs = cold_and_warm(variants)
     for key, label, _fmu, _env in variants:
         run = runs[key]

@@ -81,6 +81,14 @@ def coal_shearer_fmu() -> Path:
     return fmu
 
 
+def native_fmu() -> Path:
+    """build/native/CoalShearer.fmu (what `make fmu-native` builds); built here if missing."""
+    from shearer_host.native import BUILD as NATIVE_BUILD, build
+
+    fmu = NATIVE_BUILD / "CoalShearer.fmu"
+    return fmu if fmu.exists() else build(NATIVE_BUILD)
+
+
 def null_fmu() -> Path:
     """The no-physics NullShearer FMU, rebuilt when older than its script, the glue or the core."""
     fmu = BENCH_BUILD / "NullShearer.fmu"
@@ -102,6 +110,11 @@ def pythonfmu_variants() -> list:
             ("c", "CoalShearer, compiled C doStep (default)", shearer, {}),
             ("numba", "CoalShearer, SHEARER_FMU_BACKEND=numba", shearer, {"SHEARER_FMU_BACKEND": "numba"}),
             ("python", "CoalShearer, SHEARER_FMU_BACKEND=python", shearer, {"SHEARER_FMU_BACKEND": "python"})]
+
+
+def native_variants() -> list:
+    """(key, label, fmu, environment) of the native CoalShearer (C, no Python inside)."""
+    return [("native", "CoalShearer native (C, build/native)", native_fmu(), {})]
 
 
 def show(title, rows):

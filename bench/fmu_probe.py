@@ -182,8 +182,11 @@ def split(fmu, n_steps=20_000, dt=1e-3, rounds=3):
     f = slave.fmu
     f.setReal([slave.vr[name] for name in ("f1", "f2", "f3", "f4")], [800.0, 1300.0, 800.0, 1300.0])
     raw, component, clock, n = f.dll.fmi2DoStep, f.component, time.perf_counter, int(n_steps)
-    cls = _slave_class(fmu)
-    own_do_step = cls.do_step
+    try:
+        cls = _slave_class(fmu)
+    except LookupError:   # a native FMU: no Python slave, its whole doStep is "ours"
+        cls = None
+    own_do_step = cls.do_step if cls else None
     state = {"t": 0.0}
 
     def wrapped():
@@ -205,6 +208,8 @@ def split(fmu, n_steps=20_000, dt=1e-3, rounds=3):
         return clock() - start
 
     def trivial():
+        if cls is None:
+            return 0.0
         cls.do_step = lambda self, current_time, step_size: True
         try:
             t = state["t"]   # time does not move: the trivial step keeps nothing
@@ -222,7 +227,7 @@ def split(fmu, n_steps=20_000, dt=1e-3, rounds=3):
             best[key] = min(best[key], loop() / n * 1e6)
     slave.close()
     return {"doStep_us": best["wrapped"], "host_us": best["wrapped"] - best["direct"],
-            "pythonfmu_us": best["trivial"], "ours_us": best["direct"] - best["trivial"],
+            "pythonfmu_us": best["trivial"] if cls else None, "ours_us": best["direct"] - best["trivial"],
             "steps": n, "backend": _backend_in_fmu(), "last_time": state["t"]}
 
 

@@ -6,7 +6,8 @@ that the build put in resources/dostep/<platform>/ (shearer_core.compiled);
 where none fits the platform or it fails to load, with numba or Python
 (shearer_core.backend), said in one log line at instantiation. The
 environment variable SHEARER_FMU_BACKEND (c, numba or python) asks for one.
-No physics here.
+With external hydraulics the port's F_cyl is referred to where the cylinders
+evaluated it (shearer_core.hydraulics.PortReference). No physics here.
 
 The variables live in one ctypes buffer indexed by value reference (inputs,
 outputs, parameters: shearer_core.interface.VARIABLES); the stepper reads its
@@ -27,6 +28,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 import shearer_fmi_glue as glue
 from shearer_core import backend as backends
 from shearer_core import compiled, dostep, interface
+from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.params import ShearerParams, field_names
 from shearer_core.stepper import HeldInputStepper
 
@@ -37,24 +39,21 @@ DOSTEP_DIR, DOSTEP_NAME = "dostep", "shearer_dostep"
 
 @glue.table_access
 class CoalShearer(Fmi2Slave):
-    author = "shearer-fmu"
-    description = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
-                   "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+    author = interface.AUTHOR
+    description = interface.MODEL_DESCRIPTION
+    default_experiment = DefaultExperiment(**interface.DEFAULT_EXPERIMENT)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         glue.attach(self, _TABLE)
         self._stepper = None       # set by a successful exit_initialization_mode
         self._advance = None       # the stepper's step on the buffer, once initialized
+        self._port = None          # where the cylinders' F_cyl, K_cyl, C_cyl refer to (with the stepper)
         self._init_error = None    # why initialization failed, repeated by every doStep
         self._start_time = 0.0
         self._engine, note, status = choose_engine(self.resources)
         self.log(f"{type(self).__name__}: {note}", status)
         glue.register(self, _TABLE)
-
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
 
     def _update_provisional(self):
         """Before initialization the outputs follow the start values set so far
@@ -78,7 +77,7 @@ class CoalShearer(Fmi2Slave):
             stepper, notes = glue.collecting_warnings(lambda: self._new_stepper(values))
             for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
                 self.log(note, Fmi2Status.warning)
-            self._use(stepper)
+            self._use(stepper, PortReference(strokes_of(stepper.outputs)))
             glue.fix_parameters(self, True)
         except ValueError as error:
             self._failed(f"initialization failed: {error}")
@@ -86,7 +85,7 @@ class CoalShearer(Fmi2Slave):
             self._failed(f"initialization failed: internal error {error!r}")
 
     def _failed(self, message):
-        self._stepper, self._advance, self._init_error = None, None, message
+        self._stepper, self._advance, self._port, self._init_error = None, None, None, message
         self._real[_OUTPUTS] = [0.0] * _N_OUTPUTS
         self.log(message, Fmi2Status.error)
 
@@ -100,12 +99,23 @@ class CoalShearer(Fmi2Slave):
                                 external_hydraulics=values["external_hydraulics"], backend=self._engine,
                                 start_time=self._start_time if start_time is None else start_time)
 
-    def _use(self, stepper):
-        """Step with `stepper` from now on, on views of the buffer: it reads its inputs
-        there and writes its outputs there (with any engine), so a step copies nothing."""
+    def _use(self, stepper, port):
+        """Step with `stepper` from now on, writing its outputs into views of the buffer.
+        Without external hydraulics it also reads its inputs there, so a step copies
+        nothing; with them the port's forces are first referred (port) and handed over."""
         engine = self._engine
-        stepper.use_buffers(*(engine.view(self._real, part.start, part.stop) for part in (_INPUTS, _OUTPUTS)))
-        self._stepper, self._advance, self._init_error = stepper, stepper.step_inputs, None
+        outputs = engine.view(self._real, _OUTPUTS.start, _OUTPUTS.stop)
+        if stepper.external_hydraulics:
+            stepper.use_buffers(None, outputs)
+            self._advance = self._step_port
+        else:
+            stepper.use_buffers(engine.view(self._real, _INPUTS.start, _INPUTS.stop), outputs)
+            self._advance = stepper.step_inputs
+        self._stepper, self._port, self._init_error = stepper, port, None
+
+    def _step_port(self, current_time, step_size):
+        v = self._real   # in dostep.INPUTS order: f1..f4, F_cyl1, F_cyl2, K_cyl1, C_cyl1, K_cyl2, C_cyl2
+        self._port.step(self._stepper, current_time, step_size, v[0:4], (v[4], v[5]), (v[6], v[8]), (v[7], v[9]))
 
     def do_step(self, current_time, step_size):
         return glue.guarded_step(self, self._advance, current_time, step_size)
@@ -114,25 +124,27 @@ class CoalShearer(Fmi2Slave):
     def _get_fmu_state(self):
         return {"values": glue.values_state(self), "init_error": self._init_error,
                 "start_time": self._start_time,
-                "stepper": None if self._stepper is None else self._stepper.get_state()}
+                "stepper": None if self._stepper is None else self._stepper.get_state(),
+                "port": None if self._port is None else list(self._port.reference)}
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
             values, start_time = glue.checked_values_state(self, state["values"]), state["start_time"]
-            init_error, stepper = state["init_error"], None
+            init_error, stepper, port = state["init_error"], None, None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
                 named = _TABLE.values(*values[:2])
                 stepper = glue.collecting_warnings(lambda: self._new_stepper(named, start_time))[0]
                 stepper.set_state(state["stepper"])
+                port = PortReference(state["port"])
         except Exception as error:
             self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
             return
         glue.restore_values(self, *values)
         self._start_time = start_time
         if stepper is None:
-            self._stepper, self._advance, self._init_error = None, None, init_error
+            self._stepper, self._advance, self._port, self._init_error = None, None, None, init_error
         else:
-            self._use(stepper)
+            self._use(stepper, port)
 
     _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
     _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)

@@ -37,9 +37,6 @@ class CuttingLoad(Fmi2Slave):
         self._warned = False       # the trace's end has been reported once
         glue.register(self, _TABLE)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), CUTTING_LOAD)
-
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._time = float(start_time)

@@ -2,10 +2,11 @@
 
 A thin adapter over shearer_core.hydraulics.CylinderStepper: inputs the stroke
 deviation s and rate s_dot (connect shearer.s3, s3_dot or s4, s4_dot), output
-F_cyl (connect to shearer.F_cyl1 or F_cyl2). Mode 1 (pressure_dynamics =
+F_cyl (connect to shearer.F_cyl1 or F_cyl2) and its impedance K_cyl, C_cyl
+(to shearer.K_cyl1, C_cyl1 or K_cyl2, C_cyl2). Mode 1 (pressure_dynamics =
 false) is the spring-damper -(k s + c s_dot); mode 2 an oil chamber with a
-supply orifice. Outputs change only at initialization and in doStep (F_cyl
-at the end of the step, s extrapolated with the held s_dot), so none depends
+supply orifice. Outputs change only at initialization and in doStep (at the
+end of the step, s extrapolated with the held s_dot), so none depends
 directly on an input. Nothing raises out of a slave method.
 """
 import math
@@ -34,9 +35,6 @@ class HydraulicCylinder(Fmi2Slave):
         self._start_time = 0.0
         self._real[_F_CYL], self._real[_P] = 0.0, self._real[_P_S]
         glue.register(self, _TABLE)
-
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), HYDRAULIC_CYLINDER)
 
     def _update_provisional(self):
         """Before initialization the outputs follow the inputs and parameters set so far
@@ -75,7 +73,9 @@ class HydraulicCylinder(Fmi2Slave):
 
     def _publish(self, stepper):
         p = stepper.p
-        self._real[_F_CYL], self._real[_P] = stepper.F_cyl, self._real[_P_S] if math.isnan(p) else p
+        real = self._real
+        real[_F_CYL], real[_P] = stepper.F_cyl, real[_P_S] if math.isnan(p) else p
+        real[_K_CYL], real[_C_CYL] = stepper.K_cyl, stepper.C_cyl
 
     def do_step(self, current_time, step_size):
         return glue.guarded_step(self, None if self._stepper is None else self._advance, current_time, step_size)
@@ -109,4 +109,5 @@ class HydraulicCylinder(Fmi2Slave):
 
 
 _TABLE = glue.Table(HYDRAULIC_CYLINDER, "HydraulicCylinder")
-_S, _S_DOT, _F_CYL, _P, _P_S = (_TABLE.vr[name] for name in ("s", "s_dot", "F_cyl", "p", "p_s"))
+_S, _S_DOT, _F_CYL, _P, _P_S, _K_CYL, _C_CYL = (_TABLE.vr[name] for name in
+                                                ("s", "s_dot", "F_cyl", "p", "p_s", "K_cyl", "C_cyl"))

@@ -27,8 +27,13 @@ pushing it longer). Two laws:
 is held and s is extrapolated linearly, s(t + tau) = s + tau s_dot (the
 inputs a fixed-step master hands over); z is integrated with
 ceil(H / max_step) classical RK4 substeps. The output after the step is
-F_cyl at t + H for the extrapolated stroke s + H s_dot. A step that fails
-leaves the state as it was.
+F_cyl at t + H for the extrapolated stroke s + H s_dot, with the impedance
+K_cyl = dF_cyl/ds (N/m) and C_cyl = dF_cyl/ds_dot (N.s/m) of the law at that
+same state and point (the shearer's impedance port, docs/cosimulation.md).
+A step that fails leaves the state as it was.
+
+`PortReference` is the shearer's side: it applies each cylinder's F_cyl,
+K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
 """
 from __future__ import annotations
 
@@ -37,7 +42,7 @@ import warnings
 from dataclasses import dataclass, fields
 
 from .params import PlausibilityWarning, plausibility_warnings
-from .stepper import StepError, checked_input, checked_max_step, checked_step
+from .stepper import MAX_INPUT, OUTPUT_NAMES, StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
 
@@ -85,6 +90,10 @@ class SpringDamper:
 
     def force(self, state, s, s_dot) -> float:
         return -(self.k * s + self.c * s_dot)
+
+    def impedance(self, state, s) -> tuple:
+        """(dF_cyl/ds, dF_cyl/ds_dot) = (-k, -c), exactly: the law is linear."""
+        return -self.k, -self.c
 
     def problem(self, state, s):
         return None
@@ -161,6 +170,11 @@ class Chamber:
     def force(self, state, s, s_dot) -> float:
         return self.A * (self.pressure(state, s) - self.p_s) - self.c_v * s_dot
 
+    def impedance(self, state, s) -> tuple:
+        """(dF_cyl/ds, dF_cyl/ds_dot) at the state z and stroke s, in N/m and N.s/m:
+        A dp/ds = -beta_e A^2 / V(s) (p = z - beta_e ln(V / V0) at a given z) and -c_v."""
+        return -self.beta_e * self.A ** 2 / self.volume(s), -self.c_v
+
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
         if not self.volume(s) > 0:
@@ -176,7 +190,8 @@ class CylinderStepper:
 
     law: SpringDamper or Chamber; max_step (s): largest RK4 substep;
     s, s_dot: the inputs at the start time, for the initial output.
-    Attributes after each step: F_cyl (N), p (Pa, Chamber only, else nan), time (s).
+    Attributes after each step: F_cyl (N), its impedance K_cyl (N/m) and C_cyl
+    (N.s/m) at the same state and stroke, p (Pa, Chamber only, else nan), time (s).
     """
 
     def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
@@ -187,8 +202,7 @@ class CylinderStepper:
         problem = law.problem(self.state, s)
         if problem:
             raise ValueError(f"initial stroke s = {s!r} m gives {problem}")
-        self.F_cyl = law.force(self.state, s, s_dot)
-        self.p = law.pressure(self.state, s)
+        self._publish(s, s_dot)
 
     def step(self, current_time, H, s, s_dot) -> None:
         """Advance from current_time by H with s_dot held, s extrapolated. Raises StepError."""
@@ -208,15 +222,85 @@ class CylinderStepper:
             raise StepError(f"cylinder step from t = {current_time!r} s by {H!r} s refused, it would give "
                             f"{problem}; state kept at the start of the step")
         self.state, self.time = state, current_time + H
-        self.F_cyl = self.law.force(state, s_end, s_dot)
-        self.p = self.law.pressure(state, s_end)
+        self._publish(s_end, s_dot)
+
+    def _publish(self, s, s_dot):
+        """The outputs for the current state at stroke s, rate s_dot (the point the port refers to)."""
+        self.F_cyl = self.law.force(self.state, s, s_dot)
+        self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
+        self.p = self.law.pressure(self.state, s)
 
     def get_state(self) -> dict:
-        return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p}
+        return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
+                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl}
 
     def set_state(self, saved: dict) -> None:
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
+        self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
+
+
+# -- the shearer's side of the port: where the cylinders' numbers refer to --------------------
+#
+# A fixed-step master hands a cylinder the shearer's strokes s_k, s_dot_k at t_k;
+# the cylinder steps to t_{k+1} = t_k + H holding s_dot_k and extrapolating the
+# stroke, and outputs F_cyl, K_cyl = dF/ds, C_cyl = dF/ds_dot for its state at
+# t_{k+1} and the point it extrapolated to,
+#
+#     s_ref = s_k + H s_dot_k,   s_dot_ref = s_dot_k
+#
+# (`CylinderStepper`). The shearer starts its next step at its own
+# s_{k+1}, s_dot_{k+1}, which differ from that point by O(H^2) and O(H). The
+# cylinder's linearization holds about s_ref, so the shearer, which remembers
+# what it handed over, applies it about that point:
+#
+#     F = F_cyl + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref)
+#
+# done here by moving the force to the step's start,
+# F_start = F_cyl + K_cyl (s_{k+1} - s_ref) + C_cyl (s_dot_{k+1} - s_dot_ref), and
+# letting the stepper apply F_start + K_cyl (s - s_{k+1}) + C_cyl (s_dot - s_dot_{k+1})
+# (its port, issue 14). For a linear law (mode 1, F = -(k s + c s_dot),
+# K = -k, C = -c) this is the law itself at every RK4 stage: the internal
+# cylinders to round-off, in any engine. K = C = 0 is the force-only port.
+# At initialization the cylinders evaluate at the strokes they were given, so
+# the first reference is the initial strokes.
+
+STROKES = ("s3", "s3_dot", "s4", "s4_dot")     # what cylinders 1 and 2 are handed, in this order
+_STROKE_INDEX = tuple(OUTPUT_NAMES.index(name) for name in STROKES)
+
+
+def strokes_of(outputs) -> list:
+    """s3, s3_dot, s4, s4_dot (m, m/s) from a HeldInputStepper's output list."""
+    return [outputs[i] for i in _STROKE_INDEX]
+
+
+class PortReference:
+    """The point each cylinder's F_cyl, K_cyl, C_cyl refers to (see the comment above).
+
+    strokes: s3, s3_dot, s4, s4_dot (m, m/s) handed to the cylinders at initialization.
+    """
+
+    def __init__(self, strokes):
+        self.reference = [float(v) for v in strokes]   # s_ref1, s_dot_ref1, s_ref2, s_dot_ref2
+
+    def forces_at_start(self, F_cyl, K_cyl, C_cyl, strokes) -> tuple:
+        """F_cyl moved from the reference to the strokes at the step's start (N).
+
+        Unusable inputs are passed through unchanged, so the stepper refuses them by name."""
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= MAX_INPUT
+                   for v in (*F_cyl, *K_cyl, *C_cyl)):
+            return tuple(F_cyl)
+        r = self.reference
+        return tuple(F_cyl[i] + K_cyl[i] * (strokes[2 * i] - r[2 * i])
+                     + C_cyl[i] * (strokes[2 * i + 1] - r[2 * i + 1]) for i in range(2))
+
+    def step(self, stepper, current_time, H, loads, F_cyl, K_cyl, C_cyl) -> None:
+        """stepper.step with the port referred to the start; on success the reference moves on
+        to where the cylinders, stepping with the strokes at the start, will evaluate."""
+        strokes = strokes_of(stepper.outputs)
+        stepper.step(current_time, H, loads, self.forces_at_start(F_cyl, K_cyl, C_cyl, strokes),
+                     K_cyl, C_cyl)
+        self.reference = [strokes[0] + H * strokes[1], strokes[1], strokes[2] + H * strokes[3], strokes[3]]
 
 
 def _checked_inputs(s, s_dot):

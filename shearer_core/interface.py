@@ -16,6 +16,7 @@ from .hydraulics import UNITS as CYLINDER_UNITS, Chamber, SpringDamper
 from .loads import LOAD_COLUMNS, HarmonicLoads
 from .model import COORDINATES, ELEMENT_FORCES, OBSERVABLES, RATES
 from .params import DESCRIPTIONS, UNITS, ShearerParams, _NON_NEGATIVE, _POSITIVE
+from .dostep import INPUT_UNITS, INPUTS as DOSTEP_INPUTS
 from .stepper import OUTPUT_NAMES
 
 
@@ -61,14 +62,18 @@ _FORCE_MEANING = {
     "F_walk1": "left walking unit force k1 s1 + c1 s1_dot (tension positive)",
     "F_walk2": "right walking unit force k2 s2 + c2 s2_dot (tension positive)",
     "F_hyd1": "left cylinder force, tension positive: k3 s3 + c3 s3_dot, or with external hydraulics minus "
-              "the port's force at the end of the step, -(F_cyl1 + K_cyl1 (s3 - s3_k) + C_cyl1 (s3_dot - s3_dot_k))",
+              "the port's force at the end of the step, -(F_cyl1 + K_cyl1 (s3 - s_ref) + C_cyl1 (s3_dot - "
+              "s_dot_ref)) about where the cylinder evaluated F_cyl1 (docs/cosimulation.md)",
     "F_hyd2": "right cylinder force, tension positive: k4 s4 + c4 s4_dot, or with external hydraulics minus "
-              "the port's force at the end of the step, -(F_cyl2 + K_cyl2 (s4 - s4_k) + C_cyl2 (s4_dot - s4_dot_k))",
+              "the port's force at the end of the step, -(F_cyl2 + K_cyl2 (s4 - s_ref) + C_cyl2 (s4_dot - "
+              "s_dot_ref)) about where the cylinder evaluated F_cyl2 (docs/cosimulation.md)",
     "F_trac1": "left traction force k5 s5 + c5 s5_dot, s5 the horizontal displacement of walking unit 1's "
                "attachment (0 unless k5 or c5 is set)",
     "F_trac2": "right traction force k6 s6 + c6 s6_dot, s6 the horizontal displacement of walking unit 2's "
                "attachment (0 unless k6 or c6 is set)",
 }
+# Variable.causality -> FMI variability: inputs and outputs vary, parameters are fixed.
+VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "fixed"}
 INITIAL_STATE = tuple(f"{n}0" if n in ("u", "w", "theta") else f"{n}_0" for n in COORDINATES) + \
     tuple(f"{n}0" for n in RATES)
 
@@ -78,13 +83,15 @@ def _inputs():
              ("f3", "horizontal load on the right drum"), ("f4", "vertical load on the right drum")]
     cylinders = [("F_cyl1", "left cylinder force, pushing it longer (used when external_hydraulics)"),
                  ("F_cyl2", "right cylinder force, pushing it longer (used when external_hydraulics)")]
-    port = [(f"{kind}_cyl{i}", unit, f"{side} cylinder's {what} at the communication point, {law} "
-             f"(impedance port, used when external_hydraulics; 0: a held force)")
-            for i, side in ((1, "left"), (2, "right"))
-            for kind, unit, what, law in (("K", "N/m", "stiffness", f"dF_cyl{i}/ds{i + 2}"),
-                                          ("C", "N.s/m", "damping", f"dF_cyl{i}/ds{i + 2}_dot"))]
-    return ([Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
-            + [Variable(n, "input", unit, d, 0.0) for n, unit, d in port])
+    out = [Variable(n, "input", "N", d, 0.0) for n, d in loads + cylinders]
+    for side, i in (("left", 1), ("right", 2)):   # the impedance port, in the kernel's port order
+        out.append(Variable(f"K_cyl{i}", "input", "N/m",
+                            f"{side} cylinder stiffness dF_cyl{i}/ds{i + 2} where F_cyl{i} was evaluated "
+                            "(used when external_hydraulics; 0: force-only port)", 0.0))
+        out.append(Variable(f"C_cyl{i}", "input", "N.s/m",
+                            f"{side} cylinder damping dF_cyl{i}/ds{i + 2}_dot where F_cyl{i} was evaluated "
+                            "(used when external_hydraulics; 0: force-only port)", 0.0))
+    return out
 
 
 def _outputs():
@@ -111,7 +118,8 @@ def _parameters():
                            "largest RK4 substep; a doStep of length H runs ceil(H / rk4_max_step) "
                            "equal substeps with the inputs held", 1e-3, 0.0))
     params.append(Variable("external_hydraulics", "parameter", "",
-                           "true: the cylinders' k3, c3, k4, c4 are replaced by the inputs F_cyl1, F_cyl2",
+                           "true: the cylinders' k3, c3, k4, c4 are replaced by the inputs F_cyl1, F_cyl2 "
+                           "(with K_cyl1, C_cyl1, K_cyl2, C_cyl2, the impedance port)",
                            False, type="Boolean"))
     return params
 
@@ -119,8 +127,15 @@ def _parameters():
 INPUTS = _inputs()
 OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
+assert tuple((v.name, v.unit) for v in INPUTS) == tuple(zip(DOSTEP_INPUTS, INPUT_UNITS))   # the doStep's order
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
+# What both CoalShearer FMUs (pythonfmu and native) declare about themselves.
+MODEL_NAME = "CoalShearer"
+AUTHOR = "shearer-fmu"
+MODEL_DESCRIPTION = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
+                     "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
+DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 30.0, "step_size": 1e-3}   # s
 
 
 
@@ -159,6 +174,9 @@ def _hydraulic_cylinder():
            Variable("F_cyl", "output", "N",
                     "force along the cylinder, positive pushing it longer, at the communication point"),
            Variable("p", "output", "Pa", "chamber pressure (mode 2); p_s in mode 1"),
+           Variable("K_cyl", "output", "N/m",
+                    "dF_cyl/ds at the state and stroke of F_cyl: -k (mode 1), -beta_e A^2 / V (mode 2)"),
+           Variable("C_cyl", "output", "N.s/m", "dF_cyl/ds_dot: -c (mode 1), -c_v (mode 2)"),
            Variable("pressure_dynamics", "parameter", "",
                     "false: mode 1, F_cyl = -(k s + c s_dot); true: mode 2, the oil chamber", False,
                     type="Boolean")]

@@ -168,10 +168,13 @@ class HeldInputStepper:
         """Read the inputs from, and write the outputs into, these buffers of the
         engine's kind (N_INPUTS and N_OUTPUTS values, e.g. views of an FMU's variable
         buffer) from now on: `step_inputs` then copies nothing. The current outputs
-        are written into `outputs`; `inputs` keeps what the caller put there."""
+        are written into `outputs`; `inputs` keeps what the caller put there (None:
+        the stepper's own input buffer stays, for `step`)."""
         for i in range(N_OUTPUTS):
             outputs[i] = self.output_buffer[i]
-        self._inputs, self.output_buffer = inputs, outputs
+        if inputs is not None:   # None: keep reading them from the stepper's own buffer (step fills it)
+            self._inputs = inputs
+        self.output_buffer = outputs
         self._bind()
 
     def _bind(self):

@@ -18,7 +18,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from shearer_core import interface
+
 from .binary_patch import patch_fmu
+from .model_description import complete_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -43,6 +46,9 @@ _GLUE = "shearer_fmi_glue.py"
 _RUNTIME = ("__init__", "_kernel", "backend", "compiled", "dostep", "hydraulics", "integrator", "interface",
             "loads", "model", "params", "stepper", "trace_csv")
 RUNTIME_MODULES = dict.fromkeys(("CoalShearer", "CuttingLoad", "HydraulicCylinder", "NullShearer"), _RUNTIME)
+# FMU name -> its variables (shearer_core.interface): what its modelDescription.xml declares.
+VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": interface.CUTTING_LOAD,
+             "HydraulicCylinder": interface.HYDRAULIC_CYLINDER, "NullShearer": interface.VARIABLES}
 # FMUs that carry the compiled doStep, and where in resources/ (the slave looks there).
 COMPILED = frozenset({"CoalShearer"})
 DOSTEP_DIR = "dostep"
@@ -98,6 +104,7 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None, with_dostep
             compile_dostep(Path(tmp) / DOSTEP_DIR)
             files.append(Path(tmp) / DOSTEP_DIR)
         fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files, **_OPTIONS))
+    complete_fmu(fmu, VARIABLES[name])   # units, min, exact starts, ModelStructure
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)

@@ -1,6 +1,7 @@
 """Write the project's SSP 1.0 systems (SystemStructure.ssd + FMUs under resources/).
 
     python -m shearer_host.ssp        # build/*.fmu -> build/*.ssp (`shearer ssp` takes folders)
+    shearer ssp --native              # the same systems with the native CoalShearer -> build/native/
 
 - ShearerWithCuttingLoad.ssp: `cutting_load` (CuttingLoad.fmu, Eq. 8) drives
   `shearer` (CoalShearer.fmu) through f1..f4.
@@ -9,13 +10,22 @@
   parameter bindings of `shearer`; the FMU itself keeps the paper's defaults.
 - ShearerWithHydraulics.ssp: the same plus `shearer.external_hydraulics =
   true` and two HydraulicCylinder.fmu instances, `cylinder_left` (s3, s3_dot
-  -> F_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2), in mode 2 (oil
-  chamber) unless written with `pressure_dynamics=False`.
+  -> F_cyl1, K_cyl1, C_cyl1) and `cylinder_right` (s4, s4_dot -> F_cyl2,
+  K_cyl2, C_cyl2), in mode 2 (oil chamber) unless written with
+  `pressure_dynamics=False`; `impedance=False` leaves K and C unconnected
+  (the force-only port, what a cylinder FMU without those outputs gives).
+- ShearerWithSpringCylinders.ssp: the hydraulic system with mode-1 cylinders
+  bound to the paper's k3, c3, k4, c4: through the impedance port it equals
+  the CoalShearer alone with its internal cylinders.
 
 The SSD is the form that fmpy.ssp, libcosim and ecos all accept: the ssd,
 ssc, ssv prefixes exactly, version="1.0", a type element (<ssc:Real/> ...) in
 every connector, parameter sets inline (named `initialValues`, the name ecos
 must be told), and the OSP fixed-step annotation.
+
+Any FMU of a system can be taken from another file than <fmu_dir>/<name>.fmu
+(`fmus=`): `NATIVE` swaps in the native CoalShearer (shearer_host.native),
+a drop-in twin with the same variables, so the SSD does not change.
 """
 from __future__ import annotations
 
@@ -24,22 +34,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from shearer_core import interface
-from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
 from shearer_core.loads import LOAD_COLUMNS
 from shearer_core.model import COORDINATES, RATES
 from shearer_core.params import ShearerParams
 
-from .build import BUILD
+from .build import BUILD, VARIABLES
+from .native import BUILD as NATIVE_BUILD
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 PARAMETER_SET = "initialValues"
-VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": CUTTING_LOAD,
-             "HydraulicCylinder": HYDRAULIC_CYLINDER}
-SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics")
+NATIVE = {"CoalShearer": NATIVE_BUILD / "CoalShearer.fmu"}   # `make fmu-native`
+SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
+           "ShearerWithSpringCylinders")
 
 
 @dataclass
@@ -77,19 +86,34 @@ def changed_parameters(params: ShearerParams = None) -> dict:
     return {name: value for name, value in params.as_dict().items() if value != default[name]}
 
 
-def shearer_with_hydraulics(pressure_dynamics=True) -> System:
+def shearer_with_hydraulics(pressure_dynamics=True, impedance=True, name="ShearerWithHydraulics") -> System:
+    """cutting_load -> shearer <-> two HydraulicCylinder; impedance=False: F_cyl only (K = C = 0)."""
     params = ShearerParams()
     sides = (("cylinder_left", "3", "1", params.k3, params.c3),
              ("cylinder_right", "4", "2", params.k4, params.c4))
     components = [Component("cutting_load", "CuttingLoad"),
                   Component("shearer", "CoalShearer", {"external_hydraulics": True}, OBSERVED)]
     connections = [("cutting_load", f, "shearer", f) for f in LOAD_COLUMNS]
-    for name, j, side, k, c in sides:
-        components.append(Component(name, "HydraulicCylinder",
+    for cylinder, j, side, k, c in sides:
+        components.append(Component(cylinder, "HydraulicCylinder",
                                     {"pressure_dynamics": pressure_dynamics, "k": k, "c": c}, ("p",)))
-        connections += [("shearer", f"s{j}", name, "s"), ("shearer", f"s{j}_dot", name, "s_dot"),
-                        (name, "F_cyl", "shearer", f"F_cyl{side}")]
-    return System("ShearerWithHydraulics", components, connections)
+        connections += hydraulic_port_connections(cylinder, j, side, impedance)
+    return System(name, components, connections)
+
+
+def hydraulic_port_connections(cylinder, j, side, impedance=True) -> list:
+    """shearer.s<j>, s<j>_dot -> cylinder; cylinder.F_cyl (and K_cyl, C_cyl) -> shearer's port <side>."""
+    out = [("shearer", f"s{j}", cylinder, "s"), ("shearer", f"s{j}_dot", cylinder, "s_dot"),
+           (cylinder, "F_cyl", "shearer", f"F_cyl{side}")]
+    if impedance:
+        out += [(cylinder, "K_cyl", "shearer", f"K_cyl{side}"), (cylinder, "C_cyl", "shearer", f"C_cyl{side}")]
+    return out
+
+
+def shearer_with_spring_cylinders() -> System:
+    """The hydraulic system with mode-1 cylinders bound to the paper's k3, c3, k4, c4: the
+    CoalShearer with its internal cylinders, to round-off (docs/cosimulation.md)."""
+    return shearer_with_hydraulics(pressure_dynamics=False, name="ShearerWithSpringCylinders")
 
 
 def ssd_xml(system: System) -> bytes:
@@ -100,8 +124,8 @@ def ssd_xml(system: System) -> bytes:
     elements = ET.SubElement(body, _q("ssd:Elements"))
     for component in system.components:
         _component(elements, component, system.connections)
-    connections = ET.SubElement(body, _q("ssd:Connections"))
-    for a, ao, b, bi in system.connections:
+    connections = ET.SubElement(body, _q("ssd:Connections")) if system.connections else None
+    for a, ao, b, bi in system.connections:   # (none: the schema wants no empty Connections)
         ET.SubElement(connections, _q("ssd:Connection"),
                       startElement=a, startConnector=ao, endElement=b, endConnector=bi)
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime="0.0", stopTime=repr(system.stop))
@@ -151,26 +175,28 @@ def _el(tag, **attributes):
     return ET.Element(_q(tag), attributes)
 
 
-def write_ssp(system: System, path, fmu_dir=BUILD) -> Path:
-    """Zip the SSD and each FMU the system uses (once) into path."""
+def write_ssp(system: System, path, fmu_dir=BUILD, fmus=None) -> Path:
+    """Zip the SSD and each FMU the system uses (once) into path. fmus: FMU name ->
+    file, for the FMUs not taken from fmu_dir (e.g. NATIVE)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("SystemStructure.ssd", ssd_xml(system))
         for fmu in dict.fromkeys(c.fmu for c in system.components):
-            source = Path(fmu_dir) / f"{fmu}.fmu"
+            source = Path((fmus or {}).get(fmu) or Path(fmu_dir) / f"{fmu}.fmu")
             if not source.exists():
                 raise FileNotFoundError(f"{source} not found: build it with `python -m shearer_host.build {fmu}`")
             archive.write(source, f"resources/{fmu}.fmu")
     return path
 
 
-def build_all(out=BUILD, fmu_dir=BUILD) -> list:
-    """Write every system of SYSTEMS into out; returns their paths."""
+def build_all(out=BUILD, fmu_dir=BUILD, fmus=None) -> list:
+    """Write every system of SYSTEMS into out; returns their paths. fmus: as in write_ssp."""
     systems = (shearer_with_cutting_load(),
                shearer_with_cutting_load(ShearerParams.guided(), "ShearerWithCuttingLoadGuided"),
-               shearer_with_hydraulics())
-    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir) for system in systems]
+               shearer_with_hydraulics(), shearer_with_spring_cylinders())
+    assert tuple(s.name for s in systems) == SYSTEMS
+    return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir, fmus) for system in systems]
 
 
 def main() -> int:

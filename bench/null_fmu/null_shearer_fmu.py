@@ -27,9 +27,6 @@ class NullShearer(Fmi2Slave):
         self._time = 0.0
         glue.register(self, _TABLE)
 
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), interface.VARIABLES)
-
     def exit_initialization_mode(self):
         glue.fix_parameters(self, True)
 
