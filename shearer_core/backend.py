@@ -127,11 +127,15 @@ def _install_cache_locator():
         registry = caching.CacheImpl._locator_classes
     except AttributeError:      # another numba layout: fall back to numba's own locators
         return
-    if any(getattr(cls, "_shearer", False) for cls in registry):
+    # One locator per copy of this package: an FMU bundles it under a name of its
+    # own (shearer_core_<digest>), and two builds in one process must each find
+    # their own compiled code.
+    here = Path(__file__).resolve().parent
+    if any(getattr(cls, "_shearer", None) == here for cls in registry):
         return
 
     class ContentKeyedLocator(*base):
-        _shearer = True
+        _shearer = here
 
         def __init__(self, py_func, py_file):
             self._py_file = py_file
@@ -144,7 +148,7 @@ def _install_cache_locator():
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if Path(py_file).name not in _OUR_FILES or Path(py_file).parent.name != "shearer_core":
+            if Path(py_file).name not in _OUR_FILES or Path(py_file).resolve().parent != here:
                 return None
             return super().from_function(py_func, py_file)
 

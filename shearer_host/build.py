@@ -5,9 +5,21 @@
 Each FMU bundles, in its resources/, the slave script, the shared glue module
 and the shearer_core modules it imports (RUNTIME_MODULES), so it runs in any
 Python that has numpy, with the project not installed.
+
+pythonfmu imports an FMU's Python by name into the host's own sys.modules, so
+every bundled module is renamed for its build: `shearer_core` becomes
+`shearer_core_<digest>`, the glue `shearer_fmi_glue_<digest>`, the slave
+`coal_shearer_fmu_<digest>`, with <digest> a hash of the bundled sources and
+the import statements of the copies rewritten to match. A host that imported
+modules of the plain names (the project itself, or anything else so named),
+or another build of the same FMU, then never lends the FMU its code
+(docs/fmu.md, "Every FMU runs its own code").
 """
 from __future__ import annotations
 
+import ast
+import hashlib
+import re
 import shutil
 import sys
 import tempfile
@@ -17,10 +29,10 @@ from .binary_patch import patch_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
+CORE = ROOT / "shearer_core"
 BUILD = ROOT / "build"
 
-# FMU name -> slave script in fmu_src (module names must be unique across FMUs:
-# a host process that loads two FMUs imports each module name only once).
+# FMU name -> slave script in fmu_src.
 FMUS = {
     "CoalShearer": "coal_shearer_fmu.py",
     "CuttingLoad": "cutting_load_fmu.py",
@@ -37,33 +49,130 @@ RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "Hydrauli
                    "NullShearer": _STEPPING}
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+DIGEST_LENGTH = 12      # hex digits of the build digest in the bundled names
 
 
-def bundle_core(dest: Path, modules) -> Path:
-    """Copy the named shearer_core modules (names without .py) to dest/shearer_core."""
-    source = ROOT / "shearer_core"
-    target = dest / "shearer_core"
-    target.mkdir()
-    for name in modules:
-        shutil.copy2(source / f"{name}.py", target / f"{name}.py")
-    return target
+def bundle_sources(script: Path, modules, core: Path = CORE) -> dict:
+    """What one FMU bundles, before renaming: {top-level module name: {path in
+    the bundle: source text}}; the slave, the glue, and the listed modules (names
+    without .py) of the shearer_core package folder `core`."""
+    return {
+        script.stem: {script.name: script.read_text()},
+        Path(_GLUE).stem: {_GLUE: (FMU_SRC / _GLUE).read_text()},
+        core.name: {f"{core.name}/{m}.py": (core / f"{m}.py").read_text() for m in modules},
+    }
 
 
-def build(name: str, dest: Path = BUILD, script: Path | None = None) -> Path:
+def build_digest(sources: dict) -> str:
+    """A hash of everything bundled (names and contents): equal only for identical code."""
+    digest = hashlib.sha256()
+    for top in sorted(sources):
+        for path in sorted(sources[top]):
+            digest.update(f"{path}\0{len(sources[top][path])}\0".encode())
+            digest.update(sources[top][path].encode())
+    return digest.hexdigest()[:DIGEST_LENGTH]
+
+
+def rename_imports(source: str, names: dict, filename: str = "<bundle>") -> str:
+    """`source` with every absolute import of a module in `names` (old top-level
+    name -> new) rewritten to the new name; the names the code binds stay those
+    it used (`import old` becomes `import new as old`). Relative imports and
+    other text (docstrings, messages) are left alone."""
+    tree = ast.parse(source, filename=filename)
+    lines = source.splitlines(keepends=True)
+    edits = []        # (line index, old line, new line), applied bottom-up
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level or node.module.split(".")[0] not in names:
+                continue
+            targets = [node.module]
+        elif isinstance(node, ast.Import):
+            targets = [a.name for a in node.names if a.name.split(".")[0] in names]
+            for alias in node.names:
+                if alias.name in targets and alias.asname is None and "." in alias.name:
+                    raise ValueError(f"{filename}:{node.lineno}: `import {alias.name}` binds the name "
+                                     f"{alias.name.split('.')[0]!r}, which the bundle renames; write "
+                                     f"`from {alias.name.rsplit('.', 1)[0]} import {alias.name.rsplit('.', 1)[1]}`")
+        else:
+            continue
+        if not targets:
+            continue
+        if node.lineno != node.end_lineno and isinstance(node, ast.Import):
+            raise ValueError(f"{filename}:{node.lineno}: a multi-line `import` of a bundled module")
+        row = node.lineno - 1
+        line = lines[row]
+        for target in targets:
+            top = target.split(".")[0]
+            new = names[top] + target[len(top):]
+            if isinstance(node, ast.Import) and target == top and not _has_alias(node, top):
+                new = f"{new} as {top}"
+            line, count = re.subn(rf"(?<![\w.]){re.escape(target)}(?![\w.])", new, line, count=1)
+            if count != 1:
+                raise ValueError(f"{filename}:{node.lineno}: cannot rewrite the import of {target}")
+        edits.append((row, line))
+    for row, line in edits:
+        lines[row] = line
+    renamed = "".join(lines)
+    left = [n.lineno for n in ast.walk(ast.parse(renamed)) if _imports_one_of(n, names)]
+    if left:
+        raise ValueError(f"{filename}: imports of bundled modules left unrenamed on lines {left}")
+    return renamed
+
+
+def _has_alias(node, name):
+    return any(a.name == name and a.asname for a in node.names)
+
+
+def _imports_one_of(node, names) -> bool:
+    if isinstance(node, ast.ImportFrom):
+        return not node.level and node.module.split(".")[0] in names
+    return isinstance(node, ast.Import) and any(a.name.split(".")[0] in names for a in node.names)
+
+
+def write_bundle(sources: dict, dest: Path) -> dict:
+    """Write the renamed bundle under dest; returns {old top-level name: new}."""
+    digest = build_digest(sources)
+    names = {top: f"{top}_{digest}" for top in sources}
+    for top, files in sources.items():
+        for path, text in files.items():
+            first, _, rest = path.partition("/")
+            new_path = dest / (f"{names[top]}/{rest}" if rest else f"{names[top]}.py")
+            new_path.parent.mkdir(parents=True, exist_ok=True)
+            new_path.write_text(rename_imports(text, names, path))
+    return names
+
+
+def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path = CORE) -> Path:
     """Build one FMU; returns the path of the .fmu file. script: a slave script
-    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch."""
+    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch;
+    core: the shearer_core folder to bundle (tests build modified copies)."""
     from pythonfmu.builder import FmuBuilder
 
     script = FMU_SRC / FMUS[name] if script is None else Path(script)
     dest.mkdir(parents=True, exist_ok=True)
+    sources = bundle_sources(script, RUNTIME_MODULES[name], Path(core))
     with tempfile.TemporaryDirectory(prefix="shearer_fmu_") as tmp:
-        core = bundle_core(Path(tmp), RUNTIME_MODULES[name])
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[core, FMU_SRC / _GLUE],
-                                        **_OPTIONS))
+        names = write_bundle(sources, Path(tmp))
+        slave = Path(tmp) / f"{names[script.stem]}.py"
+        project = [Path(tmp) / f"{new}.py" if (Path(tmp) / f"{new}.py").is_file() else Path(tmp) / new
+                   for old, new in names.items() if old != script.stem]
+        try:
+            fmu = Path(FmuBuilder.build_FMU(slave, dest=dest, project_files=project, **_OPTIONS))
+        finally:
+            _forget(tmp, set(names.values()))
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
     return fmu
+
+
+def _forget(folder, modules):
+    """Undo what pythonfmu's builder leaves in this process: the bundle folder on
+    sys.path and the renamed modules it imported from there."""
+    while folder in sys.path:
+        sys.path.remove(folder)
+    for key in [k for k in sys.modules if k.split(".")[0] in modules]:
+        del sys.modules[key]
 
 
 def main(argv=None) -> int:

@@ -48,9 +48,9 @@ class Harness:
                         instanceName=id)
         fmu.instantiate(callbacks=self.callbacks, loggingOn=logging)
         self.instances[id] = fmu
-        module = sys.modules.get("shearer_core")
+        core = _bundled("shearer_core", self.unzipdir)
         heavy = [name for name in ("scipy", "sympy", "matplotlib") if name in sys.modules]
-        return {"shearer_core_file": getattr(module, "__file__", None), "unzipdir": str(self.unzipdir),
+        return {"shearer_core_file": getattr(core, "__file__", None), "unzipdir": str(self.unzipdir),
                 "heavy_modules_loaded": heavy}
 
     def op_set_real(self, id, values):
@@ -114,8 +114,9 @@ class Harness:
 
     def op_jit_stats(self, id):
         """Which backend the FMU's stepper uses, and numba's cache hits/misses per function."""
-        stepper = sys.modules.get("shearer_core.backend")
-        compiled = getattr(stepper, "_BACKENDS", {}).get("numba")
+        core = _bundled("shearer_core", self.unzipdir)
+        backend = sys.modules.get(f"{core.__name__}.backend") if core else None
+        compiled = getattr(backend, "_BACKENDS", {}).get("numba")
         if compiled is None:
             return {"backend": "python"}
         stats = {name: {"hits": sum(getattr(compiled, name).stats.cache_hits.values()),
@@ -130,6 +131,15 @@ class Harness:
         fmu = self.instances.pop(id)
         fmu.terminate()
         fmu.freeInstance()
+
+
+def _bundled(package, unzipdir):
+    """The FMU's own copy of `package` (bundled as package_<digest>, shearer_host.build)."""
+    for name, module in list(sys.modules.items()):
+        if name.startswith(package + "_") and "." not in name and \
+                str(getattr(module, "__file__", "")).startswith(str(unzipdir)):
+            return module
+    return None
 
 
 def _status_of(error):
