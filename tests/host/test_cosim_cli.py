@@ -77,6 +77,9 @@ def test_without_the_python_settings_the_c_host_cannot_load_the_fmus(ssp_path, t
                           capture_output=True, text=True, timeout=600)
     assert done.returncode != 0
     assert not (tmp_path / "ShearerWithHydraulics.csv").exists()
+    # ecos itself was loaded (libtbb found): the dynamic loader did not refuse it
+    assert "error while loading shared libraries" not in done.stderr, done.stderr[-2000:]
+    assert done.returncode != 127
     # ecos dies without a word (SIGSEGV); the cause is the FMU binary's unresolved libpython symbols
     with zipfile.ZipFile(ssp_path.with_name("CoalShearer.fmu")) as fmu:
         fmu.extract("binaries/linux64/CoalShearer.so", tmp_path)
