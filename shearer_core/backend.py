@@ -8,7 +8,9 @@ to round-off. `get()` returns numba when available unless SHEARER_JIT=0.
 The JIT cache lives in a per-user directory (SHEARER_CACHE_DIR, else
 $XDG_CACHE_HOME/shearer-fmu, else ~/.cache/shearer-fmu), keyed by the content
 of the source files rather than their location: an FMU is unpacked to a new
-temporary folder by every host, and must not recompile each time.
+temporary folder by every host, and must not recompile each time. Entries
+are per package name too: an FMU bundles this package as shearer_core_<digest>
+(shearer_host.build), and numba's cached code refers to its module by name.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ from . import _kernel, integrator
 # The wiring and inlining below shape the compiled code too, so this file is in the key.
 _OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__), Path(__file__))
 _OUR_FILES = {path.name for path in _OUR_PATHS}
+_PACKAGE = __name__.rpartition(".")[0]      # shearer_core, or an FMU's shearer_core_<digest>
 
 
 def _sources_digest() -> str:
@@ -141,7 +144,9 @@ def _install_cache_locator():
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
             digest = _sources_digest()
-            self._cache_path = str(cache_dir() / "numba" / f"{Path(py_file).stem}-{digest}")
+            # numba's cached code imports its module by name when loaded, so a copy
+            # of this package under another name (an FMU's) needs entries of its own
+            self._cache_path = str(cache_dir() / "numba" / _PACKAGE / f"{Path(py_file).stem}-{digest}")
 
         def get_cache_path(self):
             return self._cache_path

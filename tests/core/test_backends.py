@@ -33,10 +33,8 @@ def test_python_and_numba_simulate_agree_on_the_paper_case():
     same_bits = np.array_equal(states(numba), states(python)) and all(
         np.array_equal(numba.observables[k], python.observables[k]) for k in python.observables)
     print(f"python vs numba over 1 s: max relative difference {error.max():.3g}, bit-identical: {same_bits}")
-    assert np.all(error <= 1e-12), error
-    for name, values in python.observables.items():
-        np.testing.assert_allclose(numba.observables[name], values, rtol=1e-12,
-                                   atol=1e-12 * np.max(np.abs(values)), err_msg=name)
+    assert np.all(error == 0.0), error
+    assert same_bits    # docs/model.md and bench/README.md promise the same bits
 
 
 def _drive(stepper, plan):
@@ -117,6 +115,32 @@ def test_the_fmu_compiles_once_then_reuses_the_jit_cache(coal_shearer_fmu, tmp_p
         assert first["stats"][name]["misses"] >= 1 and first["stats"][name]["hits"] == 0, first
         assert second["stats"][name]["hits"] >= 1 and second["stats"][name]["misses"] == 0, second
     assert any((cache / "numba").rglob("*.nbi")), "the compiled code was not written under SHEARER_CACHE_DIR"
+
+
+_PLAIN_RUN = """
+from shearer_core import HarmonicLoads, ShearerParams, simulate
+from shearer_core.stepper import HeldInputStepper
+stepper = HeldInputStepper(ShearerParams(), backend="numba")
+stepper.step(0.0, 1e-3, (800.0, 800.0, 800.0, 800.0))
+simulate(ShearerParams(), HarmonicLoads(), 0.01, 1e-3, backend="numba")
+print(stepper.outputs[0])
+"""
+
+
+@needs_numba
+def test_the_project_and_an_fmu_share_a_jit_cache_folder_without_mixing_entries(coal_shearer_fmu, tmp_path):
+    """The FMU's copy of the package has another name (shearer_host.build); numba's
+    cached code imports its module by name, so the two must not read each other's entries."""
+    import subprocess
+    import sys
+
+    cache = tmp_path / "jit-cache"
+    assert _jit_stats(coal_shearer_fmu, cache)["backend"] == "numba"     # the FMU fills the cache
+    env = dict(os.environ, SHEARER_CACHE_DIR=str(cache))
+    done = subprocess.run([sys.executable, "-c", _PLAIN_RUN], capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert _jit_stats(coal_shearer_fmu, cache)["backend"] == "numba"     # and still finds its own
 
 
 STALE_CHECK = """
