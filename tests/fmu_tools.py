@@ -1,14 +1,20 @@
 """Test helpers for built FMUs (conftest.py builds them): play FMI scripts in a
-fresh process (tests/fmu_harness.py), and a held-input reference from the core."""
+fresh process (tests/fmu_harness.py), and a held-input reference computed by an
+independent path: the C build of the kernel and its RK4 driver
+(shearer_codegen.codegen_c), not the Python the FMUs bundle."""
 from __future__ import annotations
 
+import functools
 import json
+import math
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
-from shearer_core.integrator import rk4_step
-from shearer_core.stepper import substep_count
+import numpy as np
+
+from shearer_codegen import codegen_c
 
 HARNESS = Path(__file__).with_name("fmu_harness.py")
 
@@ -22,15 +28,29 @@ def run_script(fmu, ops, python=sys.executable, env=None):
     return json.loads(done.stdout)
 
 
+@functools.lru_cache(maxsize=None)
+def c_kernel() -> codegen_c.CKernel:
+    """The C kernel, compiled once per test process (the README requires a C compiler)."""
+    if codegen_c.compiler() is None:
+        raise RuntimeError("no C compiler (cc, gcc, clang or $CC): the FMU tests need one for their reference")
+    folder = Path(tempfile.mkdtemp(prefix="shearer_c_reference_"))
+    return codegen_c.CKernel(codegen_c.build(folder))
+
+
 def held_input_reference(params, x0, steps, loads_per_step, max_step, F_cyl=(0.0, 0.0), p=None):
     """States after each communication step, each step h split into
-    ceil(h / max_step) RK4 substeps with the loads held: what one doStep means."""
+    n = ceil(h / max_step) RK4 substeps of h / n with the loads held: what one
+    doStep means (docs/fmu.md), computed in C."""
     p = params.as_tuple() if p is None else p
-    x, x_new, work, states = list(x0), [0.0] * 10, [[0.0] * 10 for _ in range(6)], []
+    kernel, x, states = c_kernel(), np.array(x0, dtype=float), []
     for h, f in zip(steps, loads_per_step):
-        n = substep_count(h, max_step)
-        for _ in range(n):
-            rk4_step(x, h / n, f, f, f, list(F_cyl), p, x_new, work)
-            x, x_new = x_new, x
-        states.append(list(x))
+        n = max(1, math.ceil(h / max_step - 1e-9))      # 2.5 ms / 1 ms -> 3, 1 ms / 1 ms -> 1
+        x, _ = kernel.integrate(x, h / n, n, np.tile(np.asarray(f, dtype=float), (2 * n + 1, 1)), F_cyl, p)
+        states.append(x.tolist())
     return states
+
+
+def reference_observables(state, params, names):
+    """{name: value} of the observables at `state`, by the C kernel."""
+    values = c_kernel().observe(np.asarray(state, dtype=float), params.as_tuple(), len(names))[0]
+    return dict(zip(names, values.tolist()))

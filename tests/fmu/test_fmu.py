@@ -8,8 +8,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_tools import held_input_reference, run_script
-from shearer_core import ShearerParams, observables
+from fmu_tools import held_input_reference, reference_observables, run_script
+from shearer_core import OBSERVABLES, ShearerParams
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
 
 STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
@@ -73,7 +73,7 @@ def test_model_description_declares_units_capabilities_and_structure(coal_sheare
 
 # -- equivalence with the core -----------------------------------------------------------
 
-def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer_fmu):
+def test_fmu_runs_its_bundled_core_and_equals_the_c_kernel_with_held_inputs(coal_shearer_fmu):
     params = ShearerParams().replace(alpha2=math.radians(45), k3=2.5e6, c4=800.0)
     x0 = [0.002, -0.001, 0.0005, 0.003, -0.002, 0.01, 0.0, 0.0, 0.02, 0.0]
     steps = [1e-3, 2.5e-3, 5e-4, 3e-3, 1e-3] * 40          # variable step sizes
@@ -89,7 +89,7 @@ def test_fmu_runs_its_bundled_core_and_equals_core_with_held_inputs(coal_shearer
     assert np.max(np.abs(rows[:, state_cols] - reference) / scale) < 1e-12
     # derived outputs agree with the core's functions of the final state
     last = dict(zip(OUTPUT_NAMES, rows[-1]))
-    expected = observables(reference[-1][:5], reference[-1][5:], params)
+    expected = reference_observables(reference[-1], params, OBSERVABLES)
     for name, value in expected.items():
         assert last[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
     k, c = (params.k1, params.k2, params.k3, params.k4), (params.c1, params.c2, params.c3, params.c4)
@@ -273,7 +273,7 @@ def test_outputs_follow_the_start_values_during_initialization_mode(coal_shearer
     assert during == after
     q = [start["u0"], 0.0, 0.0, start["phi1_0"], 0.0]
     qd = [0.0, 0.0, 0.0, 0.0, start["phi2_dot0"]]
-    expected = observables(q, qd, ShearerParams())
+    expected = reference_observables(q + qd, ShearerParams(), OBSERVABLES)
     assert during["u"] == 0.002 and during["phi1"] == 0.01
     for name in ("s3", "F_hyd1", "s4_dot", "E_kin"):
         assert during[name] == pytest.approx(expected[name], rel=1e-12) and during[name] != 0.0
