@@ -71,7 +71,10 @@ def test_the_check_sees_lazy_imports_inside_functions(tmp_path):
 def test_running_the_runtime_loads_no_other_first_party_or_heavy_package(module):
     """At run time too: simulate a paper case and step the stepper, then look at sys.modules
     (pure-Python backend: numba itself imports scipy when it is installed)."""
-    code = (f"import sys, {module}\n"
+    code = (f"import importlib, pkgutil, sys, {module}\n"
+            "import shearer_core\n"
+            "for found in pkgutil.iter_modules(shearer_core.__path__):\n"   # every runtime module
+            "    importlib.import_module('shearer_core.' + found.name)\n"
             "from shearer_core import ShearerParams, HarmonicLoads, simulate\n"
             "from shearer_core.stepper import HeldInputStepper\n"
             "simulate(ShearerParams(), HarmonicLoads(), t_end=0.01, dt=1e-3)\n"

@@ -3,8 +3,6 @@ conservation and balance, mirror symmetry, state checks, and a sympy-free runtim
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -200,30 +198,3 @@ def test_state_problem_accepts_states_just_inside_the_bounds():
     assert state_problem(walking_unit_2_shortened_to(0.15), (0,) * 5, params) is None
     assert state_problem((0, -0.85 * params.h, 0, 0, 0), (0,) * 5, params) is None
     assert state_problem((0, 0, 0, math.radians(29), -math.radians(119)), (99, 0, 0, 0, 999), params) is None
-
-
-# --- The runtime stays free of sympy and the FMU libraries ------------------------
-
-RUNTIME_CHECK = """
-import importlib, pkgutil, sys
-import shearer_core
-dev_only = {"cli", "commands", "derivation", "codegen"}
-names = ["shearer_core"] + ["shearer_core." + m.name for m in pkgutil.iter_modules(shearer_core.__path__)
-                            if m.name not in dev_only]
-for name in names:
-    importlib.import_module(name)
-    heavy = [m for m in ("sympy", "pythonfmu", "fmpy") if m in sys.modules]
-    if heavy:
-        print(f"{name} imports {heavy}")
-        sys.exit(1)
-print(" ".join(names))
-"""
-
-
-def test_runtime_modules_do_not_import_sympy_pythonfmu_or_fmpy():
-    run = subprocess.run([sys.executable, "-c", RUNTIME_CHECK], capture_output=True, text=True)
-    assert run.returncode == 0, run.stdout + run.stderr
-    imported = run.stdout.split()
-    for module in ("shearer_core.model", "shearer_core.simulation", "shearer_core._kernel",
-                   "shearer_core.integrator", "shearer_core.loads", "shearer_core.params"):
-        assert module in imported
