@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.util import read_csv
 
+from figure_tools import assert_plotted
 from fmu_tools import held_input_reference
 from shearer_core import ShearerParams, TraceLoads
 
@@ -45,7 +46,7 @@ def test_trace_runs_through_fmpy_cli_and_python_example_alike(coal_shearer_fmu, 
                     "--fmu", str(coal_shearer_fmu), "--stop-time", str(STOP), "--out", str(tmp_path)],
                    check=True, capture_output=True, timeout=300)
     cli, example = read_csv(str(cli_out)), read_csv(str(tmp_path / "trace_case.csv"))
-    assert (tmp_path / "trace_case.png").stat().st_size > 10_000
+    assert_plotted(tmp_path / "trace_case.png", 5)            # u, w, theta, phi1, phi2
     assert np.array_equal(cli["u"], example["u"]) and cli["time"][-1] == STOP
     # and both are the model driven by the trace held over each 1 ms step
     times = np.arange(int(round(STOP / 1e-3))) * 1e-3

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from figure_tools import assert_plotted
 from shearer_core import HarmonicLoads, ShearerParams, accelerations, deformations, simulate
 from shearer_studies.analysis import (ZERO_FREQUENCY, find_equilibria, harmonic_response, input_matrix,
                                    linearize, modes, pendulum_frequency, walking_mode_vs_load)
@@ -171,6 +172,7 @@ def test_modes_command_reports_the_mechanism_and_writes_its_figures(tmp_path, ca
     assert main(["modes", "--scales", "0,1", "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "singular static Jacobian" in text and "| zero |" in text
-    for name in ("modes.md", "modes.png", "modes_unloaded.png", "walking_mode.png"):
-        assert (tmp_path / name).stat().st_size > 0
+    assert "| oscillatory |" in (tmp_path / "modes.md").read_text()
+    for name, n_axes in (("modes.png", 5), ("modes_unloaded.png", 5), ("walking_mode.png", 1)):
+        assert_plotted(tmp_path / name, n_axes)         # a panel per mode; one swing-frequency plot
     assert main(["modes", "--param", "nonsense=1"]) == 2

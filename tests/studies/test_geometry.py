@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 
+from figure_tools import assert_plotted
 from shearer_core import ShearerParams, deformations
 from shearer_core.model import points
 from shearer_studies.plots import plot_geometry
@@ -27,4 +28,4 @@ def test_drawing_points_reproduce_the_element_deformations_and_rocker_lengths():
 
 def test_geometry_figure_is_written(tmp_path):
     path = plot_geometry(ShearerParams(), [[0.0] * 5, [0.01, 0, 0.01, 0.1, 0.1]], tmp_path / "g.png")
-    assert path.stat().st_size > 10_000
+    assert_plotted(path, 1)

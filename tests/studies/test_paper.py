@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from figure_tools import assert_plotted
 from shearer_core import HarmonicLoads, ShearerParams
 from shearer_cli.cli import main
 from shearer_cli.commands.paper import METRIC_HEADER
@@ -26,11 +27,13 @@ def short_paper_run(tmp_path_factory):
 def test_paper_command_writes_every_figure_and_report(short_paper_run):
     code, out = short_paper_run
     assert code == 0
-    for name in FIGURES + ["metrics.csv", "metrics.md", "comparison.md", "sensitivity.md",
-                           "sensitivity.png", "spectra.png", "load_spectrum.png"]:
-        path = out / name
-        assert path.is_file() and path.stat().st_size > 0, name
-    assert (out / "fig06.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ["metrics.csv", "metrics.md", "comparison.md", "sensitivity.md"]:
+        assert (out / name).read_text().strip(), name
+    # Fig. 6 and the response spectra: a panel per coordinate; load spectra: f1..f4
+    axes = dict.fromkeys(FIGURES + ["sensitivity.png"], 1) | {"fig06.png": 5, "spectra.png": 5,
+                                                              "load_spectrum.png": 4}
+    for name, n_axes in axes.items():
+        assert_plotted(out / name, n_axes)
 
 
 def test_metrics_csv_has_the_columns_and_one_row_per_case_and_coordinate(short_paper_run):

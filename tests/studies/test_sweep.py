@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from figure_tools import assert_plotted
 from shearer_core import HarmonicLoads, ShearerParams, simulate
 from shearer_cli.cli import main as cli_main
 from shearer_cli.commands.sweep import load_spec
@@ -145,7 +146,7 @@ def test_cli_writes_the_table_and_the_plot(tmp_path):
     for j, name in enumerate(header):
         if expected[name].dtype.kind == "f":   # written with repr precision: reads back exactly
             assert np.array_equal(bits([float(r[j]) for r in rows]), bits(expected[name])), name
-    assert (out / "summary.png").stat().st_size > 1000
+    assert_plotted(out / "summary.png", 1)
     if importlib.util.find_spec("pyarrow"):
         import pandas as pd
         assert_same_tables(pd.read_parquet(out / "sweep.parquet"), pd.DataFrame(expected))
