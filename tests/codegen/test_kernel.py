@@ -8,6 +8,7 @@ kernel implements the spec's model, not merely that it was generated faithfully.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -214,9 +215,21 @@ def _kernel_sympy_version():
     return None
 
 
-def test_regenerating_the_kernel_reproduces_the_committed_text():
+def _pinned_sympy_version():
+    pyproject = (codegen.KERNEL_PATH.parent.parent / "pyproject.toml").read_text()
+    pins = re.findall(r'"sympy==([^"]+)"', pyproject)
+    assert len(pins) == 1, f"pyproject.toml must pin sympy exactly once (found {pins})"
+    return pins[0]
+
+
+def test_the_kernel_was_generated_by_the_pinned_and_installed_sympy():
+    """Another sympy may print other (equally valid) code: the pin keeps the check below exact."""
     import sympy
-    version = _kernel_sympy_version()
-    if version != sympy.__version__:
-        pytest.skip(f"kernel generated with sympy {version}, installed {sympy.__version__}")
+    assert _kernel_sympy_version() == _pinned_sympy_version(), \
+        "regenerate the kernel (make regen) with the sympy pyproject.toml pins, or fix the pin"
+    assert sympy.__version__ == _pinned_sympy_version(), \
+        f"sympy {sympy.__version__} installed, pyproject.toml pins {_pinned_sympy_version()}: run make venv"
+
+
+def test_regenerating_the_kernel_reproduces_the_committed_text():
     assert codegen.generate() == codegen.KERNEL_PATH.read_text()
