@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -19,8 +20,18 @@ from shearer_codegen import codegen_c
 HARNESS = Path(__file__).with_name("fmu_harness.py")
 
 
-def run_script(fmu, ops, python=sys.executable, env=None):
-    """Play a list of FMI operations on `fmu` in a new process; one result per op."""
+def run_script(fmu, ops, python=sys.executable, env=None, jit=False):
+    """Play a list of FMI operations on `fmu` in a new process; one result per op.
+
+    The FMU steps with the pure-Python backend (SHEARER_JIT=0: the FMI semantics
+    do not depend on it, and no numba start-up per process) unless jit is True or
+    env is given."""
+    if env is None:
+        env = dict(os.environ)
+        if jit:
+            env.pop("SHEARER_JIT", None)
+        else:
+            env["SHEARER_JIT"] = "0"
     done = subprocess.run([python, str(HARNESS), str(fmu)], input=json.dumps(ops),
                           capture_output=True, text=True, timeout=600, env=env)
     if done.returncode != 0:

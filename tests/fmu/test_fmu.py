@@ -73,15 +73,19 @@ def test_model_description_declares_units_capabilities_and_structure(coal_sheare
 
 # -- equivalence with the core -----------------------------------------------------------
 
-def test_fmu_runs_its_bundled_core_and_equals_the_c_kernel_with_held_inputs(coal_shearer_fmu):
+@pytest.mark.parametrize("backend", ["python", "numba"])   # the one FMI test on numba
+def test_fmu_runs_its_bundled_core_and_equals_the_c_kernel_with_held_inputs(coal_shearer_fmu, backend):
     params = ShearerParams().replace(alpha2=math.radians(45), k3=2.5e6, c4=800.0)
     x0 = [0.002, -0.001, 0.0005, 0.003, -0.002, 0.01, 0.0, 0.0, 0.02, 0.0]
     steps = [1e-3, 2.5e-3, 5e-4, 3e-3, 1e-3] * 40          # variable step sizes
     start = params.as_dict() | dict(zip(INITIAL_STATE, x0)) | {"rk4_max_step": 1e-3}
     ops = _setup("a", start) + [{"op": "run", "id": "a", "t": 0.0, "steps": steps,
-                                 "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES}]
-    results = run_script(coal_shearer_fmu, ops)
+                                 "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES},
+                                {"op": "jit_stats", "id": "a"}]
+    results = run_script(coal_shearer_fmu, ops, jit=backend == "numba")
     assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
+    assert results[-1]["backend"] == backend
+    results = results[:-1]
     rows = np.array(results[-1]["rows"])
     reference = np.array(held_input_reference(params, x0, steps, [_loads(i) for i in range(len(steps))], 1e-3))
     state_cols = [OUTPUT_NAMES.index(n) for n in STATE_NAMES]
