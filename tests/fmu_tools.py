@@ -56,7 +56,8 @@ def held_input_reference(params, x0, steps, loads_per_step, max_step, F_cyl=(0.0
     kernel, x, states = c_kernel(), np.array(x0, dtype=float), []
     for h, f in zip(steps, loads_per_step):
         n = max(1, math.ceil(h / max_step - 1e-9))      # 2.5 ms / 1 ms -> 3, 1 ms / 1 ms -> 1
-        x, _ = kernel.integrate(x, h / n, n, np.tile(np.asarray(f, dtype=float), (2 * n + 1, 1)), F_cyl, p)
+        port = list(F_cyl) + [0.0] * (codegen_c.N_PORT - len(F_cyl))   # held forces only
+        x, _ = kernel.integrate(x, h / n, n, np.tile(np.asarray(f, dtype=float), (2 * n + 1, 1)), port, p)
         states.append(x.tolist())
     return states
 

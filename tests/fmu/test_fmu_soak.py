@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from fmu_tools import c_kernel
+from shearer_codegen.codegen_c import N_PORT
 from shearer_core import ShearerParams
 
 STEPS, CHECK, BLOCK, H = 1_000_000, 100_000, 100, 1e-3
@@ -73,7 +74,7 @@ def test_a_million_steps_keep_memory_flat_and_the_state_on_the_model(coal_sheare
     # the reference: the same held loads, one RK4 step of H per step, in C
     kernel, p, x = c_kernel(), ShearerParams().as_tuple(), np.zeros(10)
     for k in range(STEPS // BLOCK):
-        x, _ = kernel.integrate(x, H, BLOCK, np.tile(block_loads(k), (2 * BLOCK + 1, 1)), (0.0, 0.0), p)
+        x, _ = kernel.integrate(x, H, BLOCK, np.tile(block_loads(k), (2 * BLOCK + 1, 1)), [0.0] * N_PORT, p)
         n = (k + 1) * BLOCK
         if n in checks:
             assert checks[n]["state"] == x.tolist(), f"the FMU's state left the model's after {n} steps"
