@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -84,9 +85,11 @@ def _decoys(folder, kind):
     core = folder / "shearer_core"
     shutil.copytree(ROOT / "shearer_core", core, ignore=shutil.ignore_patterns("__pycache__"))
     if kind == "raises":
-        _replace(core / "stepper.py", "    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0)):\n",
-                 "    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0)):\n"
-                 "        raise RuntimeError('decoy stepper')\n")
+        stepper = core / "stepper.py"
+        text, count = re.subn(r"(\n    def step\(self[^\n]*\n)", r"\1        raise RuntimeError('decoy stepper')\n",
+                              stepper.read_text(), count=1)
+        assert count == 1
+        stepper.write_text(text)
     else:
         _replace(core / "_kernel.py", "\n    out[0] = x0\n", "\n    out[0] = 2.0*x0\n")
     glue = (FMU_SRC / "shearer_fmi_glue.py").read_text()
