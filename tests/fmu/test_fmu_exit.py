@@ -25,6 +25,7 @@ from pathlib import Path
 import pytest
 
 import pythonfmu
+from fmu_host import host_script
 from shearer_host.binary_patch import SYMBOL, _symbol_file_offset, patch_library
 
 ORIGINAL = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
@@ -36,22 +37,13 @@ result = fmpy.simulate_fmu(sys.argv[1], stop_time=float(sys.argv[2]), output_int
 print(len(result))
 """
 # an instance that is never freed, and a second FMU in the same process
-_LEFT_OPEN = """
-import sys
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+_LEFT_OPEN = host_script("""
 for k, path in enumerate(sys.argv[1:]):
-    md = read_model_description(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"open{k}")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu, _ = open_fmu(path, f"open{k}")
     for i in range(10):
         fmu.doStep(currentCommunicationPoint=i * 1e-3, communicationStepSize=1e-3)
 print("stepped", len(sys.argv) - 1)
-"""
+""")
 
 
 def _library(fmu):

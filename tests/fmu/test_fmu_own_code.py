@@ -16,6 +16,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from fmu_host import host_script
 from layering import ROOT
 from shearer_host.build import FMU_SRC, build
 
@@ -24,26 +25,14 @@ STEPS = 40
 
 # A host: puts `path` first on sys.path, imports `preload`, then loads every FMU
 # (fmpy's FMU2Slave, one instance each) and steps them in turn with the same loads.
-_HOST = r"""
-import importlib, json, math, sys
+_HOST = host_script(r"""
+import importlib, json, math
 spec = json.loads(sys.argv[1])
 sys.path[:0] = spec["path"]
 for name in spec["preload"]:
     importlib.import_module(name)
 preloaded = {name: getattr(sys.modules[name], "__file__", None) for name in spec["preload"]}
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-fmus = []
-for i, path in enumerate(spec["fmus"]):
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"fmu{i}")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmus.append((fmu, vr))
+fmus = [open_fmu(path, f"fmu{i}") for i, path in enumerate(spec["fmus"])]
 rows = [[] for _ in fmus]
 for k in range(spec["steps"]):
     loads = [800 + 500 * math.sin(0.05 * k), 800 + 500 * math.cos(0.05 * k), 700.0, 900.0]
@@ -57,7 +46,7 @@ for fmu, _ in fmus:
 # the preloaded modules are still the host's own
 assert all(getattr(sys.modules[n], "__file__", None) == f for n, f in preloaded.items())
 print(json.dumps(rows))
-"""
+""")
 
 
 def _host(fmus, path=(), preload=(), tmp_path=None):

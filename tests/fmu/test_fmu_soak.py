@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+from fmu_host import host_script
 from fmu_tools import c_kernel
 from shearer_codegen.codegen_c import N_PORT
 from shearer_core import ShearerParams
@@ -29,10 +30,8 @@ def block_loads(k):
 
 # fmpy's FMU2Slave, direct calls: new loads every BLOCK steps, the state and RSS at every CHECK.
 # It imports nothing of the project (the plan comes on stdin).
-_HOST = r"""
-import json, sys
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+_HOST = host_script(r"""
+import json
 plan = json.load(sys.stdin)
 BLOCK, CHECK, H, STATE, loads = plan["block"], plan["check"], plan["h"], plan["state"], plan["loads"]
 
@@ -40,14 +39,7 @@ def rss_mb():
     with open("/proc/self/status") as status:
         return next(int(line.split()[1]) for line in status if line.startswith("VmRSS:")) / 1024
 
-md = read_model_description(sys.argv[1])
-vr = {v.name: v.valueReference for v in md.modelVariables}
-fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]),
-                modelIdentifier=md.coSimulation.modelIdentifier, instanceName="soak")
-fmu.instantiate()
-fmu.setupExperiment(startTime=0.0)
-fmu.enterInitializationMode()
-fmu.exitInitializationMode()
+fmu, vr = open_fmu(sys.argv[1], "soak")
 inputs, state = [vr[n] for n in ("f1", "f2", "f3", "f4")], [vr[n] for n in STATE]
 do_step, checks = fmu.doStep, {}
 for k, f in enumerate(loads):
@@ -59,7 +51,7 @@ for k, f in enumerate(loads):
 fmu.terminate()
 fmu.freeInstance()
 print(json.dumps(checks))
-"""
+""")
 
 
 @pytest.mark.soak
