@@ -69,6 +69,8 @@ _FORCE_MEANING = {
     "F_trac2": "right traction force k6 s6 + c6 s6_dot, s6 the horizontal displacement of walking unit 2's "
                "attachment (0 unless k6 or c6 is set)",
 }
+# Variable.causality -> FMI variability: inputs and outputs vary, parameters are fixed.
+VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "fixed"}
 INITIAL_STATE = tuple(f"{n}0" if n in ("u", "w", "theta") else f"{n}_0" for n in COORDINATES) + \
     tuple(f"{n}0" for n in RATES)
 
@@ -115,6 +117,12 @@ OUTPUTS = _outputs()
 assert tuple(v.name for v in OUTPUTS) == OUTPUT_NAMES   # the order the stepper fills them in
 PARAMETERS = _parameters()
 VARIABLES = INPUTS + OUTPUTS + PARAMETERS
+# What both CoalShearer FMUs (pythonfmu and native) declare about themselves.
+MODEL_NAME = "CoalShearer"
+AUTHOR = "shearer-fmu"
+MODEL_DESCRIPTION = ("5-DOF nonlinear multibody model of a double-drum coal shearer "
+                     "(Zhang, Yao, Zhang 2021), classical RK4 with held inputs")
+DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 30.0, "step_size": 1e-3}   # s
 
 
 

@@ -19,13 +19,16 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib
 import re
-import shutil
 import sys
 import tempfile
 from pathlib import Path
 
+from shearer_core import interface
+
 from .binary_patch import patch_fmu
+from .model_description import complete_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -47,6 +50,12 @@ _STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrat
              "model", "params", "stepper", "trace_csv")
 RUNTIME_MODULES = {"CoalShearer": _STEPPING, "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
                    "NullShearer": _STEPPING}
+# FMU name -> its table of variables in shearer_core.interface: what its
+# modelDescription.xml declares (taken from the bundled copy of interface, so a
+# build from a modified core describes what it runs).
+_TABLES = {"CoalShearer": "VARIABLES", "CuttingLoad": "CUTTING_LOAD", "HydraulicCylinder": "HYDRAULIC_CYLINDER",
+           "NullShearer": "VARIABLES"}
+VARIABLES = {name: getattr(interface, table) for name, table in _TABLES.items()}
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 DIGEST_LENGTH = 12      # hex digits of the build digest in the bundled names
@@ -158,8 +167,11 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path 
                    for old, new in names.items() if old != script.stem]
         try:
             fmu = Path(FmuBuilder.build_FMU(slave, dest=dest, project_files=project, **_OPTIONS))
+            bundled = importlib.import_module(f"{names[Path(core).name]}.interface")
+            variables = getattr(bundled, _TABLES[name])
         finally:
             _forget(tmp, set(names.values()))
+    complete_fmu(fmu, variables)   # units, min, exact starts, ModelStructure
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
