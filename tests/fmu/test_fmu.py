@@ -9,9 +9,9 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_tools import DISCARD, ERROR, held_input_reference, run_script
+from fmu_tools import DISCARD, ERROR, held_input_reference, reference_observables, run_script
 from shearer_core.stepper import substep_count
-from shearer_core import ShearerParams, observables
+from shearer_core import OBSERVABLES, ShearerParams
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
 
 STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
@@ -74,31 +74,43 @@ def test_model_description_declares_units_capabilities_and_structure(shearer):
 
 # -- equivalence with the core -----------------------------------------------------------
 
-def test_fmu_runs_its_own_physics_and_equals_core_with_held_inputs(shearer):
+def _equals_the_c_kernel_with_held_inputs(fmu, native, jit=False):
+    """The FMU against the C kernel (fmu_tools.held_input_reference), not the Python it bundles."""
     params = ShearerParams().replace(alpha2=math.radians(45), k3=2.5e6, c4=800.0)
     x0 = [0.002, -0.001, 0.0005, 0.003, -0.002, 0.01, 0.0, 0.0, 0.02, 0.0]
     steps = [1e-3, 2.5e-3, 5e-4, 3e-3, 1e-3] * 40          # variable step sizes
     start = params.as_dict() | dict(zip(INITIAL_STATE, x0)) | {"rk4_max_step": 1e-3}
     ops = _setup("a", start) + [{"op": "run", "id": "a", "t": 0.0, "steps": steps,
-                                 "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES}]
-    results = run_script(shearer.path, ops)
-    if shearer.native:   # no Python at all: nothing imported shearer_core into the host
+                                 "inputs_per_step": _inputs(len(steps)), "record": OUTPUT_NAMES},
+                                {"op": "jit_stats", "id": "a"}]
+    results = run_script(fmu, ops, jit=jit)
+    if native:   # no Python at all: nothing imported shearer_core into the host
         assert results[0]["shearer_core_file"] is None
-    else:                # the FMU's bundled copy, not the project's
+    else:        # the FMU's bundled copy, not the project's
         assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
-    rows = np.array(results[-1]["rows"])
+        assert results[-1]["backend"] == ("numba" if jit else "python")
+    rows = np.array(results[-2]["rows"])
     reference = np.array(held_input_reference(params, x0, steps, [_loads(i) for i in range(len(steps))], 1e-3))
     state_cols = [OUTPUT_NAMES.index(n) for n in STATE_NAMES]
     scale = np.max(np.abs(reference), axis=0)
     assert np.max(np.abs(rows[:, state_cols] - reference) / scale) < 1e-12
-    # derived outputs agree with the core's functions of the final state
+    # derived outputs agree with the C kernel's observables of the final state
     last = dict(zip(OUTPUT_NAMES, rows[-1]))
-    expected = observables(reference[-1][:5], reference[-1][5:], params)
+    expected = reference_observables(reference[-1], params, OBSERVABLES)
     for name, value in expected.items():
         assert last[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
     k, c = (params.k1, params.k2, params.k3, params.k4), (params.c1, params.c2, params.c3, params.c4)
     forces = [k[j] * expected[f"s{j + 1}"] + c[j] * expected[f"s{j + 1}_dot"] for j in range(4)]
     assert [last[n] for n in ("F_walk1", "F_walk2", "F_hyd1", "F_hyd2")] == pytest.approx(forces, rel=1e-12)
+
+
+def test_fmu_runs_its_own_physics_and_equals_the_c_kernel_with_held_inputs(shearer):
+    _equals_the_c_kernel_with_held_inputs(shearer.path, shearer.native)
+
+
+def test_on_numba_too_the_fmu_equals_the_c_kernel(coal_shearer_fmu):
+    """The one FMI test on the numba backend (the others run SHEARER_JIT=0, fmu_tools.run_script)."""
+    _equals_the_c_kernel_with_held_inputs(coal_shearer_fmu, native=False, jit=True)
 
 
 def test_substep_count_follows_rk4_max_step(shearer):
@@ -295,7 +307,7 @@ def test_outputs_follow_the_start_values_during_initialization_mode(shearer):
     assert during == after
     q = [start["u0"], 0.0, 0.0, start["phi1_0"], 0.0]
     qd = [0.0, 0.0, 0.0, 0.0, start["phi2_dot0"]]
-    expected = observables(q, qd, ShearerParams())
+    expected = reference_observables(q + qd, ShearerParams(), OBSERVABLES)
     assert during["u"] == 0.002 and during["phi1"] == 0.01
     for name in ("s3", "F_hyd1", "s4_dot", "E_kin"):
         assert during[name] == pytest.approx(expected[name], rel=1e-12) and during[name] != 0.0
