@@ -3,16 +3,29 @@
     python -m shearer_host.build [CoalShearer ...]
 
 Each FMU bundles, in its resources/, the slave script, the shared glue module
-and the shearer_core modules the slaves import (RUNTIME_MODULES), so it runs in any
+and the shearer_core modules it imports (RUNTIME_MODULES), so it runs in any
 Python that has numpy, with the project not installed. CoalShearer also
 carries the compiled doStep (shearer_core/_dostep.c, built here with
 shearer_core.compiled) in resources/dostep/<platform>/: linux64 with the
 machine's cc, win64 when x86_64-w64-mingw32-gcc is on PATH. Its slave loads
 the one that fits the host (and falls back to numba or Python without it).
+
+pythonfmu imports an FMU's Python by name into the host's own sys.modules, so
+every bundled module is renamed for its build: `shearer_core` becomes
+`shearer_core_<digest>`, the glue `shearer_fmi_glue_<digest>`, the slave
+`coal_shearer_fmu_<digest>`, with <digest> a hash of the bundled sources and
+the import statements of the copies rewritten to match. A host that imported
+modules of the plain names (the project itself, or anything else so named),
+or another build of the same FMU, then never lends the FMU its code
+(docs/fmu.md, "Every FMU runs its own code").
 """
 from __future__ import annotations
 
+import ast
+import hashlib
+import importlib
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -25,30 +38,30 @@ from .model_description import complete_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
+CORE = ROOT / "shearer_core"
 BUILD = ROOT / "build"
 
-# FMU name -> slave script in fmu_src (module names must be unique across FMUs:
-# a host process that loads two FMUs imports each module name only once).
+# FMU name -> slave script in fmu_src.
 FMUS = {
     "CoalShearer": "coal_shearer_fmu.py",
     "CuttingLoad": "cutting_load_fmu.py",
     "HydraulicCylinder": "hydraulic_cylinder_fmu.py",
 }
 _GLUE = "shearer_fmi_glue.py"
-# What each FMU bundles of shearer_core: the modules its slave or any other slave
-# imports (with the glue's), named here so that a look at this table tells what a
-# change rebuilds; tests/host/test_bundles.py checks it against the import
-# statements and against the built FMUs. The same list for every FMU: pythonfmu
-# FMUs share the host's sys.modules, so a process that loads several imports
-# shearer_core from whichever it loads first (ecos loads CuttingLoad before
-# CoalShearer), and that copy must hold what every slave needs (CoalShearer's
-# `compiled` too). "__init__" is the package itself.
-_RUNTIME = ("__init__", "_kernel", "backend", "compiled", "dostep", "hydraulics", "integrator", "interface",
-            "loads", "model", "params", "stepper", "trace_csv")
-RUNTIME_MODULES = dict.fromkeys(("CoalShearer", "CuttingLoad", "HydraulicCylinder", "NullShearer"), _RUNTIME)
-# FMU name -> its variables (shearer_core.interface): what its modelDescription.xml declares.
-VARIABLES = {"CoalShearer": interface.VARIABLES, "CuttingLoad": interface.CUTTING_LOAD,
-             "HydraulicCylinder": interface.HYDRAULIC_CYLINDER, "NullShearer": interface.VARIABLES}
+# What each FMU bundles of shearer_core: exactly the modules its slave imports
+# (with the glue's), named here so that a look at this table tells what a change
+# rebuilds; tests/host/test_bundles.py checks it against the import statements
+# and against the built FMUs. "__init__" is the package itself.
+_STEPPING = ("__init__", "_kernel", "backend", "dostep", "hydraulics", "integrator", "interface", "loads",
+             "model", "params", "stepper", "trace_csv")
+RUNTIME_MODULES = {"CoalShearer": _STEPPING + ("compiled",), "CuttingLoad": _STEPPING, "HydraulicCylinder": _STEPPING,
+                   "NullShearer": _STEPPING}
+# FMU name -> its table of variables in shearer_core.interface: what its
+# modelDescription.xml declares (taken from the bundled copy of interface, so a
+# build from a modified core describes what it runs).
+_TABLES = {"CoalShearer": "VARIABLES", "CuttingLoad": "CUTTING_LOAD", "HydraulicCylinder": "HYDRAULIC_CYLINDER",
+           "NullShearer": "VARIABLES"}
+VARIABLES = {name: getattr(interface, table) for name, table in _TABLES.items()}
 # FMUs that carry the compiled doStep, and where in resources/ (the slave looks there).
 COMPILED = frozenset({"CoalShearer"})
 DOSTEP_DIR = "dostep"
@@ -56,16 +69,18 @@ DOSTEP_NAME = "shearer_dostep"
 WIN64_CC = "x86_64-w64-mingw32-gcc"
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+DIGEST_LENGTH = 12      # hex digits of the build digest in the bundled names
 
 
-def bundle_core(dest: Path, modules) -> Path:
-    """Copy the named shearer_core modules (names without .py) to dest/shearer_core."""
-    source = ROOT / "shearer_core"
-    target = dest / "shearer_core"
-    target.mkdir()
-    for name in modules:
-        shutil.copy2(source / f"{name}.py", target / f"{name}.py")
-    return target
+def bundle_sources(script: Path, modules, core: Path = CORE) -> dict:
+    """What one FMU bundles, before renaming: {top-level module name: {path in
+    the bundle: source text}}; the slave, the glue, and the listed modules (names
+    without .py) of the shearer_core package folder `core`."""
+    return {
+        script.stem: {script.name: script.read_text()},
+        Path(_GLUE).stem: {_GLUE: (FMU_SRC / _GLUE).read_text()},
+        core.name: {f"{core.name}/{m}.py": (core / f"{m}.py").read_text() for m in modules},
+    }
 
 
 def compile_dostep(dest: Path) -> list:
@@ -90,25 +105,124 @@ def compile_dostep(dest: Path) -> list:
     return made
 
 
-def build(name: str, dest: Path = BUILD, script: Path | None = None, with_dostep: bool = True) -> Path:
+def build_digest(sources: dict) -> str:
+    """A hash of everything bundled (names and contents): equal only for identical code."""
+    digest = hashlib.sha256()
+    for top in sorted(sources):
+        for path in sorted(sources[top]):
+            digest.update(f"{path}\0{len(sources[top][path])}\0".encode())
+            digest.update(sources[top][path].encode())
+    return digest.hexdigest()[:DIGEST_LENGTH]
+
+
+def rename_imports(source: str, names: dict, filename: str = "<bundle>") -> str:
+    """`source` with every absolute import of a module in `names` (old top-level
+    name -> new) rewritten to the new name; the names the code binds stay those
+    it used (`import old` becomes `import new as old`). Relative imports and
+    other text (docstrings, messages) are left alone."""
+    tree = ast.parse(source, filename=filename)
+    lines = source.splitlines(keepends=True)
+    edits = []        # (line index, old line, new line), applied bottom-up
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level or node.module.split(".")[0] not in names:
+                continue
+            targets = [node.module]
+        elif isinstance(node, ast.Import):
+            targets = [a.name for a in node.names if a.name.split(".")[0] in names]
+            for alias in node.names:
+                if alias.name in targets and alias.asname is None and "." in alias.name:
+                    raise ValueError(f"{filename}:{node.lineno}: `import {alias.name}` binds the name "
+                                     f"{alias.name.split('.')[0]!r}, which the bundle renames; write "
+                                     f"`from {alias.name.rsplit('.', 1)[0]} import {alias.name.rsplit('.', 1)[1]}`")
+        else:
+            continue
+        if not targets:
+            continue
+        if node.lineno != node.end_lineno and isinstance(node, ast.Import):
+            raise ValueError(f"{filename}:{node.lineno}: a multi-line `import` of a bundled module")
+        row = node.lineno - 1
+        line = lines[row]
+        for target in targets:
+            top = target.split(".")[0]
+            new = names[top] + target[len(top):]
+            if isinstance(node, ast.Import) and target == top and not _has_alias(node, top):
+                new = f"{new} as {top}"
+            line, count = re.subn(rf"(?<![\w.]){re.escape(target)}(?![\w.])", new, line, count=1)
+            if count != 1:
+                raise ValueError(f"{filename}:{node.lineno}: cannot rewrite the import of {target}")
+        edits.append((row, line))
+    for row, line in edits:
+        lines[row] = line
+    renamed = "".join(lines)
+    left = [n.lineno for n in ast.walk(ast.parse(renamed)) if _imports_one_of(n, names)]
+    if left:
+        raise ValueError(f"{filename}: imports of bundled modules left unrenamed on lines {left}")
+    return renamed
+
+
+def _has_alias(node, name):
+    return any(a.name == name and a.asname for a in node.names)
+
+
+def _imports_one_of(node, names) -> bool:
+    if isinstance(node, ast.ImportFrom):
+        return not node.level and node.module.split(".")[0] in names
+    return isinstance(node, ast.Import) and any(a.name.split(".")[0] in names for a in node.names)
+
+
+def write_bundle(sources: dict, dest: Path) -> dict:
+    """Write the renamed bundle under dest; returns {old top-level name: new}."""
+    digest = build_digest(sources)
+    names = {top: f"{top}_{digest}" for top in sources}
+    for top, files in sources.items():
+        for path, text in files.items():
+            first, _, rest = path.partition("/")
+            new_path = dest / (f"{names[top]}/{rest}" if rest else f"{names[top]}.py")
+            new_path.parent.mkdir(parents=True, exist_ok=True)
+            new_path.write_text(rename_imports(text, names, path))
+    return names
+
+
+def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path = CORE,
+          with_dostep: bool = True) -> Path:
     """Build one FMU; returns the path of the .fmu file. script: a slave script
-    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch.
+    outside fmu_src (e.g. bench/null_fmu), built with the same glue and patch;
+    core: the shearer_core folder to bundle (tests build modified copies);
     with_dostep=False leaves the compiled doStep out (to exercise the fallback)."""
     from pythonfmu.builder import FmuBuilder
 
     script = FMU_SRC / FMUS[name] if script is None else Path(script)
     dest.mkdir(parents=True, exist_ok=True)
+    sources = bundle_sources(script, RUNTIME_MODULES[name], Path(core))
     with tempfile.TemporaryDirectory(prefix="shearer_fmu_") as tmp:
-        files = [bundle_core(Path(tmp), RUNTIME_MODULES[name]), FMU_SRC / _GLUE]
-        if name in COMPILED and with_dostep:
+        names = write_bundle(sources, Path(tmp))
+        slave = Path(tmp) / f"{names[script.stem]}.py"
+        project = [Path(tmp) / f"{new}.py" if (Path(tmp) / f"{new}.py").is_file() else Path(tmp) / new
+                   for old, new in names.items() if old != script.stem]
+        if name in COMPILED and with_dostep:   # found by the slave relative to its resources folder
             compile_dostep(Path(tmp) / DOSTEP_DIR)
-            files.append(Path(tmp) / DOSTEP_DIR)
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files, **_OPTIONS))
-    complete_fmu(fmu, VARIABLES[name])   # units, min, exact starts, ModelStructure
+            project.append(Path(tmp) / DOSTEP_DIR)
+        try:
+            fmu = Path(FmuBuilder.build_FMU(slave, dest=dest, project_files=project, **_OPTIONS))
+            bundled = importlib.import_module(f"{names[Path(core).name]}.interface")
+            variables = getattr(bundled, _TABLES[name])
+        finally:
+            _forget(tmp, set(names.values()))
+    complete_fmu(fmu, variables)   # units, min, exact starts, ModelStructure
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
     return fmu
+
+
+def _forget(folder, modules):
+    """Undo what pythonfmu's builder leaves in this process: the bundle folder on
+    sys.path and the renamed modules it imported from there."""
+    while folder in sys.path:
+        sys.path.remove(folder)
+    for key in [k for k in sys.modules if k.split(".")[0] in modules]:
+        del sys.modules[key]
 
 
 def main(argv=None) -> int:

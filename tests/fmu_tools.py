@@ -1,15 +1,22 @@
 """Test helpers for built FMUs (conftest.py builds them): play FMI scripts in a
-fresh process (tests/fmu_harness.py), and a held-input reference from the core."""
+fresh process (tests/fmu_harness.py), and a held-input reference computed by an
+independent path: the C build of the kernel and its RK4 driver
+(shearer_codegen.codegen_c), not the Python the FMUs bundle."""
 from __future__ import annotations
 
+import functools
 import json
+import math
+import os
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from shearer_core.integrator import rk4_step
-from shearer_core.stepper import substep_count
+import numpy as np
+
+from shearer_codegen import codegen_c
 
 HARNESS = Path(__file__).with_name("fmu_harness.py")
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
@@ -49,8 +56,18 @@ class ShearerFmu:
         return DISCARD if self.native else ERROR
 
 
-def run_script(fmu, ops, python=sys.executable, env=None):
-    """Play a list of FMI operations on `fmu` in a new process; one result per op."""
+def run_script(fmu, ops, python=sys.executable, env=None, jit=False):
+    """Play a list of FMI operations on `fmu` in a new process; one result per op.
+
+    The FMU steps with the pure-Python backend (SHEARER_JIT=0: the FMI semantics
+    do not depend on it, and no numba start-up per process) unless jit is True or
+    env is given."""
+    if env is None:
+        env = dict(os.environ)
+        if jit:
+            env.pop("SHEARER_JIT", None)
+        else:
+            env["SHEARER_JIT"] = "0"
     done = subprocess.run([python, str(HARNESS), str(fmu)], input=json.dumps(ops),
                           capture_output=True, text=True, timeout=600, env=env)
     if done.returncode != 0:
@@ -58,15 +75,30 @@ def run_script(fmu, ops, python=sys.executable, env=None):
     return json.loads(done.stdout)
 
 
+@functools.lru_cache(maxsize=None)
+def c_kernel() -> codegen_c.CKernel:
+    """The C kernel, compiled once per test process (the README requires a C compiler)."""
+    if codegen_c.compiler() is None:
+        raise RuntimeError("no C compiler (cc, gcc, clang or $CC): the FMU tests need one for their reference")
+    folder = Path(tempfile.mkdtemp(prefix="shearer_c_reference_"))
+    return codegen_c.CKernel(codegen_c.build(folder))
+
+
 def held_input_reference(params, x0, steps, loads_per_step, max_step, F_cyl=(0.0, 0.0), p=None):
     """States after each communication step, each step h split into
-    ceil(h / max_step) RK4 substeps with the loads held: what one doStep means."""
+    n = ceil(h / max_step) RK4 substeps of h / n with the loads held: what one
+    doStep means (docs/fmu.md), computed in C."""
     p = params.as_tuple() if p is None else p
-    x, x_new, work, states = list(x0), [0.0] * 10, [[0.0] * 10 for _ in range(6)], []
+    kernel, x, states = c_kernel(), np.array(x0, dtype=float), []
     for h, f in zip(steps, loads_per_step):
-        n = substep_count(h, max_step)
-        for _ in range(n):
-            rk4_step(x, h / n, f, f, f, list(F_cyl) + [0.0] * 8, p, x_new, work)   # held forces only
-            x, x_new = x_new, x
-        states.append(list(x))
+        n = max(1, math.ceil(h / max_step - 1e-9))      # 2.5 ms / 1 ms -> 3, 1 ms / 1 ms -> 1
+        port = list(F_cyl) + [0.0] * (codegen_c.N_PORT - len(F_cyl))   # held forces only
+        x, _ = kernel.integrate(x, h / n, n, np.tile(np.asarray(f, dtype=float), (2 * n + 1, 1)), port, p)
+        states.append(x.tolist())
     return states
+
+
+def reference_observables(state, params, names):
+    """{name: value} of the observables at `state`, by the C kernel."""
+    values = c_kernel().observe(np.asarray(state, dtype=float), params.as_tuple(), len(names))[0]
+    return dict(zip(names, values.tolist()))
