@@ -24,6 +24,7 @@ class Harness:
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
         self.instances, self.states, self.blobs = {}, {}, {}
         self.log = []
+        self.backends = {}   # instance -> the doStep backend its log named
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -31,6 +32,8 @@ class Harness:
 
     def _logger(self, env, instance, status, category, message):
         self.log.append({"instance": instance.decode(), "status": status, "message": message.decode()})
+        if b"doStep backend: " in message:   # CoalShearer's instantiation line: c, numba or python
+            self.backends[instance.decode()] = message.decode().split("doStep backend: ")[1].split(" ")[0]
 
     def play(self, op):
         handler = getattr(self, "op_" + op["op"])
@@ -136,12 +139,14 @@ class Harness:
         self.states[slot] = self.instances[id].deSerializeFMUstate(self.blobs[blob])
 
     def op_jit_stats(self, id):
-        """Which backend the FMU's stepper uses, and numba's cache hits/misses per function."""
+        """Which backend the FMU's stepper uses (as its log named it), and numba's cache
+        hits/misses per function when numba runs."""
         core = _bundled("shearer_core", self.unzipdir)
         backend = sys.modules.get(f"{core.__name__}.backend") if core else None
         compiled = getattr(backend, "_BACKENDS", {}).get("numba")
-        if compiled is None:
-            return {"backend": "python"}
+        named = self.backends.get(id)
+        if compiled is None or named not in (None, "numba"):
+            return {"backend": named or "python"}
         stats = {name: {"hits": sum(getattr(compiled, name).stats.cache_hits.values()),
                         "misses": sum(getattr(compiled, name).stats.cache_misses.values())}
                  for name in ("do_step", "outputs")}   # what the stepper calls

@@ -59,13 +59,14 @@ class ShearerFmu:
 def run_script(fmu, ops, python=sys.executable, env=None, jit=False):
     """Play a list of FMI operations on `fmu` in a new process; one result per op.
 
-    The FMU steps with the pure-Python backend (SHEARER_JIT=0: the FMI semantics
-    do not depend on it, and no numba start-up per process) unless jit is True or
-    env is given."""
+    CoalShearer steps with the compiled C doStep it carries (or, without it, the
+    pure-Python backend: SHEARER_JIT=0, no numba start-up per process); with jit
+    True it is asked for numba (SHEARER_FMU_BACKEND). env given: exactly that."""
     if env is None:
         env = dict(os.environ)
         if jit:
             env.pop("SHEARER_JIT", None)
+            env["SHEARER_FMU_BACKEND"] = "numba"
         else:
             env["SHEARER_JIT"] = "0"
     done = subprocess.run([python, str(HARNESS), str(fmu)], input=json.dumps(ops),

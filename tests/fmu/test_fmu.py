@@ -88,7 +88,7 @@ def _equals_the_c_kernel_with_held_inputs(fmu, native, jit=False):
         assert results[0]["shearer_core_file"] is None
     else:        # the FMU's bundled copy, not the project's
         assert results[0]["shearer_core_file"].startswith(results[0]["unzipdir"])
-        assert results[-1]["backend"] == ("numba" if jit else "python")
+        assert results[-1]["backend"] == ("numba" if jit else "c")
     rows = np.array(results[-2]["rows"])
     reference = np.array(held_input_reference(params, x0, steps, [_loads(i) for i in range(len(steps))], 1e-3))
     state_cols = [OUTPUT_NAMES.index(n) for n in STATE_NAMES]
@@ -109,7 +109,7 @@ def test_fmu_runs_its_own_physics_and_equals_the_c_kernel_with_held_inputs(shear
 
 
 def test_on_numba_too_the_fmu_equals_the_c_kernel(coal_shearer_fmu):
-    """The one FMI test on the numba backend (the others run SHEARER_JIT=0, fmu_tools.run_script)."""
+    """The one FMI test on the numba backend (the others run the compiled C, fmu_tools.run_script)."""
     _equals_the_c_kernel_with_held_inputs(coal_shearer_fmu, native=False, jit=True)
 
 

@@ -1,4 +1,4 @@
-"""Each FMU bundles exactly the runtime modules the slaves import (shearer_host.build.RUNTIME_MODULES)."""
+"""Each FMU bundles exactly the runtime modules its slave imports (shearer_host.build.RUNTIME_MODULES)."""
 from __future__ import annotations
 
 import zipfile
@@ -13,10 +13,9 @@ SLAVES = dict(FMUS, NullShearer=ROOT / "bench" / "null_fmu" / "null_shearer_fmu.
 
 
 @pytest.mark.parametrize("name", sorted(SLAVES))
-def test_the_bundle_list_is_the_import_closure_of_all_slaves_and_the_glue(name):
-    # one list for all: FMUs share sys.modules, the first one loaded provides shearer_core
-    slaves = [FMU_SRC / path if other in FMUS else path for other, path in SLAVES.items()]
-    assert set(RUNTIME_MODULES[name]) == core_closure([*slaves, FMU_SRC / _GLUE])
+def test_the_bundle_list_is_the_import_closure_of_the_slave_and_the_glue(name):
+    slave = FMU_SRC / SLAVES[name] if name in FMUS else SLAVES[name]
+    assert set(RUNTIME_MODULES[name]) == core_closure([slave, FMU_SRC / _GLUE])
 
 
 def test_nothing_above_the_runtime_is_bundled():
