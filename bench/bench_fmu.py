@@ -4,7 +4,7 @@
 
 shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
 loads), each run in a fresh process (bench/fmu_probe.py), the variants taking
-turns for 5 rounds: figures are medians, ratios the median over the rounds of
+turns for 9 rounds: figures are medians, ratios the median over the rounds of
 the ratio within a round (and of the best runs, beside it).
 NullShearer has CoalShearer's variables, the same glue (the same variable
 access through the value-reference table) and does nothing in doStep: what
@@ -25,7 +25,7 @@ import statistics
 
 from common import fresh, native_variants, pythonfmu_variants, show
 
-T_END, DT, REPEAT = 30.0, 1e-3, 5
+T_END, DT, REPEAT = 30.0, 1e-3, 9
 TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
 
 
