@@ -37,7 +37,7 @@ BACKEND_VARIABLE = "SHEARER_FMU_BACKEND"
 DOSTEP_DIR, DOSTEP_NAME = "dostep", "shearer_dostep"
 
 
-@glue.table_access
+@glue.slave
 class CoalShearer(Fmi2Slave):
     author = interface.AUTHOR
     description = interface.MODEL_DESCRIPTION
@@ -62,21 +62,18 @@ class CoalShearer(Fmi2Slave):
         if self._stepper is None and self._init_error is None:
             try:   # quiet: warnings about the values are logged once, at exitInitializationMode
                 values = _TABLE.values(self._real, self._other)
-                outputs = glue.collecting_warnings(lambda: self._new_stepper(values))[0].outputs
+                outputs = glue.quietly(lambda: self._new_stepper(values)).outputs
             except Exception:
                 outputs = [0.0] * _N_OUTPUTS
             self._real[_OUTPUTS] = outputs
 
     # -- FMI life cycle ---------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._start_time = float(start_time)
+    setup_experiment = glue.remember_start_time
 
     def exit_initialization_mode(self):
         try:
             values = _TABLE.values(self._real, self._other)
-            stepper, notes = glue.collecting_warnings(lambda: self._new_stepper(values))
-            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
-                self.log(note, Fmi2Status.warning)
+            stepper = glue.logging_warnings(self, lambda: self._new_stepper(values))
             self._use(stepper, PortReference(strokes_of(stepper.outputs)))
             glue.fix_parameters(self, True)
         except ValueError as error:
@@ -85,9 +82,9 @@ class CoalShearer(Fmi2Slave):
             self._failed(f"initialization failed: internal error {error!r}")
 
     def _failed(self, message):
-        self._stepper, self._advance, self._port, self._init_error = None, None, None, message
+        self._stepper, self._advance, self._port = None, None, None
         self._real[_OUTPUTS] = [0.0] * _N_OUTPUTS
-        self.log(message, Fmi2Status.error)
+        glue.initialization_failed(self, message)
 
     def _new_stepper(self, values, start_time=None):
         params = ShearerParams(**{name: values[name] for name in field_names()})
@@ -133,11 +130,11 @@ class CoalShearer(Fmi2Slave):
             init_error, stepper, port = state["init_error"], None, None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
                 named = _TABLE.values(*values[:2])
-                stepper = glue.collecting_warnings(lambda: self._new_stepper(named, start_time))[0]
+                stepper = glue.quietly(lambda: self._new_stepper(named, start_time))
                 stepper.set_state(state["stepper"])
                 port = PortReference(state["port"])
         except Exception as error:
-            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
         self._start_time = start_time
@@ -145,9 +142,6 @@ class CoalShearer(Fmi2Slave):
             self._stepper, self._advance, self._port, self._init_error = None, None, None, init_error
         else:
             self._use(stepper, port)
-
-    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
-    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 def platform_name() -> str | None:

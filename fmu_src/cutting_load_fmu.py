@@ -22,7 +22,7 @@ from shearer_core.stepper import checked_step
 from shearer_core.trace_csv import parse_columns
 
 
-@glue.table_access   # the loads are 0 until initialization
+@glue.slave   # the loads are 0 until initialization
 class CuttingLoad(Fmi2Slave):
     author = "shearer-fmu"
     description = "drum cutting loads f1..f4: the paper's Eq. 8 or a recorded trace"
@@ -47,8 +47,8 @@ class CuttingLoad(Fmi2Slave):
             self._update(self._time)
             glue.fix_parameters(self, True)
         except Exception as error:   # a bad file or parameter: never let pythonfmu see it
-            self._source, self._init_error = None, f"initialization failed: {error}"
-            self.log(self._init_error, Fmi2Status.error)
+            self._source = None
+            glue.initialization_failed(self, f"initialization failed: {error}")
 
     def _new_source(self):
         v = _TABLE.values(self._real, self._other)
@@ -93,13 +93,10 @@ class CuttingLoad(Fmi2Slave):
             values, source = glue.checked_values_state(self, state["values"]), state["source"]
             init_error, time, warned = state["init_error"], state["time"], state["warned"]
         except Exception as error:
-            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
         self._source, self._init_error, self._time, self._warned = source, init_error, time, warned
-
-    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
-    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _TABLE = glue.Table(CUTTING_LOAD, "CuttingLoad")

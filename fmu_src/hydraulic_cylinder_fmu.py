@@ -14,14 +14,13 @@ from dataclasses import fields
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
 
 import shearer_fmi_glue as glue
 from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
 
 
-@glue.table_access
+@glue.slave
 class HydraulicCylinder(Fmi2Slave):
     author = "shearer-fmu"
     description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
@@ -42,27 +41,22 @@ class HydraulicCylinder(Fmi2Slave):
         self._stale = False
         if self._stepper is None and self._init_error is None:
             try:   # quiet: warnings about the values are logged once, at exitInitializationMode
-                self._publish(glue.collecting_warnings(
-                    lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))[0])
+                self._publish(glue.quietly(lambda: self._new_stepper(self._real[_S], self._real[_S_DOT])))
             except Exception:
                 pass
 
     # -- FMI life cycle ---------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._start_time = float(start_time)
+    setup_experiment = glue.remember_start_time
 
     def exit_initialization_mode(self):
         try:
-            stepper, notes = glue.collecting_warnings(
-                lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
-            for note in notes:   # e.g. a unit slip (PlausibilityWarning): accepted, but said
-                self.log(note, Fmi2Status.warning)
+            stepper = glue.logging_warnings(self, lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
             self._stepper, self._init_error = stepper, None
             self._publish(self._stepper)
             glue.fix_parameters(self, True)
         except Exception as error:   # invalid parameters: logged, every doStep refused
-            self._stepper, self._init_error = None, f"initialization failed: {error}"
-            self.log(self._init_error, Fmi2Status.error)
+            self._stepper = None
+            glue.initialization_failed(self, f"initialization failed: {error}")
 
     def _new_stepper(self, s=0.0, s_dot=0.0, values=None, start_time=None):
         v = _TABLE.values(self._real, self._other) if values is None else values
@@ -95,17 +89,13 @@ class HydraulicCylinder(Fmi2Slave):
             init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
                 named = _TABLE.values(*values[:2])
-                stepper = glue.collecting_warnings(lambda: self._new_stepper(values=named,
-                                                                             start_time=start_time))[0]
+                stepper = glue.quietly(lambda: self._new_stepper(values=named, start_time=start_time))
                 stepper.set_state(state["stepper"])
         except Exception as error:
-            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
         self._init_error, self._start_time, self._stepper = init_error, start_time, stepper
-
-    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
-    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _TABLE = glue.Table(HYDRAULIC_CYLINDER, "HydraulicCylinder")

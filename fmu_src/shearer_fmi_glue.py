@@ -78,8 +78,8 @@ def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is t
 
 
 # -- variable access through the table ---------------------------------------------------------
-# A slave using these calls attach() in __init__, which sets _table (a Table),
-# _real (a ctypes buffer of doubles indexed by vr, Real values only), _other
+# A slave using these (the `slave` decorator) calls attach() in __init__, which
+# sets _table (a Table), _real (a ctypes buffer of doubles indexed by vr, Real values only), _other
 # ({vr: value} of the Boolean and String variables), _fixed (True once an
 # initialization succeeded: parameters are then refused), _stale (outputs must
 # follow the start values: set by any write while not fixed) and a method
@@ -91,15 +91,19 @@ def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is t
 # Hot path: hosts repeat the same vrs list every step; comparing it with the
 # last list that passed the checks is one C-level comparison.
 
-def table_access(cls):
-    """Class decorator: the slave's get_real, set_real, ... (pythonfmu calls these
-    with lists of value references) read and write through the table. The class
-    line stays `class X(Fmi2Slave):`, which pythonfmu's binary looks for."""
+def slave(cls):
+    """Class decorator for every slave of the project: its get_real, set_real, ...
+    (pythonfmu calls these with lists of value references) read and write through
+    the table, and its FMU states (plain dicts) are serialized by state_to_bytes
+    and state_from_bytes. The class line stays `class X(Fmi2Slave):`, which
+    pythonfmu's binary looks for, so this is no base class."""
     for name in ("get_real", "set_real", "get_boolean", "set_boolean", "get_string", "set_string",
                  "get_integer", "set_integer"):
         setattr(cls, name, globals()[name])
     if "_update_provisional" not in cls.__dict__:
         cls._update_provisional = no_provisional   # outputs stay as they are until initialization
+    cls._fmu_state_to_bytes = staticmethod(state_to_bytes)
+    cls._fmu_state_from_bytes = staticmethod(state_from_bytes)
     return cls
 
 
@@ -249,6 +253,12 @@ def _write_checked(self, vrs, values, kind):
         self.log(f"set{kind} failed: {error!r}", Fmi2Status.error)
 
 
+# -- life cycle ----------------------------------------------------------------------------
+def remember_start_time(slave, start_time, stop_time=None, tolerance=None):
+    """setup_experiment of a slave whose steppers start at _start_time (s)."""
+    slave._start_time = float(start_time)
+
+
 def collecting_warnings(make):
     """(make(), the text of every Python warning it raised): the slaves log them
     (PlausibilityWarning of a unit slip) instead of leaving them to the host's stderr."""
@@ -256,6 +266,33 @@ def collecting_warnings(make):
         warnings.simplefilter("always")
         result = make()
     return result, [str(w.message) for w in caught]
+
+
+def logging_warnings(slave, make):
+    """make(), each Python warning it raised logged with fmi2Warning status
+    (e.g. a unit slip at exitInitializationMode: accepted, but said)."""
+    result, notes = collecting_warnings(make)
+    for note in notes:
+        slave.log(note, Fmi2Status.warning)
+    return result
+
+
+def quietly(make):
+    """make() with its warnings dropped: provisional outputs and restored states
+    rebuild what exitInitializationMode built, whose warnings were logged then."""
+    return collecting_warnings(make)[0]
+
+
+def initialization_failed(slave, message):
+    """Log why exitInitializationMode failed and keep it in _init_error, which
+    every refused doStep repeats (guarded_step)."""
+    slave._init_error = message
+    slave.log(message, Fmi2Status.error)
+
+
+def state_refused(slave, error):
+    """_set_fmu_state's answer to a state it cannot apply (having changed nothing)."""
+    slave.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
 
 
 def guarded_step(slave, advance, current_time, step_size) -> bool:

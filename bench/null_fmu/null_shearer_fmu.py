@@ -9,13 +9,12 @@ without the model.
 """
 from pythonfmu import Fmi2Slave
 from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Status
 
 import shearer_fmi_glue as glue
 from shearer_core import interface
 
 
-@glue.table_access
+@glue.slave
 class NullShearer(Fmi2Slave):
     author = "shearer-fmu"
     description = "CoalShearer's variables without the model: a baseline for benchmarks"
@@ -43,13 +42,10 @@ class NullShearer(Fmi2Slave):
         try:
             values, time = glue.checked_values_state(self, state["values"]), float(state["time"])
         except Exception as error:
-            self.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+            glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
         self._time = time
-
-    _fmu_state_to_bytes = staticmethod(glue.state_to_bytes)
-    _fmu_state_from_bytes = staticmethod(glue.state_from_bytes)
 
 
 _TABLE = glue.Table(interface.VARIABLES, "NullShearer")
