@@ -50,6 +50,9 @@ DESCRIPTIONS = {
 # Nothing physical for this machine is near these; beyond them a value is a typo
 # or a unit slip (mm for m) and would only produce a meaningless simulation.
 _ABSURD = {"m": 1e3, "N/m": 1e12, "N.s/m": 1e10, "kg": 1e7, "kg/m2": 1e6, "m/s2": 1e3}
+# Positive values below these are no physical value either: no length of this machine
+# is near a micrometre, and the kernel divides by h, b1, b2 (1e-300 m gives inf).
+_SMALLEST = {"m": 1e-6}
 
 # The spec's "guided" traction values (model-spec.md, "Traction element"): a machine held on its
 # track by its haulage drive. Defined here only; everything else asks ShearerParams.guided().
@@ -193,6 +196,11 @@ def field_names() -> tuple:
     return tuple(f.name for f in dataclasses.fields(ShearerParams))
 
 
+def smallest(name) -> float:
+    """The least value validation_errors accepts for a positive parameter (0.0: any > 0)."""
+    return _SMALLEST.get(UNITS[name], 0.0)
+
+
 def validation_errors(params) -> list:
     """Every problem with a parameter set, each message naming the field and value.
 
@@ -213,6 +221,9 @@ def validation_errors(params) -> list:
             errors.append(f"parameter {name} = {value!r} is not finite")
         elif name in _POSITIVE and value <= 0.0:
             errors.append(f"parameter {name} = {value!r} must be > 0 ({DESCRIPTIONS[name]})")
+        elif name in _POSITIVE and value < smallest(name):
+            errors.append(f"parameter {name} = {value!r} {UNITS[name]} must be >= {smallest(name):g} "
+                          f"{UNITS[name]} ({DESCRIPTIONS[name]})")
         elif name in _NON_NEGATIVE and value < 0.0:
             errors.append(f"parameter {name} = {value!r} must be >= 0 ({DESCRIPTIONS[name]})")
         elif name in _ANGLES and not -math.pi / 2 <= value <= math.pi / 2:

@@ -36,7 +36,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import dostep, interface
 from shearer_core.params import (_ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, GENERIC_SLIPS, PLAUSIBLE, SLIP_UNITS,
-                                 UNITS, field_names, plausible_range)
+                                 UNITS, field_names, plausible_range, smallest)
 from shearer_core.hydraulics import STROKES
 from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
 
@@ -67,18 +67,20 @@ _CHECK = {"none": "CHECK_NONE", "finite": "CHECK_FINITE", "positive": "CHECK_POS
 # -- what the C layer checks, from the Python checks' own tables -------------------------------
 
 def parameter_check(name) -> tuple:
-    """(check, limit) for a parameter, as params.validation_errors, stepper.checked_max_step
-    and the FMU's finiteness check of the initial values apply them."""
+    """(check, low, high, limit) for a parameter, as params.validation_errors,
+    stepper.checked_max_step and the FMU's finiteness check of the initial values
+    apply them: an angle in [low, high], a positive value >= low, |value| <= limit."""
     if name in field_names():
         if name in _ANGLES:
-            return "angle", 0.0
-        kind = "positive" if name in _POSITIVE else "non_negative" if name in _NON_NEGATIVE else "magnitude"
-        return kind, _ABSURD[UNITS[name]]
+            return "angle", -math.pi / 2, math.pi / 2, 0.0
+        if name in _POSITIVE:
+            return "positive", smallest(name), 0.0, _ABSURD[UNITS[name]]
+        return "non_negative" if name in _NON_NEGATIVE else "magnitude", 0.0, 0.0, _ABSURD[UNITS[name]]
     if name in interface.INITIAL_STATE:
-        return "finite", 0.0
+        return "finite", 0.0, 0.0, 0.0
     if name == "rk4_max_step":
-        return "min_step", 0.0
-    return "none", 0.0
+        return "min_step", 0.0, 0.0, 0.0
+    return "none", 0.0, 0.0, 0.0
 
 
 # -- generated files ----------------------------------------------------------------------------
@@ -183,8 +185,8 @@ def config_header(token: str) -> str:
     for v in interface.VARIABLES:
         if v.type not in types:
             raise ValueError(f"variable {v.name}: the native layer has no {v.type} variables")
-        check, limit = parameter_check(v.name) if v.causality == "parameter" else ("none", 0.0)
-        low, high = (-math.pi / 2, math.pi / 2) if check == "angle" else (0.0, 0.0)
+        check, low, high, limit = (parameter_check(v.name) if v.causality == "parameter"
+                                   else ("none", 0.0, 0.0, 0.0))
         start = 0.0 if v.start is None else float(v.start)
         rows.append(f"    {{{_c_string(v.name)}, {_c_string(v.unit)}, {_c_string(v.description)}, "
                     f"{types[v.type]}, {causalities[v.causality]}, {_CHECK[check]}, {_c_double(start)}, "
@@ -221,7 +223,8 @@ def config_header(token: str) -> str:
         "typedef struct {",
         "    const char *name, *unit, *description;",
         "    int type, causality, check;",
-        "    double start, low, high, limit;   /* check: CHECK_ANGLE in [low, high]; |value| <= limit */",
+        "    double start, low, high, limit;   /* CHECK_ANGLE: in [low, high]; CHECK_POSITIVE: >= low;",
+        "                                         and |value| <= limit */",
         "} VariableInfo;",
         "",
         *plausibility_table(),

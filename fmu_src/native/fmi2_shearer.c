@@ -226,6 +226,11 @@ static int parameter_problem(const double *values, char *msg, size_t size)
             snprintf(msg, size, "parameter %s = %s must be > 0 (%s)", v->name, text, v->description);
             return 1;
         }
+        if (v->check == CHECK_POSITIVE && value < v->low) {
+            snprintf(msg, size, "parameter %s = %s %s must be >= %g %s (%s)", v->name, text, v->unit, v->low,
+                     v->unit, v->description);
+            return 1;
+        }
         if (v->check == CHECK_NON_NEGATIVE && value < 0.0) {
             snprintf(msg, size, "parameter %s = %s must be >= 0 (%s)", v->name, text, v->description);
             return 1;

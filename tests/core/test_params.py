@@ -16,6 +16,7 @@ ANGLES = ("alpha1", "alpha2")
 DAMPINGS = ("c1", "c2", "c3", "c4", "k5", "k6", "c5", "c6")   # >= 0 (k5, k6 too: 0 = no traction)
 SIGNED = ("g",)
 POSITIVE = tuple(n for n in field_names() if n not in ANGLES + DAMPINGS + SIGNED)
+LENGTHS = ("H", "L", "L1", "L2", "R1", "R2", "h", "R", "b1", "b2")
 # Magnitudes far beyond anything physical for each kind of field (SI).
 ABSURD = {"k": 1e13, "c": 1e11, "m": 1e8, "rho": 1e7, "g": 1e4}
 
@@ -31,6 +32,8 @@ def bad_values(name):
              (False, "bool")]
     if name in POSITIVE:
         cases += [(0.0, "zero"), (-1e-3, "negative"), (-abs(getattr(DEFAULTS, name)), "negative")]
+    if name in LENGTHS:   # no length of the machine is near a micrometre; 1e-300 m divides to inf
+        cases += [(1e-300, "tiny"), (math.nextafter(1e-6, 0.0), "below a micrometre")]
     if name in DAMPINGS:
         cases += [(-1e-9, "negative"), (-10.0, "negative")]
     if name in ANGLES:
@@ -72,7 +75,7 @@ def test_every_field_is_covered_by_a_validation_group():
 @pytest.mark.parametrize("changes", [
     {"alpha1": math.pi / 2}, {"alpha2": -math.pi / 2}, {"alpha1": 0.0},
     {"c1": 0.0, "c2": 0.0, "c3": 0.0, "c4": 0.0}, {"g": 9.81}, {"g": -9.81}, {"g": 0.0},
-    {"H": 1e-6}, {"k3": 1e11}, {"rho": 1}, {"k5": 0.0, "k6": 1e8, "c5": 0.0, "c6": 2e5},
+    {"H": 1e-6}, {"h": 1e-6}, {"k3": 1e11}, {"rho": 1}, {"k5": 0.0, "k6": 1e8, "c5": 0.0, "c6": 2e5},
 ])
 @pytest.mark.filterwarnings("ignore::shearer_core.params.PlausibilityWarning")   # tests/test_plausibility.py
 def test_edge_values_inside_the_bounds_are_accepted(changes):

@@ -258,6 +258,10 @@ def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(shearer):
     ({"rk4_max_step": 0.0}, "rk4_max_step"), ({"rk4_max_step": float("nan")}, "rk4_max_step"),
     ({"rk4_max_step": 1e-320}, "rk4_max_step"),
     ({"u0": float("inf")}, "u0"), ({"theta0": 1.0}, "theta"),
+    # the kernel divides by these: accepted, they were a ZeroDivisionError ("internal error")
+    ({"h": 1e-300}, "parameter h = 1e-300 m must be >= 1e-06 m"),
+    ({"b1": 1e-300}, "parameter b1 = 1e-300 m must be >= 1e-06 m"),
+    ({"b2": 1e-300}, "parameter b2 = 1e-300 m must be >= 1e-06 m"),
 ])
 def test_invalid_parameters_fail_initialization_and_no_step_runs(shearer, values, named):
     ops = _setup("a", values) + [{"op": "step", "id": "a", "t": 0.0, "h": 1e-3},
