@@ -10,9 +10,10 @@ With external hydraulics the port's F_cyl is referred to where the cylinders
 evaluated it (shearer_core.hydraulics.PortReference). No physics here.
 
 The variables live in one ctypes buffer indexed by value reference (inputs,
-outputs, parameters: shearer_core.interface.VARIABLES); the stepper reads its
-inputs from that buffer and writes its outputs into it, so a step copies
-nothing. Nothing raises out of a slave method: errors are
+outputs, parameters: shearer_core.interface.VARIABLES); the stepper writes its
+outputs into that buffer and, without external hydraulics, reads its inputs
+there, so such a step copies nothing (with them, the port's forces are first
+referred and handed over). Nothing raises out of a slave method: errors are
 logged with fmi2Error status and doStep returns False (fmi2Discard), leaving
 the state as it was.
 """
