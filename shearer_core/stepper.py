@@ -207,9 +207,6 @@ class HeldInputStepper:
         self._engine.outputs(self._x, inputs, self._p, self.external_hydraulics, self.output_buffer, self._work)
         self.outputs[:] = self._engine.tolist(self.output_buffer)
 
-    def output_dict(self) -> dict:
-        return dict(zip(OUTPUT_NAMES, self.outputs))
-
     def get_state(self) -> dict:
         """A deep copy of everything a later `set_state` needs to continue bit for bit."""
         return {"x": self.x, "time": self.time, "last_substeps": self.last_substeps,
