@@ -110,7 +110,8 @@ class HeldInputStepper:
         self._inputs = engine.zeros(N_INPUTS)   # what do_step reads (see use_buffers)
         self._held = engine.zeros(N_INPUTS)     # _refresh_outputs' own inputs: never the caller's
         self._work, self._where = engine.work(), engine.index()
-        self.output_buffer = engine.zeros(N_OUTPUTS)   # what do_step writes; `outputs` is its copy
+        # what do_step writes; the `outputs` list copies it in step(), not in step_inputs()
+        self.output_buffer = engine.zeros(N_OUTPUTS)
         self._bind()
         self._memo = (None, 0)   # (H, its substep count) of the last accepted step size
         self.time = float(start_time)
