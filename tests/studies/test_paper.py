@@ -16,17 +16,22 @@ CASES = {"base", "alpha2_45", "k34_2.5e6", "c34_950"}
 COORDS = {"u", "w", "theta", "phi1", "phi2"}
 
 
-@pytest.fixture(scope="module")
-def short_paper_run(tmp_path_factory):
+def _short_paper_command(tmp_path_factory, folder, *options):
+    """`shearer paper` over 3 s on the core, its figures captured: (exit code, out folder, figures)."""
     from figure_tools import capture_figures
-    out = tmp_path_factory.mktemp("paper")
+    out = tmp_path_factory.mktemp(folder)
     monkeypatch = pytest.MonkeyPatch()
     saved = capture_figures(monkeypatch)
     try:
-        code = main(["paper", "--engine", "core", "--t-end", "3", "--dt", "2e-3", "--out", str(out)])
+        code = main(["paper", "--engine", "core", *options, "--t-end", "3", "--dt", "2e-3", "--out", str(out)])
     finally:
         monkeypatch.undo()
     return code, out, saved
+
+
+@pytest.fixture(scope="module")
+def short_paper_run(tmp_path_factory):
+    return _short_paper_command(tmp_path_factory, "paper")
 
 
 # figure -> data axes it draws (Fig. 6: five coordinates; spectra: five coordinates, four loads)
@@ -125,16 +130,7 @@ def test_studies_are_the_papers_cases():
 
 @pytest.fixture(scope="module")
 def short_guided_run(tmp_path_factory):
-    from figure_tools import capture_figures
-    out = tmp_path_factory.mktemp("paper-guided")
-    monkeypatch = pytest.MonkeyPatch()
-    saved = capture_figures(monkeypatch)
-    try:
-        code = main(["paper", "--engine", "core", "--preset", "guided", "--t-end", "3", "--dt", "2e-3",
-                     "--out", str(out)])
-    finally:
-        monkeypatch.undo()
-    return code, out, saved
+    return _short_paper_command(tmp_path_factory, "paper-guided", "--preset", "guided")
 
 
 def test_guided_paper_run_writes_the_same_reports_and_the_traction_study(short_guided_run, short_paper_run):
