@@ -31,6 +31,7 @@ from shearer_core import backend as backends
 from shearer_core import compiled, dostep, interface
 from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.params import ShearerParams, field_names
+from shearer_core.state_bytes import FLOAT, TEXT, Optional, Record
 from shearer_core.stepper import HeldInputStepper
 
 BACKEND_VARIABLE = "SHEARER_FMU_BACKEND"
@@ -119,6 +120,10 @@ class CoalShearer(Fmi2Slave):
         return glue.guarded_step(self, self._advance, current_time, step_size)
 
     # -- FMU state: a full deep copy, so a master can roll back ----------------------
+    @staticmethod
+    def _state_schema():
+        return _STATE_SCHEMA
+
     def _get_fmu_state(self):
         return {"values": glue.values_state(self), "init_error": self._init_error,
                 "start_time": self._start_time,
@@ -127,6 +132,7 @@ class CoalShearer(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
+            glue.check_state(self, state)
             values, start_time = glue.checked_values_state(self, state["values"]), state["start_time"]
             init_error, stepper, port = state["init_error"], None, None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
@@ -204,3 +210,8 @@ _INPUTS = slice(0, len(interface.INPUTS))
 _OUTPUTS = slice(_INPUTS.stop, _INPUTS.stop + len(interface.OUTPUTS))
 assert tuple(v.name for v in interface.INPUTS) == dostep.INPUTS, "interface inputs are not the doStep's"
 _N_OUTPUTS = _OUTPUTS.stop - _OUTPUTS.start
+# what _get_fmu_state gives, and all that fmi2DeSerializeFMUstate accepts
+_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "init_error": Optional(TEXT), "start_time": FLOAT,
+                        "stepper": Optional(HeldInputStepper.STATE_SCHEMA),
+                        "port": Optional(PortReference.STATE_SCHEMA)})
+glue.one_class_per_instance(globals(), locals(), "CoalShearer")

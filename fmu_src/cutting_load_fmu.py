@@ -18,6 +18,7 @@ from pythonfmu.enums import Fmi2Status
 import shearer_fmi_glue as glue
 from shearer_core.interface import CUTTING_LOAD
 from shearer_core.loads import HarmonicLoads, TraceLoads
+from shearer_core.state_bytes import BOOL, FLOAT, TEXT, Floats, Optional, Record
 from shearer_core.stepper import checked_step
 from shearer_core.trace_csv import parse_columns
 
@@ -32,6 +33,7 @@ class CuttingLoad(Fmi2Slave):
         super().__init__(**kwargs)
         glue.attach(self, _TABLE)
         self._source = None        # set by a successful exit_initialization_mode
+        self._trace = None         # the trace's samples as plain data, for FMU states (None: Eq. 8)
         self._init_error = None
         self._time = 0.0
         self._warned = False       # the trace's end has been reported once
@@ -44,10 +46,11 @@ class CuttingLoad(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             self._source, self._init_error = self._new_source(), None
+            self._trace = _trace_data(self._source)
             self._update(self._time)
             glue.fix_parameters(self, True)
         except Exception as error:   # a bad file or parameter: never let pythonfmu see it
-            self._source = None
+            self._source = self._trace = None
             glue.initialization_failed(self, f"initialization failed: {error}")
 
     def _new_source(self):
@@ -62,8 +65,7 @@ class CuttingLoad(Fmi2Slave):
         if columns:
             self.log(f"parameter trace_columns = {names!r} is ignored: trace_file is empty (Eq. 8)",
                      Fmi2Status.warning)
-        return HarmonicLoads(**{name: [v[f"{name}_{i}"] for i in range(1, 5)]
-                                for name in ("F0", "F", "omega", "beta")})
+        return _harmonic(v)
 
     def _update(self, t):
         loads = self._source(t)
@@ -83,21 +85,61 @@ class CuttingLoad(Fmi2Slave):
         self._update(current_time + step_size)
         self._time = current_time + step_size
 
-    # -- FMU state ----------------------------------------------------------------------
-    def _get_fmu_state(self):
-        return {"values": glue.values_state(self), "source": self._source,
+    # -- FMU state: plain data; a trace travels with its samples (the file may be gone) -----
+    @staticmethod
+    def _state_schema():
+        return _STATE_SCHEMA
+
+    def _get_fmu_state(self):   # the trace's lists are shared, never changed
+        return {"values": glue.values_state(self), "initialized": self._source is not None, "trace": self._trace,
                 "init_error": self._init_error, "time": self._time, "warned": self._warned}
 
     def _set_fmu_state(self, state):
-        try:   # read everything first: a state that cannot be applied changes nothing
-            values, source = glue.checked_values_state(self, state["values"]), state["source"]
+        try:   # build everything first: a state that cannot be applied changes nothing
+            glue.check_state(self, state)
+            values, trace = glue.checked_values_state(self, state["values"]), state["trace"]
             init_error, time, warned = state["init_error"], state["time"], state["warned"]
+            source = None
+            if trace is not None and trace is self._trace:
+                source = self._source
+            elif trace is not None:
+                source = _trace_source(trace)
+            elif state["initialized"]:
+                source = _harmonic(_TABLE.values(*values[:2]))
         except Exception as error:
             glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
-        self._source, self._init_error, self._time, self._warned = source, init_error, time, warned
+        self._source, self._trace = source, trace
+        self._init_error, self._time, self._warned = init_error, time, warned
+
+
+def _harmonic(v):
+    """Eq. 8 with the parameters F0_i, F_i, omega_i, beta_i of {name: value} v."""
+    return HarmonicLoads(**{name: [v[f"{name}_{i}"] for i in range(1, 5)]
+                            for name in ("F0", "F", "omega", "beta")})
+
+
+def _trace_data(source):
+    """A TraceLoads' samples as an FMU state holds them (None for Eq. 8)."""
+    if not isinstance(source, TraceLoads):
+        return None
+    return {"time": source.time.tolist(), "loads": source.loads.ravel().tolist(), "source": source.source}
+
+
+def _trace_source(trace):
+    """_trace_data's inverse (the samples are checked again by TraceLoads)."""
+    time, loads = trace["time"], trace["loads"]
+    if len(loads) != 4 * len(time):
+        raise ValueError(f"a trace of {len(time)} times and {len(loads)} loads (4 per time)")
+    rows = [loads[4 * i:4 * i + 4] for i in range(len(time))]
+    return TraceLoads(time, rows, hold=True, source=trace["source"])
 
 
 _TABLE = glue.Table(CUTTING_LOAD, "CuttingLoad")
 assert [_TABLE.vr[name] for name in ("f1", "f2", "f3", "f4")] == [0, 1, 2, 3]
+# what _get_fmu_state gives, and all that fmi2DeSerializeFMUstate accepts
+_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "initialized": BOOL,
+                        "trace": Optional(Record({"time": Floats(), "loads": Floats(), "source": TEXT})),
+                        "init_error": Optional(TEXT), "time": FLOAT, "warned": BOOL})
+glue.one_class_per_instance(globals(), locals(), "CuttingLoad")

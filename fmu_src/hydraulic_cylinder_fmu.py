@@ -18,6 +18,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 import shearer_fmi_glue as glue
 from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
+from shearer_core.state_bytes import FLOAT, TEXT, Optional, Record
 
 
 @glue.slave
@@ -79,12 +80,17 @@ class HydraulicCylinder(Fmi2Slave):
         self._publish(self._stepper)
 
     # -- FMU state ----------------------------------------------------------------------
+    @staticmethod
+    def _state_schema():
+        return _STATE_SCHEMA
+
     def _get_fmu_state(self):
         return {"values": glue.values_state(self), "init_error": self._init_error, "start_time": self._start_time,
                 "stepper": None if self._stepper is None else self._stepper.get_state()}
 
     def _set_fmu_state(self, state):
         try:   # build everything first: a state that cannot be applied changes nothing
+            glue.check_state(self, state)
             values = glue.checked_values_state(self, state["values"])
             init_error, start_time, stepper = state["init_error"], state["start_time"], None
             if state["stepper"] is not None:
@@ -101,3 +107,7 @@ class HydraulicCylinder(Fmi2Slave):
 _TABLE = glue.Table(HYDRAULIC_CYLINDER, "HydraulicCylinder")
 _S, _S_DOT, _F_CYL, _P, _P_S, _K_CYL, _C_CYL = (_TABLE.vr[name] for name in
                                                 ("s", "s_dot", "F_cyl", "p", "p_s", "K_cyl", "C_cyl"))
+# what _get_fmu_state gives, and all that fmi2DeSerializeFMUstate accepts
+_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "init_error": Optional(TEXT), "start_time": FLOAT,
+                        "stepper": Optional(CylinderStepper.STATE_SCHEMA)})
+glue.one_class_per_instance(globals(), locals(), "HydraulicCylinder")

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import ctypes
 import math
-import pickle
 import warnings
+import weakref
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from shearer_core import state_bytes
 from shearer_core.interface import VARIABILITY
+from shearer_core.state_bytes import BOOL, TEXT, Floats, Record
 from shearer_core.stepper import StepError
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
@@ -94,17 +96,38 @@ def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is t
 def slave(cls):
     """Class decorator for every slave of the project: its get_real, set_real, ...
     (pythonfmu calls these with lists of value references) read and write through
-    the table, and its FMU states (plain dicts) are serialized by state_to_bytes
-    and state_from_bytes. The class line stays `class X(Fmi2Slave):`, which
-    pythonfmu's binary looks for, so this is no base class."""
+    the table, and its FMU states (plain data, of the shape its `_state_schema()`
+    gives) are serialized by state_to_bytes and state_from_bytes. The class line
+    stays `class X(Fmi2Slave):`, which pythonfmu's binary looks for, so this is no
+    base class."""
     for name in ("get_real", "set_real", "get_boolean", "set_boolean", "get_string", "set_string",
                  "get_integer", "set_integer"):
         setattr(cls, name, globals()[name])
     if "_update_provisional" not in cls.__dict__:
         cls._update_provisional = no_provisional   # outputs stay as they are until initialization
-    cls._fmu_state_to_bytes = staticmethod(state_to_bytes)
-    cls._fmu_state_from_bytes = staticmethod(state_from_bytes)
+    cls._fmu_state_to_bytes = classmethod(state_to_bytes)
+    cls._fmu_state_from_bytes = classmethod(state_from_bytes)
     return cls
+
+
+def one_class_per_instance(module_globals, module_locals, name):
+    """Called last in each slave module, so that each FMU instance has a class of
+    its own, which then knows its instance. pythonfmu 0.7 calls
+    _fmu_state_from_bytes on the class (fmi2DeSerializeFMUstate has no instance
+    in Python) and then forwards the instance's log queue. Its C++ findClass
+    re-executes the module's source in fresh locals for every instance and then
+    takes the class from the module: publishing the fresh class there makes it
+    that instance's (an import runs with locals() is globals(): nothing changes)."""
+    if module_locals is not module_globals and name in module_locals:
+        cls = module_locals[name]
+        cls._one_instance = True
+        module_globals[name] = cls
+
+
+def _owner(cls):
+    """The one instance of a per-instance class (one_class_per_instance), else None."""
+    ref = cls.__dict__.get("_owner")
+    return ref() if ref is not None else None
 
 
 def attach(slave, table: Table):
@@ -114,6 +137,8 @@ def attach(slave, table: Table):
     slave._real = (ctypes.c_double * len(start))(*start)
     slave._table, slave._fixed, slave._stale = table, False, True
     slave._read_ok = slave._write_ok = slave._read_span = None
+    if type(slave).__dict__.get("_one_instance"):   # the latest (after fmi2Reset) is the live one
+        type(slave)._owner = weakref.ref(slave)
 
 
 def fix_parameters(slave, fixed: bool):
@@ -127,12 +152,18 @@ def values_state(slave) -> dict:
     return {"real": list(slave._real), "other": dict(slave._other), "fixed": slave._fixed}
 
 
+def values_schema(table: Table) -> Record:
+    """What values_state gives: every variable's value (a float per value reference,
+    the Boolean and String ones by value reference too) and the fixed flag."""
+    kinds = {"Boolean": BOOL, "String": TEXT}
+    return Record({"real": Floats(len(table.variables)),
+                   "other": Record({i: kinds[v.type] for i, v in enumerate(table.variables) if v.type != "Real"}),
+                   "fixed": BOOL})
+
+
 def checked_values_state(slave, state) -> tuple:
-    """(real, other, fixed) of values_state's dict; ValueError if it is no state of this FMU."""
-    real, other, fixed = [float(x) for x in state["real"]], dict(state["other"]), bool(state["fixed"])
-    if len(real) != len(slave._real) or set(other) != set(slave._other):
-        raise ValueError(f"not a {slave._table.fmu_name} state")
-    return real, other, fixed
+    """(real, other, fixed) of values_state's dict (checked with the whole state, check_state)."""
+    return list(state["real"]), dict(state["other"]), state["fixed"]
 
 
 def restore_values(slave, real, other, fixed):
@@ -290,9 +321,18 @@ def initialization_failed(slave, message):
     slave.log(message, Fmi2Status.error)
 
 
+def check_state(slave, state):
+    """The first thing each _set_fmu_state does: ValueError unless `state` is one
+    the slave's _get_fmu_state or state_from_bytes gave (keys, types, lengths)."""
+    if isinstance(state, RefusedState):
+        raise ValueError(f"fmi2DeSerializeFMUstate refused its bytes: {state.reason}")
+    state_bytes.check(state, slave._state_schema())
+
+
 def state_refused(slave, error):
     """_set_fmu_state's answer to a state it cannot apply (having changed nothing)."""
-    slave.log(f"setting the FMU state failed, the instance is unchanged: {error!r}", Fmi2Status.error)
+    why = str(error) if isinstance(error, ValueError) else repr(error)
+    slave.log(f"setting the FMU state failed, the instance is unchanged: {why}", Fmi2Status.error)
 
 
 def guarded_step(slave, advance, current_time, step_size) -> bool:
@@ -315,15 +355,44 @@ def guarded_step(slave, advance, current_time, step_size) -> bool:
     return False
 
 
-def state_to_bytes(state) -> bytes:
-    """fmi2SerializeFMUstate: the slaves' states are plain dicts and lists."""
-    return pickle.dumps(state, protocol=4)
+# -- serialized states: shearer_core.state_bytes, stamped with the build ---------------------
+class RefusedState:
+    """What fmi2DeSerializeFMUstate hands back for bytes it refused (pythonfmu needs
+    an object): every fmi2SetFMUstate with it is refused, logged, and changes nothing."""
+
+    def __init__(self, reason):
+        self.reason = reason
 
 
-def state_from_bytes(data: bytes):
-    """fmi2DeSerializeFMUstate. Bytes that are no state of ours give a dict that
-    the slave's _set_fmu_state refuses (logged): an exception here is fmi2Fatal."""
+def state_token(cls) -> str:
+    """Which build of which FMU wrote a state: the slave's module and class. The build
+    names the module by a digest of everything the FMU bundles (shearer_host.build),
+    so another build, another FMU or other defaults give another token."""
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def state_to_bytes(cls, state) -> bytes:
+    """fmi2SerializeFMUstate: the state's data, in shearer_core.state_bytes' layout."""
+    return state_bytes.encode(state, state_token(cls))
+
+
+def state_from_bytes(cls, data: bytes):
+    """fmi2DeSerializeFMUstate: the state the bytes hold, checked against the
+    slave's schema, or a RefusedState. Never raises (that would be fmi2Fatal): a
+    refusal is logged with fmi2Error status on the instance that called, when
+    the class knows it (one_class_per_instance), and again by the fmi2SetFMUstate
+    that is handed the RefusedState."""
     try:
-        return pickle.loads(data)
+        state = state_bytes.decode(data, state_token(cls))
+        state_bytes.check(state, cls._state_schema())
+        return state
     except Exception as error:
-        return {"not_a_state": repr(error)}
+        why = str(error) if isinstance(error, ValueError) else f"internal error {error!r}"
+    why = f"{why} ({len(data)} bytes)"
+    try:
+        owner = _owner(cls)
+        if owner is not None:
+            owner.log(f"fmi2DeSerializeFMUstate: refused, {why}", Fmi2Status.error)
+    except Exception:
+        pass
+    return RefusedState(why)

@@ -42,6 +42,7 @@ import warnings
 from dataclasses import dataclass, fields
 
 from .params import PlausibilityWarning, plausibility_warnings
+from .state_bytes import FLOAT, Floats, Record
 from .stepper import MAX_INPUT, OUTPUT_NAMES, StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
@@ -230,11 +231,19 @@ class CylinderStepper:
         self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
         self.p = self.law.pressure(self.state, s)
 
+    # what get_state gives (shearer_core.state_bytes.check); the law fixes the state's length
+    STATE_SCHEMA = Record({"state": Floats(None, finite=True), "time": FLOAT, "F_cyl": FLOAT, "p": FLOAT,
+                           "K_cyl": FLOAT, "C_cyl": FLOAT})
+
     def get_state(self) -> dict:
         return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
                 "K_cyl": self.K_cyl, "C_cyl": self.C_cyl}
 
     def set_state(self, saved: dict) -> None:
+        """Continue from get_state's dict; ValueError (nothing changed) if it is another law's."""
+        if len(saved["state"]) != len(self.state):
+            raise ValueError(f"a cylinder state of {len(saved['state'])} values, where this law "
+                             f"({type(self.law).__name__}) has {len(self.state)}")
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
         self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
@@ -279,6 +288,8 @@ class PortReference:
 
     strokes: s3, s3_dot, s4, s4_dot (m, m/s) handed to the cylinders at initialization.
     """
+
+    STATE_SCHEMA = Floats(4, finite=True)   # `reference`, as an FMU state holds it
 
     def __init__(self, strokes):
         self.reference = [float(v) for v in strokes]   # s_ref1, s_dot_ref1, s_ref2, s_dot_ref2

@@ -22,6 +22,7 @@ from .dostep import MAX_INPUT, N_INPUTS, N_OUTPUTS
 from .integrator import N_STATES
 from .model import COORDINATES, OBSERVABLES, RATES, state_problem
 from .params import ShearerParams
+from .state_bytes import FLOAT, INT, Floats, Record
 
 # A doStep may not ask for more substeps than this (~a minute of CPU at worst):
 # a larger count is a unit slip in H or rk4_max_step, not a simulation.
@@ -207,6 +208,10 @@ class HeldInputStepper:
         inputs[4], inputs[5] = self.applied_F_cyl
         self._engine.outputs(self._x, inputs, self._p, self.external_hydraulics, self.output_buffer, self._work)
         self.outputs[:] = self._engine.tolist(self.output_buffer)
+
+    # what get_state gives (shearer_core.state_bytes.check): a serialized state is held to it
+    STATE_SCHEMA = Record({"x": Floats(N_STATES, finite=True), "time": FLOAT, "last_substeps": INT,
+                           "applied_F_cyl": Floats(2, finite=True)})
 
     def get_state(self) -> dict:
         """A deep copy of everything a later `set_state` needs to continue bit for bit."""

@@ -12,6 +12,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 import shearer_fmi_glue as glue
 from shearer_core import interface
+from shearer_core.state_bytes import FLOAT, Record
 
 
 @glue.slave
@@ -35,12 +36,17 @@ class NullShearer(Fmi2Slave):
         return True
 
     # FMU state, as the other slaves (never raising): the values and the time
+    @staticmethod
+    def _state_schema():
+        return _STATE_SCHEMA
+
     def _get_fmu_state(self):
         return {"values": glue.values_state(self), "time": self._time}
 
     def _set_fmu_state(self, state):
         try:
-            values, time = glue.checked_values_state(self, state["values"]), float(state["time"])
+            glue.check_state(self, state)
+            values, time = glue.checked_values_state(self, state["values"]), state["time"]
         except Exception as error:
             glue.state_refused(self, error)
             return
@@ -50,3 +56,5 @@ class NullShearer(Fmi2Slave):
 
 _TABLE = glue.Table(interface.VARIABLES, "NullShearer")
 _U, _F1 = _TABLE.vr["u"], _TABLE.vr["f1"]
+_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "time": FLOAT})
+glue.one_class_per_instance(globals(), locals(), "NullShearer")
