@@ -165,71 +165,87 @@ class _Reader:
 # A schema is FLOAT, INT, BOOL, TEXT, Optional(schema), OneOf(schema, ...),
 # Floats(n) (a list of n floats, n None for any length) or Record({key: schema})
 # (a dict with exactly those keys). check() raises ValueError naming the place.
-FLOAT, INT, BOOL, TEXT = "float", "int", "bool", "str"
+# Every fmi2SetFMUstate checks its state: the accepting path builds no string.
+class Scalar:
+    def __init__(self, name, kind):
+        self.name, self.kind = name, kind
+
+    def problem(self, value):
+        """None, or (where below this level, what is wrong)."""
+        if type(value) is not self.kind:
+            return "", f"is {_kind(value)}, not {self.name}"
+        return None
+
+
+FLOAT, INT, BOOL, TEXT = Scalar("float", float), Scalar("int", int), Scalar("bool", bool), Scalar("str", str)
 
 
 class Optional:
     def __init__(self, schema):
         self.schema = schema
 
+    def problem(self, value):
+        return None if value is None else self.schema.problem(value)
+
 
 class OneOf:
     def __init__(self, *schemas):
         self.schemas = schemas
+
+    def problem(self, value):
+        problems = []
+        for option in self.schemas:
+            problem = option.problem(value)
+            if problem is None:
+                return None
+            problems.append(problem)
+        return "", " or ".join(f"{where} {what}".lstrip() for where, what in problems)
 
 
 class Floats:
     def __init__(self, n=None, finite=False):
         self.n, self.finite = n, finite
 
+    def problem(self, value):
+        if type(value) not in (list, tuple):
+            return "", f"is {_kind(value)}, not a list of floats"
+        if self.n is not None and len(value) != self.n:
+            return "", f"has {len(value)} items, not {self.n}"
+        if not all(type(x) is float for x in value):
+            bad = next(i for i, x in enumerate(value) if type(x) is not float)
+            return f"[{bad}]", f"is {_kind(value[bad])}, not float"
+        if self.finite and not all(map(math.isfinite, value)):
+            return "", "holds a value that is not finite"
+        return None
+
 
 class Record:
     def __init__(self, fields: dict):
         self.fields = dict(fields)
+        self.keys = self.fields.keys()
 
-
-_SCALARS = {FLOAT: float, INT: int, BOOL: bool, TEXT: str}
+    def problem(self, value):
+        if type(value) is not dict:
+            return "", f"is {_kind(value)}, not a record"
+        if value.keys() != self.keys:
+            missing = [k for k in self.fields if k not in value]
+            extra = [k for k in value if k not in self.fields]
+            return "", f"has keys missing {missing!r} and unexpected {extra!r}"
+        for key, field in self.fields.items():
+            problem = field.problem(value[key])
+            if problem is not None:
+                return f"[{key!r}]{problem[0]}", problem[1]
+        return None
 
 
 def check(value, schema, where="state") -> None:
     """ValueError unless `value` has exactly the shape and types of `schema`
     (sequences may be lists or tuples; an int is no float and a bool no int)."""
-    if isinstance(schema, str):
-        if type(value) is not _SCALARS[schema]:
-            raise ValueError(f"{where} is {_kind(value)}, not {schema}")
-    elif isinstance(schema, Optional):
-        if value is not None:
-            check(value, schema.schema, where)
-    elif isinstance(schema, OneOf):
-        problems = []
-        for option in schema.schemas:
-            try:
-                return check(value, option, where)
-            except ValueError as error:
-                problems.append(str(error))
-        raise ValueError(" or ".join(problems))
-    elif isinstance(schema, Floats):
-        if type(value) not in (list, tuple):
-            raise ValueError(f"{where} is {_kind(value)}, not a list of floats")
-        if schema.n is not None and len(value) != schema.n:
-            raise ValueError(f"{where} has {len(value)} items, not {schema.n}")
-        if not all(type(x) is float for x in value):
-            bad = next(i for i, x in enumerate(value) if type(x) is not float)
-            raise ValueError(f"{where}[{bad}] is {_kind(value[bad])}, not float")
-        if schema.finite and not all(math.isfinite(x) for x in value):
-            raise ValueError(f"{where} holds a value that is not finite")
-    elif isinstance(schema, Record):
-        if type(value) is not dict:
-            raise ValueError(f"{where} is {_kind(value)}, not a record")
-        if value.keys() != schema.fields.keys():
-            missing = [k for k in schema.fields if k not in value]
-            extra = [k for k in value if k not in schema.fields]
-            raise ValueError(f"{where} has keys missing {missing!r} and unexpected {extra!r}")
-        for key, field in schema.fields.items():
-            check(value[key], field, f"{where}[{key!r}]")
-    else:
-        raise TypeError(f"not a schema: {schema!r}")
+    problem = schema.problem(value)
+    if problem is not None:
+        raise ValueError(f"{where}{problem[0]} {problem[1]}")
 
 
 def _kind(value) -> str:
-    return "None" if value is None else f"a {type(value).__name__}"
+    name = type(value).__name__
+    return "None" if value is None else f"{'an' if name[0] in 'aeiou' else 'a'} {name}"

@@ -132,6 +132,10 @@ class Harness:
         self.blobs[blob] = self.instances[id].serializeFMUstate(self.states[slot])
         return {"size": len(self.blobs[blob])}
 
+    def op_blob(self, id, blob):
+        """A serialized state's bytes, as hex (tests cut, flip and transplant them)."""
+        return {"hex": bytes(self.blobs[blob]).hex()}
+
     def op_deserialize_raw(self, id, hex, slot):
         self.states[slot] = self.instances[id].deSerializeFMUstate(bytes.fromhex(hex))
 

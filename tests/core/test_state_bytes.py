@@ -157,13 +157,13 @@ def test_the_schema_accepts_its_shape():
 
 
 @pytest.mark.parametrize("change, problem", [
-    ({"a": 1}, r"\['a'\] is a int, not float"),
+    ({"a": 1}, r"\['a'\] is an int, not float"),
     ({"n": 2.0}, r"\['n'\] is a float, not int"),
     ({"n": True}, r"\['n'\] is a bool, not int"),
-    ({"flag": 0}, r"\['flag'\] is a int, not bool"),
+    ({"flag": 0}, r"\['flag'\] is an int, not bool"),
     ({"name": 3.0}, r"\['name'\] is a float, not str"),
     ({"xs": [1.0, 2.0]}, r"\['xs'\] has 2 items, not 3"),
-    ({"xs": [1.0, 2.0, 3]}, r"\['xs'\]\[2\] is a int, not float"),
+    ({"xs": [1.0, 2.0, 3]}, r"\['xs'\]\[2\] is an int, not float"),
     ({"xs": [1.0, math.inf, 3.0]}, "not finite"),
     ({"xs": {"a": 1.0}}, "not a list of floats"),
     ({"either": [0.5, 0.5]}, "has 2 items, not 0 or .* not 1"),

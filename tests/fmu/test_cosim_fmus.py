@@ -261,7 +261,7 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(request, fixtur
                         {"op": "get", "id": id, "names": _outputs(id)},
                         {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
     results = run_script(request.getfixturevalue(fixture), ops)
-    assert "setting the FMU state failed" in _messages(results[6])
+    assert "fmi2DeSerializeFMUstate: refused, not a serialized state" in _messages(results[5])
     assert results[7]["values"] == results[4]["values"]
     assert results[-1]["status"] == 0
 

@@ -323,11 +323,12 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(shearer):
                         {"op": "set_state", "id": "a", "slot": "bad"}, get,
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    # pythonfmu unpickles anything and refuses it when set; the native FMU checks the bytes
-    refused = results[4] if shearer.native else results[5]
-    expected = "fmi2DeSerializeFMUstate: refused" if shearer.native else "setting the FMU state failed"
-    assert expected in _logs(refused) and refused["log"][0]["status"] == ERROR
-    assert refused["status"] == (ERROR if shearer.native else 0)
+    # both check the bytes at deserialize (pythonfmu's status: tests/fmu/test_fmu_state_bytes.py)
+    refused = results[4]
+    assert "fmi2DeSerializeFMUstate: refused, not a serialized state of this FMU" in _logs(refused)
+    assert [e["status"] for e in refused["log"]] == [ERROR]
+    if shearer.native:
+        assert refused["status"] == ERROR
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
 
