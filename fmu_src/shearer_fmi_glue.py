@@ -12,6 +12,7 @@ method is fmi2Fatal and kills the instance).
 from __future__ import annotations
 
 import ctypes
+import gc
 import math
 import warnings
 import weakref
@@ -120,14 +121,21 @@ def one_class_per_instance(module_globals, module_locals, name):
     that instance's (an import runs with locals() is globals(): nothing changes)."""
     if module_locals is not module_globals and name in module_locals:
         cls = module_locals[name]
-        cls._one_instance = True
+        cls._instances = weakref.WeakSet()   # filled by attach()
         module_globals[name] = cls
 
 
 def _owner(cls):
-    """The one instance of a per-instance class (one_class_per_instance), else None."""
-    ref = cls.__dict__.get("_owner")
-    return ref() if ref is not None else None
+    """The one live instance of a per-instance class (one_class_per_instance), else
+    None: never a guess. fmi2Reset makes a new instance of the same class; the old
+    one may live on in a reference cycle until collected (only refusals ask)."""
+    instances = cls.__dict__.get("_instances")
+    if instances is None:
+        return None
+    if len(instances) > 1:
+        gc.collect()
+    alive = list(instances)
+    return alive[0] if len(alive) == 1 else None
 
 
 def attach(slave, table: Table):
@@ -137,8 +145,9 @@ def attach(slave, table: Table):
     slave._real = (ctypes.c_double * len(start))(*start)
     slave._table, slave._fixed, slave._stale = table, False, True
     slave._read_ok = slave._write_ok = slave._read_span = None
-    if type(slave).__dict__.get("_one_instance"):   # the latest (after fmi2Reset) is the live one
-        type(slave)._owner = weakref.ref(slave)
+    instances = type(slave).__dict__.get("_instances")
+    if instances is not None:   # a class of its own (one_class_per_instance)
+        instances.add(slave)
 
 
 def fix_parameters(slave, fixed: bool):
@@ -372,8 +381,16 @@ def state_token(cls) -> str:
 
 
 def state_to_bytes(cls, state) -> bytes:
-    """fmi2SerializeFMUstate: the state's data, in shearer_core.state_bytes' layout."""
-    return state_bytes.encode(state, state_token(cls))
+    """fmi2SerializeFMUstate (and fmi2SerializedFMUstateSize): the state's data, in
+    shearer_core.state_bytes' layout. Never raises (fmi2Fatal): a state that cannot be
+    written (a RefusedState, or a bug) is logged and written as no bytes, which every
+    fmi2DeSerializeFMUstate refuses."""
+    try:
+        return state_bytes.encode(state, state_token(cls))
+    except Exception as error:
+        why = state.reason if isinstance(state, RefusedState) else repr(error)
+        _log_on_owner(cls, f"fmi2SerializeFMUstate: this state cannot be serialized ({why}); wrote 0 bytes")
+        return b""
 
 
 def state_from_bytes(cls, data: bytes):
@@ -389,10 +406,15 @@ def state_from_bytes(cls, data: bytes):
     except Exception as error:
         why = str(error) if isinstance(error, ValueError) else f"internal error {error!r}"
     why = f"{why} ({len(data)} bytes)"
+    _log_on_owner(cls, f"fmi2DeSerializeFMUstate: refused, {why}")
+    return RefusedState(why)
+
+
+def _log_on_owner(cls, message):
+    """Log with fmi2Error status on the instance whose call this is, if known (_owner)."""
     try:
         owner = _owner(cls)
         if owner is not None:
-            owner.log(f"fmi2DeSerializeFMUstate: refused, {why}", Fmi2Status.error)
+            owner.log(message, Fmi2Status.error)
     except Exception:
         pass
-    return RefusedState(why)

@@ -327,6 +327,23 @@ def test_the_native_fmus_bytes_are_refused(coal_shearer_fmu, native_shearer_fmu)
     _assert_refused(*_refusals(coal_shearer_fmu, s, [native]), reasons=["no SHRSTATE magic"])
 
 
+def test_a_refusal_is_logged_on_the_instance_called_even_after_a_reset(coal_shearer_fmu):
+    """pythonfmu calls _fmu_state_from_bytes on the class: each instance has a class of
+    its own (glue.one_class_per_instance). With external hydraulics the slave holds a
+    bound method of itself, so after fmi2Reset the old instance lives on until collected."""
+    junk = {"op": "deserialize_raw", "hex": b"junk".hex()}
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "instantiate", "id": "b"},
+           {"op": "set_boolean", "id": "b", "values": {"external_hydraulics": True}},
+           {"op": "init", "id": "a"}, {"op": "init", "id": "b"}, {"op": "reset", "id": "b"},
+           dict(junk, id="b", slot="1"), dict(junk, id="a", slot="2"),
+           {"op": "instantiate", "id": "c"}, dict(junk, id="b", slot="3"), dict(junk, id="c", slot="4")]
+    results = run_script(coal_shearer_fmu, ops)
+    for result, id in zip(results[6:8] + results[9:], "babc"):
+        refusals = [e for e in result["log"] if e["status"] == ERROR]
+        assert [e["instance"] for e in refusals] == [id], result
+        assert refusals[0]["message"].startswith("fmi2DeSerializeFMUstate: refused, not a serialized state")
+
+
 @pytest.mark.xfail(strict=True, reason="needs the lifecycle shim: pythonfmu 0.7 returns fmi2OK from "
                                        "fmi2DeSerializeFMUstate whatever the slave logs")
 @pytest.mark.parametrize("name", sorted(SUBJECTS))
