@@ -1,6 +1,6 @@
 """Sweeps: cost per member-step against single runs, and dask 1 vs 2 workers.
 
-    .venv/bin/python bench/bench_dask.py
+    .venv/bin/python bench/bench_dask.py [--quick] [--out DIR]
 
 Overhead: a local sweep (numba) of the paper's 30 s run at 1 ms against the
 same members run one by one with simulate(), and with simulate() plus the
@@ -9,12 +9,15 @@ dask: a 4 x 4 grid of 30 s runs at dt = 1e-4 s on a LocalCluster of 1 and
 of 2 single-threaded worker processes; the cluster is started and its workers
 warmed (JIT cache loaded) before the clock starts; it is the cluster that
 --workers starts (shearer_studies.sweep.local_cluster). Best of 2 runs each.
+--quick: 4 members over 1 s.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from common import best_of, show
+from common import best_of, number, ratio, section_cli, show, table, verdict
+
+TARGET_SWEEP = 1.2   # a sweep's cost per member-step <= 1.2 x a single simulate()'s
 
 
 def _grid(n):
@@ -102,9 +105,32 @@ def scaling(n=4, t_end=30.0, dt=1e-4) -> dict:
     return figures
 
 
-def main() -> dict:
+def main(quick=False) -> dict:
+    if quick:
+        return {"overhead": overhead(members=4, t_end=1.0), "dask": scaling(n=2, t_end=1.0)}
     return {"overhead": overhead(), "dask": scaling()}
 
 
+def markdown(f) -> str:
+    """The section's tables and target, from main's figures."""
+    o, d = f["overhead"], f["dask"]
+    rows = [("`simulate()` per member", number(o["single_ns"]), "1"),
+            ("`simulate()` + `response_metrics` of 5 coordinates", number(o["single_metrics_ns"]),
+             ratio(o["single_metrics_ns"], o["single_ns"], "ns")),
+            ("`sweep()`", number(o["sweep_ns"]), ratio(o["sweep_ns"], o["single_ns"], "ns"))]
+    text = (f"Cost per member-step, {o['members']} members over {o['t_end']:g} s at dt = {o['dt']:g} s, numba, "
+            "no dask; ratios to `simulate()` per member.\n\n" + table(("", "ns/member-step", "ratio"), rows)
+            + f"\n\nTarget: `sweep()` <= {TARGET_SWEEP:g} x `simulate()` per member-step: "
+            f"**{verdict(o['sweep_ns'] / o['single_ns'], TARGET_SWEEP)}**, {ratio(o['sweep_ns'], o['single_ns'], 'ns')}.\n")
+    same = lambda w: "table identical bit for bit" if d[f"workers_{w}_identical"] else "TABLE DIFFERS"
+    rows = [("here, no dask", number(d["local_s"]) + " s"),
+            ("1 worker", f"{number(d['workers_1_s'])} s ({same(1)})"),
+            ("2 workers", f"{number(d['workers_2_s'])} s ({same(2)})")]
+    text += (f"\ndask: {d['members']} members over {d['t_end']:g} s at dt = {d['dt']:g} s, LocalCluster as "
+             "`--workers` starts it, best of 2.\n\n" + table(("", "wall time"), rows)
+             + f"\n\n1 worker / 2 workers: {ratio(d['workers_1_s'], d['workers_2_s'], 's')}.\n")
+    return text
+
+
 if __name__ == "__main__":
-    main()
+    raise SystemExit(section_cli(__doc__, "dask", main, markdown))

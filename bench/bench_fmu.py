@@ -1,6 +1,6 @@
 """FMU speed: the paper's 30 s run at 1 ms through fmpy, CoalShearer against a no-physics FMU.
 
-    .venv/bin/python bench/bench_fmu.py
+    .venv/bin/python bench/bench_fmu.py [--quick] [--out DIR]
 
 shearer_host.run.simulate_fmu (fmpy.simulate_fmu with an input table of the
 loads), each run in a fresh process (bench/fmu_probe.py), the variants taking
@@ -18,25 +18,26 @@ ours (the slave's do_step), and the time of setReal of the loads and getReal
 of every output. The native CoalShearer (build/native, C, no Python inside)
 beside them: the same variables, so fmpy does the same work around it (its
 doStep has no pythonfmu part: all of it after fmpy's wrapper is "ours").
+--quick: 2 rounds of 3 s runs, short split loops (checks the machinery only).
 """
 from __future__ import annotations
 
 import statistics
 
-from common import fresh, native_variants, pythonfmu_variants, show
+from common import fresh, median_of, native_variants, number, pythonfmu_variants, ratio, section_cli, show, table, verdict
 
 T_END, DT, REPEAT = 30.0, 1e-3, 9
 TARGET_TOTAL, TARGET_STEP = 1.2, 1.1   # issue 12: whole run and per step vs the no-physics FMU
 
 
-def _runs(variants) -> tuple:
-    """(key -> medians of REPEAT whole runs, key -> the REPEAT runs). The variants take
+def _runs(variants, repeat, t_end) -> tuple:
+    """(key -> medians of `repeat` whole runs, key -> the runs). The variants take
     turns (A B A B ...), so that each round's runs meet the same load on this shared
     machine and ratios can be taken within a round."""
     runs = {key: [] for key, *_ in variants}
-    for _ in range(REPEAT):
+    for _ in range(repeat):
         for key, _label, fmu, env in variants:
-            runs[key].append(fresh(["simulate", fmu, T_END, DT], env))
+            runs[key].append(fresh(["simulate", fmu, t_end, DT], env))
     names = ("seconds", "startup_s", "per_step_us")
     medians = {key: {name: statistics.median(run[name] for run in done) for name in names}
                | {"best_" + name: min(run[name] for run in done) for name in names}
@@ -44,17 +45,20 @@ def _runs(variants) -> tuple:
     return medians, runs
 
 
-def measure(variants) -> tuple:
+def measure(variants, quick=False) -> tuple:
     """(figures, rows, runs) of whole runs, per-step costs and the doStep split of each variant."""
     for key, _label, fmu, env in variants:
         if key == "numba":
             fresh(["startup", fmu], env)   # fill the JIT cache (if cold) outside the timings
-    runs, rounds = _runs(variants)
-    figures, rows = {"rounds": rounds}, []
+    repeat, t_end = (2, 3.0) if quick else (REPEAT, T_END)
+    runs, rounds = _runs(variants, repeat, t_end)
+    figures, rows = {"rounds": rounds, "repeat": repeat, "t_end": t_end,
+                     "labels": {key: label for key, label, *_ in variants}}, []
     for key, label, fmu, env in variants:
         run = runs[key]
-        split = fresh(["split", fmu, 5_000 if key == "python" else 20_000], env)
-        calls = fresh(["calls", fmu, 5_000 if key == "python" else 20_000], env)
+        loops = (500 if key == "python" else 2_000) if quick else (5_000 if key == "python" else 20_000)
+        split = fresh(["split", fmu, loops], env)
+        calls = fresh(["calls", fmu, loops], env)
         figures.update({f"{key}_{name}": value for name, value in run.items()})
         figures.update({f"{key}_split_{name}": value for name, value in split.items() if name.endswith("_us")})
         figures.update({f"{key}_{name}": value for name, value in calls.items() if name.endswith("_us")})
@@ -89,13 +93,44 @@ def ratios(figures, measured, baseline="null") -> list:
     return rows
 
 
-def main() -> dict:
-    figures, rows, measured = measure(pythonfmu_variants() + native_variants())
+def main(quick=False) -> dict:
+    figures, rows, measured = measure(pythonfmu_variants() + native_variants(), quick)
     rows += ratios(figures, measured)
-    show(f"FMU: simulate_fmu, {T_END:g} s at {DT * 1e3:g} ms ({round(T_END / DT):,} doSteps), "
-         f"fresh process each, medians of {REPEAT} rounds taking turns", rows)
+    show(f"FMU: simulate_fmu, {figures['t_end']:g} s at {DT * 1e3:g} ms ({round(figures['t_end'] / DT):,} doSteps), "
+         f"fresh process each, medians of {figures['repeat']} rounds taking turns", rows)
     return figures
 
 
+def markdown(f, baseline="null") -> str:
+    """The section's tables and targets, from main's figures."""
+    keys = list(f["labels"])
+    rows = [(f["labels"][k], number(f[f"{k}_seconds"]) + " s", number(f[f"{k}_startup_s"]) + " s",
+             number(f[f"{k}_per_step_us"]) + " us",
+             f"{f[f'{k}_split_doStep_us']:.2f} us = {f[f'{k}_split_host_us']:.2f} + "
+             f"{f[f'{k}_split_pythonfmu_us'] or 0.0:.2f} + {f[f'{k}_split_ours_us']:.2f}",
+             f"{f[f'{k}_setReal_us']:.1f} / {f[f'{k}_getReal_us']:.1f} us") for k in keys]
+    text = (f"The paper's {f['t_end']:g} s run at {DT * 1e3:g} ms, fresh process each, {f['repeat']} rounds "
+            "taking turns, medians.\n\n"
+            + table(("FMU", "whole run", "start-up (to the end of the 1st doStep)", "per step after",
+                     "doStep = host + pythonfmu + ours", "setReal (4) / getReal (all outputs)"), rows))
+    rounds, base = f["rounds"], f["rounds"][baseline]
+    paired = lambda k, name: [a[name] / b[name] for a, b in zip(rounds[k], base)]
+    ratio_rows = [(f"{k} / {baseline}", ratio(f[f"{k}_seconds"], f[f"{baseline}_seconds"], "s"),
+                   median_of(paired(k, "seconds")),
+                   ratio(f[f"{k}_per_step_us"], f[f"{baseline}_per_step_us"], "us"),
+                   median_of(paired(k, "per_step_us"))) for k in keys if k != baseline]
+    text += ("\n\nRatios to NullShearer: of the medians above, and the median of the rounds' own ratios "
+             "(each round's runs met the same load; the targets are judged on these).\n\n"
+             + table(("", "whole run, medians", "whole run, rounds", "per step, medians", "per step, rounds"),
+                     ratio_rows) + "\n")
+    if "c" in keys:
+        total, step = paired("c", "seconds"), paired("c", "per_step_us")
+        text += (f"\nTargets (issue 12), the compiled C CoalShearer against NullShearer, on the rounds' ratios: "
+                 f"whole run <= {TARGET_TOTAL:g}: **{verdict(statistics.median(total), TARGET_TOTAL)}** "
+                 f"({median_of(total)}); per step <= {TARGET_STEP:g}: "
+                 f"**{verdict(statistics.median(step), TARGET_STEP)}** ({median_of(step)}).\n")
+    return text
+
+
 if __name__ == "__main__":
-    main()
+    raise SystemExit(section_cli(__doc__, "fmu", main, markdown))

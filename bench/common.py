@@ -6,8 +6,10 @@ time. Each section returns a dict of figures that bench/run_all.py collects.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -123,3 +125,83 @@ def show(title, rows):
     for label, value, unit in rows:
         text = f"{value:,.4g}" if isinstance(value, float) else str(value)
         print(f"  {label:<58} {text:>12} {unit}")
+
+
+# -- tables: what a section measured, as markdown (out/bench/<section>.md; bench/README.md quotes them)
+
+def number(value, digits=3) -> str:
+    """value with `digits` significant digits (at least the integer part), thousands separated."""
+    if value is None:
+        return "-"
+    if value == 0 or not isinstance(value, (int, float)):
+        return str(value)
+    magnitude = math.floor(math.log10(abs(value)))
+    decimals = max(0, digits - 1 - magnitude)
+    return f"{value:,.{decimals}f}"
+
+
+def ratio(numerator, denominator, unit="", digits=3) -> str:
+    """'R x (A unit / B unit)': a ratio beside its own operands as they are displayed, so a
+    reader, and tests/test_bench_readme.py, can check that R is A / B."""
+    unit = f" {unit}" if unit else ""
+    return (f"{number(numerator / denominator, digits)} x "
+            f"({number(numerator, digits)}{unit} / {number(denominator, digits)}{unit})")
+
+
+def median_of(values, digits=3) -> str:
+    """'median R of [a, b, ...]': a median beside the values it is the median of (checked too)."""
+    shown = [number(v, digits) for v in values]
+    return f"median {number(statistics.median(values), digits)} of [{', '.join(shown)}]"
+
+
+def table(header, rows) -> str:
+    """A markdown table; the first column left-aligned, the others right-aligned."""
+    lines = ["| " + " | ".join(header) + " |", "| --- |" + " ---: |" * (len(header) - 1)]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def verdict(value, target) -> str:
+    return "met" if value <= target else "missed"
+
+
+def header(section, command, quick, loads=None) -> str:
+    """The first lines of a section's markdown file: which run it is (date, load, machine,
+    command). A quick run says so: bench/update_readme.py refuses to paste it."""
+    info = machine()
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    load = "" if loads is None else f"; 1-minute load average {loads[0]:.2f} before, {loads[1]:.2f} after"
+    lines = [f"<!-- section {section}; {'QUICK' if quick else 'full'} run -->",
+             f"Measured {when} by `{command}`{load}; {info['nproc']} cores, {info['cpu']}, {info['platform']}; "
+             "Python " + ", ".join(f"{k} {info[k]}" for k in ("python", "numpy", "numba", "scipy", "fmpy",
+                                                              "pythonfmu", "dask") if info.get(k)) + "."]
+    if quick:
+        lines.append("**Quick run (`--quick`): fewer rounds and shorter runs, to check the machinery; "
+                     "not the figures.**")
+    return "\n".join(lines) + "\n"
+
+
+def section_cli(doc, section, main, markdown, extra=None) -> int:
+    """The command line of one bench script: --quick, --out DIR (write DIR/<section>.md) and
+    the script's own options (extra(parser) adds them; they are passed to main by name)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=doc.split("\n\n")[0], epilog=doc,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer rounds, shorter runs: checks the machinery")
+    parser.add_argument("--out", type=Path, help=f"also write the section's tables to OUT/{section}.md")
+    if extra:
+        extra(parser)
+    args = vars(parser.parse_args())
+    out = args.pop("out")
+    loads = [os.getloadavg()[0]]
+    figures = main(**args)
+    loads.append(os.getloadavg()[0])
+    text = header(section, "python " + " ".join([f"bench/{Path(sys.argv[0]).name}", *sys.argv[1:]]),
+                  args["quick"], loads) + "\n" + markdown(figures)
+    print("\n" + text)
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"{section}.md").write_text(text)
+        print(f"wrote {out / f'{section}.md'}")
+    return 0

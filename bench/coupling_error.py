@@ -90,7 +90,12 @@ def supply_rates(rates=(0.0, 0.1, 1.0, 5.0, 10.0), H=1e-3):
     return "\n".join(lines)
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_args(argv)
     print(spring_cylinders())
     print()
     print(chamber())

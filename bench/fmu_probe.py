@@ -232,10 +232,24 @@ def split(fmu, n_steps=20_000, dt=1e-3, rounds=3):
 
 
 def main(argv):
-    mode, fmu, *rest = argv
-    modes = {"simulate": simulate, "startup": startup, "memory": memory, "calls": calls, "split": split}
-    result = modes[mode](fmu, *rest)
-    print(json.dumps(result))
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    modes = parser.add_subparsers(dest="mode", required=True)
+    for name, function, arguments in (("simulate", simulate, (("t_end", float), ("dt", float))),
+                                      ("startup", startup, ()), ("memory", memory, (("n_steps", int),)),
+                                      ("calls", calls, (("n_steps", int, 20_000),)),
+                                      ("split", split, (("n_steps", int, 20_000),))):
+        mode = modes.add_parser(name, help=function.__doc__.split("\n")[0] if function.__doc__ else None)
+        mode.set_defaults(function=function)
+        mode.add_argument("fmu")
+        for argument, kind, *default in arguments:
+            mode.add_argument(argument, type=kind, **({"nargs": "?", "default": default[0]} if default else {}))
+    args = vars(parser.parse_args(argv))
+    function = args.pop("function")
+    args.pop("mode")
+    print(json.dumps(function(**args)))
 
 
 if __name__ == "__main__":

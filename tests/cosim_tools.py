@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shearer_host import engines, jacobi, ssp
+from compare import peak_relative_error, relative_difference  # noqa: F401  (the tests' one comparison)
+from shearer_host import engines, ssp
 from shearer_host.jacobi import jacobi_run  # noqa: F401  (the tests' core coupling)
 from shearer_host.build import FMUS, build
 
@@ -57,15 +58,9 @@ def run_parallel(jobs: dict, workers=2) -> dict:
         return {key: future.result() for key, future in futures.items()}
 
 
-def relative_difference(a: dict, b: dict, names) -> float:
-    """Largest |a - b| over the common rows, relative to each signal's peak in b."""
-    worst = 0.0
-    for name in names:
-        x, y = np.asarray(a[name]), np.asarray(b[name])
-        worst = max(worst, float(np.max(np.abs(x - y)) / np.max(np.abs(y))))
-    return worst
-
-
 def coupling_error(coupled, internal) -> float:
-    """Largest deviation of any coordinate, relative to its peak in the internal run."""
-    return float(np.max(jacobi.coupling_error(coupled, internal)))
+    """Largest deviation of any coordinate, relative to its peak in the internal run
+    (compare.peak_relative_error per coordinate column: fails on NaN or a zero peak)."""
+    coupled, internal = np.asarray(coupled), np.asarray(internal)
+    assert coupled.shape == internal.shape, (coupled.shape, internal.shape)
+    return max(peak_relative_error(coupled[:, j], internal[:, j], COORDINATES[j]) for j in range(coupled.shape[1]))

@@ -29,16 +29,17 @@ def _top(name):
 
 
 def _violations(files=None):
+    """files: (path, the dotted package it belongs to) pairs; default every first-party file."""
     found = []
-    for path in files or first_party_files():
-        own = _top(package_of(path))
-        for name in sorted(imported_modules(path, package_of(path))):
+    for path, package in files or [(path, package_of(path)) for path in first_party_files()]:
+        own, shown = _top(package), "/".join(package.split(".") + [path.name])   # its path from ROOT
+        for name in sorted(imported_modules(path, package)):
             top = _top(name)
             if top in PACKAGES and top != own and top not in ALLOWED[own]:
-                found.append(f"{path.relative_to(ROOT)} imports {name}")
+                found.append(f"{shown} imports {name}")
             if own == "shearer_core" and top not in PACKAGES and top not in sys.stdlib_module_names \
                     and top not in CORE_THIRD_PARTY:
-                found.append(f"{path.relative_to(ROOT)} imports {name} (the runtime allows only numpy/numba)")
+                found.append(f"{shown} imports {name} (the runtime allows only numpy/numba)")
     return found
 
 
@@ -56,12 +57,9 @@ def test_fmu_sources_import_only_the_runtime_and_pythonfmu():
 
 def test_the_check_sees_lazy_imports_inside_functions(tmp_path):
     """The check can fail: a runtime module with an upward import inside a function."""
-    bad = ROOT / "shearer_core" / "_layering_probe.py"
+    bad = tmp_path / "_layering_probe.py"   # checked as if it were in shearer_core, never written there
     bad.write_text("def plot():\n    from shearer_studies import plots\n    import sympy\n")
-    try:
-        found = _violations([bad])
-    finally:
-        bad.unlink()
+    found = _violations([(bad, "shearer_core")])
     assert found == ["shearer_core/_layering_probe.py imports shearer_studies",
                      "shearer_core/_layering_probe.py imports shearer_studies.plots",
                      "shearer_core/_layering_probe.py imports sympy (the runtime allows only numpy/numba)"]

@@ -7,6 +7,7 @@ import inspect
 import numpy as np
 import pytest
 
+from compare import peak_relative_error
 from shearer_core import HarmonicLoads, ShearerParams, simulate
 from shearer_codegen import codegen_c
 from shearer_core import _kernel
@@ -37,12 +38,11 @@ def random_states(count, seed=6):
 def test_c_accelerations_equal_the_python_kernel_at_random_states(c_kernel):
     p = ShearerParams().replace(k3=2.3e6, c4=870.0, alpha2=0.7, g=9.81, k5=1e8, c6=2e5).as_tuple()
     worst = 0.0
-    for q, qd, f, F_cyl in random_states(200):
+    for i, (q, qd, f, F_cyl) in enumerate(random_states(200)):
         python = [0.0] * 5
         _kernel.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), F_cyl.tolist(), p, python)
         c = c_kernel.accelerations(q, qd, f, F_cyl, p)
-        scale = np.max(np.abs(python))
-        worst = max(worst, float(np.max(np.abs(c - python)) / scale))
+        worst = max(worst, peak_relative_error(c, python, f"state {i}"))
     print(f"C vs Python accelerations, max |difference| / max |qdd| over 200 states: {worst:.3g}")
     assert worst <= 1e-12
 

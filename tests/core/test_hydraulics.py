@@ -7,6 +7,7 @@ import math
 import pytest
 from scipy.integrate import solve_ivp
 
+from compare import peak_relative_error
 from cosim_tools import coupling_error, jacobi_run
 from shearer_core import ShearerParams
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
@@ -71,16 +72,18 @@ def test_small_strokes_make_the_closed_chamber_the_papers_spring_damper():
     amplitude = 1e-4
     a = CylinderStepper(chamber, max_step=1e-3)
     b = CylinderStepper(SpringDamper(params.k3, chamber.c_v), max_step=1e-3)
-    worst, peak = 0.0, 0.0
+    log, spring = [], []
     for k in range(500):
         t = k * 1e-3
         s, s_dot = amplitude * math.sin(30 * t), 30 * amplitude * math.cos(30 * t)
         a.step(t, 1e-3, s, s_dot)
         b.step(t, 1e-3, s, s_dot)
-        worst, peak = max(worst, abs(a.F_cyl - b.F_cyl)), max(peak, abs(b.F_cyl))
+        log.append(a.F_cyl)
+        spring.append(b.F_cyl)
     bound = chamber.A * amplitude / chamber.V0          # relative size of the ln nonlinearity
-    assert worst / peak < bound
-    assert worst / peak > bound / 100                   # and the nonlinearity is there
+    error = peak_relative_error(log, spring, "F_cyl")
+    assert error < bound
+    assert error > bound / 100                          # and the nonlinearity is there
 
 
 def test_spring_damper_output_is_the_force_at_the_end_of_the_step():

@@ -165,12 +165,38 @@ def test_jacobi_coupled_spring_cylinders_equal_the_internal_ones_when_the_port_i
     assert np.max(at_start) > 1e-3
 
 
+def _held_spring_forces_by_hand(params, steps):
+    """The force-only Jacobi coupling of two mode-1 cylinders written out here, with neither
+    CylinderStepper nor PortReference: over step k the shearer holds F_i = -(k_i s_end + c_i s_dot),
+    the cylinder's force where it extrapolated the previous step's strokes to, s_end = s + H s_dot
+    (at t_0: the initial strokes). Returns the outputs after each step."""
+    shearer = HeldInputStepper(params, X0, 1e-3, external_hydraulics=True, backend="python")
+    laws = ((params.k3, params.c3), (params.k4, params.c4))
+    out = shearer.outputs
+    F = [-(k * out[s] + c * out[v]) for (k, c), s, v in zip(laws, (S3, S4), (S3_DOT, S4_DOT))]
+    t, rows = 0.0, []
+    for k, H in enumerate(steps):
+        out = list(shearer.outputs)
+        shearer.step(t, H, held_loads(k), F, (0.0, 0.0), (0.0, 0.0))
+        F = [-(k_ * (out[s] + H * out[v]) + c * out[v]) for (k_, c), s, v in zip(laws, (S3, S4), (S3_DOT, S4_DOT))]
+        t += H
+        rows.append(list(shearer.outputs))
+    return np.array(rows)
+
+
 def test_force_only_through_the_port_reference_is_the_held_force_bit_for_bit():
+    """K = C = 0: the port reference moves nothing, the cylinders' outputs are held as they
+    are. Compared with the coupling written out by hand (not with another run through the
+    same PortReference and CylinderStepper, which would be equal by construction)."""
     params = ShearerParams()
-    steps = [1e-3] * 200
-    a = _jacobi_spring_cylinders(params, steps, impedance=False)
-    b = _jacobi_spring_cylinders(params, steps, referred=False, impedance=False)
-    assert np.array_equal(a, b)
+    steps = [1e-3, 5e-4, 1e-3, 2e-3, 7e-4] * 40
+    through_port = _jacobi_spring_cylinders(params, steps, impedance=False)
+    by_hand = _held_spring_forces_by_hand(params, steps)
+    assert np.array_equal(through_port, by_hand)
+    assert np.array_equal(through_port[:, [F_HYD1, F_HYD2]], by_hand[:, [F_HYD1, F_HYD2]])
+    # the hold is visible: the impedance port's run is another one (else the equality shows little)
+    impedance = _jacobi_spring_cylinders(params, steps)
+    assert np.max(np.abs(impedance[:, :5] - through_port[:, :5])) > 1e-6 * np.max(np.abs(through_port[:, :5]))
 
 
 @pytest.mark.parametrize("name, position", [("K_cyl1", 2), ("C_cyl2", 5), ("F_cyl2", 1)])
