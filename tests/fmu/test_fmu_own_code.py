@@ -67,26 +67,63 @@ def _replace(path, old, new):
 
 
 def _decoys(folder, kind):
-    """Modules named like the FMU's: a copy of shearer_core that is wrong in `kind`
-    ("raises": its stepper raises; "garbage": its kernel's accelerations are
-    doubled), a glue whose doStep reports success without stepping, and a
-    coal_shearer_fmu that is no slave at all."""
+    """Modules named like the FMU's: a copy of shearer_core that is wrong in `kind` where
+    the FMU really steps ("raises": HeldInputStepper.step_inputs, the doStep's call, raises;
+    "garbage": the compiled engine's step doubles the output u, and the Python kernel's
+    accelerations are doubled, for the fallbacks), a glue whose doStep reports success
+    without stepping, and a coal_shearer_fmu that is no slave at all."""
     core = folder / "shearer_core"
     shutil.copytree(ROOT / "shearer_core", core, ignore=shutil.ignore_patterns("__pycache__"))
     if kind == "raises":
         stepper = core / "stepper.py"
-        text, count = re.subn(r"(\n    def step\(self[^\n]*\n)", r"\1        raise RuntimeError('decoy stepper')\n",
-                              stepper.read_text(), count=1)
-        assert count == 1
+        text, count = re.subn(r"(\n    def step(?:_inputs)?\(self[^\n]*\n)", r"\1        raise RuntimeError('decoy stepper')\n",
+                              stepper.read_text())
+        assert count == 2      # step and step_inputs
         stepper.write_text(text)
     else:
+        _replace(core / "compiled.py", "            return raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)\n",
+                 "            status = raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)\n"
+                 "            outputs[0] = 2.0 * outputs[0]\n            return status\n")
         _replace(core / "_kernel.py", "\n    out[0] = x0\n", "\n    out[0] = 2.0*x0\n")
     glue = (FMU_SRC / "shearer_fmi_glue.py").read_text()
     (folder / "shearer_fmi_glue.py").write_text(
         glue + "\n\ndef guarded_step(slave, initialized, advance, current_time):\n    return True\n")
     (folder / "coal_shearer_fmu.py").write_text("class CoalShearer:\n    'a decoy, no Fmi2Slave'\n")
     return ["shearer_core", "shearer_core.stepper", "shearer_core._kernel", "shearer_core.backend",
-            "shearer_core.interface", "shearer_core.params", "shearer_fmi_glue", "coal_shearer_fmu"]
+            "shearer_core.compiled", "shearer_core.dostep", "shearer_core.interface", "shearer_core.params",
+            "shearer_fmi_glue", "coal_shearer_fmu"]
+
+
+# What the FMU's slave does with shearer_core (fmu_src/coal_shearer_fmu.py): the compiled
+# doStep the FMU carries, the stepper on buffers, step_inputs. Prints u after 3 steps, or
+# what was raised: run with the decoys first on sys.path, it shows they are wrong there.
+_AS_THE_FMU_STEPS = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from shearer_core import ShearerParams, compiled, dostep
+from shearer_core.stepper import HeldInputStepper
+engine = compiled.load(sys.argv[2])
+stepper = HeldInputStepper(ShearerParams(), backend=engine)
+inputs, outputs = engine.zeros(dostep.N_INPUTS), engine.zeros(dostep.N_OUTPUTS)
+inputs[0], inputs[1], inputs[2], inputs[3] = 1300.0, 800.0, 700.0, 900.0
+stepper.use_buffers(inputs, outputs)
+try:
+    for k in range(3):
+        stepper.step_inputs(k * 1e-3, 1e-3)
+except RuntimeError as error:
+    print(json.dumps(str(error)))
+else:
+    print(json.dumps(outputs[0]))
+"""
+
+
+def _as_the_fmu_steps(core_parent, fmu, tmp_path):
+    with zipfile.ZipFile(fmu) as archive:
+        name = next(n for n in archive.namelist() if n.startswith("resources/dostep/linux64/"))
+        library = archive.extract(name, tmp_path / "dostep")
+    done = subprocess.run([sys.executable, "-c", _AS_THE_FMU_STEPS, str(core_parent), library],
+                          capture_output=True, text=True, check=True, cwd=tmp_path)
+    return json.loads(done.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -103,6 +140,10 @@ def test_a_host_with_decoy_modules_of_our_names_gets_the_clean_results(coal_shea
                             "print(s.__file__, hasattr(coal_shearer_fmu.CoalShearer, 'do_step'))",
                             str(tmp_path / "decoys")], capture_output=True, text=True, check=True)
     assert probe.stdout.split() == [str(tmp_path / "decoys" / "shearer_core" / "stepper.py"), "False"]
+    # and they are wrong where the FMU steps: its compiled doStep through step_inputs
+    clean_u, decoy_u = (_as_the_fmu_steps(where, coal_shearer_fmu, tmp_path) for where in (ROOT, tmp_path / "decoys"))
+    assert isinstance(clean_u, float) and clean_u != 0.0
+    assert decoy_u == ("decoy stepper" if kind == "raises" else 2.0 * clean_u)
     decoyed = _host([coal_shearer_fmu], [tmp_path / "decoys"], preload, tmp_path)[0]
     assert np.all(np.isfinite(clean)) and not np.array_equal(clean[0], clean[-1])
     assert np.array_equal(decoyed, clean)
