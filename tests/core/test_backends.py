@@ -78,7 +78,8 @@ def test_held_input_stepper_takes_the_same_steps_on_both_backends(external):
             assert b is None, k
             continue
         assert a[1] == b[1], k
-        np.testing.assert_allclose(b[0], a[0], rtol=1e-12, atol=1e-12 * max(map(abs, a[0])), err_msg=f"step {k}")
+        # the same bits, as docs/scale.md promises (measured: identical at every step)
+        assert b[0] == a[0], f"step {k}: largest difference {max(abs(p - q) for p, q in zip(a[0], b[0])):.3g}"
 
 
 def test_shearer_jit_0_selects_the_python_backend(monkeypatch):
