@@ -173,7 +173,7 @@ def header(section, command, quick, loads=None) -> str:
     load = "" if loads is None else f"; 1-minute load average {loads[0]:.2f} before, {loads[1]:.2f} after"
     lines = [f"<!-- section {section}; {'QUICK' if quick else 'full'} run -->",
              f"Measured {when} by `{command}`{load}; {info['nproc']} cores, {info['cpu']}, {info['platform']}; "
-             "Python " + ", ".join(f"{k} {info[k]}" for k in ("python", "numpy", "numba", "scipy", "fmpy",
+             ", ".join(f"{k} {info[k]}" for k in ("python", "numpy", "numba", "scipy", "fmpy",
                                                               "pythonfmu", "dask") if info.get(k)) + "."]
     if quick:
         lines.append("**Quick run (`--quick`): fewer rounds and shorter runs, to check the machinery; "

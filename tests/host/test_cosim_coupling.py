@@ -47,7 +47,8 @@ def test_cosimulation_is_the_core_jacobi_coupling(runs, mode, law, impedance):
     """The FMUs in the SSP equal shearer_core's HeldInputStepper and CylinderStepper coupled
     by hand (shearer_host.jacobi): loads at t_k held, strokes at t_k in, the cylinders'
     outputs at t_k on the port, referred to where they were evaluated."""
-    assert coupling_error(runs[mode, H], jacobi_run(H, T, law, impedance=impedance)) < 1e-9
+    # round-off: measured 5e-15 to 1.8e-14 (mode 1 with the impedance port)
+    assert coupling_error(runs[mode, H], jacobi_run(H, T, law, impedance=impedance)) < 1e-13
 
 
 def test_force_only_cosimulation_converges_to_the_internal_model_with_first_order(runs):

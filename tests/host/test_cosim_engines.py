@@ -26,10 +26,14 @@ RECORD = {"ShearerWithCuttingLoad": SHEARER + LOADS, **{system: SHEARER + LOADS 
 RECORD["ShearerWithHydraulicsForceOnly"] = [n for n in RECORD["ShearerWithHydraulicsForceOnly"]
                                             if not n.endswith(("K_cyl", "C_cyl"))]
 ENGINES = ("fmpy_master", "libcosim_ssp", "ecos_ssp")
-AGREE = 1e-9            # relative to each signal's peak
-# fmpy.ssp feeds 0 to every input during the first step (the loads are missing for 1 ms):
-# measured 1.5e-2 (cutting load) and 1.3e-2 (hydraulics) at 1 ms over 1 s; see docs/cosimulation.md
-FMPY_SSP_TOLERANCE = 3e-2
+# Engines that run the same FMUs agree to round-off, relative to each signal's peak: measured
+# at most 6.8e-14 (libcosim against ecos, ShearerWithHydraulicsForceOnly), 1e-14 to 4e-14 elsewhere.
+AGREE = 1e-13
+# fmpy.ssp feeds 0 to every input during the first step (the loads are missing for one step):
+# docs/cosimulation.md states that offset per system, and its proportionality to H, in figures
+# that test_the_doc_states_fmpy_ssps_offset computes.
+DOC = " ".join((ROOT / "docs" / "cosimulation.md").read_text().split())   # lines joined
+OFFSET_STEPS = (2e-3, 5e-4)   # besides DT, for the cutting-load system
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +54,10 @@ def runs(paths):
             jobs[system, engine] = (engine, (paths[system], T, DT, RECORD[system]), {})
         jobs[system, "zero_first_step"] = ("fmpy_master", (paths[system], T, DT, RECORD[system]),
                                            {"zero_first_step": True})
+    for h in OFFSET_STEPS:
+        for key, options in (("fmpy_master", {}), ("zero_first_step", {"zero_first_step": True})):
+            jobs["ShearerWithCuttingLoad", key, h] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, h, SHEARER[:5]),
+                                                     options)
     jobs["ShearerWithSpringCylindersForceOnly", "fmpy_master"] = (
         "fmpy_master", (paths["ShearerWithSpringCylindersForceOnly"], T, DT, SHEARER), {})
     jobs["trace", "fmpy_master"] = ("fmpy_master", (paths["ShearerWithCuttingLoad"], T, DT, SHEARER),
@@ -80,7 +88,10 @@ def _rows_at_steps(run):
 
 def test_every_engine_steps_on_the_same_communication_points(runs):
     for key, run in runs.items():
-        if key[1] == "fmpy_ssp":
+        if len(key) == 3:          # the runs at OFFSET_STEPS
+            h = key[2]
+            assert run["time"] == pytest.approx([k * h for k in range(round(T / h) + 1)], abs=1e-12), key
+        elif key[1] == "fmpy_ssp":
             assert run["time"] == pytest.approx([(k + 1) * DT for k in range(N)], abs=1e-12), key
         else:
             assert run["time"] == pytest.approx([k * DT for k in range(N + 1)], abs=1e-12), key
@@ -130,7 +141,28 @@ def test_fmpy_ssp_differs_only_by_its_zero_first_step(runs, system):
     zeroed = _rows_at_steps(runs[system, "zero_first_step"])
     assert relative_difference(fmpy_ssp, zeroed, names) < AGREE
     offset = relative_difference(fmpy_ssp, _rows_at_steps(runs[system, "fmpy_master"]), SHEARER[:5])
-    assert 1e-4 < offset < FMPY_SSP_TOLERANCE
+    assert offset > 1e-4
+
+
+def _percent(fraction):
+    return f"{100 * fraction:.2g} %"
+
+
+def test_the_doc_states_fmpy_ssps_offset(runs):
+    """docs/cosimulation.md's figures for fmpy.ssp's offset from the other engines (worst
+    coordinate, relative to its peak, over 1 s) are this run's, per system at 1 ms and for
+    the cutting load at 2, 1 and 0.5 ms."""
+    for system in SYSTEMS:
+        offset = relative_difference(runs[system, "fmpy_ssp"], _rows_at_steps(runs[system, "fmpy_master"]), SHEARER[:5])
+        assert f"{_percent(offset)} (`{system}`)" in DOC, (system, _percent(offset))
+    system = "ShearerWithCuttingLoad"
+    offsets = {DT: relative_difference(runs[system, "fmpy_ssp"], _rows_at_steps(runs[system, "fmpy_master"]),
+                                       SHEARER[:5])}
+    offsets.update({h: relative_difference(runs[system, "zero_first_step", h], runs[system, "fmpy_master", h],
+                                           SHEARER[:5]) for h in OFFSET_STEPS})
+    steps = sorted(offsets, reverse=True)
+    stated = ", ".join(_percent(offsets[h]) for h in steps) + " at " + ", ".join(f"{h * 1e3:g}" for h in steps) + " ms"
+    assert stated in DOC, stated
 
 
 @pytest.mark.parametrize("engine", ENGINES)

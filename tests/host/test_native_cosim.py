@@ -80,7 +80,8 @@ def test_libcosim_and_ecos_run_it_alone_with_the_pythonfmu_numbers(paths):
     reference = runs["pythonfmu", "fmpy_fmu"]
     for engine in ("libcosim_fmu", "ecos_fmu"):
         assert relative_difference(runs["native", engine], runs["pythonfmu", engine], names) == 0.0, engine
-        assert relative_difference(runs["native", engine], reference, names) < 1e-12, engine
+        # measured 2.8e-14: the engines' own round-off, as between the pythonfmu runs
+        assert relative_difference(runs["native", engine], reference, names) < 1e-13, engine
     assert max(abs(v) for v in reference["phi1"]) > 1e-4
 
 
