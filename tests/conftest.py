@@ -24,3 +24,9 @@ def shearer(request):
     """Each CoalShearer build in turn, as a fmu_tools.ShearerFmu."""
     fixture = {"pythonfmu": "coal_shearer_fmu", "native": "native_shearer_fmu"}[request.param]
     return ShearerFmu(request.param, request.getfixturevalue(fixture))
+
+
+def pytest_configure(config):
+    # system_tools.require_tool: .ci/run installs valgrind after `make test`, then runs -m valgrind
+    config.addinivalue_line("markers", "valgrind: memory tests under valgrind (skip without it, unless "
+                                       "SHEARER_REQUIRE_TOOLS=valgrind; .ci/run installs it and runs them)")

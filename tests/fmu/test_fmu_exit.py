@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -26,6 +25,7 @@ import pytest
 
 import pythonfmu
 from fmu_host import host_script
+from system_tools import require_tool
 from shearer_host.binary_patch import SYMBOL, _symbol_file_offset, patch_library
 
 ORIGINAL = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
@@ -89,9 +89,9 @@ def _freed_memory_uses(fmu, folder):
     return [r for r in records if re.search(r"Invalid (read|write|free)", r) and "CoalShearer.so" in r]
 
 
-@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed: the exit-time "
-                    "use-after-free is checked by the byte check and plain runs only")
+@pytest.mark.valgrind
 def test_valgrind_finds_the_use_after_free_in_the_unpatched_binary_and_none_in_ours(coal_shearer_fmu, tmp_path):
+    require_tool("valgrind", "the exit-time use-after-free is checked by the byte check and plain runs only")
     control = _unpatched_copy(coal_shearer_fmu, tmp_path)
     with ThreadPoolExecutor(2) as pool:
         unpatched, ours = pool.map(lambda fmu: _freed_memory_uses(fmu, tmp_path), [control, coal_shearer_fmu])

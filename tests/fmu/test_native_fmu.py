@@ -26,6 +26,7 @@ import pytest
 
 from cosim_tools import fmpy_input_run
 from fmu_tools import run_script
+from system_tools import require_tool
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, VARIABLES
 from shearer_core.params import (PlausibilityWarning, ShearerParams, field_names, plausibility_warnings,
                                  validation_errors)
@@ -255,10 +256,10 @@ def test_a_c_host_survives_every_bad_call(c_host):
     assert failed == 0 and passed > 1000
 
 
+@pytest.mark.valgrind
 def test_valgrind_memcheck_is_clean(c_host):
     """The same C host under valgrind: no invalid access, no uninitialised value used, no leak."""
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind not installed (apt-get install valgrind)")
+    require_tool("valgrind", "the C host's memory is checked by its own run only")
     host, binary = c_host
     done = subprocess.run(["valgrind", "-q", "--error-exitcode=99", "--leak-check=full",
                            "--errors-for-leak-kinds=definite,indirect", str(host), str(binary)],
