@@ -1,9 +1,11 @@
 """--preset and --param on every `shearer` command that takes model parameters."""
+import numpy as np
 import pytest
 
+from compare import peak_relative_error
 from shearer_cli.cli import build_parser, main
 from shearer_cli.commands import parameters
-from shearer_core import ShearerParams
+from shearer_core import HarmonicLoads, ShearerParams, simulate
 
 COMMANDS = {"run": ["run"], "paper": ["paper"], "modes": ["modes"], "sweep": ["sweep", "x.toml", "--out", "o"]}
 
@@ -32,5 +34,16 @@ def test_an_unknown_preset_is_refused_by_the_parser(capsys):
 
 
 def test_run_with_the_guided_preset_writes_its_own_files(tmp_path):
+    """The guided run's CSV holds the guided model's run (to its 12 printed digits), not the paper's."""
     assert main(["run", "--preset", "guided", "--t-end", "0.5", "--no-plot", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "core_case_guided.csv").is_file() and not (tmp_path / "core_case.csv").exists()
+    table = np.genfromtxt(tmp_path / "core_case_guided.csv", delimiter=",", names=True)
+    guided = simulate(ShearerParams.guided(), HarmonicLoads(), 0.5, 1e-3).columns()
+    paper = simulate(ShearerParams(), HarmonicLoads(), 0.5, 1e-3).columns()
+    assert list(table.dtype.names) == list(guided)          # every column, in order
+    np.testing.assert_array_equal(table["time"], np.round(guided["time"], 12))
+    for name in ("u", "w", "theta", "phi1", "phi2", "F_trac1"):
+        assert peak_relative_error(table[name], guided[name], name) < 1e-11   # %.12g printing
+    for name in ("u", "w", "theta", "phi1", "phi2"):
+        assert peak_relative_error(table[name], paper[name], name) > 1e-2     # the preset took effect
+    assert not np.any(paper["F_trac1"]) and np.max(np.abs(table["F_trac1"])) > 1.0   # the traction is guided's

@@ -55,6 +55,48 @@ def test_paper_command_writes_every_figure_and_report(short_paper_run):
     assert len(figure_for(saved, "fig08.png").axes[0].get_lines()) == 2
 
 
+def _sensitivity_rows(out):
+    lines = (out / "sensitivity.md").read_text().splitlines()
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines
+            if line.startswith("| ") and not line.startswith("| pair")]
+
+
+def test_sensitivity_table_is_the_runs_separation_computed_here(short_paper_run):
+    """Each row of sensitivity.md against the short run's cases, recomputed here with numpy
+    alone: d(t) = |(u, w, theta L/2, phi1 L1, phi2 L2)_a - (...)_b|, u's parting time (first
+    |du| > 5 % of u's range in the reference), and the least-squares slope and R^2 of
+    ln(max of d over each period) over the fit window the table names."""
+    _, out, _ = short_paper_run
+    cases, _, _, pairs = paper_setup(t_end=3.0)
+    runs = run_cases(list(cases.values()), core_engine, 2e-3)
+    rows = _sensitivity_rows(out)
+    assert [row[0] for row in rows] == [label for _, label in pairs]
+    p, period = ShearerParams(), 2 * math.pi / 6.0
+    ref = runs["base_60s"]
+    t = np.asarray(ref["time"])
+    for (name, _), (_, parts, rate, e_folding, window, r_squared) in zip(pairs, rows):
+        other = runs[name]
+        every = (len(other["time"]) - 1) // (len(t) - 1)          # dt / 2: every other sample
+        np.testing.assert_array_equal(np.asarray(other["time"])[::every], t)
+        diff = {n: np.asarray(other[n])[::every] - np.asarray(ref[n]) for n in COORDS}
+        d = np.sqrt(diff["u"] ** 2 + diff["w"] ** 2 + (diff["theta"] * p.L / 2) ** 2
+                    + (diff["phi1"] * p.L1) ** 2 + (diff["phi2"] * p.L2) ** 2)
+        over = np.flatnonzero(np.abs(diff["u"]) > 0.05 * np.ptp(ref["u"]))
+        assert parts == (f"{t[over[0]]:.4g}" if over.size else "never"), name
+        start, end = (float(v) for v in window.split("-"))
+        whole = int((t[-1] - t[0]) // period)
+        mids = t[0] + (np.arange(whole) + 0.5) * period
+        use = np.flatnonzero((mids > start - 0.01) & (mids < end + 0.01))
+        peaks = np.array([d[(t >= t[0] + k * period) & (t < t[0] + (k + 1) * period)].max() for k in use])
+        slope, intercept = np.polyfit(mids[use], np.log(peaks), 1)
+        residual = np.log(peaks) - (slope * mids[use] + intercept)
+        fitted_r2 = 1 - np.sum(residual ** 2) / np.sum((np.log(peaks) - np.log(peaks).mean()) ** 2)
+        assert len(use) >= 3 and float(rate) == pytest.approx(slope, rel=5e-3), (name, rate, slope)
+        assert float(e_folding) == pytest.approx(1 / slope, rel=5e-3), name
+        assert float(r_squared) == pytest.approx(fitted_r2, abs=1e-3), name
+    assert rows[0][1] != "never" and rows[1][1] == "never"   # 950 vs 1000 parts; 1e-9 does not in 6 s
+
+
 def test_metrics_csv_has_the_columns_and_one_row_per_case_and_coordinate(short_paper_run):
     _, out, _ = short_paper_run
     with open(out / "metrics.csv", newline="") as stream:
