@@ -4,7 +4,7 @@
 
 Accuracy, not speed: both tables come from shearer_host.jacobi.jacobi_run, the
 Jacobi coupling that every engine runs with the FMU systems (the tests show the
-FMU systems equal it to 1e-9), over 1 s, with the numba backend.
+FMU systems equal it to 1e-13), over 1 s, with the numba backend.
 
 1. Mode 1 (the paper's k3, c3, k4, c4 as spring-damper cylinders) against the
    internal cylinders at the same H: the coupling error alone, the exact answer known.
