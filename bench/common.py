@@ -171,10 +171,11 @@ def header(section, command, quick, loads=None) -> str:
     info = machine()
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load = "" if loads is None else f"; 1-minute load average {loads[0]:.2f} before, {loads[1]:.2f} after"
+    versions = ", ".join(f"{k} {info[k]}" for k in ("python", "numpy", "numba", "scipy", "fmpy", "pythonfmu", "dask")
+                         if info.get(k))
     lines = [f"<!-- section {section}; {'QUICK' if quick else 'full'} run -->",
              f"Measured {when} by `{command}`{load}; {info['nproc']} cores, {info['cpu']}, {info['platform']}; "
-             ", ".join(f"{k} {info[k]}" for k in ("python", "numpy", "numba", "scipy", "fmpy",
-                                                              "pythonfmu", "dask") if info.get(k)) + "."]
+             f"{versions}."]
     if quick:
         lines.append("**Quick run (`--quick`): fewer rounds and shorter runs, to check the machinery; "
                      "not the figures.**")

@@ -18,8 +18,9 @@ NUMBER = r"-?\d[\d,]*(?:\.\d+)?"
 # "R x (A unit / B unit)", the form bench/common.py `ratio` prints
 RATIO = re.compile(rf"({NUMBER}) x \(({NUMBER})(?: [^\s/()]+)? / ({NUMBER})(?: [^\s/()]+)?\)")
 MEDIAN = re.compile(rf"median ({NUMBER}) of \[((?:{NUMBER}(?:, )?)+)\]")
-# any "1.13x", "1.13 x" not followed by a number ("4 x 4" is a size, not a ratio)
-ANY_RATIO = re.compile(rf"(?<![\w.]){NUMBER} ?x(?![\w])(?! ?\d)")
+# any "1.13x", "1.13 x" not followed by a number ("4 x 4" is a size, not a ratio) nor a
+# target's bound ("<= 1.3 x C's": a threshold, no measurement)
+ANY_RATIO = re.compile(rf"(?<![\w.])(?<!<= ){NUMBER} ?x(?![\w])(?! ?\d)")
 
 
 def _value(text):
@@ -66,6 +67,7 @@ def test_the_check_finds_the_issues_examples():
     assert check("median 1.124 of [1.000, 1.100, 1.300]")
     assert check("1.55 x (0.093 s / 0.060 s)") == check("1.077 x (35.0 us / 32.5 us)") == []
     assert check("median 1.10 of [1.0, 1.1, 1.3]") == [] and check("16 members, 4 x 4 grid") == []
+    assert check("target <= 1.3 x C's: met, 1.09 x (672 ns / 616 ns)") == []
     assert check("0.028 x (0.0017 s / 0.060 s)") == []     # 0.0283: within the operands' rounding
 
 
@@ -98,3 +100,24 @@ def test_every_bench_script_answers_help_without_running(script):
                           text=True, timeout=60, cwd=ROOT)
     assert done.returncode == 0 and done.stdout.startswith("usage:"), done.stderr[-2000:]
     assert "==" not in done.stdout        # no section's figures were printed
+
+
+def test_update_readme_pastes_a_runs_files_verbatim_and_refuses_a_quick_run(tmp_path):
+    import subprocess
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- bench:core -->\nold\n<!-- /bench:core -->\n<!-- bench:fmu -->\nkept\n"
+                      "<!-- /bench:fmu -->\n")
+    run = tmp_path / "run"
+    run.mkdir()
+    table = "<!-- section core; full run -->\nMeasured ...\n\n| a | b |\n| --- | ---: |\n| x | 1.55 x (0.093 s / 0.060 s) |\n"
+    (run / "core.md").write_text(table)
+    script = [sys.executable, str(ROOT / "bench" / "update_readme.py"), str(run), "--readme", str(readme)]
+    assert subprocess.run(script, capture_output=True, text=True).returncode == 0
+    assert readme.read_text() == ("intro\n<!-- bench:core -->\n" + table + "<!-- /bench:core -->\n"
+                                  "<!-- bench:fmu -->\nkept\n<!-- /bench:fmu -->\n")
+    (run / "core.md").write_text(table.replace("full run", "QUICK run"))
+    done = subprocess.run(script, capture_output=True, text=True)
+    assert done.returncode == 2 and "--quick run" in done.stderr and readme.read_text().count(table) == 1
+    (run / "scipy.md").write_text(table)        # no markers for it
+    done = subprocess.run(script + ["--allow-quick"], capture_output=True, text=True)
+    assert done.returncode == 2 and "no <!-- bench:scipy -->" in done.stderr
