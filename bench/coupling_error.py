@@ -4,7 +4,7 @@
 
 Accuracy, not speed: both tables come from shearer_host.jacobi.jacobi_run, the
 Jacobi coupling that every engine runs with the FMU systems (the tests show the
-FMU systems equal it to 1e-9), over 1 s, with the numba backend.
+FMU systems equal it to 1e-13), over 1 s, with the numba backend.
 
 1. Mode 1 (the paper's k3, c3, k4, c4 as spring-damper cylinders) against the
    internal cylinders at the same H: the coupling error alone, the exact answer known.
@@ -90,7 +90,12 @@ def supply_rates(rates=(0.0, 0.1, 1.0, 5.0, 10.0), H=1e-3):
     return "\n".join(lines)
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_args(argv)
     print(spring_cylinders())
     print()
     print(chamber())
