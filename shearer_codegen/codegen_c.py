@@ -150,13 +150,13 @@ static long state_code(const double *x, const double *p, double *obs)
         if (fabs(p[{alpha1} + i] + x[3 + i]) > {rocker_limit}) return 11 + i;
     observables_into(x, x + 5, p, obs);
     const double h = p[{h}];
-    for (int i = 0; i < 2; i++) {{
+    for (int i = 0; i < 2; i++) {{   /* quiet comparisons: a NaN length raises no FE_INVALID */
         const double length = h + obs[i];
-        if (!({walk_low} * h < length && length < {walk_high} * h)) return 13 + i;
+        if (!(isless({walk_low} * h, length) && isless(length, {walk_high} * h))) return 13 + i;
     }}
     for (int i = 0; i < 2; i++) {{
         const double b = p[{b1} + i];
-        if (b + obs[2 + i] <= {cylinder_min} * b) return 15 + i;
+        if (islessequal(b + obs[2 + i], {cylinder_min} * b)) return 15 + i;
     }}
     for (int i = 0; i < 5; i++)
         if (fabs(x[5 + i]) >= rate_limits[i]) return 17 + i;
@@ -223,6 +223,62 @@ void shearer_outputs(const double *x, const double *inputs, const double *p, int
         port_forces_into(x, x + 5, port, q, end);
         outputs[{f_hyd}] = -end[0];
         outputs[{f_hyd} + 1] = -end[1];
+    }}
+}}
+
+/* dostep.check_state */
+int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work, long *where)
+{{
+    double *q = ROW({row_params});
+    effective_params(p, external_hydraulics, q);
+    const long code = state_code(x, q, ROW({row_obs}));
+    if (code >= 0) {{
+        *where = code;
+        return SHEARER_STATE_REFUSED;
+    }}
+    return SHEARER_OK;
+}}
+
+/* dostep.time_matches */
+int shearer_time_matches(double t, double model_time)
+{{
+    return isfinite(t) && islessequal(fabs(t - model_time), {time_tolerance} * fmax(1.0, fabs(model_time)));
+}}
+
+/* dostep.substep_count (islessequal: NaN is "too many" without FE_INVALID, as Python's not <=) */
+long shearer_substep_count(double H, double max_step)
+{{
+    const double ratio = H / max_step * {substep_rounding};
+    if (!islessequal(ratio, {max_substeps})) return 0;
+    const double n = ceil(ratio);
+    return n >= 1.0 ? (long)n : 1;
+}}
+
+/* dostep.port_strokes, refer_port, next_reference (hydraulics.PortReference) */
+void shearer_port_strokes(const double *outputs, double *strokes)
+{{
+    static const int index[4] = {{{stroke_outputs}}};
+    for (int i = 0; i < 4; i++) strokes[i] = outputs[index[i]];
+}}
+
+void shearer_refer_port(double *inputs, const double *strokes, const double *reference)
+{{
+    static const int slots[3][2] = {{{port_slots}}};
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 2; i++) {{
+            const double value = inputs[slots[k][i]];
+            if (!(isfinite(value) && fabs(value) <= SHEARER_MAX_INPUT)) return;
+        }}
+    for (int i = 0; i < 2; i++)
+        inputs[slots[0][i]] = inputs[slots[0][i]] + inputs[slots[1][i]] * (strokes[2 * i] - reference[2 * i])
+                              + inputs[slots[2][i]] * (strokes[2 * i + 1] - reference[2 * i + 1]);
+}}
+
+void shearer_next_reference(const double *strokes, double H, double *reference)
+{{
+    for (int i = 0; i < 2; i++) {{
+        reference[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1];
+        reference[2 * i + 1] = strokes[2 * i + 1];
     }}
 }}
 """
@@ -365,6 +421,20 @@ def generate_dostep_h() -> str:
         "   external (for a step starting at x: -F_cyl). */",
         "void shearer_outputs(const double *x, const double *inputs, const double *p, int external_hydraulics,",
         "                     double *outputs);",
+        "/* SHEARER_OK if state x passes the doStep's state checks (dostep.check_state), else",
+        "   SHEARER_STATE_REFUSED with *where as after a step; work: SHEARER_WORK_SIZE doubles. */",
+        "int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work, long *where);",
+        f"/* dostep.substep_count: ceil(H / max_step) robust to round-off, >= 1; 0 if more than {dostep.MAX_SUBSTEPS} */",
+        "long shearer_substep_count(double H, double max_step);",
+        "/* dostep.time_matches: whether a doStep at t starts at model_time */",
+        "int shearer_time_matches(double t, double model_time);",
+        f"#define SHEARER_MAX_SUBSTEPS {dostep.MAX_SUBSTEPS}L",
+        "/* the hydraulic port (hydraulics.PortReference): strokes = s3, s3_dot, s4, s4_dot of an output",
+        "   vector; F_cyl in inputs moved from reference (s_ref1, s_dot_ref1, s_ref2, s_dot_ref2) to strokes",
+        "   (unchanged if any F, K, C is unusable); the reference after a step of H from strokes. */",
+        "void shearer_port_strokes(const double *outputs, double *strokes);",
+        "void shearer_refer_port(double *inputs, const double *strokes, const double *reference);",
+        "void shearer_next_reference(const double *strokes, double H, double *reference);",
         "",
         "#endif",
     ]
@@ -388,6 +458,9 @@ def generate_dostep_c() -> str:
         walk_low=repr(float(model.WALKING_RANGE[0])), walk_high=repr(float(model.WALKING_RANGE[1])),
         cylinder_min=repr(float(model.CYLINDER_MIN)),
         rate_limits=", ".join(repr(float(v)) for v in model.RATE_LIMITS),
+        substep_rounding=repr(dostep.SUBSTEP_ROUNDING), time_tolerance=repr(dostep.TIME_TOLERANCE), max_substeps=repr(float(dostep.MAX_SUBSTEPS)),
+        stroke_outputs=", ".join(map(str, dostep.STROKE_OUTPUTS)),
+        port_slots=", ".join("{%d, %d}" % slots for slots in dostep.PORT_SLOTS),
         **{name: PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4", "h", "alpha1", "b1")})
     assert PARAMETERS.index("alpha2") == names["alpha1"] + 1 and PARAMETERS.index("b2") == names["b1"] + 1
     header = _generated_banner("shearer_core/dostep.py") + [

@@ -31,6 +31,13 @@ the refused state; where: one integer, set on a refusal.
 Status: OK; INPUT_NOT_FINITE or INPUT_TOO_LARGE, where = the input's index;
 STATE_REFUSED, where = the failed state check (STATE_CHECKS, in the order
 of model.state_problem).
+
+Beside it, the other decisions an FMU makes around a step, defined once here
+and printed as C by the same generator (the native FMU's layer calls them):
+`check_state` (a state without a step: initialization, restore),
+`time_matches` (a doStep's time against the model's), `substep_count` (n from H and rk4_max_step, or 0 when that is too many) and
+the hydraulic port's referral (`refer_port`, `next_reference`, the rule of
+hydraulics.PortReference).
 """
 from __future__ import annotations
 
@@ -48,6 +55,11 @@ N_PARAMS = len(PARAMETERS)
 N_OBSERVABLES = len(OBSERVABLES)
 N_OUTPUTS = N_STATES + N_OBSERVABLES
 MAX_INPUT = 1e12            # no drum or cylinder force, stiffness or damping comes near it
+# A doStep may not ask for more substeps than this (~a minute of CPU at worst):
+# a larger count is a unit slip in H or rk4_max_step, not a simulation.
+MAX_SUBSTEPS = 10_000_000
+TIME_TOLERANCE = 1e-9           # relative (absolute below 1 s): a doStep's time vs the model's
+SUBSTEP_ROUNDING = 1.0 - 1e-12   # so that 1e-3 / 1e-4 (10.000000000000002) is 10 substeps, not 11
 
 OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED = 0, 1, 2, 3
 # What `where` means after STATE_REFUSED (model.state_problem's checks, in its order).
@@ -69,6 +81,12 @@ assert PARAMETERS.index("b2") == _B1 + 1 and _ALPHA2 == _ALPHA1 + 1
 _F_HYD = N_STATES + OBSERVABLES.index("F_hyd1")
 _WALK_LOW, _WALK_HIGH = WALKING_RANGE
 _N_PORT_INPUTS = N_INPUTS - N_LOADS
+
+# The hydraulic port (hydraulics.PortReference): the outputs the cylinders are handed, in
+# this order, and where each cylinder's F_cyl, K_cyl, C_cyl are in INPUTS.
+STROKES = ("s3", "s3_dot", "s4", "s4_dot")
+STROKE_OUTPUTS = tuple(N_STATES + OBSERVABLES.index(name) for name in STROKES)
+PORT_SLOTS = tuple(tuple(INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)) for kind in ("F", "K", "C"))
 
 
 def do_step(x, H, n, inputs, p, external, outputs, work, where):
@@ -108,6 +126,64 @@ def do_step(x, H, n, inputs, p, external, outputs, work, where):
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK
+
+
+def check_state(x, p, external, work, where):
+    """OK if state x passes do_step's state checks (model.state_problem's) with the
+    parameters as do_step takes them, else STATE_REFUSED with where = the index in
+    STATE_CHECKS: an initial or restored state, checked without a step."""
+    q = work[ROW_PARAMS]
+    _effective_params(p, external, q)
+    code = state_code(x, q, work[ROW_OBS])
+    if code >= 0:
+        where[0] = code
+        return STATE_REFUSED
+    return OK
+
+
+def time_matches(t, model_time):
+    """Whether a doStep at t starts at the model time (to 1e-9 of it, at least 1e-9 s)."""
+    return math.isfinite(t) and abs(t - model_time) <= TIME_TOLERANCE * max(1.0, abs(model_time))
+
+
+def substep_count(H, max_step):
+    """ceil(H / max_step), robust to round-off (1e-3 / 1e-4 is 10, not 11), at least 1;
+    0 when that is more than MAX_SUBSTEPS (or not a number: an overflowed ratio)."""
+    ratio = H / max_step * SUBSTEP_ROUNDING
+    if not ratio <= MAX_SUBSTEPS:
+        return 0
+    n = math.ceil(ratio)
+    return n if n >= 1 else 1
+
+
+def port_strokes(outputs, strokes):
+    """strokes = the STROKES outputs (s3, s3_dot, s4, s4_dot: m, m/s) of an output vector."""
+    for i in range(4):
+        strokes[i] = outputs[STROKE_OUTPUTS[i]]
+
+
+def refer_port(inputs, strokes, reference):
+    """Move each cylinder's F_cyl in inputs from the point its numbers refer to
+    (reference: s_ref1, s_dot_ref1, s_ref2, s_dot_ref2) to strokes, the step's start:
+    F_cyl + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref). Left as they are when any
+    F, K, C is unusable (not finite or beyond MAX_INPUT), for do_step to refuse by name."""
+    for k in range(3):
+        for i in range(2):
+            value = inputs[PORT_SLOTS[k][i]]
+            if not (math.isfinite(value) and abs(value) <= MAX_INPUT):
+                return
+    for i in range(2):
+        inputs[PORT_SLOTS[0][i]] = (inputs[PORT_SLOTS[0][i]]
+                                    + inputs[PORT_SLOTS[1][i]] * (strokes[2 * i] - reference[2 * i])
+                                    + inputs[PORT_SLOTS[2][i]] * (strokes[2 * i + 1] - reference[2 * i + 1]))
+
+
+def next_reference(strokes, H, reference):
+    """After a step of H from strokes: where the cylinders, stepping from those strokes,
+    evaluate (s + H s_dot, s_dot), the point their next numbers refer to."""
+    for i in range(2):
+        reference[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1]
+        reference[2 * i + 1] = strokes[2 * i + 1]
 
 
 def outputs(x, inputs, p, external, out, work):

@@ -41,8 +41,10 @@ import math
 import warnings
 from dataclasses import dataclass, fields
 
+from . import dostep
+from .dostep import STROKES  # noqa: F401 - this module's API
 from .params import PlausibilityWarning, plausibility_warnings
-from .stepper import MAX_INPUT, OUTPUT_NAMES, StepError, checked_input, checked_max_step, checked_step
+from .stepper import StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
 
@@ -265,13 +267,14 @@ class CylinderStepper:
 # At initialization the cylinders evaluate at the strokes they were given, so
 # the first reference is the initial strokes.
 
-STROKES = ("s3", "s3_dot", "s4", "s4_dot")     # what cylinders 1 and 2 are handed, in this order
-_STROKE_INDEX = tuple(OUTPUT_NAMES.index(name) for name in STROKES)
+# STROKES: what cylinders 1 and 2 are handed, in this order (dostep's, which the C refers by too).
 
 
 def strokes_of(outputs) -> list:
     """s3, s3_dot, s4, s4_dot (m, m/s) from a HeldInputStepper's output list."""
-    return [outputs[i] for i in _STROKE_INDEX]
+    strokes = [0.0] * 4
+    dostep.port_strokes(outputs, strokes)
+    return strokes
 
 
 class PortReference:
@@ -287,12 +290,14 @@ class PortReference:
         """F_cyl moved from the reference to the strokes at the step's start (N).
 
         Unusable inputs are passed through unchanged, so the stepper refuses them by name."""
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= MAX_INPUT
-                   for v in (*F_cyl, *K_cyl, *C_cyl)):
+        if not all(isinstance(v, (int, float)) for v in (*F_cyl, *K_cyl, *C_cyl)):
             return tuple(F_cyl)
-        r = self.reference
-        return tuple(F_cyl[i] + K_cyl[i] * (strokes[2 * i] - r[2 * i])
-                     + C_cyl[i] * (strokes[2 * i + 1] - r[2 * i + 1]) for i in range(2))
+        inputs = [0.0] * dostep.N_INPUTS
+        for kind, values in zip(dostep.PORT_SLOTS, (F_cyl, K_cyl, C_cyl)):
+            for slot, value in zip(kind, values):
+                inputs[slot] = value
+        dostep.refer_port(inputs, strokes, self.reference)   # the native FMU's C runs the same rule
+        return tuple(inputs[slot] for slot in dostep.PORT_SLOTS[0])
 
     def step(self, stepper, current_time, H, loads, F_cyl, K_cyl, C_cyl) -> None:
         """stepper.step with the port referred to the start; on success the reference moves on
@@ -300,7 +305,7 @@ class PortReference:
         strokes = strokes_of(stepper.outputs)
         stepper.step(current_time, H, loads, self.forces_at_start(F_cyl, K_cyl, C_cyl, strokes),
                      K_cyl, C_cyl)
-        self.reference = [strokes[0] + H * strokes[1], strokes[1], strokes[2] + H * strokes[3], strokes[3]]
+        dostep.next_reference(strokes, H, self.reference)
 
 
 def _checked_inputs(s, s_dot):

@@ -18,25 +18,35 @@ import math
 
 from . import backend as backends
 from . import dostep
-from .dostep import MAX_INPUT, N_INPUTS, N_OUTPUTS
+from .dostep import MAX_INPUT, MAX_SUBSTEPS, N_INPUTS, N_OUTPUTS, substep_count  # noqa: F401 - API here
 from .integrator import N_STATES
 from .model import COORDINATES, OBSERVABLES, RATES, state_problem
-from .params import ShearerParams
+from .params import ShearerParams, number_text, rules_problem
 
-# A doStep may not ask for more substeps than this (~a minute of CPU at worst):
-# a larger count is a unit slip in H or rk4_max_step, not a simulation.
-MAX_SUBSTEPS = 10_000_000
 OUTPUT_NAMES = COORDINATES + RATES + OBSERVABLES
 assert len(OUTPUT_NAMES) == N_OUTPUTS
 _F_HYD = OUTPUT_NAMES.index("F_hyd1")
 
 
 MIN_STEP = 1e-12   # s; a smaller RK4 substep is a unit slip, and H / max_step would overflow
+# rk4_max_step's check as params' rules (the native FMU's C applies them too: shearer_config.h)
+MAX_STEP_RULES = tuple((test, MIN_STEP, 0.0, "parameter {name} = {value} {unit} must be finite and >= {low:g}")
+                       for test in ("finite", "at_least"))
+
+# The words of a refused step (the native FMU's C fills the same templates: shearer_config.h).
+STEP_WHAT = "model"   # what the model time is called, unless a caller names it
+STEP_SIZE_MESSAGE = "communication step size {H} s must be finite and > 0"
+STEP_TIME_MESSAGE = "doStep at t = {t} s, but the {what} is at t = {model_t} s"
+SUBSTEPS_MESSAGE = "communication step {H} s needs more than {max_substeps} RK4 substeps of rk4_max_step = {max_step} s"
+INPUT_NOT_FINITE_MESSAGE = "input {name} = {value} is not finite; step refused, state unchanged"
+INPUT_TOO_LARGE_MESSAGE = "input {name} = {value} {unit} is beyond any physical value (|{name}| <= {limit:g})"
+STEP_REFUSED_MESSAGE = ("step from t = {t} s by {H} s refused, it would give {problem}; "
+                        "state kept at the start of the step")
 
 
-def substep_count(H: float, max_step: float) -> int:
-    """ceil(H / max_step), robust to round-off (1e-3 / 1e-4 is 10, not 11)."""
-    return max(1, math.ceil(H / max_step * (1.0 - 1e-12)))
+def _text(value) -> str:
+    """A number as params.number_text writes it; anything else (a caller's mistake) as repr."""
+    return number_text(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else repr(value)
 
 
 class StepError(ValueError):
@@ -45,26 +55,27 @@ class StepError(ValueError):
 
 def checked_max_step(max_step) -> float:
     """The parameter rk4_max_step (s) as a float; ValueError naming it if unusable."""
-    if isinstance(max_step, bool) or not (isinstance(max_step, (int, float)) and math.isfinite(max_step)
-                                          and max_step >= MIN_STEP):
-        raise ValueError(f"parameter rk4_max_step = {max_step!r} s must be finite and >= {MIN_STEP:g}")
+    if isinstance(max_step, bool) or not isinstance(max_step, (int, float)):
+        raise ValueError(MAX_STEP_RULES[0][3].format(name="rk4_max_step", value=repr(max_step), unit="s",
+                                                     low=MIN_STEP))
+    problem = rules_problem(MAX_STEP_RULES, "rk4_max_step", max_step, unit="s")
+    if problem:
+        raise ValueError(problem)
     return float(max_step)
 
 
-def checked_step(current_time, H, model_time, max_step=None, what="model") -> int:
+def checked_step(current_time, H, model_time, max_step=None, what=STEP_WHAT) -> int:
     """Refuse (StepError) a doStep whose size or time is unusable; returns the
     substep count when max_step is given (else 1). Shared by every FMU's stepper."""
     if isinstance(H, bool) or not (isinstance(H, (int, float)) and math.isfinite(H) and H > 0):
-        raise StepError(f"communication step size {H!r} s must be finite and > 0")
-    if not (isinstance(current_time, (int, float)) and math.isfinite(current_time)) or \
-            abs(current_time - model_time) > 1e-9 * max(1.0, abs(model_time)):
-        raise StepError(f"doStep at t = {current_time!r} s, but the {what} is at t = {model_time!r} s")
+        raise StepError(STEP_SIZE_MESSAGE.format(H=_text(H)))
+    if not (isinstance(current_time, (int, float)) and dostep.time_matches(current_time, model_time)):
+        raise StepError(STEP_TIME_MESSAGE.format(t=_text(current_time), what=what, model_t=_text(model_time)))
     if max_step is None:
         return 1
-    n = substep_count(H, max_step)
-    if n > MAX_SUBSTEPS:
-        raise StepError(f"communication step {H!r} s needs more than {MAX_SUBSTEPS} RK4 substeps "
-                        f"of rk4_max_step = {max_step!r} s")
+    n = substep_count(H, max_step)   # dostep's, which the native FMU's C calls too
+    if n == 0:
+        raise StepError(SUBSTEPS_MESSAGE.format(H=_text(H), max_substeps=MAX_SUBSTEPS, max_step=_text(max_step)))
     return n
 
 
@@ -72,9 +83,9 @@ def checked_input(name, value, limit, unit) -> float:
     """An input value as a float; StepError naming it if not finite or beyond limit."""
     value = float(value)
     if not math.isfinite(value):
-        raise StepError(f"input {name} = {value!r} is not finite; step refused, state unchanged")
+        raise StepError(INPUT_NOT_FINITE_MESSAGE.format(name=name, value=number_text(value)))
     if abs(value) > limit:
-        raise StepError(f"input {name} = {value!r} {unit} is beyond any physical value (|{name}| <= {limit:g})")
+        raise StepError(INPUT_TOO_LARGE_MESSAGE.format(name=name, value=number_text(value), unit=unit, limit=limit))
     return value
 
 
@@ -193,8 +204,7 @@ class HeldInputStepper:
             x = self._engine.refused_state(self._work)
             problem = state_problem(x[0:5], x[5:10], self.params)
             if problem:
-                return (f"step from t = {current_time!r} s by {H!r} s refused, it would give {problem}; "
-                        "state kept at the start of the step")
+                return STEP_REFUSED_MESSAGE.format(t=_text(current_time), H=_text(H), problem=problem)
         return (f"step from t = {current_time!r} s by {H!r} s refused with status {status} at {where} "
                 "(internal error: the checks disagree); state kept at the start of the step")
 

@@ -219,3 +219,82 @@ def test_build_says_when_there_is_no_compiler(monkeypatch, tmp_path):
         compiled.build(tmp_path)
     with pytest.raises(RuntimeError, match="failed"):
         compiled.build(tmp_path, cc="false")
+
+
+# -- the decisions around a step, defined once in dostep.py and printed as C (the native FMU calls them) --
+
+def _c_function(c_engine, name, restype, *argtypes):
+    function = c_engine._lib[name]
+    function.argtypes, function.restype = list(argtypes), restype
+    return function
+
+
+def _doubles(values):
+    return (ctypes.c_double * len(values))(*values)
+
+
+def test_check_state_decides_as_the_python_one_for_every_refused_state(c_engine):
+    check = _c_function(c_engine, "shearer_check_state", ctypes.c_int, *[ctypes.POINTER(ctypes.c_double)] * 2,
+                        ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long))
+    cases = [(list(X0), ShearerParams())] + [(x, params) for _, x, params, _ in REFUSED]
+    cases += [([0.0] * 9 + [value], ShearerParams()) for value in (math.nan, math.inf, 1e308)]
+    codes = set()
+    for x, params in cases:
+        for external in (False, True):
+            where, c_where = [-1], ctypes.c_long(-1)
+            python = dostep.check_state(x, params.as_tuple(), external, backend.get("python").work(), where)
+            c = check(_doubles(x), _doubles(params.as_tuple()), int(external), _doubles([0.0] * dostep.WORK_SIZE),
+                      ctypes.byref(c_where))
+            assert (c, c_where.value if c else -1) == (python, where[0] if python else -1), (x, external)
+            codes.add(where[0] if python else -1)
+    assert codes == {-1, dostep.N_STATES - 1} | {code for code, *_ in REFUSED}   # every check, and a good state
+
+
+def test_substep_count_is_the_same_in_c_including_its_limits(c_engine):
+    count = _c_function(c_engine, "shearer_substep_count", ctypes.c_long, ctypes.c_double, ctypes.c_double)
+    limit = dostep.MAX_SUBSTEPS
+    cases = [(1e-3, 1e-4), (3e-3, 3e-4), (1e-3, 1e-3), (1e-5, 1e-3), (5e-324, 1e-3), (limit * 1e-3, 1e-3),
+             (limit * 1e-3 * (1 + 1e-11), 1e-3), (1e300, 1e-12), (1.7976931348623157e308, 1e-12), (math.inf, 1.0)]
+    rng = np.random.default_rng(17)
+    cases += [(10.0 ** rng.uniform(-8, 3), 10.0 ** rng.uniform(-12, 0)) for _ in range(2000)]
+    counts = [dostep.substep_count(H, h) for H, h in cases]
+    assert [count(H, h) for H, h in cases] == counts
+    assert counts[:10] == [10, 10, 1, 1, 1, limit, 0, 0, 0, 0] and len(set(counts)) > 100
+
+
+def test_the_port_is_referred_as_the_python_does_bit_for_bit(c_engine):
+    refer = _c_function(c_engine, "shearer_refer_port", None, *[ctypes.POINTER(ctypes.c_double)] * 3)
+    following = _c_function(c_engine, "shearer_next_reference", None, ctypes.POINTER(ctypes.c_double),
+                            ctypes.c_double, ctypes.POINTER(ctypes.c_double))
+    strokes_of = _c_function(c_engine, "shearer_port_strokes", None, *[ctypes.POINTER(ctypes.c_double)] * 2)
+    rng = np.random.default_rng(18)
+    moved = 0
+    for k in range(500):
+        inputs = list(rng.normal(0.0, 1e6, dostep.N_INPUTS))
+        if k % 5 == 0:   # an unusable F, K or C: nothing is moved, for the doStep to refuse it by name
+            inputs[dostep.PORT_SLOTS[k % 3][k % 2]] = [math.nan, math.inf, 2e12][k % 3]
+        outputs, reference, H = list(rng.normal(0.0, 1e-2, dostep.N_OUTPUTS)), list(rng.normal(0.0, 1e-2, 4)), 1e-3
+        strokes = [0.0] * 4
+        dostep.port_strokes(outputs, strokes)
+        c_strokes = _doubles([0.0] * 4)
+        strokes_of(_doubles(outputs), c_strokes)
+        assert list(c_strokes) == strokes
+        python, c = list(inputs), _doubles(inputs)
+        dostep.refer_port(python, strokes, reference)
+        refer(c, _doubles(strokes), _doubles(reference))
+        assert np.array_equal(np.array(list(c)), np.array(python), equal_nan=True)
+        moved += python != inputs
+        c_reference = _doubles(reference)
+        dostep.next_reference(strokes, H, reference)
+        following(_doubles(strokes), H, c_reference)
+        assert list(c_reference) == reference
+    assert moved == 400   # every usable port was moved, no unusable one
+
+
+def test_the_time_check_is_the_same_in_c(c_engine):
+    matches = _c_function(c_engine, "shearer_time_matches", ctypes.c_int, ctypes.c_double, ctypes.c_double)
+    cases = [(0.0, 0.0), (1e-9, 0.0), (1.1e-9, 0.0), (100.0, 100.0 + 1e-7), (100.0, 100.0 + 1.1e-7),
+             (math.nan, 0.0), (math.inf, 1.0), (1e308, -1e308), (-0.0, 0.0)]
+    answers = [dostep.time_matches(t, model_time) for t, model_time in cases]
+    assert [bool(matches(t, model_time)) for t, model_time in cases] == answers
+    assert answers == [True, True, False, True, False, False, False, False, True]
