@@ -30,7 +30,7 @@ import shearer_fmi_glue as glue
 from shearer_core import backend as backends
 from shearer_core import compiled, dostep, interface
 from shearer_core.hydraulics import PortReference, strokes_of
-from shearer_core.params import ShearerParams, field_names
+from shearer_core.params import NOT_FINITE, ShearerParams, field_names, rules_problem
 from shearer_core.stepper import HeldInputStepper
 
 BACKEND_VARIABLE = "SHEARER_FMU_BACKEND"
@@ -92,7 +92,7 @@ class CoalShearer(Fmi2Slave):
         x0 = [values[name] for name in interface.INITIAL_STATE]
         for name, value in zip(interface.INITIAL_STATE, x0):
             if not math.isfinite(value):
-                raise ValueError(f"parameter {name} = {value!r} is not finite")
+                raise ValueError(rules_problem((NOT_FINITE,), name, value))   # the native FMU's words too
         return HeldInputStepper(params, x0, values["rk4_max_step"],
                                 external_hydraulics=values["external_hydraulics"], backend=self._engine,
                                 start_time=self._start_time if start_time is None else start_time)

@@ -88,6 +88,29 @@ SLIP_UNITS = {
 }
 
 
+# The checks validation_errors makes, as data: the native FMU's C layer makes the same ones from
+# this table (shearer_host.native prints parameter_rules into its shearer_config.h), so a check
+# or its message changes here only. A rule is (test, low, high, message); the tests: "finite",
+# "above" (low < value), "at_least" (low <= value), "within" (low <= value <= high), "magnitude"
+# (|value| <= high). The message's fields: name, value (number_text), unit, description, low and
+# high (written :g), hint (": " and slip_hint's words, or nothing).
+RULE_TESTS = ("finite", "above", "at_least", "within", "magnitude")
+NOT_FINITE = ("finite", 0.0, 0.0, "parameter {name} = {value} is not finite")
+_ANGLE_RANGE = ("within", -math.pi / 2, math.pi / 2, "parameter {name} = {value} rad must be in [-pi/2, pi/2]")
+_ABOVE_ZERO = ("above", 0.0, 0.0, "parameter {name} = {value} must be > 0 ({description})")
+_AT_LEAST_SMALLEST = "parameter {name} = {value} {unit} must be >= {low:g} {unit} ({description})"
+_AT_LEAST_ZERO = ("at_least", 0.0, 0.0, "parameter {name} = {value} must be >= 0 ({description})")
+_BEYOND = "parameter {name} = {value} {unit} is beyond any physical value (|{name}| <= {high:g}){hint}"
+
+# params.plausibility_warnings' words (also the native FMU's: shearer_config.h).
+PLAUSIBILITY_MESSAGE = ("parameter {name} = {value} {unit} is outside the plausible range {range} {unit} "
+                        "for {what}: {hint}; used as given")
+SLIP_MESSAGE = "{question} ({name} = {fixed} {unit} would be plausible)"
+SLIP_JOINER = " or "
+NO_SLIP = "check its value and unit"
+SHEARER_WHAT = "a coal shearer"
+
+
 class PlausibilityWarning(UserWarning):
     """A parameter is far outside the plausible range for a coal shearer (likely a unit
     slip); the value is used as given."""
@@ -217,26 +240,55 @@ def validation_errors(params) -> list:
         except (TypeError, ValueError):
             errors.append(f"parameter {name} = {value!r} is not a number")
             continue
-        if not math.isfinite(value):
-            errors.append(f"parameter {name} = {value!r} is not finite")
-        elif name in _POSITIVE and value <= 0.0:
-            errors.append(f"parameter {name} = {value!r} must be > 0 ({DESCRIPTIONS[name]})")
-        elif name in _POSITIVE and value < smallest(name):
-            errors.append(f"parameter {name} = {value!r} {UNITS[name]} must be >= {smallest(name):g} "
-                          f"{UNITS[name]} ({DESCRIPTIONS[name]})")
-        elif name in _NON_NEGATIVE and value < 0.0:
-            errors.append(f"parameter {name} = {value!r} must be >= 0 ({DESCRIPTIONS[name]})")
-        elif name in _ANGLES and not -math.pi / 2 <= value <= math.pi / 2:
-            errors.append(f"parameter {name} = {value!r} rad must be in [-pi/2, pi/2]")
-        elif name not in _ANGLES and abs(value) > _ABSURD[UNITS[name]]:
-            hint = slip_hint(name, value)
-            errors.append(f"parameter {name} = {value!r} {UNITS[name]} is beyond any "
-                          f"physical value (|{name}| <= {_ABSURD[UNITS[name]]:g})"
-                          + (f": {hint}" if hint else ""))
+        problem = rules_problem(parameter_rules(name), name, value)
+        if problem:
+            errors.append(problem)
     return errors
 
 
-def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal shearer") -> list:
+def parameter_rules(name) -> tuple:
+    """The rules (see RULE_TESTS) a ShearerParams field must pass, in order."""
+    if name in _ANGLES:
+        return NOT_FINITE, _ANGLE_RANGE
+    rules = [NOT_FINITE]
+    if name in _POSITIVE:
+        rules += [_ABOVE_ZERO, ("at_least", smallest(name), 0.0, _AT_LEAST_SMALLEST)]
+    elif name in _NON_NEGATIVE:
+        rules.append(_AT_LEAST_ZERO)
+    rules.append(("magnitude", 0.0, _ABSURD[UNITS[name]], _BEYOND))
+    return tuple(rules)
+
+
+def rule_passes(rule, value: float) -> bool:
+    test, low, high, _ = rule
+    if test == "finite":
+        return math.isfinite(value)
+    if test == "above":
+        return value > low
+    if test == "at_least":
+        return value >= low
+    if test == "within":
+        return low <= value <= high
+    if test == "magnitude":
+        return abs(value) <= high
+    raise ValueError(f"unknown rule test {test!r} (one of {RULE_TESTS})")
+
+
+def rules_problem(rules, name, value: float, unit=None, description=None) -> str | None:
+    """The message of the first rule value fails (None if it passes all); unit and
+    description default to the field's (UNITS, DESCRIPTIONS)."""
+    for rule in rules:
+        if not rule_passes(rule, value):
+            message = rule[3]
+            hint = slip_hint(name, value) if "{hint}" in message else None
+            return message.format(name=name, value=number_text(value),
+                                  unit=UNITS.get(name, "") if unit is None else unit,
+                                  description=DESCRIPTIONS.get(name, "") if description is None else description,
+                                  low=rule[1], high=rule[2], hint=f": {hint}" if hint else "")
+    return None
+
+
+def plausibility_warnings(values: dict, ranges=None, units=None, what=SHEARER_WHAT) -> list:
     """A message for every value outside its plausible range, naming the parameter,
     value, range and, when value * factor would be plausible for a common wrong unit
     (SLIP_UNITS; else 1000 times too large or small), that slip. values: name -> SI
@@ -252,9 +304,9 @@ def plausibility_warnings(values: dict, ranges=None, units=None, what="a coal sh
         if low <= value <= high or (zero and value == 0.0):
             continue
         unit = units[name]
-        hint = slip_hint(name, value, ranges, units) or "check its value and unit"
-        out.append(f"parameter {name} = {value!r} {unit} is outside the plausible range "
-                   f"{plausible_range(ranges[name])} {unit} for {what}: {hint}; used as given")
+        hint = slip_hint(name, value, ranges, units) or NO_SLIP
+        out.append(PLAUSIBILITY_MESSAGE.format(name=name, value=number_text(value), unit=unit,
+                                               range=plausible_range(ranges[name]), what=what, hint=hint))
     return out
 
 
@@ -269,11 +321,16 @@ def slip_hint(name, value, ranges=None, units=None):
     low, high, zero = ranges[name]
     unit = units[name]
     fits = lambda f: low <= value * f <= high
-    named = [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items() if fits(f)]
+    named = [(f, question) for f, question in named_slips(unit) if fits(f)]
     generic = [(f, question) for f, question in GENERIC_SLIPS if fits(f)]
-    hints = [f"{question} ({name} = {_short(value * f)} {unit} would be plausible)"
+    hints = [SLIP_MESSAGE.format(question=question, name=name, fixed=_short(value * f), unit=unit)
              for f, question in (named or generic[:1])]
-    return " or ".join(hints) or None
+    return SLIP_JOINER.join(hints) or None
+
+
+def named_slips(unit) -> list:
+    """(factor, question) for each wrong unit of SLIP_UNITS that `unit` is often given in."""
+    return [(f, f"did you give {slip} as {unit}?") for f, slip in SLIP_UNITS.get(unit, {}).items()]
 
 
 def plausible_range(entry) -> str:
@@ -281,8 +338,23 @@ def plausible_range(entry) -> str:
     return f"{'0 or ' if zero else ''}{_short(low)}..{_short(high)}"
 
 
+def number_text(x) -> str:
+    """A number as every message writes it, the native FMU's C alike (word for word): %.15g
+    if that reads back as x, else %.17g (exact); ".0" added when that leaves an integer.
+    A value typed with up to 15 significant digits reads as typed (as repr, outside
+    [1e15, 1e16)); one a hair below a bound does not read as the bound. Two fixed
+    precisions, no search: the C reads back at most once, never above DBL_MAX."""
+    x = float(x)
+    if math.isnan(x):
+        return "nan"
+    text = format(x, ".15g")
+    if float(text) != x:
+        text = format(x, ".17g")
+    return text if math.isinf(x) or "." in text or "e" in text else text + ".0"
+
+
 def _short(x: float) -> str:
-    """5e6 as '5e6', 0.05 as '0.05' (6 significant digits)."""
+    """5e6 as '5e6', 0.05 as '0.05' (6 significant digits; the native FMU's C alike)."""
     if x != 0 and not 1e-3 <= abs(x) < 1e4:
         mantissa, exponent = f"{x:.5e}".split("e")
         return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"

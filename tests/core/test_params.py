@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import pytest
 
 from shearer_core import ShearerParams
-from shearer_core.params import field_names, validation_errors
+from shearer_core.params import field_names, number_text, validation_errors
 
 DEFAULTS = ShearerParams()
 ANGLES = ("alpha1", "alpha2")
@@ -50,7 +50,8 @@ BAD = [(name, value, why) for name in field_names() for value, why in bad_values
 
 
 def names_field_and_value(message, name, value):
-    return re.search(rf"\b{re.escape(name)}\b", message) and repr(value) in message
+    shown = number_text(value) if isinstance(value, float) else repr(value)   # how messages write numbers
+    return re.search(rf"\b{re.escape(name)}\b", message) and shown in message
 
 
 @pytest.mark.parametrize("name, value, why", BAD, ids=[f"{n}-{w}" for n, _, w in BAD])

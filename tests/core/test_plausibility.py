@@ -18,7 +18,7 @@ from fmu_tools import HARNESS
 from shearer_core import ShearerParams, hydraulics
 from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, SpringDamper
-from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names,
+from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names, number_text,
                                  plausibility_warnings)
 from shearer_studies.studies import paper_setup
 
@@ -153,7 +153,7 @@ def test_each_range_warns_just_outside_and_not_inside(name):
         assert plausibility_warnings({name: inside}) == [], (name, inside)
     for outside in (low * 0.99, high * 1.01):
         messages = plausibility_warnings({name: outside})
-        assert len(messages) == 1 and messages[0].startswith(f"parameter {name} = {outside!r} "), messages
+        assert len(messages) == 1 and messages[0].startswith(f"parameter {name} = {number_text(outside)} "), messages
 
 
 def test_every_field_but_the_angles_has_a_range_and_a_unit():
