@@ -25,6 +25,7 @@ import hashlib
 import json
 import math
 import os
+import string
 import shutil
 import subprocess
 import sys
@@ -34,11 +35,9 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
-from shearer_core import dostep, interface
-from shearer_core.params import (_ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, GENERIC_SLIPS, PLAUSIBLE, SLIP_UNITS,
-                                 UNITS, field_names, plausible_range, smallest)
-from shearer_core.hydraulics import STROKES
-from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
+from shearer_core import dostep, interface, model, params, stepper
+from shearer_core.params import (DESCRIPTIONS, GENERIC_SLIPS, NOT_FINITE, PLAUSIBLE, RULE_TESTS, SLIP_UNITS, UNITS,
+                                 field_names, parameter_rules, plausible_range)
 
 from .model_description import complete_model_description, to_bytes
 
@@ -59,28 +58,76 @@ WARNINGS = {LAYER.name: ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wshadow"
 ELF_FLAGS = ("-fPIC", "-fvisibility=hidden")   # only the fmi2 functions are exported (FMI2_Export)
 WIN64_FLAGS = ("-static-libgcc",)               # the DLL needs no MinGW runtime DLL
 WIN64_CC = "x86_64-w64-mingw32-gcc"
-_CHECK = {"none": "CHECK_NONE", "finite": "CHECK_FINITE", "positive": "CHECK_POSITIVE",
-          "non_negative": "CHECK_NON_NEGATIVE", "angle": "CHECK_ANGLE", "magnitude": "CHECK_MAGNITUDE",
-          "min_step": "CHECK_MIN_STEP"}
 
 
-# -- what the C layer checks, from the Python checks' own tables -------------------------------
+# -- what the C layer checks and says, from the Python checks' own tables and words ----------------
 
-def parameter_check(name) -> tuple:
-    """(check, low, high, limit) for a parameter, as params.validation_errors,
-    stepper.checked_max_step and the FMU's finiteness check of the initial values
-    apply them: an angle in [low, high], a positive value >= low, |value| <= limit."""
-    if name in field_names():
-        if name in _ANGLES:
-            return "angle", -math.pi / 2, math.pi / 2, 0.0
-        if name in _POSITIVE:
-            return "positive", smallest(name), 0.0, _ABSURD[UNITS[name]]
-        return "non_negative" if name in _NON_NEGATIVE else "magnitude", 0.0, 0.0, _ABSURD[UNITS[name]]
-    if name in interface.INITIAL_STATE:
-        return "finite", 0.0, 0.0, 0.0
-    if name == "rk4_max_step":
-        return "min_step", 0.0, 0.0, 0.0
-    return "none", 0.0, 0.0, 0.0
+def parameter_rules_by_name() -> dict:
+    """name -> (rules, unit, description) in the order the pythonfmu FMU checks them: the
+    ShearerParams fields (params.validation_errors), the initial values (finite, as
+    coal_shearer_fmu), rk4_max_step (stepper.checked_max_step)."""
+    rules = {name: (parameter_rules(name), UNITS[name], DESCRIPTIONS[name]) for name in field_names()}
+    rules.update({name: ((NOT_FINITE,), "", "") for name in interface.INITIAL_STATE})
+    rules["rk4_max_step"] = (stepper.MAX_STEP_RULES, "s", "")
+    return rules
+
+
+# The messages the C layer fills (str.format templates of the Python) and the fields it has for each.
+_RULE_FIELDS = {"name", "value", "unit", "description", "low:g", "high:g", "hint"}
+_MESSAGES = {
+    "STEP_SIZE_MESSAGE": (stepper.STEP_SIZE_MESSAGE, {"H"}),
+    "STEP_TIME_MESSAGE": (stepper.STEP_TIME_MESSAGE, {"t", "what", "model_t"}),
+    "SUBSTEPS_MESSAGE": (stepper.SUBSTEPS_MESSAGE, {"H", "max_substeps", "max_step"}),
+    "INPUT_NOT_FINITE_MESSAGE": (stepper.INPUT_NOT_FINITE_MESSAGE, {"name", "value"}),
+    "INPUT_TOO_LARGE_MESSAGE": (stepper.INPUT_TOO_LARGE_MESSAGE, {"name", "value", "unit", "limit:g"}),
+    "STEP_REFUSED_MESSAGE": (stepper.STEP_REFUSED_MESSAGE, {"t", "H", "problem"}),
+    "PLAUSIBILITY_MESSAGE": (params.PLAUSIBILITY_MESSAGE, {"name", "value", "unit", "range", "what", "hint"}),
+    "SLIP_MESSAGE": (params.SLIP_MESSAGE, {"question", "name", "fixed", "unit"}),
+}
+
+
+def _c_template(template: str, fields: set) -> str:
+    """A str.format template as a C string for the layer's fill(); ValueError if it uses a field
+    (with its format spec) the C does not fill, or a brace the C would not read."""
+    for literal, field, spec, conversion in string.Formatter().parse(template):
+        if "{" in literal or "}" in literal or conversion:
+            raise ValueError(f"template {template!r}: only plain {{field}} or {{field:g}} reach the C layer")
+        key = field if not spec else f"{field}:{spec}"
+        if field is not None and key not in fields:
+            raise ValueError(f"template {template!r}: the C layer fills {sorted(fields)}, not {key!r}")
+    return _c_string(template)
+
+
+def rule_table() -> list:
+    """C of parameter_rules_by_name: RULES (by variable, each one's rules in order) and their messages."""
+    names = [v.name for v in interface.VARIABLES]
+    messages, rows = [], []
+    for name, (rules, unit, description) in parameter_rules_by_name().items():
+        for test, low, high, message in rules:
+            if message not in messages:
+                messages.append(message)
+            rows.append(f"    {{{names.index(name)}, TEST_{test.upper()}, {_c_double(low)}, {_c_double(high)}, "
+                        f"{messages.index(message)}, {_c_string(unit)}, {_c_string(description)}}},")
+    return ["/* params.parameter_rules, coal_shearer_fmu's finite initial values, stepper.MAX_STEP_RULES: the first",
+            "   rule a value fails is its problem (tests: params.RULE_TESTS) */",
+            "enum { " + ", ".join(f"TEST_{test.upper()}" for test in RULE_TESTS) + " };",
+            "typedef struct { int vr, test; double low, high; int message; const char *unit, *description; } Rule;",
+            f"#define N_RULES {len(rows)}",
+            "static const char *const RULE_MESSAGES[] = {",
+            *(f"    {_c_template(m, _RULE_FIELDS)}," for m in messages),
+            "};",
+            "static const Rule RULES[N_RULES] = {",
+            *rows,
+            "};"]
+
+
+def message_defines() -> list:
+    return ["/* stepper's and params' messages (str.format templates; fill() in the layer) */",
+            *(f"#define {key} {_c_template(template, fields)}" for key, (template, fields) in _MESSAGES.items()),
+            f"#define SLIP_JOINER {_c_string(params.SLIP_JOINER)}",
+            f"#define NO_SLIP {_c_string(params.NO_SLIP)}",
+            f"#define PLAUSIBILITY_WHAT {_c_string(params.SHEARER_WHAT)}",
+            f"#define STEP_WHAT {_c_string(stepper.STEP_WHAT)}"]
 
 
 # -- generated files ----------------------------------------------------------------------------
@@ -112,9 +159,11 @@ def layout() -> dict:
         if names[first:first + len(block)] != block:
             raise ValueError(f"{key}: {block} are not consecutive value references in interface.VARIABLES")
         out[key] = first
-    if blocks["VR_OUTPUTS"][:len(interface.INITIAL_STATE)] != [v.name for v in interface.OUTPUTS][:10] or \
-            len(interface.INITIAL_STATE) != 10:
-        raise ValueError("the outputs must start with the 10 states")
+    # The layer hands the doStep outputs 0..9 and the initial values as its state vector x.
+    states = list(model.COORDINATES + model.RATES)   # x, in the doStep's order (integrator, dostep)
+    if blocks["VR_OUTPUTS"][:len(states)] != states or len(blocks["VR_X0"]) != len(states):
+        raise ValueError(f"the outputs must start with the {len(states)} states {states}, "
+                         f"and there must be {len(states)} initial values")
     out["VR_RK4_MAX_STEP"] = names.index("rk4_max_step")
     out["VR_EXTERNAL_HYDRAULICS"] = names.index("external_hydraulics")
     return out
@@ -143,7 +192,7 @@ def plausibility_table() -> list:
             continue
         low, high, zero = PLAUSIBLE[name]
         unit = UNITS[name]
-        named = [(factor, f"did you give {slip} as {unit}?") for factor, slip in SLIP_UNITS.get(unit, {}).items()]
+        named = [(factor, question) for factor, question in params.named_slips(unit)]
         rows.append(f"    {{{names.index(name)}, {_c_double(low)}, {_c_double(high)}, {int(zero)}, "
                     f"{_c_string(plausible_range(PLAUSIBLE[name]))}, {len(slips)}, {len(named)}}},")
         slips += named
@@ -164,18 +213,6 @@ def plausibility_table() -> list:
             "};"]
 
 
-def port_reference_tables() -> list:
-    """What the C layer needs to refer the port as shearer_core.hydraulics.PortReference does:
-    the outputs the cylinders are handed (STROKES) and the doStep's F, K, C slots per cylinder."""
-    outputs = [v.name for v in interface.OUTPUTS]
-    strokes = [outputs.index(name) for name in STROKES]
-    slots = [[dostep.INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)] for kind in ("F", "K", "C")]
-    return ["/* hydraulics.PortReference: the outputs s3, s3_dot, s4, s4_dot handed to the cylinders, and the",
-            "   doStep's F_cyl, K_cyl, C_cyl slots of cylinders 1, 2 */",
-            f"static const int PORT_STROKES[4] = {{{', '.join(map(str, strokes))}}};",
-            "static const int PORT_SLOTS[3][2] = {" + ", ".join("{%d, %d}" % tuple(s) for s in slots) + "};"]
-
-
 def config_header(token: str) -> str:
     """shearer_config.h: the variable table, value references and checks for the C layer."""
     vr = layout()
@@ -185,12 +222,9 @@ def config_header(token: str) -> str:
     for v in interface.VARIABLES:
         if v.type not in types:
             raise ValueError(f"variable {v.name}: the native layer has no {v.type} variables")
-        check, low, high, limit = (parameter_check(v.name) if v.causality == "parameter"
-                                   else ("none", 0.0, 0.0, 0.0))
         start = 0.0 if v.start is None else float(v.start)
         rows.append(f"    {{{_c_string(v.name)}, {_c_string(v.unit)}, {_c_string(v.description)}, "
-                    f"{types[v.type]}, {causalities[v.causality]}, {_CHECK[check]}, {_c_double(start)}, "
-                    f"{_c_double(low)}, {_c_double(high)}, {_c_double(limit)}}},")
+                    f"{types[v.type]}, {causalities[v.causality]}, {_c_double(start)}}},")
     slots = input_slots()
     lines = [
         "/* GENERATED by shearer_host.native from shearer_core/interface.py (variables) and the checks",
@@ -203,8 +237,6 @@ def config_header(token: str) -> str:
         f"#define N_VARIABLES {len(interface.VARIABLES)}",
         f"#define N_FMU_INPUTS {len(interface.INPUTS)}",
         *(f"#define {key} {value}" for key, value in vr.items()),
-        f"#define MIN_SUBSTEP {_c_double(MIN_STEP)}",
-        f"#define MAX_SUBSTEPS {MAX_SUBSTEPS}L",
         "",
         "/* the generated doStep must take these vectors */",
         f"#if SHEARER_N_INPUTS != {dostep.N_INPUTS} || SHEARER_N_OUTPUTS != {len(interface.OUTPUTS)} \\",
@@ -214,18 +246,19 @@ def config_header(token: str) -> str:
         "",
         "/* the doStep's input index of each FMU input (shearer_core.dostep.INPUTS) */",
         f"static const int INPUT_SLOTS[N_FMU_INPUTS] = {{{', '.join(map(str, slots))}}};",
-        *port_reference_tables(),
         "",
         "enum { T_REAL = 0, T_BOOLEAN = 1 };",
         "enum { C_INPUT, C_OUTPUT, C_PARAMETER };",
-        "enum { " + ", ".join(_CHECK.values()) + " };",
         "",
         "typedef struct {",
         "    const char *name, *unit, *description;",
-        "    int type, causality, check;",
-        "    double start, low, high, limit;   /* CHECK_ANGLE: in [low, high]; CHECK_POSITIVE: >= low;",
-        "                                         and |value| <= limit */",
+        "    int type, causality;",
+        "    double start;",
         "} VariableInfo;",
+        "",
+        *rule_table(),
+        "",
+        *message_defines(),
         "",
         *plausibility_table(),
         "",

@@ -15,6 +15,7 @@
    references, NaN and absurd values, calls out of order and foreign FMU
    state bytes are refused with a status and a log line, never a crash.
    Portable C99 (no %zu: the MinGW runtime's printf may lack it). */
+#include <fenv.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -75,28 +76,66 @@ static const char *const KERNEL_INPUTS[] = SHEARER_INPUT_NAMES;
 
 /* -- messages ---------------------------------------------------------------------- */
 
-/* v as Python's repr writes it (the shortest decimal that reads back as v; fixed
-   notation for exponents -4 .. 15, with ".0" if integral), into buf[32], so the
-   messages read as the pythonfmu FMU's. */
+/* Exponents with at least two digits, as C99 and Python write them (old MSVC runtimes: three). */
+static void two_digit_exponent(char *text)
+{
+    char *digits = strchr(text, 'e');
+    if (!digits || (digits[1] != '+' && digits[1] != '-')) return;
+    digits += 2;
+    while (digits[0] == '0' && strlen(digits) > 2) memmove(digits, digits + 1, strlen(digits));
+}
+
+/* Above this, %.15g would read back beyond DBL_MAX (an overflow): such a v takes %.17g, as
+   params.number_text decides too (its 15 digits cannot read back as v). */
+#define LARGEST_15_DIGITS 1.79769313486231e308
+
+/* v as params.number_text writes it, into buf[32]: %.15g if that reads back as v, else %.17g,
+   ".0" added if that leaves an integer; "nan" whatever its sign. */
 static const char *real_text(double v, char *buf)
 {
-    char e[32];
-    int digits = 1;
     if (isnan(v)) return "nan";
-    if (isinf(v)) return v > 0 ? "inf" : "-inf";
-    for (; digits <= 17; digits++) {
-        snprintf(e, sizeof e, "%.*e", digits - 1, v);
-        if (strtod(e, NULL) == v) break;
-    }
-    const int exponent = atoi(strchr(e, 'e') + 1);
-    if (exponent < -4 || exponent >= 16) {
-        memcpy(buf, e, sizeof e);
-        return buf;
-    }
-    snprintf(buf, 32, "%.*f", digits - 1 - exponent > 0 ? digits - 1 - exponent : 0, v);
-    if (!strchr(buf, '.')) strcat(buf, ".0");
+    if (isinf(v)) return signbit(v) ? "-inf" : "inf";
+    snprintf(buf, 32, "%.15g", v);
+    if (!(fabs(v) <= LARGEST_15_DIGITS && strtod(buf, NULL) == v)) snprintf(buf, 32, "%.17g", v);
+    two_digit_exponent(buf);
+    if (!strpbrk(buf, ".e")) strcat(buf, ".0");
     return buf;
 }
+
+/* A bound as Python's format(x, "g") writes it ({low:g} in a message template), into buf[32]. */
+static const char *g_text(double v, char *buf)
+{
+    snprintf(buf, 32, "%g", v);
+    two_digit_exponent(buf);
+    return buf;
+}
+
+/* A message template of the Python (str.format syntax, from shearer_config.h) with each {key}
+   replaced by its field's text; shearer_host.native refuses a template with other fields. */
+typedef struct {
+    const char *key, *text;
+} Field;
+
+static void fill(char *out, size_t size, const char *template, const Field *fields, size_t n)
+{
+    size_t used = 0;
+    for (const char *c = template; *c && used + 1 < size;) {
+        const char *end = *c == '{' ? strchr(c, '}') : NULL;
+        size_t k = 0;
+        while (end && k < n && !(strlen(fields[k].key) == (size_t)(end - c - 1) &&
+                                 strncmp(c + 1, fields[k].key, (size_t)(end - c - 1)) == 0))
+            k++;
+        if (end && k < n) {
+            for (const char *t = fields[k].text; *t && used + 1 < size;) out[used++] = *t++;
+            c = end + 1;
+        } else {
+            out[used++] = *c++;
+        }
+    }
+    out[used] = '\0';
+}
+#define FILL(out, size, template, ...) \
+    fill(out, size, template, (const Field[]){__VA_ARGS__}, sizeof((const Field[]){__VA_ARGS__}) / sizeof(Field))
 
 /* x as params._short writes it in ranges and hints: 5e6 as "5e6", 0.05 as "0.05". */
 static const char *short_text(double x, char *buf)
@@ -167,25 +206,6 @@ static void kernel_inputs(const double *values, double *inputs)
     for (int i = 0; i < N_FMU_INPUTS; i++) inputs[INPUT_SLOTS[i]] = values[VR_INPUTS + i];
 }
 
-/* As shearer_core.hydraulics.PortReference: the cylinders' F_cyl, K_cyl, C_cyl refer to the
-   point they evaluated them, s_ref = s_k + H s_dot_k, s_dot_ref = s_dot_k of the strokes they
-   were handed a step earlier; move F_cyl to the strokes at this step's start (the doStep
-   applies the impedance about those). Unusable port inputs are left for the doStep to refuse. */
-static void refer_port(double *inputs, const double *strokes, const double *ref)
-{
-    for (int k = 0; k < 3; k++)
-        for (int i = 0; i < 2; i++)
-            if (!(isfinite(inputs[PORT_SLOTS[k][i]]) && fabs(inputs[PORT_SLOTS[k][i]]) <= SHEARER_MAX_INPUT)) return;
-    for (int i = 0; i < 2; i++)
-        inputs[PORT_SLOTS[0][i]] = inputs[PORT_SLOTS[0][i]] + inputs[PORT_SLOTS[1][i]] * (strokes[2 * i] - ref[2 * i])
-                                   + inputs[PORT_SLOTS[2][i]] * (strokes[2 * i + 1] - ref[2 * i + 1]);
-}
-
-static void port_strokes(const double *values, double *strokes)
-{
-    for (int i = 0; i < 4; i++) strokes[i] = values[VR_OUTPUTS + PORT_STROKES[i]];
-}
-
 static void fresh_snapshot(Snapshot *s)
 {
     memset(s, 0, sizeof *s);
@@ -195,58 +215,37 @@ static void fresh_snapshot(Snapshot *s)
     for (int vr = 0; vr < N_VARIABLES; vr++) s->values[vr] = VARIABLES[vr].start;
 }
 
-/* The checks of params.validation_errors, stepper.checked_max_step and the
-   finiteness of the initial values, in that order; 0 if all pass, else the
-   first problem in msg. */
+static int slip_hint(int vr, double value, char *hint, size_t size);
+
+/* params.rule_passes, with quiet comparisons (a NaN raises no FE_INVALID; it fails as in Python). */
+static int rule_passes(const Rule *r, double value)
+{
+    switch (r->test) {
+    case TEST_FINITE: return isfinite(value);
+    case TEST_ABOVE: return isgreater(value, r->low);
+    case TEST_AT_LEAST: return isgreaterequal(value, r->low);
+    case TEST_WITHIN: return islessequal(r->low, value) && islessequal(value, r->high);
+    case TEST_MAGNITUDE: return islessequal(fabs(value), r->high);
+    default: return 0;
+    }
+}
+
+/* As params.rules_problem over shearer_config.h's RULES (the ShearerParams fields, the initial
+   values, rk4_max_step, in the pythonfmu FMU's order): 0 if all pass, else the first problem in msg. */
 static int parameter_problem(const double *values, char *msg, size_t size)
 {
-    char a[32];
-    for (int vr = 0; vr < N_VARIABLES; vr++) {
-        const VariableInfo *v = &VARIABLES[vr];
-        double value = values[vr];
-        const char *text = real_text(value, a);
-        switch (v->check) {
-        case CHECK_NONE:
-            continue;
-        case CHECK_MIN_STEP:
-            if (!(isfinite(value) && value >= MIN_SUBSTEP)) {
-                snprintf(msg, size, "parameter %s = %s %s must be finite and >= %g", v->name, text, v->unit,
-                         MIN_SUBSTEP);
-                return 1;
-            }
-            continue;
-        default:
-            break;
-        }
-        if (!isfinite(value)) {
-            snprintf(msg, size, "parameter %s = %s is not finite", v->name, text);
-            return 1;
-        }
-        if (v->check == CHECK_POSITIVE && value <= 0.0) {
-            snprintf(msg, size, "parameter %s = %s must be > 0 (%s)", v->name, text, v->description);
-            return 1;
-        }
-        if (v->check == CHECK_POSITIVE && value < v->low) {
-            snprintf(msg, size, "parameter %s = %s %s must be >= %g %s (%s)", v->name, text, v->unit, v->low,
-                     v->unit, v->description);
-            return 1;
-        }
-        if (v->check == CHECK_NON_NEGATIVE && value < 0.0) {
-            snprintf(msg, size, "parameter %s = %s must be >= 0 (%s)", v->name, text, v->description);
-            return 1;
-        }
-        if (v->check == CHECK_ANGLE) {
-            if (!(v->low <= value && value <= v->high)) {
-                snprintf(msg, size, "parameter %s = %s rad must be in [-pi/2, pi/2]", v->name, text);
-                return 1;
-            }
-            continue;
-        }
-        if (v->check != CHECK_FINITE && fabs(value) > v->limit) {
-            snprintf(msg, size, "parameter %s = %s %s is beyond any physical value (|%s| <= %g)", v->name, text,
-                     v->unit, v->name, v->limit);
-            return 1;
-        }
+    char a[32], low[32], high[32], hint[800];
+    for (int k = 0; k < N_RULES; k++) {
+        const Rule *r = &RULES[k];
+        const double value = values[r->vr];
+        if (rule_passes(r, value)) continue;
+        hint[0] = '\0';
+        if (strstr(RULE_MESSAGES[r->message], "{hint}") && slip_hint(r->vr, value, hint + 2, sizeof hint - 2))
+            memcpy(hint, ": ", 2);
+        FILL(msg, size, RULE_MESSAGES[r->message], {"name", VARIABLES[r->vr].name}, {"value", real_text(value, a)},
+             {"unit", r->unit}, {"description", r->description}, {"low:g", g_text(r->low, low)},
+             {"high:g", g_text(r->high, high)}, {"hint", hint});
+        return 1;
     }
     return 0;
 }
@@ -267,17 +266,15 @@ static void state_text(const double *x, int first_vr, char *text, size_t size)
 }
 
 /* 0 if the current start values make a valid initial state, its outputs in
-   `outputs`; else why in msg. The state bounds are checked by the doStep
-   itself, with no substep (n = 0) and no input. */
+   `outputs`; else why in msg. The state bounds are the doStep's own (shearer_check_state). */
 static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
 {
     const double *values = m->s.values;
-    double x[SHEARER_N_STATES], no_inputs[SHEARER_N_INPUTS] = {0.0};
+    const int external = values[VR_EXTERNAL_HYDRAULICS] != 0.0;
+    double no_inputs[SHEARER_N_INPUTS] = {0.0};
     long where = -1;
     if (parameter_problem(values, msg, size)) return 1;
-    memcpy(x, values + VR_X0, sizeof x);
-    int status = shearer_do_step(x, 0.0, 0, no_inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
-                                 outputs, m->work, &where);
+    int status = shearer_check_state(values + VR_X0, values + VR_PARAMS, external, m->work, &where);
     if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
         char state[400];
         state_text(values + VR_X0, VR_X0, state, sizeof state);
@@ -289,6 +286,7 @@ static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
                  where);
         return 1;
     }
+    shearer_outputs(values + VR_X0, no_inputs, values + VR_PARAMS, external, outputs);
     return 0;
 }
 
@@ -478,8 +476,8 @@ static fmi2Status refuse_call(Instance *m, const char *function)
     return fmi2Error;
 }
 
-FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+static fmi2Status setup_experiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                   fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Instance *m = instance_of(c);
     char a[32];
@@ -504,7 +502,8 @@ FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 }
 
 /* Hints for a value outside its plausible range: the slips SLIPS[first .. first + n)
-   whose factor makes it plausible, all of them or only the first; 0 if none fits. */
+   whose factor makes it plausible (SLIP_MESSAGE, joined by SLIP_JOINER), all of them or
+   only the first; 0 if none fits. */
 static int slip_hints(const Plausible *p, const VariableInfo *v, double value, int first, int n, int all,
                       char *hint, size_t size)
 {
@@ -512,14 +511,30 @@ static int slip_hints(const Plausible *p, const VariableInfo *v, double value, i
     int found = 0;
     for (int i = first; i < first + n; i++) {
         const double fixed = value * SLIPS[i].factor;
-        if (!(p->low <= fixed && fixed <= p->high)) continue;
-        const size_t used = strlen(hint);
-        snprintf(hint + used, size - used, "%s%s (%s = %s %s would be plausible)", found ? " or " : "",
-                 SLIPS[i].question, v->name, short_text(fixed, a), v->unit);
+        if (!(islessequal(p->low, fixed) && islessequal(fixed, p->high))) continue;
+        size_t used = strlen(hint);
+        if (found) snprintf(hint + used, size - used, "%s", SLIP_JOINER);
+        used = strlen(hint);
+        FILL(hint + used, size - used, SLIP_MESSAGE, {"question", SLIPS[i].question}, {"name", v->name},
+             {"fixed", short_text(fixed, a)}, {"unit", v->unit});
         found = 1;
         if (!all) break;
     }
     return found;
+}
+
+/* As params.slip_hint: every named slip (SLIP_UNITS) that fits, else the first generic one;
+   0 (hint empty) if none fits or the variable has no plausible range. */
+static int slip_hint(int vr, double value, char *hint, size_t size)
+{
+    hint[0] = '\0';
+    for (int k = 0; k < N_PLAUSIBLE; k++) {
+        const Plausible *p = &PLAUSIBLE[k];
+        if (p->vr == vr)
+            return slip_hints(p, &VARIABLES[vr], value, p->first_slip, p->n_slips, 1, hint, size) ||
+                   slip_hints(p, &VARIABLES[vr], value, FIRST_GENERIC_SLIP, N_GENERIC_SLIPS, 0, hint, size);
+    }
+    return 0;
 }
 
 /* As params.plausibility_warnings: a value accepted but far outside what a coal
@@ -527,18 +542,17 @@ static int slip_hints(const Plausible *p, const VariableInfo *v, double value, i
 static fmi2Status plausibility_warnings(Instance *m)
 {
     fmi2Status status = fmi2OK;
-    char a[32], hint[800];
+    char a[32], hint[800], text[1200];
     for (int k = 0; k < N_PLAUSIBLE; k++) {
         const Plausible *p = &PLAUSIBLE[k];
         const VariableInfo *v = &VARIABLES[p->vr];
         const double value = m->s.values[p->vr];
-        if ((p->low <= value && value <= p->high) || (p->zero_allowed && value == 0.0)) continue;
-        hint[0] = '\0';
-        if (!slip_hints(p, v, value, p->first_slip, p->n_slips, 1, hint, sizeof hint) &&
-            !slip_hints(p, v, value, FIRST_GENERIC_SLIP, N_GENERIC_SLIPS, 0, hint, sizeof hint))
-            snprintf(hint, sizeof hint, "check its value and unit");
-        log_message(m, fmi2Warning, "parameter %s = %s %s is outside the plausible range %s %s for a coal "
-                    "shearer: %s; used as given", v->name, real_text(value, a), v->unit, p->range, v->unit, hint);
+        if ((islessequal(p->low, value) && islessequal(value, p->high)) || (p->zero_allowed && value == 0.0))
+            continue;
+        if (!slip_hint(p->vr, value, hint, sizeof hint)) snprintf(hint, sizeof hint, "%s", NO_SLIP);
+        FILL(text, sizeof text, PLAUSIBILITY_MESSAGE, {"name", v->name}, {"value", real_text(value, a)},
+             {"unit", v->unit}, {"range", p->range}, {"what", PLAUSIBILITY_WHAT}, {"hint", hint});
+        log_message(m, fmi2Warning, "%s", text);
         status = fmi2Warning;
     }
     return status;
@@ -546,7 +560,7 @@ static fmi2Status plausibility_warnings(Instance *m)
 
 /* Invalid parameters or initial state: fmi2Error, the reason logged here and
    repeated by every later doStep until fmi2Reset. */
-FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+static fmi2Status exit_initialization_mode(fmi2Component c)
 {
     Instance *m = instance_of(c);
     char why[600];
@@ -561,7 +575,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return fmi2Error;
     }
     memcpy(m->s.x, m->s.values + VR_X0, sizeof m->s.x);
-    port_strokes(m->s.values, m->s.port_ref);   /* the cylinders evaluate at the initial strokes */
+    shearer_port_strokes(m->s.values + VR_OUTPUTS, m->s.port_ref);   /* the cylinders evaluate at the initial strokes */
     m->s.mode = MODE_STEP;
     return plausibility_warnings(m);
 }
@@ -585,14 +599,13 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 
 /* -- FMI: variables -------------------------------------------------------------------- */
 
-FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+static fmi2Status get_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     Instance *m = instance_of(c);
     return m ? get_values(m, vr, nvr, value, T_REAL, "fmi2GetReal") : fmi2Error;
 }
 
-FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   const fmi2Real value[])
+static fmi2Status set_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     Instance *m = instance_of(c);
     fmi2Status status = fmi2OK;
@@ -670,12 +683,12 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
 /* As stepper.checked_step and HeldInputStepper.step: the step size, then the
    time, then the substep count; the inputs and the resulting state are checked
    by shearer_do_step, which changes nothing when it refuses. */
-FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+static fmi2Status do_step(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                          fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     Instance *m = instance_of(c);
     const double t = currentCommunicationPoint, H = communicationStepSize;
-    char a[32], b[32], d[32];
+    char a[32], b[32], d[32], text[1200];
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!m) return fmi2Error;
     if (m->s.mode == MODE_ERROR) {
@@ -688,37 +701,38 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
                     : "doStep called after fmi2Terminate");
         return fmi2Error;
     }
-    if (!(isfinite(H) && H > 0.0)) {
-        log_message(m, fmi2Discard, "communication step size %s s must be finite and > 0", real_text(H, a));
+    if (!(isfinite(H) && isgreater(H, 0.0))) {
+        FILL(text, sizeof text, STEP_SIZE_MESSAGE, {"H", real_text(H, a)});
+        log_message(m, fmi2Discard, "%s", text);
         return fmi2Discard;
     }
-    if (!isfinite(t) || fabs(t - m->s.time) > 1e-9 * fmax(1.0, fabs(m->s.time))) {
-        log_message(m, fmi2Discard, "doStep at t = %s s, but the model is at t = %s s", real_text(t, a),
-                    real_text(m->s.time, b));
+    if (!shearer_time_matches(t, m->s.time)) {
+        FILL(text, sizeof text, STEP_TIME_MESSAGE, {"t", real_text(t, a)}, {"what", STEP_WHAT},
+             {"model_t", real_text(m->s.time, b)});
+        log_message(m, fmi2Discard, "%s", text);
         return fmi2Discard;
     }
     double *values = m->s.values, inputs[SHEARER_N_INPUTS];
     const double max_step = values[VR_RK4_MAX_STEP];
-    const double substeps = ceil(H / max_step * (1.0 - 1e-12));   /* stepper.substep_count */
-    if (!(substeps <= (double)MAX_SUBSTEPS)) {
-        log_message(m, fmi2Discard, "communication step %s s needs more than %ld RK4 substeps of rk4_max_step = %s s",
-                    real_text(H, a), (long)MAX_SUBSTEPS, real_text(max_step, b));
+    const long n = shearer_substep_count(H, max_step);
+    if (n == 0) {
+        char most[24];
+        snprintf(most, sizeof most, "%ld", SHEARER_MAX_SUBSTEPS);
+        FILL(text, sizeof text, SUBSTEPS_MESSAGE, {"H", real_text(H, a)}, {"max_substeps", most},
+             {"max_step", real_text(max_step, b)});
+        log_message(m, fmi2Discard, "%s", text);
         return fmi2Discard;
     }
-    const long n = substeps < 1.0 ? 1 : (long)substeps;
     long where = -1;
     double strokes[4];
     kernel_inputs(values, inputs);
-    port_strokes(values, strokes);
-    refer_port(inputs, strokes, m->s.port_ref);
+    shearer_port_strokes(values + VR_OUTPUTS, strokes);
+    shearer_refer_port(inputs, strokes, m->s.port_ref);
     int status = shearer_do_step(m->s.x, H, n, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
                                  values + VR_OUTPUTS, m->work, &where);
     if (status == SHEARER_OK) {
         m->s.time = t + H;
-        for (int i = 0; i < 2; i++) {   /* where the cylinders, stepping from these strokes, will evaluate */
-            m->s.port_ref[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1];
-            m->s.port_ref[2 * i + 1] = strokes[2 * i + 1];
-        }
+        shearer_next_reference(strokes, H, m->s.port_ref);
         return fmi2OK;
     }
     if ((status == SHEARER_INPUT_NOT_FINITE || status == SHEARER_INPUT_TOO_LARGE) && where >= 0 &&
@@ -728,15 +742,18 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
             if (INPUT_SLOTS[i] == where) name = VARIABLES[VR_INPUTS + i].name, unit = VARIABLES[VR_INPUTS + i].unit;
         const char *value = real_text(inputs[where], a);
         if (status == SHEARER_INPUT_NOT_FINITE)
-            log_message(m, fmi2Discard, "input %s = %s is not finite; step refused, state unchanged", name, value);
+            FILL(text, sizeof text, INPUT_NOT_FINITE_MESSAGE, {"name", name}, {"value", value});
         else
-            log_message(m, fmi2Discard, "input %s = %s %s is beyond any physical value (|%s| <= %g); step refused, "
-                        "state unchanged", name, value, unit, name, (double)SHEARER_MAX_INPUT);
+            FILL(text, sizeof text, INPUT_TOO_LARGE_MESSAGE, {"name", name}, {"value", value}, {"unit", unit},
+                 {"limit:g", g_text(SHEARER_MAX_INPUT, b)});
+        log_message(m, fmi2Discard, "%s", text);
     } else if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
-        char state[400];
+        char state[400], problem[500];
         state_text(m->work + SHEARER_TRIAL_OFFSET, VR_OUTPUTS, state, sizeof state);
-        log_message(m, fmi2Discard, "step from t = %s s by %s s refused, it would give %s (%s); state kept at the "
-                    "start of the step", real_text(t, a), real_text(H, b), STATE_CHECKS[where], state);
+        snprintf(problem, sizeof problem, "%s (%s)", STATE_CHECKS[where], state);
+        FILL(text, sizeof text, STEP_REFUSED_MESSAGE, {"t", real_text(t, a)}, {"H", real_text(H, b)},
+             {"problem", problem});
+        log_message(m, fmi2Discard, "%s", text);
     } else {
         log_message(m, fmi2Discard, "doStep at t = %s s: the generated doStep returned status %d (code %ld); "
                     "state unchanged", real_text(t, d), status, where);
@@ -970,4 +987,71 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
     memcpy(copy, &s, sizeof s);
     *FMUstate = copy;
     return fmi2OK;
+}
+
+/* -- FMI: the functions that compute, in the FMU's own floating-point environment ----------------
+
+   Each runs in IEEE 754's default environment whatever the host set (traps enabled, another
+   rounding mode, flush-to-zero) and hands the host back its own, flags included: the FMU's
+   numbers and refusals never depend on the host, a NaN, overflow or division by zero inside
+   (a step that diverges, a NaN parameter) never traps, and no flag raised inside leaks out.
+   On x86-64 the FMU's arithmetic is SSE only, so the environment is the MXCSR register (about
+   30 ns a call; C99's fegetenv/fesetenv also save the x87 unit: about 0.5-0.8 us); elsewhere
+   C99 fenv (cheap on aarch64). The other FMI functions compute nothing: they copy values. */
+#if defined(__x86_64__) || defined(_M_X64)
+#include <xmmintrin.h>
+#define MXCSR_DEFAULT 0x1f80u   /* all exceptions masked, round to nearest, no flush-to-zero, no flags */
+typedef unsigned int FpEnvironment;
+static FpEnvironment fp_enter(void)
+{
+    const FpEnvironment host = _mm_getcsr();
+    _mm_setcsr(MXCSR_DEFAULT);
+    return host;
+}
+static void fp_leave(FpEnvironment host) { _mm_setcsr(host); }
+#else
+typedef fenv_t FpEnvironment;
+static FpEnvironment fp_enter(void)
+{
+    FpEnvironment host;
+    fegetenv(&host);
+    fesetenv(FE_DFL_ENV);
+    return host;
+}
+static void fp_leave(FpEnvironment host) { fesetenv(&host); }
+#endif
+#define IN_FMU_ENVIRONMENT(call)                  \
+    do {                                          \
+        const FpEnvironment host_ = fp_enter();   \
+        const fmi2Status status_ = (call);        \
+        fp_leave(host_);                          \
+        return status_;                           \
+    } while (0)
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    IN_FMU_ENVIRONMENT(setup_experiment(c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime));
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    IN_FMU_ENVIRONMENT(exit_initialization_mode(c));
+}
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    IN_FMU_ENVIRONMENT(get_real(c, vr, nvr, value));
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Real value[])
+{
+    IN_FMU_ENVIRONMENT(set_real(c, vr, nvr, value));
+}
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    IN_FMU_ENVIRONMENT(do_step(c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint));
 }

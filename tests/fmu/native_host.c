@@ -1,14 +1,21 @@
 /* A C host with no Python: loads the native CoalShearer binary with dlopen and
    drives it through FMI 2.0, including every kind of bad call (NULL pointers,
    unknown value references, calls out of order, NaN and absurd values, foreign
-   FMU state bytes). Built and run by tests/test_native_fmu.py, also under
-   valgrind. Compiled against the FMU's own sources/ (for shearer_config.h).
+   FMU state bytes, NaN, infinite and near-DBL_MAX parameters and inputs, a step
+   that diverges). Built and run by tests/test_native_fmu.py, also under valgrind
+   and the sanitizers. Compiled against the FMU's own sources/ (for shearer_config.h).
 
-       cc -I SOURCES native_host.c -ldl -o native_host && ./native_host BINARY
+       cc -I SOURCES native_host.c -ldl -lm -o native_host && ./native_host BINARY [--trap]
+
+   --trap: run with FE_INVALID, FE_DIVBYZERO and FE_OVERFLOW trapped (SIGFPE), as a host
+   built to catch floating-point errors does; the FMU must never raise one into it.
 
    Prints one line per failed check and "N passed, M failed"; exit status 1 if
    any check failed. */
+#define _GNU_SOURCE   /* feenableexcept */
 #include <dlfcn.h>
+#include <fenv.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -123,10 +130,121 @@ static void outputs(fmi2Component c, double *out)
     CHECK(F.GetReal(c, vr, SHEARER_N_OUTPUTS, out) == fmi2OK);
 }
 
+#define HOST_FLAGS (FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW)   /* what a trapping host traps */
+
+/* n steps of h from t with constant loads (exact numbers, so any rounding mode computes none of them). */
+static void run_constant(fmi2Component c, int n, double h, double *out)
+{
+    const fmi2ValueReference loads[4] = {vr_of("f1"), vr_of("f2"), vr_of("f3"), vr_of("f4")};
+    const double f[4] = {800.0, 1300.0, 300.0, 800.0};
+    CHECK(F.SetReal(c, loads, 4, f) == fmi2OK);
+    for (int k = 0; k < n; k++) CHECK(F.DoStep(c, k * h, h, fmi2True) == fmi2OK);
+    outputs(c, out);
+}
+
+/* A parameter set to value: initialization fails naming it, or succeeds; never a trap. */
+static void extreme_parameter(fmi2ValueReference vr, double value)
+{
+    fmi2Component c = F.Instantiate("p", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False,
+                                    fmi2False);
+    CHECK(c != NULL);
+    CHECK(F.SetReal(c, &vr, 1, &value) == fmi2OK);
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    double u = 1.0;
+    const fmi2ValueReference first_output = VR_OUTPUTS;
+    CHECK(F.GetReal(c, &first_output, 1, &u) == fmi2OK);              /* provisional outputs */
+    const fmi2Status status = F.ExitInitializationMode(c);
+    CHECK(status == fmi2OK || status == fmi2Warning || status == fmi2Error);
+    if (status == fmi2Error) CHECK(strstr(last_message, VARIABLES[vr].name) != NULL ||
+                                   strstr(last_message, "initial state refused") != NULL);
+    else CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) <= fmi2Discard);
+    F.FreeInstance(c);
+}
+
+/* NaN, infinite, near-DBL_MAX and subnormal values everywhere, a step that diverges, another
+   rounding mode: no trap, no flag left raised, the same bits. */
+static void extremes(void)
+{
+    const double values[] = {NAN, -NAN, INFINITY, -INFINITY, DBL_MAX, -DBL_MAX, 1.79769313486231e308, 1e308, -1e308,
+                             1.7976931348623e308, 5e-324, -0.0};
+    const size_t n_values = sizeof values / sizeof values[0];
+    feclearexcept(FE_ALL_EXCEPT);
+    for (fmi2ValueReference vr = VR_PARAMS; vr < VR_EXTERNAL_HYDRAULICS; vr++)
+        for (size_t i = 0; i < n_values; i++) extreme_parameter(vr, values[i]);
+
+    fmi2Component c = F.Instantiate("x", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False,
+                                    fmi2False);
+    const fmi2ValueReference ext = VR_EXTERNAL_HYDRAULICS, rk4 = VR_RK4_MAX_STEP;
+    const fmi2Boolean on = fmi2True;
+    CHECK(F.SetBoolean(c, &ext, 1, &on) == fmi2OK);
+    for (size_t i = 0; i < n_values; i++)                           /* a start time nobody can use */
+        CHECK(F.SetupExperiment(c, fmi2False, 0.0, values[i], fmi2False, 0.0) == (isfinite(values[i]) ? fmi2OK
+                                                                                                     : fmi2Error));
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    CHECK(F.ExitInitializationMode(c) == fmi2OK);
+    for (size_t i = 0; i < n_values; i++) {                         /* H / rk4_max_step overflows */
+        if (values[i] == 5e-324) continue;                              /* a step that is fine */
+        const fmi2Status status = F.DoStep(c, 0.0, values[i], fmi2True);
+        CHECK(status == fmi2Discard);
+        CHECK(strstr(last_message, "communication step") != NULL);
+    }
+    for (fmi2ValueReference vr = VR_INPUTS; vr < VR_INPUTS + N_FMU_INPUTS; vr++)   /* every input, the port's too */
+        for (size_t i = 0; i < n_values; i++) {
+            if (isfinite(values[i]) && fabs(values[i]) <= SHEARER_MAX_INPUT) continue;
+            CHECK(F.SetReal(c, &vr, 1, &values[i]) == fmi2OK);
+            CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Discard);
+            CHECK(strstr(last_message, VARIABLES[vr].name) != NULL);
+            CHECK(F.SetReal(c, &vr, 1, &(double){0.0}) == fmi2OK);
+        }
+    CHECK(F.SetReal(c, &ext, 1, &(double){1.0}) == fmi2Error);       /* a Boolean set as a Real */
+    CHECK(F.SetReal(c, &rk4, 1, &(double){NAN}) == fmi2Error);        /* fixed: the message writes nan */
+    CHECK(strstr(last_message, "set to nan ignored") != NULL);
+    CHECK(F.SetReal(c, &rk4, 1, &(double){DBL_MAX}) == fmi2Error);
+    CHECK(strstr(last_message, "set to 1.7976931348623157e+308 ignored") != NULL);
+    F.FreeInstance(c);
+
+    /* a step that diverges: one RK4 substep of 1e20 s from a spinning body overflows the state to
+       inf and NaN inside the step, before the bounds see it */
+    c = F.Instantiate("d", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False);
+    const fmi2ValueReference spin = vr_of("theta_dot0");
+    CHECK(F.SetReal(c, &rk4, 1, &(double){1e20}) == fmi2OK);
+    CHECK(F.SetReal(c, &spin, 1, &(double){900.0}) == fmi2OK);
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    CHECK(F.ExitInitializationMode(c) == fmi2OK);
+    double before[SHEARER_N_OUTPUTS], after[SHEARER_N_OUTPUTS];
+    outputs(c, before);
+    CHECK(F.DoStep(c, 0.0, 1e20, fmi2True) == fmi2Discard);
+    CHECK(strstr(last_message, "is not finite") != NULL);             /* it did reach inf or NaN */
+    outputs(c, after);
+    CHECK(memcmp(before, after, sizeof before) == 0);
+    F.FreeInstance(c);
+    CHECK(fetestexcept(HOST_FLAGS) == 0);                             /* nothing raised inside leaked out */
+
+    /* the host's rounding mode changes nothing: the same bits rounding up as to nearest */
+    double nearest[SHEARER_N_OUTPUTS], upward[SHEARER_N_OUTPUTS];
+    c = initialized("n");
+    run_constant(c, 300, 1e-3, nearest);
+    F.FreeInstance(c);
+    CHECK(fesetround(FE_UPWARD) == 0);
+    c = initialized("u");
+    run_constant(c, 300, 1e-3, upward);
+    F.FreeInstance(c);
+    CHECK(fegetround() == FE_UPWARD);                                 /* the host's mode, given back */
+    fesetround(FE_TONEAREST);
+    CHECK(memcmp(nearest, upward, sizeof nearest) == 0);
+}
+
 int main(int argc, char **argv)
 {
-    if (argc != 2) {
-        fprintf(stderr, "usage: native_host BINARY.so\n");
+    if (argc < 2 || argc > 3 || (argc == 3 && strcmp(argv[2], "--trap") != 0)) {
+        fprintf(stderr, "usage: native_host BINARY.so [--trap]\n");
+        return 2;
+    }
+    if (argc == 3 && feenableexcept(HOST_FLAGS) == -1) {
+        printf("FAILED: feenableexcept is not supported here\n");
         return 2;
     }
     void *library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -285,6 +403,7 @@ int main(int argc, char **argv)
     CHECK(F.Terminate(other) == fmi2OK);
     F.FreeInstance(c);
     F.FreeInstance(other);
+    extremes();
     CHECK(logged > 0);
     dlclose(library);
     printf("%d passed, %d failed\n", passed, failed);

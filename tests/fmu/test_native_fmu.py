@@ -27,8 +27,8 @@ import pytest
 from cosim_tools import fmpy_input_run
 from fmu_tools import run_script
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, VARIABLES
-from shearer_core.params import (PlausibilityWarning, ShearerParams, field_names, plausibility_warnings,
-                                 validation_errors)
+from shearer_core.params import (NOT_FINITE, PlausibilityWarning, ShearerParams, field_names,
+                                 plausibility_warnings, rules_problem, validation_errors)
 from shearer_core.stepper import HeldInputStepper
 from shearer_host import native
 
@@ -179,8 +179,9 @@ def _python_refuses(values) -> str | None:
     if errors:
         return errors[0]
     x0 = [values[n] for n in INITIAL_STATE]
-    if not all(math.isfinite(v) for v in x0):
-        return "initial value not finite"
+    for name in INITIAL_STATE:   # as coal_shearer_fmu checks them
+        if rules_problem((NOT_FINITE,), name, values[name]):
+            return rules_problem((NOT_FINITE,), name, values[name])
     try:
         with warnings.catch_warnings():   # plausibility is a warning, not a refusal
             warnings.simplefilter("ignore", PlausibilityWarning)
@@ -193,8 +194,9 @@ def _python_refuses(values) -> str | None:
 
 def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
     """Every parameter at values around each of its bounds: the native FMU's
-    initialization fails exactly when the Python checks refuse, and names the parameter
-    when it is the parameter itself (not the initial state it leads to) that is wrong;
+    initialization fails exactly when the Python checks refuse, and says the Python's
+    message word for word when it is the parameter itself (not the initial state it leads
+    to) that is wrong;
     when it succeeds, it warns (fmi2Warning) exactly what params.plausibility_warnings says."""
     defaults = {v.name: v.start for v in PARAMETERS}
     cases, ops = [], []
@@ -211,7 +213,9 @@ def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
     for k, (id, name, value, why) in enumerate(cases):
         init = results[4 * k + 2]
         log = " ".join(entry["message"] for entry in init["log"])
-        named = why is None or not why.startswith("parameter") or f"parameter {name} =" in log
+        words = why and why.removeprefix("ValueError: ")
+        # a parameter's own problem: the Python's message, word for word (else the state it leads to)
+        named = why is None or not words.startswith("parameter") or f"initialization failed: {words}" in log
         if (init["status"] != 0) != (why is not None) or not named:
             disagreements.append((id, why, init["status"], log))
         elif why is None:   # accepted: the plausibility warnings are Python's, word for word
@@ -223,7 +227,8 @@ def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
     assert not disagreements
     assert warned_cases > 2 * len(field_names())   # many unit slips said
     refused = [why for *_, why in cases if why]
-    assert len(refused) > 4 * len(field_names()) and any(why.startswith("initial") for why in refused)
+    assert len(refused) > 4 * len(field_names())
+    assert any(why.removeprefix("ValueError: ").startswith("initial") for why in refused)
 
 
 # -- a C host, and valgrind ---------------------------------------------------------------------
@@ -255,6 +260,55 @@ def test_a_c_host_survives_every_bad_call(c_host):
     assert failed == 0 and passed > 1000
 
 
+def test_a_c_host_that_traps_floating_point_exceptions_runs_every_call(c_host):
+    """The whole C-host suite (NaN, infinite and near-DBL_MAX parameters and inputs, a step
+    that diverges to inf and NaN) with FE_INVALID, FE_DIVBYZERO and FE_OVERFLOW trapped:
+    a SIGFPE would end the host with -8."""
+    host, binary = c_host
+    done = subprocess.run([str(host), str(binary), "--trap"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, f"exit {done.returncode}\n" + done.stdout[-3000:] + done.stderr[-2000:]
+    passed, failed = _summary(done)
+    assert failed == 0 and passed > 5000
+
+
+SANITIZERS = ("-fsanitize=address,undefined,float-divide-by-zero", "-fno-sanitize-recover=all",
+              "-fno-omit-frame-pointer")
+
+
+def _sanitizer_runtime_missing(cc, directory) -> str | None:
+    """Why gcc cannot build and run a sanitized program here, or None."""
+    probe = directory / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    done = subprocess.run([cc, *SANITIZERS, str(probe), "-o", str(directory / "probe")], capture_output=True,
+                          text=True)
+    if done.returncode != 0:
+        return f"{cc} cannot link the sanitizer runtimes (libasan, libubsan): {done.stderr.strip()[-300:]}"
+    if subprocess.run([str(directory / "probe")], capture_output=True).returncode != 0:
+        return "a program built with the sanitizers does not run here"
+    return None
+
+
+def test_the_c_host_suite_is_clean_under_address_undefined_and_divide_by_zero_sanitizers(native_shearer_fmu,
+                                                                                        tmp_path):
+    """The FMU's sources and the C host built with gcc's sanitizers: no invalid access, no
+    undefined behaviour, no float division by zero (the old initial check computed H / n = 0/0)."""
+    cc = shutil.which("gcc")
+    if cc is None:
+        pytest.skip("gcc not installed: the sanitizer build needs gcc")
+    why = _sanitizer_runtime_missing(cc, tmp_path)
+    if why:
+        pytest.skip(why)
+    sources = _extract(native_shearer_fmu, tmp_path / "fmu") / "sources"
+    binary, host = tmp_path / "sanitized.so", tmp_path / "sanitized_host"
+    subprocess.run([cc, "-O1", "-g", *SANITIZERS, *native.CFLAGS, *native.ELF_FLAGS, f"-I{sources}", "-shared",
+                    *(str(sources / name) for name in native.SOURCE_FILES), "-lm", "-o", str(binary)], check=True)
+    subprocess.run([cc, "-O1", "-g", *SANITIZERS, f"-I{sources}", str(HERE / "native_host.c"), "-ldl", "-lm",
+                    "-o", str(host)], check=True)
+    done = subprocess.run([str(host), str(binary)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert _summary(done)[1] == 0 and "runtime error" not in done.stderr and "Sanitizer" not in done.stderr
+
+
 def test_valgrind_memcheck_is_clean(c_host):
     """The same C host under valgrind: no invalid access, no uninitialised value used, no leak."""
     if shutil.which("valgrind") is None:
@@ -265,6 +319,20 @@ def test_valgrind_memcheck_is_clean(c_host):
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert _summary(done)[1] == 0 and "==" not in done.stderr   # valgrind reports as ==pid==
+
+
+# -- the layer's layout guard ------------------------------------------------------------------
+
+def test_the_layout_guard_fires_when_the_outputs_do_not_start_with_the_states(monkeypatch):
+    """The layer hands outputs 0..9 to the doStep as its state: another order must stop the build."""
+    assert native.layout()["VR_OUTPUTS"] == [v.name for v in VARIABLES].index("u")
+    swapped = list(OUTPUTS)
+    swapped[0], swapped[1] = swapped[1], swapped[0]
+    monkeypatch.setattr(native.interface, "OUTPUTS", swapped)
+    monkeypatch.setattr(native.interface, "VARIABLES",
+                        [swapped[OUTPUTS.index(v)] if v in OUTPUTS else v for v in VARIABLES])
+    with pytest.raises(ValueError, match="the outputs must start with the 10 states"):
+        native.layout()
 
 
 # -- rebuilt by a host from sources/ alone ------------------------------------------------------
