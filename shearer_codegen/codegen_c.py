@@ -423,8 +423,10 @@ def generate_dostep_h() -> str:
         "                     double *outputs);",
         "/* SHEARER_OK if state x passes the doStep's state checks (dostep.check_state), else",
         "   SHEARER_STATE_REFUSED with *where as after a step; work: SHEARER_WORK_SIZE doubles. */",
-        "int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work, long *where);",
-        f"/* dostep.substep_count: ceil(H / max_step) robust to round-off, >= 1; 0 if more than {dostep.MAX_SUBSTEPS} */",
+        "int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work,",
+        "                        long *where);",
+        f"/* dostep.substep_count: ceil(H / max_step) robust to round-off, >= 1; 0 if more than "
+        f"{dostep.MAX_SUBSTEPS} */",
         "long shearer_substep_count(double H, double max_step);",
         "/* dostep.time_matches: whether a doStep at t starts at model_time */",
         "int shearer_time_matches(double t, double model_time);",
@@ -458,7 +460,8 @@ def generate_dostep_c() -> str:
         walk_low=repr(float(model.WALKING_RANGE[0])), walk_high=repr(float(model.WALKING_RANGE[1])),
         cylinder_min=repr(float(model.CYLINDER_MIN)),
         rate_limits=", ".join(repr(float(v)) for v in model.RATE_LIMITS),
-        substep_rounding=repr(dostep.SUBSTEP_ROUNDING), time_tolerance=repr(dostep.TIME_TOLERANCE), max_substeps=repr(float(dostep.MAX_SUBSTEPS)),
+        substep_rounding=repr(dostep.SUBSTEP_ROUNDING), time_tolerance=repr(dostep.TIME_TOLERANCE),
+        max_substeps=repr(float(dostep.MAX_SUBSTEPS)),
         stroke_outputs=", ".join(map(str, dostep.STROKE_OUTPUTS)),
         port_slots=", ".join("{%d, %d}" % slots for slots in dostep.PORT_SLOTS),
         **{name: PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4", "h", "alpha1", "b1")})

@@ -35,7 +35,8 @@ of model.state_problem).
 Beside it, the other decisions an FMU makes around a step, defined once here
 and printed as C by the same generator (the native FMU's layer calls them):
 `check_state` (a state without a step: initialization, restore),
-`time_matches` (a doStep's time against the model's), `substep_count` (n from H and rk4_max_step, or 0 when that is too many) and
+`time_matches` (a doStep's time against the model's), `substep_count`
+(n from H and rk4_max_step, or 0 when that is too many) and
 the hydraulic port's referral (`refer_port`, `next_reference`, the rule of
 hydraulics.PortReference).
 """

@@ -74,6 +74,48 @@ static const char *const STATE_CHECKS[] = SHEARER_STATE_CHECKS;
 static const char *const KERNEL_INPUTS[] = SHEARER_INPUT_NAMES;
 #define N_STATE_CHECKS ((long)(sizeof STATE_CHECKS / sizeof STATE_CHECKS[0]))
 
+/* -- the FMU's own floating-point environment ----------------------------------------------
+
+   Whatever computes (doStep, exitInitializationMode, setupExperiment, the provisional
+   outputs of getReal before initialization, a message with a number) runs in IEEE 754's
+   default environment whatever the host set (traps enabled, another rounding mode,
+   flush-to-zero) and hands the host back its own, flags included: the FMU's numbers and
+   refusals never depend on the host, a NaN, overflow or division by zero inside (a step
+   that diverges, a NaN parameter) never traps, and no flag raised inside leaks out. The
+   other calls compute nothing (they copy values), so the hot getReal/setReal pay nothing.
+   On x86-64 the FMU's arithmetic is SSE only, so the environment is the MXCSR register
+   (about 30 ns a call; C99's fegetenv/fesetenv also save the x87 unit: about 0.5-0.8 us);
+   elsewhere C99 fenv (cheap on aarch64). */
+#if defined(__x86_64__) || defined(_M_X64)
+#include <xmmintrin.h>
+#define MXCSR_DEFAULT 0x1f80u   /* all exceptions masked, round to nearest, no flush-to-zero, no flags */
+typedef unsigned int FpEnvironment;
+static FpEnvironment fp_enter(void)
+{
+    const FpEnvironment host = _mm_getcsr();
+    _mm_setcsr(MXCSR_DEFAULT);
+    return host;
+}
+static void fp_leave(FpEnvironment host) { _mm_setcsr(host); }
+#else
+typedef fenv_t FpEnvironment;
+static FpEnvironment fp_enter(void)
+{
+    FpEnvironment host;
+    fegetenv(&host);
+    fesetenv(FE_DFL_ENV);
+    return host;
+}
+static void fp_leave(FpEnvironment host) { fesetenv(&host); }
+#endif
+#define IN_FMU_ENVIRONMENT(call)                  \
+    do {                                          \
+        const FpEnvironment host_ = fp_enter();   \
+        const fmi2Status status_ = (call);        \
+        fp_leave(host_);                          \
+        return status_;                           \
+    } while (0)
+
 /* -- messages ---------------------------------------------------------------------- */
 
 /* Exponents with at least two digits, as C99 and Python write them (old MSVC runtimes: three). */
@@ -326,8 +368,10 @@ static double output_value(Instance *m, fmi2ValueReference vr, double *provision
     if (!before_initialization(m)) return m->s.values[vr];
     if (!*ready) {
         char ignored[600];
+        const FpEnvironment host = fp_enter();
         if (initial_outputs(m, provisional, ignored, sizeof ignored))
             memset(provisional, 0, sizeof(double) * SHEARER_N_OUTPUTS);
+        fp_leave(host);
         *ready = 1;
     }
     return provisional[vr - VR_OUTPUTS];
@@ -359,8 +403,10 @@ static fmi2Status set_value(Instance *m, fmi2ValueReference vr, double value, in
         return fmi2Error;
     }
     if (v->causality == C_PARAMETER && !before_initialization(m)) {
+        const FpEnvironment host = fp_enter();
         log_message(m, fmi2Error, "parameter %s is fixed after initialization; set to %s ignored", v->name,
                     type == T_BOOLEAN ? (value != 0.0 ? "true" : "false") : real_text(value, a));
+        fp_leave(host);
         return fmi2Error;
     }
     if (m->s.mode == MODE_TERMINATED) {
@@ -599,13 +645,14 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 
 /* -- FMI: variables -------------------------------------------------------------------- */
 
-static fmi2Status get_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     Instance *m = instance_of(c);
     return m ? get_values(m, vr, nvr, value, T_REAL, "fmi2GetReal") : fmi2Error;
 }
 
-static fmi2Status set_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Real value[])
 {
     Instance *m = instance_of(c);
     fmi2Status status = fmi2OK;
@@ -989,44 +1036,7 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
     return fmi2OK;
 }
 
-/* -- FMI: the functions that compute, in the FMU's own floating-point environment ----------------
-
-   Each runs in IEEE 754's default environment whatever the host set (traps enabled, another
-   rounding mode, flush-to-zero) and hands the host back its own, flags included: the FMU's
-   numbers and refusals never depend on the host, a NaN, overflow or division by zero inside
-   (a step that diverges, a NaN parameter) never traps, and no flag raised inside leaks out.
-   On x86-64 the FMU's arithmetic is SSE only, so the environment is the MXCSR register (about
-   30 ns a call; C99's fegetenv/fesetenv also save the x87 unit: about 0.5-0.8 us); elsewhere
-   C99 fenv (cheap on aarch64). The other FMI functions compute nothing: they copy values. */
-#if defined(__x86_64__) || defined(_M_X64)
-#include <xmmintrin.h>
-#define MXCSR_DEFAULT 0x1f80u   /* all exceptions masked, round to nearest, no flush-to-zero, no flags */
-typedef unsigned int FpEnvironment;
-static FpEnvironment fp_enter(void)
-{
-    const FpEnvironment host = _mm_getcsr();
-    _mm_setcsr(MXCSR_DEFAULT);
-    return host;
-}
-static void fp_leave(FpEnvironment host) { _mm_setcsr(host); }
-#else
-typedef fenv_t FpEnvironment;
-static FpEnvironment fp_enter(void)
-{
-    FpEnvironment host;
-    fegetenv(&host);
-    fesetenv(FE_DFL_ENV);
-    return host;
-}
-static void fp_leave(FpEnvironment host) { fesetenv(&host); }
-#endif
-#define IN_FMU_ENVIRONMENT(call)                  \
-    do {                                          \
-        const FpEnvironment host_ = fp_enter();   \
-        const fmi2Status status_ = (call);        \
-        fp_leave(host_);                          \
-        return status_;                           \
-    } while (0)
+/* -- FMI: the functions that compute, in the FMU's own floating-point environment (above) -- */
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                            fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
@@ -1037,17 +1047,6 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     IN_FMU_ENVIRONMENT(exit_initialization_mode(c));
-}
-
-FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
-{
-    IN_FMU_ENVIRONMENT(get_real(c, vr, nvr, value));
-}
-
-FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                   const fmi2Real value[])
-{
-    IN_FMU_ENVIRONMENT(set_real(c, vr, nvr, value));
 }
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
