@@ -231,6 +231,27 @@ def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
     assert any(why.removeprefix("ValueError: ").startswith("initial") for why in refused)
 
 
+def test_refused_steps_are_explained_in_the_pythonfmu_fmus_words(native_shearer_fmu, coal_shearer_fmu):
+    """Step size, time, substep count, inputs: the native FMU fills the Python's templates
+    (stepper's, generated into shearer_config.h) with the same numbers, word for word."""
+    steps = [(0.0, math.nan), (0.0, -1e-3), (0.1 + 0.2, 1e-3), (0.0, 1e300), (0.0, 1.7976931348623157e308)]
+    inputs = [("f1", math.nan), ("f3", -math.inf), ("f2", 1e13), ("f4", 2.0000000000000004e12), ("f1", 1e15)]
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"}]
+    ops += [{"op": "step", "id": "a", "t": t, "h": h} for t, h in steps]
+    for name, value in inputs:
+        ops += [{"op": "set_real", "id": "a", "values": {name: value}},
+                {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}, {"op": "set_real", "id": "a", "values": {name: 800.0}}]
+    said = {}
+    for build, fmu in (("native", native_shearer_fmu), ("pythonfmu", coal_shearer_fmu)):
+        results = run_script(fmu, ops)
+        said[build] = [" ".join(entry["message"] for entry in result["log"] if entry["status"] >= 2)
+                       for result in results if result.get("log") is not None and result is not results[1]]
+        said[build] = [words for words in said[build] if words]
+    assert len(said["native"]) == len(steps) + len(inputs)
+    assert said["native"] == said["pythonfmu"]
+    assert "t = 0.30000000000000004 s, but" in said["native"][2] and "1.7976931348623157e+308 s" in said["native"][4]
+
+
 # -- a C host, and valgrind ---------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -333,6 +354,16 @@ def test_the_layout_guard_fires_when_the_outputs_do_not_start_with_the_states(mo
                         [swapped[OUTPUTS.index(v)] if v in OUTPUTS else v for v in VARIABLES])
     with pytest.raises(ValueError, match="the outputs must start with the 10 states"):
         native.layout()
+
+
+def test_a_template_the_c_layer_could_not_fill_stops_the_build():
+    """Every message reaches the C as the Python's template: one with a field the layer does
+    not fill, or a format it would not apply, is refused when shearer_config.h is written."""
+    assert native._c_template("input {name} = {value}", {"name", "value"}) == '"input {name} = {value}"'
+    for template in ("input {name} = {speed}", "bound {low:.3f}", "value {value!r}", "brace }} here"):
+        with pytest.raises(ValueError, match="template"):
+            native._c_template(template, {"name", "value", "low:g"})
+    assert "RULE_MESSAGES" in native.config_header("token")
 
 
 # -- rebuilt by a host from sources/ alone ------------------------------------------------------
