@@ -20,6 +20,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from shearer_core.interface import VARIABILITY
+from shearer_core.params import number_text
 from shearer_core.stepper import StepError
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
@@ -243,7 +244,7 @@ def _write_checked(self, vrs, values, kind):
                 self._stale = self._stale or not self._fixed
             elif vr in table.parameters and vr in table.typed.get(kind, ()):
                 self.log(f"parameter {table.variables[vr].name} is fixed after initialization; "
-                         f"set to {value!r} ignored", Fmi2Status.error)
+                         f"set to {_shown(kind, value)} ignored", Fmi2Status.error)
             elif vr in table.outputs:
                 self.log(f"set{kind}: {table.describe(vr)} cannot be set; {value!r} ignored", Fmi2Status.error)
             else:
@@ -327,3 +328,12 @@ def state_from_bytes(data: bytes):
         return pickle.loads(data)
     except Exception as error:
         return {"not_a_state": repr(error)}
+
+
+def _shown(kind, value) -> str:
+    """A value set by the host, as the native FMU's C writes it (params.number_text, true/false)."""
+    if kind == "Real":
+        return number_text(value)
+    if kind == "Boolean":
+        return "true" if value else "false"
+    return repr(value)

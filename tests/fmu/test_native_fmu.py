@@ -232,8 +232,8 @@ def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
 
 
 def test_refused_steps_are_explained_in_the_pythonfmu_fmus_words(native_shearer_fmu, coal_shearer_fmu):
-    """Step size, time, substep count, inputs: the native FMU fills the Python's templates
-    (stepper's, generated into shearer_config.h) with the same numbers, word for word."""
+    """Step size, time, substep count, inputs, fixed parameters: the native FMU fills the
+    Python's templates (generated into shearer_config.h) with the same numbers, word for word."""
     steps = [(0.0, math.nan), (0.0, -1e-3), (0.1 + 0.2, 1e-3), (0.0, 1e300), (0.0, 1.7976931348623157e308)]
     inputs = [("f1", math.nan), ("f3", -math.inf), ("f2", 1e13), ("f4", 2.0000000000000004e12), ("f1", 1e15)]
     ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"}]
@@ -241,13 +241,15 @@ def test_refused_steps_are_explained_in_the_pythonfmu_fmus_words(native_shearer_
     for name, value in inputs:
         ops += [{"op": "set_real", "id": "a", "values": {name: value}},
                 {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}, {"op": "set_real", "id": "a", "values": {name: 800.0}}]
+    ops += [{"op": "set_real", "id": "a", "values": {"k1": 0.1 + 0.2}},   # fixed parameters set late
+            {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}}]
     said = {}
     for build, fmu in (("native", native_shearer_fmu), ("pythonfmu", coal_shearer_fmu)):
         results = run_script(fmu, ops)
         said[build] = [" ".join(entry["message"] for entry in result["log"] if entry["status"] >= 2)
                        for result in results if result.get("log") is not None and result is not results[1]]
         said[build] = [words for words in said[build] if words]
-    assert len(said["native"]) == len(steps) + len(inputs)
+    assert len(said["native"]) == len(steps) + len(inputs) + 2
     assert said["native"] == said["pythonfmu"]
     assert "t = 0.30000000000000004 s, but" in said["native"][2] and "1.7976931348623157e+308 s" in said["native"][4]
 
