@@ -36,7 +36,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import dostep, interface, model, params, stepper
-from shearer_core.params import (DESCRIPTIONS, GENERIC_SLIPS, NOT_FINITE, PLAUSIBLE, RULE_TESTS, SLIP_UNITS, UNITS,
+from shearer_core.params import (DESCRIPTIONS, GENERIC_SLIPS, NOT_FINITE, PLAUSIBLE, RULE_TESTS, UNITS,
                                  field_names, parameter_rules, plausible_range)
 
 from .model_description import complete_model_description, to_bytes
