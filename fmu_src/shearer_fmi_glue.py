@@ -22,6 +22,7 @@ from pythonfmu.enums import Fmi2Status
 
 from shearer_core import state_bytes
 from shearer_core.interface import VARIABILITY
+from shearer_core.params import number_text
 from shearer_core.state_bytes import BOOL, TEXT, Floats, Record
 from shearer_core.stepper import StepError
 
@@ -283,7 +284,7 @@ def _write_checked(self, vrs, values, kind):
                 self._stale = self._stale or not self._fixed
             elif vr in table.parameters and vr in table.typed.get(kind, ()):
                 self.log(f"parameter {table.variables[vr].name} is fixed after initialization; "
-                         f"set to {value!r} ignored", Fmi2Status.error)
+                         f"set to {_shown(kind, value)} ignored", Fmi2Status.error)
             elif vr in table.outputs:
                 self.log(f"set{kind}: {table.describe(vr)} cannot be set; {value!r} ignored", Fmi2Status.error)
             else:
@@ -418,3 +419,12 @@ def _log_on_owner(cls, message):
             owner.log(message, Fmi2Status.error)
     except Exception:
         pass
+
+
+def _shown(kind, value) -> str:
+    """A value set by the host, as the native FMU's C writes it (params.number_text, true/false)."""
+    if kind == "Real":
+        return number_text(value)
+    if kind == "Boolean":
+        return "true" if value else "false"
+    return repr(value)
