@@ -1,6 +1,6 @@
 """Generate the numeric kernel from the symbolic derivation (development only).
 
-    python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py, _dostep.c, _dostep.h
+    python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py, _dostep.c/.h, _jacobian.py/.c/.h
     python -m shearer_codegen.codegen --check  # exit 1 if a committed file is stale
 
 The kernel is plain Python on scalars (`math` functions, common subexpressions
@@ -63,6 +63,19 @@ class _KernelPrinter(PythonCodePrinter):
         if exp == sp.Rational(-3, 2):
             return f"1.0/({b}*sqrt({self._print(base)}))"
         return super()._print_Pow(expr, rational)
+
+    def _print_Mul(self, expr):
+        # sympy prints a lone denominator without parentheses (a/b**2); printed as a product
+        # (b*b) it would divide by b once. Parenthesize it then; every other product prints as before.
+        text = super()._print_Mul(expr)
+        den = [f for f in sp.Mul.make_args(expr.as_coeff_Mul()[1])
+               if f.is_commutative and f.is_Pow and f.exp.is_Rational and f.exp.is_negative]
+        if len(den) == 1 and den[0].exp in (-2, -3, sp.Rational(-3, 2)):
+            b = self.parenthesize(sp.Pow(den[0].base, -den[0].exp, evaluate=False),
+                                  sp.printing.precedence.precedence(expr))
+            assert text.endswith("/" + b), text
+            text = f"{text[:-len(b)]}({b})"
+        return text
 
     def _print_Rational(self, expr):
         return f"{float(expr.p) / float(expr.q)!r}"
@@ -318,7 +331,7 @@ def committed_header_hash(path: Path = KERNEL_PATH) -> str | None:
 
 def main(argv=None) -> int:
     """Regenerate (or with --check, verify) _kernel.py and the doStep C, _dostep.c/.h."""
-    from . import codegen_c
+    from . import codegen_c, codegen_jacobian
 
     argv = sys.argv[1:] if argv is None else argv
     if "--check" in argv:
@@ -326,10 +339,12 @@ def main(argv=None) -> int:
         print("kernel is fresh" if fresh else f"{KERNEL_PATH} is stale: regenerate it")
         c_fresh = codegen_c.dostep_is_fresh()
         print("doStep C is fresh" if c_fresh else f"{codegen_c.DOSTEP_C} / .h are stale: regenerate them")
-        return 0 if fresh and c_fresh else 1
+        j_fresh = codegen_jacobian.is_fresh()
+        print("Jacobian is fresh" if j_fresh else f"{codegen_jacobian.JACOBIAN_PY} / .c / .h are stale: regenerate them")
+        return 0 if fresh and c_fresh and j_fresh else 1
     KERNEL_PATH.write_text(generate())
     print(f"wrote {KERNEL_PATH}")
-    for path in codegen_c.write_dostep():
+    for path in codegen_c.write_dostep() + codegen_jacobian.write():
         print(f"wrote {path}")
     return 0
 

@@ -1,0 +1,385 @@
+"""Exact partial derivatives of the state derivatives and the outputs, generated (development only).
+
+    python -m shearer_codegen.codegen   # also rewrites shearer_core/_jacobian.py, _jacobian.c, _jacobian.h
+
+From the derivation's M(q) qdd = rhs(q, qd, f, F_port), differentiating both sides:
+
+    d(qdd)/dz = M^-1 (drhs/dz - (dM/dz) qdd),   drhs/dz = drhs/dz|F_port + drhs/dF_port dF_port/dz
+
+for z = the coordinates, the rates, the loads and the 10 port values (forces, impedances, the
+reference strokes). The partial derivatives of M (of q only) and of rhs and the port law are
+sympy derivatives of the derivation's expressions, minus dM/dz qdd, in one cse group; qdd itself
+comes from the kernel's own assignments (the same cse, the same LDL^T factorization: the same bits
+as accelerations_into), and the 24 right-hand sides are solved with those very factors. The
+observables' and the port forces' derivatives are plain sympy derivatives, cse'd. No finite
+differences anywhere.
+
+Printed twice from the same assignments, through the kernel's printers (so whatever
+name mapping those printers apply, sin/cos included, applies here):
+- shearer_core/_jacobian.py: plain Python on scalars, numba-compilable like the kernel;
+- shearer_core/_jacobian.c/.h: the same functions (static) and shearer_state_jacobian /
+  shearer_output_jacobian, which mirror shearer_core/jacobian.py operation for operation.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+import sympy as sp
+
+from shearer_core._kernel import PORT
+from shearer_core.model import COORDINATES, LOADS, RATES
+
+from . import codegen, derivation
+
+ROOT = Path(__file__).resolve().parent.parent
+JACOBIAN_PY = ROOT / "shearer_core" / "_jacobian.py"
+JACOBIAN_C = ROOT / "shearer_core" / "_jacobian.c"
+JACOBIAN_H = ROOT / "shearer_core" / "_jacobian.h"
+# What shapes the generated files: the derivation, the kernel's equations and printers, this
+# generator and the Python the C wrapper mirrors.
+_SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/codegen.py", "shearer_codegen/codegen_c.py",
+            "shearer_codegen/codegen_jacobian.py", "shearer_core/jacobian.py", "shearer_core/dostep.py")
+
+
+COLUMNS = COORDINATES + RATES + LOADS + PORT   # the z of accelerations_jacobian_into, in order
+
+
+def source_hash() -> str:
+    digest = hashlib.sha256()
+    for name in _SOURCES:
+        digest.update((ROOT / name).read_bytes())
+    from shearer_core.params import field_names
+    digest.update(repr(field_names()).encode())
+    return digest.hexdigest()[:16]
+
+
+def columns(d) -> list:
+    """The z of d(qdd)/dz: coordinates, rates, loads, the 10 port values (kernel order)."""
+    z = list(d.q) + list(d.qd) + list(d.f) + list(d.port)
+    assert tuple(str(v) for v in z) == COLUMNS
+    return z
+
+
+def _port_force_exprs(d):
+    """F_port in q, qd and the port (the strokes substituted)."""
+    strokes = dict(zip(d.stroke_symbols, d.strokes))
+    return [F.subs(strokes) for F in d.port_forces]
+
+
+# -- d(qdd)/dz -------------------------------------------------------------------------------------
+
+def _solve_structure(solve_lines):
+    """The kernel solve's factor names present (l{i}{j}: the others are structurally zero)."""
+    return {tuple(int(c) for c in m.group(1)) for line in solve_lines
+            for m in [re.match(r"\s*l(\d\d) = ", line)] if m}
+
+
+def _column_solve_lines(n, present, b, c, indent="    "):
+    """Forward and back substitution of L D L^T x = b (b[i]: names) with the kernel's factors,
+    in the kernel solve's own form; returns (lines, names of x)."""
+    y = [f"jy{i}_{c}" for i in range(n)]
+    x = [f"jx{i}_{c}" for i in range(n)]
+    lines = []
+    for i in range(n):
+        terms = [f"l{i}{k}*{y[k]}" for k in range(i) if (i, k) in present]
+        lines.append(f"{indent}{y[i]} = {b[i]}" + "".join(f" - {t}" for t in terms))
+    for i in reversed(range(n)):
+        terms = [f"l{k}{i}*{x[k]}" for k in range(i + 1, n) if (k, i) in present]
+        lines.append(f"{indent}{x[i]} = {y[i]}/d{i}" + "".join(f" - {t}" for t in terms))
+    return lines, x
+
+
+def _accelerations_jacobian_items(d):
+    """Body of accelerations_jacobian_into: the kernel's assignments and solve (qdd into acc), then
+    the derivative group and its 24 solves (d(qdd_a)/dz_c into out[24 a + c])."""
+    n = 5
+    pairs, names = codegen._accelerations_equations(d)
+    solve = codegen._ldlt_solve_lines(
+        n, entry=lambda i, j: names[(min(i, j), max(i, j))],
+        zero=lambda i, j: (min(i, j), max(i, j)) not in names,
+        rhs_names=[f"r{i}" for i in range(n)], out="acc")
+    present = _solve_structure(solve)
+    qdd = sp.symbols(f"x0:{n}")   # the solve's names for qdd
+    z = columns(d)
+    F = _port_force_exprs(d)
+    M = d.mass_matrix
+    exprs = []
+    for a in range(n):
+        dr_dF = [sp.diff(d.rhs[a], Fi) for Fi in d.F_port]
+        for v in z:
+            e = sp.diff(d.rhs[a], v) + sum(dr_dF[i] * sp.diff(F[i], v) for i in range(2))
+            if v in d.q:
+                e -= sum(sp.diff(M[a, b], v) * qdd[b] for b in range(n))
+            exprs.append(e)
+    replacements, reduced = codegen._cse(exprs, "j")
+    items = codegen._unpack_lines(d, with_loads=True) + list(pairs) + solve + list(replacements)
+    width = len(z)
+    for c in range(width):
+        column = reduced[c::width]
+        if all(e == 0 for e in column):
+            items += [f"    out[{width * a + c}] = 0.0" for a in range(n)]
+            continue
+        b = [f"jb{a}_{c}" for a in range(n)]
+        items += list(zip(b, column))
+        solve_lines, x = _column_solve_lines(n, present, b, c)
+        items += solve_lines
+        items += [f"    out[{width * a + c}] = {x[a]}" for a in range(n)]
+    return items
+
+
+# -- d(observables)/dx and d(F_port)/d(x, port) ----------------------------------------------------
+
+def _observables_total(d):
+    """The observables as observables_into sums them: E_pot with the traction springs' share."""
+    paper, traction = codegen._observables_exprs(d)
+    total = list(paper)
+    total[codegen._E_POT] = total[codegen._E_POT] + traction[0]
+    return total + list(traction[1:])
+
+
+def _matrix_items(exprs):
+    replacements, reduced = codegen._cse(exprs, "j")
+    return list(replacements) + [(f"out[{k}]", e) for k, e in enumerate(reduced)]
+
+
+def _observables_jacobian_items(d):
+    x = list(d.q) + list(d.qd)
+    exprs = [sp.diff(o, v) for o in _observables_total(d) for v in x]
+    return codegen._unpack_lines(d, with_loads=False) + _matrix_items(exprs)
+
+
+def _port_forces_jacobian_items(d):
+    z = list(d.q) + list(d.qd) + list(d.port)
+    exprs = [sp.diff(F, v) for F in _port_force_exprs(d) for v in z]
+    return codegen._unpack_lines(d, with_loads=False, with_port=True) + _matrix_items(exprs)
+
+
+# -- the three functions, as Python and as C -------------------------------------------------------
+
+_DOCS = {
+    "accelerations_jacobian_into": (
+        "(q, qd, f, port, p, acc, out)",
+        ["Write qdd into acc[0:5] (accelerations_into's bits) and d(qdd_a)/dz_c into out[24 a + c],",
+         "z = COLUMNS: u..phi2, their rates, f1..f4, the 10 port values (_kernel.PORT, s_k held)."]),
+    "observables_jacobian_into": (
+        "(q, qd, p, out)",
+        ["Write d(OBSERVABLES[i])/dx_k into out[10 i + k], x = (q, qd), as observables_into sums them."]),
+    "port_forces_jacobian_into": (
+        "(q, qd, port, p, out)",
+        ["Write d(F_port_i)/dz_k into out[20 i + k], z = (q, qd, the 10 port values): the derivatives",
+         "of port_forces_into (s_k, s_dot_k held)."]),
+}
+_C_SIGNATURES = {
+    "accelerations_jacobian_into": "(const double *q, const double *qd, const double *f, const double *port, "
+                                   "const double *p, double *acc, double *out)",
+    "observables_jacobian_into": "(const double *q, const double *qd, const double *p, double *out)",
+    "port_forces_jacobian_into": "(const double *q, const double *qd, const double *port, const double *p, "
+                                 "double *out)",
+}
+
+
+def equations(d) -> dict:
+    """Function name -> its body: Python lines as they are, (name, sympy expression) pairs to print.
+    The symbolic work (derivatives, cse), done once for both printers."""
+    return {"accelerations_jacobian_into": _accelerations_jacobian_items(d),
+            "observables_jacobian_into": _observables_jacobian_items(d),
+            "port_forces_jacobian_into": _port_forces_jacobian_items(d)}
+
+
+def _bodies(items, printer) -> dict:
+    """The bodies as Python lines, printed with printer (the kernel's, or its C variant)."""
+    return {name: [item if isinstance(item, str) else f"    {item[0]} = {printer.doprint(item[1])}"
+                   for item in body] for name, body in items.items()}
+
+
+def _called(lines) -> list:
+    return sorted({name for line in lines for name in re.findall(r"([A-Za-z_]\w*)\(", line.split(" = ", 1)[1])})
+
+
+def generate_py(items) -> str:
+    bodies = _bodies(items, codegen._KernelPrinter())
+    functions = _called(line for body in bodies.values() for line in body)
+    lines = [
+        "# GENERATED by shearer_codegen.codegen_jacobian from shearer_codegen/derivation.py: do not edit.",
+        "# Regenerate with:  python -m shearer_codegen.codegen",
+        f"# source-hash: {source_hash()}",
+        f"# sympy-version: {sp.__version__}",
+        '"""Exact partial derivatives of the kernel\'s accelerations, observables and port forces (generated;',
+        'see shearer_codegen.codegen_jacobian). The kernel\'s own functions (as its printer names them)."""',
+        f"from ._kernel import {', '.join(functions)}",
+        "",
+        f"COLUMNS = {COLUMNS!r}",
+        "",
+    ]
+    for name, body in bodies.items():
+        args, doc = _DOCS[name]
+        lines += ["", f"def {name}{args}:", f'    """{doc[0]}'] + [f"    {text}" for text in doc[1:]]
+        lines[-1] += '"""'
+        lines += body + [""]
+    return "\n".join(lines[:-1]) + "\n"
+
+
+# shearer_core/jacobian.py as C; {names} are its constants.
+_WRAPPERS = """
+/* jacobian._effective_params / _port: as shearer_core/dostep.py's effective parameters; the port
+   of the inputs, with the impedance about ref (NULL: about x, where F_port = F_cyl). */
+static void effective_params(const double *p, int external, double *q)
+{{
+    for (int i = 0; i < {n_params}; i++) q[i] = p[i];
+    if (external) {{
+        q[{k3}] = 0.0;
+        q[{k4}] = 0.0;
+        q[{c3}] = 0.0;
+        q[{c4}] = 0.0;
+    }}
+}}
+
+static void port_of(const double *inputs, int external, const double *ref, double *port)
+{{
+    for (int i = 0; i < {n_port}; i++) port[i] = 0.0;
+    if (!external) return;
+    port[0] = inputs[{n_loads}];
+    port[1] = inputs[{n_loads} + 1];
+    if (ref) {{
+        for (int i = 2; i < 6; i++) port[i] = inputs[{n_loads} + i];
+        for (int i = 0; i < 4; i++) port[6 + i] = ref[i];
+    }}
+}}
+
+void shearer_state_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,
+                            const double *ref, double *dx, double *dfdx, double *dfdu)
+{{
+    double q[{n_params}], port[{n_port}], acc[5], jac[5 * {n_cols}];
+    effective_params(p, external_hydraulics, q);
+    port_of(inputs, external_hydraulics, ref, port);
+    accelerations_jacobian_into(x, x + 5, inputs, port, q, acc, jac);
+    for (int i = 0; i < 5; i++) {{
+        dx[i] = x[5 + i];
+        dx[5 + i] = acc[i];
+    }}
+    for (int i = 0; i < 5; i++) {{
+        for (int k = 0; k < 10; k++) {{
+            dfdx[10 * i + k] = k == 5 + i ? 1.0 : 0.0;
+            dfdx[10 * (5 + i) + k] = jac[{n_cols} * i + k];
+        }}
+        for (int k = 0; k < {n_inputs}; k++) {{
+            dfdu[{n_inputs} * i + k] = 0.0;
+            const int used = k < {n_loads} || (external_hydraulics && (k < {n_loads} + 2 || ref));
+            dfdu[{n_inputs} * (5 + i) + k] = used ? jac[{n_cols} * i + 10 + k] : 0.0;
+        }}
+    }}
+}}
+
+void shearer_output_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,
+                             const double *ref, double *dydx, double *dydu)
+{{
+    double q[{n_params}], port[{n_port}], obs[{n_observables} * 10], forces[2 * 20];
+    effective_params(p, external_hydraulics, q);
+    observables_jacobian_into(x, x + 5, q, obs);
+    for (int i = 0; i < {n_outputs}; i++) {{
+        for (int k = 0; k < 10; k++) dydx[10 * i + k] = i < 10 ? (i == k ? 1.0 : 0.0) : obs[10 * (i - 10) + k];
+        for (int k = 0; k < {n_inputs}; k++) dydu[{n_inputs} * i + k] = 0.0;
+    }}
+    if (external_hydraulics) {{
+        port_of(inputs, external_hydraulics, ref, port);
+        port_forces_jacobian_into(x, x + 5, port, q, forces);
+        for (int i = 0; i < 2; i++) {{
+            const int row = {f_hyd} + i;
+            for (int k = 0; k < 10; k++) dydx[10 * row + k] = ref ? -forces[20 * i + k] : 0.0;
+            for (int k = 0; k < {n_port_inputs}; k++)
+                dydu[{n_inputs} * row + {n_loads} + k] = ref || k == i ? -forces[20 * i + 10 + k] : 0.0;
+        }}
+    }}
+}}
+"""
+
+
+def _c_names():
+    from shearer_core import dostep
+    from shearer_core._kernel import OBSERVABLES, PARAMETERS
+    return dict(n_params=dostep.N_PARAMS, n_port=10, n_cols=24, n_loads=dostep.N_LOADS, n_inputs=dostep.N_INPUTS,
+                n_port_inputs=dostep.N_INPUTS - dostep.N_LOADS, n_observables=dostep.N_OBSERVABLES,
+                n_outputs=dostep.N_OUTPUTS, f_hyd=dostep.N_STATES + OBSERVABLES.index("F_hyd1"),
+                **{name: PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4")})
+
+
+def _banner():
+    return ["/* GENERATED by shearer_codegen.codegen_jacobian from shearer_codegen/derivation.py and "
+            "shearer_core/jacobian.py: do not edit.",
+            "   Regenerate with:  python -m shearer_codegen.codegen",
+            f"   source-hash: {source_hash()}  sympy-version: {sp.__version__} */"]
+
+
+def generate_c(items) -> str:
+    from . import codegen_c
+    printer = codegen_c._c_printer()
+    lines = _banner() + [
+        "/* Exact partial derivatives of the shearer's state derivatives and outputs: the assignments of",
+        "   shearer_core/_jacobian.py printed as C, and shearer_core/jacobian.py. API: _jacobian.h. */",
+        "#include <math.h>",
+        '#include "_jacobian.h"',
+        "",
+    ]
+    for name, body in _bodies(items, printer).items():
+        lines += codegen_c._function(f"static void {name}{_C_SIGNATURES[name]}", body)
+    return "\n".join(lines) + _WRAPPERS.format(**_c_names())
+
+
+def generate_h() -> str:
+    names = _c_names()
+    lines = _banner() + [
+        "/* Exact partial derivatives of the shearer's state derivatives and outputs (shearer_core/jacobian.py,",
+        "   which this C mirrors bit for bit). x: the 10 states u w theta phi1 phi2 and their rates; inputs:",
+        "   SHEARER_N_INPUTS values f1..f4 F_cyl1 F_cyl2 K_cyl1 C_cyl1 K_cyl2 C_cyl2 (shearer_core.dostep.INPUTS);",
+        "   p: the parameters as given (k3 k4 c3 c4 are taken as 0 when external_hydraulics, as by doStep).",
+        "   Matrices are row-major: d(row i)/d(column k) at [n_columns * i + k].",
+        "   ref: NULL, the impedance port acts about the strokes of x itself (a communication point, Model",
+        "   Exchange: F_port = F_cyl, so the K_cyl/C_cyl columns and dF_hyd/dx are 0); or the 4 strokes",
+        "   s_k1 s_dot_k1 s_k2 s_dot_k2 it acts about, held (inside a co-simulation step started there). */",
+        "#ifndef SHEARER_JACOBIAN_H",
+        "#define SHEARER_JACOBIAN_H",
+        "",
+        f"#define SHEARER_JACOBIAN_N_STATES 10",
+        f"#define SHEARER_JACOBIAN_N_INPUTS {names['n_inputs']}",
+        f"#define SHEARER_JACOBIAN_N_OUTPUTS {names['n_outputs']}   /* stepper.OUTPUT_NAMES: x, then OBSERVABLES */",
+        "",
+        "/* dx = x' = (qd, qdd) (10; the kernel's bits, those of fmi2GetDerivatives), dfdx = dx'/dx (10 x 10),",
+        "   dfdu = dx'/dinputs (10 x SHEARER_JACOBIAN_N_INPUTS; columns 4..9 are 0 unless external_hydraulics). */",
+        "void shearer_state_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,",
+        "                            const double *ref, double *dx, double *dfdx, double *dfdu);",
+        "/* dydx = doutputs/dx (SHEARER_JACOBIAN_N_OUTPUTS x 10), dydu = doutputs/dinputs (.. x N_INPUTS): the",
+        "   outputs of shearer_outputs (ref NULL) or of a doStep's end state (ref: the strokes at its start). */",
+        "void shearer_output_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,",
+        "                             const double *ref, double *dydx, double *dydu);",
+        "",
+        "#endif",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def generate_all(d=None) -> dict:
+    items = equations(derivation.derive() if d is None else d)
+    return {JACOBIAN_PY: generate_py(items), JACOBIAN_C: generate_c(items), JACOBIAN_H: generate_h()}
+
+
+def write(d=None) -> list:
+    texts = generate_all(d)
+    for path, text in texts.items():
+        path.write_text(text)
+    return list(texts)
+
+
+def committed_hash(path) -> str | None:
+    for line in Path(path).read_text().splitlines()[:4]:
+        if "source-hash: " in line:
+            return line.split("source-hash: ", 1)[1].split()[0]
+    return None
+
+
+def is_fresh(d=None) -> bool:
+    paths = (JACOBIAN_PY, JACOBIAN_C, JACOBIAN_H)
+    if not all(p.is_file() for p in paths) or any(committed_hash(p) != source_hash() for p in paths):
+        return False
+    return all(path.read_text() == text for path, text in generate_all(d).items())

@@ -1,0 +1,110 @@
+"""Exact partial derivatives of the state derivatives and of the outputs (issue 18 item 3).
+
+The generated `_jacobian.py` (shearer_codegen.codegen_jacobian: sympy derivatives of the
+derivation, cse'd, solved with the kernel's own LDL^T factors; no finite differences) gives the
+kernel-level derivatives; this module arranges them in the doStep's terms, x (the 10 states),
+INPUTS (f1..f4, F_cyl1, F_cyl2, K_cyl1, C_cyl1, K_cyl2, C_cyl2) and OUTPUT_NAMES, and
+`shearer_codegen` prints the same two functions as C (`_jacobian.c`, API in `_jacobian.h`),
+operation for operation, so the two give the same bits.
+
+    state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu)
+    output_jacobian(x, inputs, p, external, ref, dydx, dydu)
+
+Row-major flat buffers: dfdx[10 i + k] = d x'_i / d x_k, dfdu[10 i + k] = d x'_i / d inputs_k,
+dydx[10 i + k], dydu[10 i + k] for output i. dx receives x' = (qd, qdd) itself (the kernel's bits).
+p: the parameters as given; with external true, k3 k4 c3 c4 are taken as 0 (as doStep does) and
+inputs 4..9 drive the cylinders, else their columns are 0.
+
+ref: None, the impedance port acts about the strokes of x itself, as at a communication point and
+in Model Exchange: then F_port = F_cyl whatever x, K_cyl, C_cyl are, so the K_cyl/C_cyl columns
+and dF_hyd/dx are 0. Or the 4 strokes s_k1, s_dot_k1, s_k2, s_dot_k2 (m, m/s) the impedance acts
+about, held: the derivatives inside a co-simulation step that started there, the impedance's
+K_cyl ds/dx + C_cyl ds_dot/dx included (outputs: those doStep writes at the step's end).
+
+`jacobians(x, inputs, params, external=False, ref=None)` returns them as numpy arrays.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._jacobian import accelerations_jacobian_into, observables_jacobian_into, port_forces_jacobian_into
+from .dostep import N_INPUTS, N_LOADS, N_OBSERVABLES, N_OUTPUTS, N_PARAMS, N_STATES, _F_HYD, _effective_params
+
+N_PORT = 10          # the kernel's port vector (_kernel.PORT)
+N_COLUMNS = 24       # _jacobian.COLUMNS: q, qd, f, port
+N_PORT_INPUTS = N_INPUTS - N_LOADS
+
+
+def _port(inputs, external, ref, port):
+    """The kernel's port from the inputs, its impedance about ref (None: about x, F_port = F_cyl)."""
+    for i in range(N_PORT):
+        port[i] = 0.0
+    if not external:
+        return
+    port[0] = inputs[N_LOADS]
+    port[1] = inputs[N_LOADS + 1]
+    if ref is not None:
+        for i in range(2, 6):
+            port[i] = inputs[N_LOADS + i]
+        for i in range(4):
+            port[6 + i] = ref[i]
+
+
+def state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu):
+    """x' and its derivatives by the states and the inputs (see the module docstring)."""
+    q, port, acc, jac = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * 5, [0.0] * (5 * N_COLUMNS)
+    _effective_params(p, external, q)
+    _port(inputs, external, ref, port)
+    accelerations_jacobian_into(x[0:5], x[5:10], inputs, port, q, acc, jac)
+    for i in range(5):
+        dx[i] = x[5 + i]
+        dx[5 + i] = acc[i]
+    for i in range(5):
+        for k in range(N_STATES):
+            dfdx[10 * i + k] = 1.0 if k == 5 + i else 0.0
+            dfdx[10 * (5 + i) + k] = jac[N_COLUMNS * i + k]
+        for k in range(N_INPUTS):
+            dfdu[N_INPUTS * i + k] = 0.0
+            used = k < N_LOADS or (external and (k < N_LOADS + 2 or ref is not None))
+            dfdu[N_INPUTS * (5 + i) + k] = jac[N_COLUMNS * i + 10 + k] if used else 0.0
+
+
+def output_jacobian(x, inputs, p, external, ref, dydx, dydu):
+    """The outputs' derivatives by the states and the inputs (see the module docstring)."""
+    q, port, obs, forces = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * (N_OBSERVABLES * 10), [0.0] * 40
+    _effective_params(p, external, q)
+    observables_jacobian_into(x[0:5], x[5:10], q, obs)
+    for i in range(N_OUTPUTS):
+        for k in range(N_STATES):
+            dydx[10 * i + k] = (1.0 if i == k else 0.0) if i < 10 else obs[10 * (i - 10) + k]
+        for k in range(N_INPUTS):
+            dydu[N_INPUTS * i + k] = 0.0
+    if external:   # F_hyd is minus the port's force (dostep.outputs, do_step)
+        _port(inputs, external, ref, port)
+        port_forces_jacobian_into(x[0:5], x[5:10], port, q, forces)
+        for i in range(2):
+            row = _F_HYD + i
+            for k in range(N_STATES):
+                dydx[10 * row + k] = -forces[20 * i + k] if ref is not None else 0.0
+            for k in range(N_PORT_INPUTS):
+                dydu[N_INPUTS * row + N_LOADS + k] = \
+                    -forces[20 * i + 10 + k] if ref is not None or k == i else 0.0
+
+
+def jacobians(x, inputs, params, external=False, ref=None):
+    """(dx, A, B, C, D) as numpy arrays: x' (10,), dx'/dx (10, 10), dx'/dinputs (10, 10),
+    doutputs/dx (N_OUTPUTS, 10), doutputs/dinputs (N_OUTPUTS, 10). inputs: the 4 loads, or all
+    INPUTS; params: a ShearerParams or its tuple."""
+    x = [float(v) for v in np.asarray(x, dtype=float).reshape(N_STATES)]
+    values = [float(v) for v in np.asarray(inputs, dtype=float).reshape(-1)]
+    if len(values) not in (N_LOADS, N_INPUTS):
+        raise ValueError(f"inputs must hold the {N_LOADS} loads or all {N_INPUTS} INPUTS, got {len(values)}")
+    values += [0.0] * (N_INPUTS - len(values))
+    p = params.as_tuple() if hasattr(params, "as_tuple") else tuple(float(v) for v in params)
+    ref = None if ref is None else [float(v) for v in np.asarray(ref, dtype=float).reshape(4)]
+    dx, A, B = [0.0] * N_STATES, [0.0] * 100, [0.0] * (N_STATES * N_INPUTS)
+    C, D = [0.0] * (N_OUTPUTS * N_STATES), [0.0] * (N_OUTPUTS * N_INPUTS)
+    state_jacobian(x, values, p, external, ref, dx, A, B)
+    output_jacobian(x, values, p, external, ref, C, D)
+    return (np.array(dx), np.array(A).reshape(N_STATES, N_STATES), np.array(B).reshape(N_STATES, N_INPUTS),
+            np.array(C).reshape(N_OUTPUTS, N_STATES), np.array(D).reshape(N_OUTPUTS, N_INPUTS))
