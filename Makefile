@@ -25,6 +25,7 @@ fmu: build/CoalShearer.fmu
 
 # The native twin: C FMI layer + the generated doStep, no Python inside (docs/fmu.md).
 build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.c) $(wildcard shearer_core/_dostep.*) \
+		$(wildcard shearer_core/_jacobian.*) \
 		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/model_description.py
 	$(PY) -m shearer_host.native
 

@@ -46,16 +46,18 @@ ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "native"
 LAYER = ROOT / "fmu_src" / "native" / "fmi2_shearer.c"
 KERNEL = (ROOT / "shearer_core" / "_dostep.c", ROOT / "shearer_core" / "_dostep.h")
+# The exact partial derivatives (generated; API in _jacobian.h), for directional derivatives and ME.
+JACOBIAN = (ROOT / "shearer_core" / "_jacobian.c", ROOT / "shearer_core" / "_jacobian.h")
 CONFIG = "shearer_config.h"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-SOURCE_FILES = (LAYER.name, KERNEL[0].name)   # the translation units, in <SourceFiles>
+SOURCE_FILES = (LAYER.name, KERNEL[0].name, JACOBIAN[0].name)   # the translation units, in <SourceFiles>
 MODEL = interface.MODEL_NAME
 # -ffp-contract=off: no fused multiply-add where the target has one, as in Python.
 CFLAGS = ("-O2", "-ffp-contract=off")
 # The hand-written layer is kept free of warnings; the generated kernel declares every
 # parameter in every function, so its unused ones are not reported.
 WARNINGS = {LAYER.name: ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wshadow"),
-            KERNEL[0].name: ("-Wall", "-Wno-unused-variable")}
+            KERNEL[0].name: ("-Wall", "-Wno-unused-variable"), JACOBIAN[0].name: ("-Wall", "-Wno-unused-variable")}
 ELF_FLAGS = ("-fPIC", "-fvisibility=hidden")   # only the fmi2 functions are exported (FMI2_Export)
 WIN64_FLAGS = ("-static-libgcc",)               # the DLL needs no MinGW runtime DLL
 WIN64_CC = "x86_64-w64-mingw32-gcc"
@@ -310,11 +312,11 @@ def token_of(sources: dict) -> str:
 
 def write_sources(directory: Path) -> str:
     """Write every source file of the FMU into directory; returns the instantiation token."""
-    missing = [str(p) for p in KERNEL if not p.is_file()]
+    missing = [str(p) for p in KERNEL + JACOBIAN if not p.is_file()]
     if missing:
         raise FileNotFoundError(f"generated doStep {missing} missing: run `make regen`")
     headers = fmi_headers_dir()
-    sources = {p.name: p.read_bytes() for p in (LAYER, *KERNEL)}
+    sources = {p.name: p.read_bytes() for p in (LAYER, *KERNEL, *JACOBIAN)}
     sources.update({name: (headers / name).read_bytes() for name in FMI_HEADERS})
     token = token_of(sources)
     sources[CONFIG] = config_header(token).encode()

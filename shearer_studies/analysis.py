@@ -1,9 +1,10 @@
 """Static equilibrium, linearisation and modes of the shearer model.
 
 Everything here works on the state equations x' = (qd, qdd(q, qd, f)) that
-`model.accelerations` evaluates (the generated kernel); no equation of motion
-is restated. Definitions and the choice of finite-difference step are in
-docs/analysis.md.
+`model.accelerations` evaluates (the generated kernel) and on their exact
+partial derivatives (`shearer_core.jacobian`, generated from the same
+derivation); no equation of motion is restated. Definitions, and the
+finite-difference step of the cross-check, are in docs/analysis.md.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import optimize
 
+from shearer_core.jacobian import jacobians
 from shearer_core.model import COORDINATES, accelerations, points, state_problem
 from shearer_core.params import ShearerParams
 
@@ -178,14 +180,16 @@ def _describe(isolated, stable, rejected, admissible) -> str:
 class Linearization:
     """x' ~ A (x - x_eq) about x_eq = (q_eq, qd_eq) under loads f.
 
-    A: 10 x 10 (1/s, 1/s^2, mixed units); error: max |A(step) - A(2 step)| /
-    max |A|, an estimate (about 3x) of the finite-difference truncation error.
+    A: 10 x 10 (1/s, 1/s^2, mixed units), exact (step None, error 0.0: the
+    generated derivatives, round-off only) or by central differences of step
+    (10,), with error = max |A(step) - A(2 step)| / max |A|, an estimate
+    (about 3x) of their truncation error.
     """
 
     A: np.ndarray
     x_eq: np.ndarray
     f: tuple
-    step: np.ndarray
+    step: np.ndarray | None
     error: float
 
     @property
@@ -222,35 +226,24 @@ def _jacobian(x, f, params, step):
 
 
 def linearize(params: ShearerParams, q_eq, f, qd_eq=None, step=None) -> Linearization:
-    """Numerical Jacobian of the state equations by central differences.
-
-    Complex-step differentiation would be exact to round-off but the kernel
-    uses math.sqrt/cos/sin, which reject complex numbers.
-    """
+    """Jacobian of the state equations: exact (`shearer_core.jacobian`), or with a step
+    (e.g. `default_step`) by central differences, the independent cross-check."""
     qd = np.zeros(N_Q) if qd_eq is None else np.asarray(qd_eq, dtype=float)
     x = np.concatenate([np.asarray(q_eq, dtype=float), qd])
     f = tuple(float(v) for v in np.asarray(f, dtype=float).reshape(4))
-    step = default_step(x, params) if step is None else np.broadcast_to(np.asarray(step, float), x.shape)
+    if step is None:
+        return Linearization(jacobians(x, f, params)[1], x, f, None, 0.0)
+    step = np.broadcast_to(np.asarray(step, float), x.shape)
     A = _jacobian(x, f, params, step)
     error = float(np.max(np.abs(A - _jacobian(x, f, params, 2 * step))) / np.max(np.abs(A)))
     return Linearization(A, x, f, np.array(step), error)
 
 
 def input_matrix(params: ShearerParams, q_eq, f, qd_eq=None) -> np.ndarray:
-    """d x' / d f (10 x 4; 1/(kg) and 1/(kg m) units) by central differences of 1 N.
-
-    x' is affine in the loads (their generalized forces are linear in f), so the
-    difference is exact up to round-off whatever the step.
-    """
+    """d x' / d f (10 x 4; 1/(kg) and 1/(kg m) units), exact (`shearer_core.jacobian`)."""
     qd = np.zeros(N_Q) if qd_eq is None else np.asarray(qd_eq, dtype=float)
     x = np.concatenate([np.asarray(q_eq, dtype=float), qd])
-    f = np.asarray(f, dtype=float).reshape(4)
-    B = np.empty((2 * N_Q, 4))
-    for k in range(4):
-        df = np.zeros(4)
-        df[k] = 1.0
-        B[:, k] = (state_derivative(x, f + df, params) - state_derivative(x, f - df, params)) / 2.0
-    return B
+    return jacobians(x, np.asarray(f, dtype=float).reshape(4), params)[2][:, :4]
 
 
 def harmonic_response(lin: Linearization, B, amplitude, phase, omega) -> np.ndarray:

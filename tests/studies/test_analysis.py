@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from shearer_core import HarmonicLoads, ShearerParams, accelerations, deformations, simulate
-from shearer_studies.analysis import (ZERO_FREQUENCY, find_equilibria, harmonic_response, input_matrix,
-                                   linearize, modes, pendulum_frequency, walking_mode_vs_load)
+from shearer_studies.analysis import (ZERO_FREQUENCY, default_step, find_equilibria, harmonic_response,
+                                   input_matrix, linearize, modes, pendulum_frequency, state_derivative,
+                                   walking_mode_vs_load)
 
 PARAMS = ShearerParams()
 PAPER_STATIC = (800.0, 800.0, 800.0, 800.0)
@@ -137,10 +138,31 @@ def test_swing_mode_stiffens_like_a_pendulum_under_load():
 
 def test_jacobian_does_not_depend_on_the_difference_step():
     q = find_equilibria(PARAMS, PAPER_STATIC).q
-    fine = linearize(PARAMS, q, PAPER_STATIC)
+    fine = linearize(PARAMS, q, PAPER_STATIC, step=default_step(np.concatenate([q, np.zeros(5)]), PARAMS))
     coarse = linearize(PARAMS, q, PAPER_STATIC, step=10 * fine.step)
     assert np.max(np.abs(fine.A - coarse.A)) < 1e-7 * np.max(np.abs(fine.A))
     assert fine.error < 1e-8
+
+
+@pytest.mark.parametrize("preset, load", [("paper", PAPER_STATIC), ("paper", NO_LOAD), ("guided", PAPER_STATIC)])
+def test_the_exact_jacobian_equals_the_central_differences_to_their_accuracy(preset, load):
+    """linearize's default, the generated derivatives, against its difference quotients at an
+    equilibrium, to their accuracy: their truncation estimate `error` (~1e-11 of max |A|) plus
+    their round-off, eps |f| / h ~ eps^(2/3) of max |A| at the step eps^(1/3) s (docs/analysis.md)."""
+    params = ShearerParams.preset(preset)
+    q = find_equilibria(params, load).q
+    exact = linearize(params, q, load)
+    differences = linearize(params, q, load, step=default_step(exact.x_eq, params))
+    assert exact.step is None and exact.error == 0.0
+    accuracy = differences.error + np.finfo(float).eps ** (2.0 / 3.0)
+    assert np.max(np.abs(exact.A - differences.A)) <= accuracy * np.max(np.abs(exact.A))
+    x = exact.x_eq
+    B = np.empty((10, 4))
+    for k in range(4):   # x' is affine in the loads: differences of 1 N are exact to round-off
+        df = np.eye(4)[k]
+        B[:, k] = (state_derivative(x, np.add(load, df), params) - state_derivative(x, np.subtract(load, df),
+                                                                                     params)) / 2.0
+    assert np.max(np.abs(input_matrix(params, q, load) - B)) < 1e-9 * np.max(np.abs(B))
 
 
 def test_no_equilibrium_is_reported_when_the_loads_tear_the_machine_apart():
