@@ -5,8 +5,10 @@ derivation, cse'd, solved with the kernel's own LDL^T factors; no finite differe
 kernel-level derivatives; this module arranges them in the doStep's terms, x (the 10 states),
 INPUTS (f1..f4, F_cyl1, F_cyl2, K_cyl1, C_cyl1, K_cyl2, C_cyl2) and OUTPUT_NAMES, and
 `shearer_codegen` prints the same two functions as C (`_jacobian.c`, API in `_jacobian.h`),
-operation for operation, so the two give the same bits.
+operation for operation, so the two give the same bits; `derivatives` is x' alone (what
+fmi2GetDerivatives returns), the bits state_jacobian writes into its dx.
 
+    derivatives(x, inputs, p, external, ref, dx)
     state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu)
     output_jacobian(x, inputs, p, external, ref, dydx, dydu)
 
@@ -28,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jacobian import accelerations_jacobian_into, observables_jacobian_into, port_forces_jacobian_into
+from ._kernel import accelerations_into
 from .dostep import N_INPUTS, N_LOADS, N_OBSERVABLES, N_OUTPUTS, N_PARAMS, N_STATES, _F_HYD, _effective_params
 
 N_PORT = 10          # the kernel's port vector (_kernel.PORT)
@@ -48,6 +51,18 @@ def _port(inputs, external, ref, port):
             port[i] = inputs[N_LOADS + i]
         for i in range(4):
             port[6 + i] = ref[i]
+
+
+def derivatives(x, inputs, p, external, ref, dx):
+    """x' = (qd, qdd) alone, into dx: the kernel's accelerations with the port built as for the
+    derivatives (the bits state_jacobian writes into its dx)."""
+    q, port, acc = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * 5
+    _effective_params(p, external, q)
+    _port(inputs, external, ref, port)
+    accelerations_into(x[0:5], x[5:10], inputs, port, q, acc)
+    for i in range(5):
+        dx[i] = x[5 + i]
+        dx[5 + i] = acc[i]
 
 
 def state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu):

@@ -50,7 +50,7 @@ def c_jacobian(tmp_path_factory):
                                       include=[codegen_jacobian.JACOBIAN_C.parent])
     lib = ctypes.CDLL(str(library))
     ptr = ctypes.POINTER(ctypes.c_double)
-    for name in ("shearer_state_jacobian", "shearer_output_jacobian"):
+    for name in ("shearer_derivatives", "shearer_state_jacobian", "shearer_output_jacobian"):
         getattr(lib, name).restype = None
     return lib, ptr
 
@@ -76,13 +76,17 @@ def test_the_c_jacobian_equals_the_python_one_bit_for_bit(c_jacobian):
         lib.shearer_output_jacobian(*args, *c[3:])
         for what, a, b in zip(("dx", "dfdx", "dfdu", "dydx", "dydu"), py, c):
             assert a == b[:], (name, what)
+        alone = [0.0] * 10, (ctypes.c_double * 10)()
+        jacobian.derivatives(list(x), list(inputs), p, external, ref_py, alone[0])
+        lib.shearer_derivatives(*args, alone[1])
+        assert alone[0] == alone[1][:] == py[0], (name, "derivatives")
 
 
-def test_the_c_exports_only_the_two_functions_of_its_header():
+def test_the_c_exports_only_the_functions_of_its_header():
     source = codegen_jacobian.JACOBIAN_C.read_text()
     exported = [line.split("(")[0] for line in source.splitlines()
                 if line[:1].isalpha() and "(" in line and not line.startswith(("static", "#"))]
-    assert exported == ["void shearer_state_jacobian", "void shearer_output_jacobian"]
+    assert exported == ["void shearer_derivatives", "void shearer_state_jacobian", "void shearer_output_jacobian"]
     header = codegen_jacobian.JACOBIAN_H.read_text()
     assert all(name.split()[1] + "(" in header for name in exported)
 
