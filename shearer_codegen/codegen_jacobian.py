@@ -322,7 +322,8 @@ void shearer_output_jacobian(const double *x, const double *inputs, const double
 def _c_names():
     from shearer_core import dostep
     from shearer_core._kernel import OBSERVABLES, PARAMETERS
-    return dict(n_params=dostep.N_PARAMS, n_port=10, n_cols=24, n_loads=dostep.N_LOADS, n_inputs=dostep.N_INPUTS,
+    return dict(n_params=dostep.N_PARAMS, n_port=len(PORT), n_cols=len(COLUMNS), n_loads=dostep.N_LOADS,
+                n_inputs=dostep.N_INPUTS,
                 n_port_inputs=dostep.N_INPUTS - dostep.N_LOADS, n_observables=dostep.N_OBSERVABLES,
                 n_outputs=dostep.N_OUTPUTS, f_hyd=dostep.N_STATES + OBSERVABLES.index("F_hyd1"),
                 **{name: PARAMETERS.index(name) for name in ("k3", "k4", "c3", "c4")})
@@ -355,7 +356,8 @@ def generate_h() -> str:
     lines = _banner() + [
         "/* Exact partial derivatives of the shearer's state derivatives and outputs (shearer_core/jacobian.py,",
         "   which this C mirrors bit for bit). x: the 10 states u w theta phi1 phi2 and their rates; inputs:",
-        "   SHEARER_N_INPUTS values f1..f4 F_cyl1 F_cyl2 K_cyl1 C_cyl1 K_cyl2 C_cyl2 (shearer_core.dostep.INPUTS);",
+        "   SHEARER_JACOBIAN_N_INPUTS values f1..f4 F_cyl1 F_cyl2 K_cyl1 C_cyl1 K_cyl2 C_cyl2",
+        "   (shearer_core.dostep.INPUTS);",
         "   p: the parameters as given (k3 k4 c3 c4 are taken as 0 when external_hydraulics, as by doStep).",
         "   Matrices are row-major: d(row i)/d(column k) at [n_columns * i + k].",
         "   ref: NULL, the impedance port acts about the strokes of x itself (a communication point, Model",
