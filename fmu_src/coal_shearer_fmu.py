@@ -74,7 +74,7 @@ class CoalShearer(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             values = _TABLE.values(self._real, self._other)
-            stepper = glue.logging_warnings(self, lambda: self._new_stepper(values))
+            stepper = glue.logging_notes(self, lambda: self._new_stepper(values))
             self._use(stepper, PortReference(strokes_of(stepper.outputs)))
             glue.fix_parameters(self, True)
         except ValueError as error:

@@ -50,7 +50,7 @@ class HydraulicCylinder(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            stepper = glue.logging_warnings(self, lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
+            stepper = glue.logging_notes(self, lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
             self._stepper, self._init_error = stepper, None
             self._publish(self._stepper)
             glue.fix_parameters(self, True)

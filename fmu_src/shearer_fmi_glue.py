@@ -14,12 +14,12 @@ from __future__ import annotations
 import ctypes
 import math
 import pickle
-import warnings
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from shearer_core.interface import VARIABILITY
+from shearer_core.params import noting
 from shearer_core.stepper import StepError
 
 _CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
@@ -259,28 +259,22 @@ def remember_start_time(slave, start_time, stop_time=None, tolerance=None):
     slave._start_time = float(start_time)
 
 
-def collecting_warnings(make):
-    """(make(), the text of every Python warning it raised): the slaves log them
-    (PlausibilityWarning of a unit slip) instead of leaving them to the host's stderr."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = make()
-    return result, [str(w.message) for w in caught]
-
-
-def logging_warnings(slave, make):
-    """make(), each Python warning it raised logged with fmi2Warning status
-    (e.g. a unit slip at exitInitializationMode: accepted, but said)."""
-    result, notes = collecting_warnings(make)
+def logging_notes(slave, make):
+    """make(), each plausibility note of the parameters it built logged with
+    fmi2Warning status (a unit slip at exitInitializationMode: accepted, but said).
+    The notes are collected in this call's own context (shearer_core.params.noting),
+    never through the process-wide warnings machinery: instances on other host
+    threads, at the same moment, keep theirs."""
+    result, notes = noting(make)
     for note in notes:
         slave.log(note, Fmi2Status.warning)
     return result
 
 
 def quietly(make):
-    """make() with its warnings dropped: provisional outputs and restored states
-    rebuild what exitInitializationMode built, whose warnings were logged then."""
-    return collecting_warnings(make)[0]
+    """make() with its plausibility notes dropped: provisional outputs and restored
+    states rebuild what exitInitializationMode built, whose notes were logged then."""
+    return noting(make)[0]
 
 
 def initialization_failed(slave, message):

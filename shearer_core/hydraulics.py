@@ -38,10 +38,9 @@ K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, fields
 
-from .params import PlausibilityWarning, plausibility_warnings
+from .params import note_plausibility, plausibility_warnings
 from .stepper import MAX_INPUT, OUTPUT_NAMES, StepError, checked_input, checked_max_step, checked_step
 
 MAX_STROKE = 10.0   # m; no shearer cylinder deflects this far: a unit slip, not a state
@@ -68,8 +67,8 @@ def _check(owner, positive=(), non_negative=()):
         if f.name in non_negative and value < 0:
             raise ValueError(f"parameter {f.name} = {value!r} must be >= 0")
     values = {f.name: float(getattr(owner, f.name)) for f in fields(owner)}
-    for message in plausibility_warnings(values, PLAUSIBLE, UNITS, "a shearer cylinder"):
-        warnings.warn(message, PlausibilityWarning, stacklevel=4)   # the caller of SpringDamper(...)
+    # stacklevel 4: the caller of SpringDamper(...)
+    note_plausibility(plausibility_warnings(values, PLAUSIBLE, UNITS, "a shearer cylinder"), 4)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ Defaults are the paper's Figure 6 case (Zhang, Yao, Zhang 2021, Section 3).
 """
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 import sys
@@ -93,6 +94,37 @@ class PlausibilityWarning(UserWarning):
     slip); the value is used as given."""
 
 
+# Where the plausibility notes of a construction go: None (the default) raises each
+# as a PlausibilityWarning; a list collects them (`noting`). A context variable, so
+# each thread (and asyncio task) has its own: an FMU's instances initialized on
+# several host threads at once each get their own notes, with no process-wide
+# warnings filter (warnings.catch_warnings is one, and not thread-safe).
+_NOTES: contextvars.ContextVar = contextvars.ContextVar("shearer_plausibility_notes", default=None)
+
+
+def noting(make):
+    """(make(), [the plausibility notes of every parameter set it built]): in this
+    thread's context the notes are collected instead of warned, so that an FMU can
+    log them as its instance's own; other threads still warn or collect their own."""
+    notes = []
+    token = _NOTES.set(notes)
+    try:
+        return make(), notes
+    finally:
+        _NOTES.reset(token)
+
+
+def note_plausibility(messages, stacklevel: int) -> None:
+    """Each message as a PlausibilityWarning (stacklevel counted from the caller of
+    this function), or into the list of the enclosing `noting` of this thread."""
+    notes = _NOTES.get()
+    if notes is not None:
+        notes.extend(messages)
+        return
+    for message in messages:
+        warnings.warn(message, PlausibilityWarning, stacklevel=stacklevel + 1)
+
+
 @dataclass(frozen=True)
 class ShearerParams:
     """Parameters of the 5-DOF shearer model; validated on construction.
@@ -137,8 +169,7 @@ class ShearerParams:
             raise ValueError(message)
         for name in field_names():   # plain floats, so numpy scalars and ints behave alike downstream
             object.__setattr__(self, name, float(getattr(self, name)))
-        for message in plausibility_warnings(self.as_dict()):
-            warnings.warn(message, PlausibilityWarning, stacklevel=_caller_level())
+        note_plausibility(plausibility_warnings(self.as_dict()), _caller_level())
 
     @classmethod
     def guided(cls, **changes) -> "ShearerParams":

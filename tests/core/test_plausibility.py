@@ -9,6 +9,7 @@ import math
 import re
 import subprocess
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from fmu_tools import HARNESS
 from shearer_core import ShearerParams, hydraulics
 from shearer_core.interface import HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, SpringDamper
-from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names,
+from shearer_core.params import (PLAUSIBLE, UNITS, PlausibilityWarning, field_names, noting,
                                  plausibility_warnings)
 from shearer_studies.studies import paper_setup
 
@@ -52,6 +53,40 @@ def test_the_warning_is_a_user_warning_of_its_own():
     with pytest.warns(PlausibilityWarning) as record:
         ShearerParams(h=50.0)
     assert record[0].filename == __file__   # points at the caller, not at params.py
+
+
+def test_noting_collects_this_threads_notes_while_another_thread_warns():
+    """An FMU collects its notes with noting() (no process-wide filter): a thread
+    inside it gets exactly its own notes and raises no warning, while another
+    thread, building parameters in between, still gets its PlausibilityWarning
+    and none of the first thread's notes."""
+    inside, built, done, caught = threading.Event(), threading.Event(), threading.Event(), []
+
+    def plain():   # warned the plain-Python way, while the other thread is collecting
+        inside.wait(10)
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            ShearerParams(h=40.0)
+            built.set()
+            done.wait(10)
+        caught.extend(str(w.message) for w in record)
+
+    def collect():
+        inside.set()
+        built.wait(10)
+        return ShearerParams(h=50.0), SpringDamper(k=1e12)
+
+    other = threading.Thread(target=plain)
+    other.start()
+    (params, law), notes = noting(collect)
+    done.set()
+    other.join()
+    assert params.h == 50.0 and law.k == 1e12
+    assert notes == [*plausibility_warnings({"h": 50.0}),
+                     *plausibility_warnings({"k": 1e12}, hydraulics.PLAUSIBLE, hydraulics.UNITS, "a shearer cylinder")]
+    assert caught == plausibility_warnings({"h": 40.0})
+    with pytest.warns(PlausibilityWarning):   # and outside noting() this thread warns again
+        ShearerParams(h=50.0)
 
 
 def test_the_papers_defaults_and_studies_warn_nothing():
