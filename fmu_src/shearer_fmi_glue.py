@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import math
 import pickle
+import threading
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -77,6 +78,34 @@ def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is t
     raise AssertionError("variables are accessed through the value-reference table")
 
 
+# -- one Python thread state per host thread ---------------------------------------------------
+# pythonfmu's C++ layer wraps every fmi2 call in PyGILState_Ensure/Release. On a
+# host thread that Python did not create (a C host's, libcosim's workers), Ensure
+# finds no thread state, so it creates one, and Release destroys it again: every
+# fmi2GetReal paid a thread state's set-up and tear-down (its frame stack is an
+# mmap'd chunk: an mmap/munmap pair per call). One more Ensure of our own, taken
+# once per thread state while pythonfmu holds the GIL for us, keeps its counter
+# above zero: pythonfmu's Release then only hands the GIL back, and the thread
+# keeps one thread state for its life, as a Python-created thread does. The
+# threading.local lives in the thread state itself, so a state that was destroyed
+# (before this ran on it) is pinned anew. (The same pin in a C shim in front of
+# pythonfmu could also drop it when the thread ends; from Python it stays until the
+# interpreter finalizes: one small thread state per host thread that called in.)
+_pinned = threading.local()
+_ENSURE = getattr(ctypes.pythonapi, "PyGILState_Ensure", None)   # ctypes.PyDLL: called with the GIL held
+
+
+def keep_thread_state():
+    """Pin this thread's Python thread state: once per thread state, never raising
+    (without the pin a C host is only slower)."""
+    if not getattr(_pinned, "done", False):
+        _pinned.done = True
+        try:
+            _ENSURE()
+        except Exception:
+            pass
+
+
 # -- variable access through the table ---------------------------------------------------------
 # A slave using these (the `slave` decorator) calls attach() in __init__, which
 # sets _table (a Table), _real (a ctypes buffer of doubles indexed by vr, Real values only), _other
@@ -110,6 +139,7 @@ def slave(cls):
 def attach(slave, table: Table):
     """Give the slave its table and its buffer of start values: a ctypes array of
     doubles indexed by value reference (so a compiled doStep can work on views of it)."""
+    keep_thread_state()
     start, slave._other = table.start_values()
     slave._real = (ctypes.c_double * len(start))(*start)
     slave._table, slave._fixed, slave._stale = table, False, True
@@ -149,9 +179,12 @@ def no_provisional(slave):
 
 def get_real(self, vrs):
     try:
+        keep_thread_state()
         if self._stale and not self._table.outputs.isdisjoint(vrs):
             self._update_provisional()
         if vrs != self._read_ok:
+            if len(vrs) == 1 and vrs[0] in self._table.typed["Real"]:
+                return [self._real[vrs[0]]]   # one variable a call (the FMI Compliance Checker's way)
             if not self._table.typed["Real"].issuperset(vrs):
                 return _read_checked(self, vrs, "Real", math.nan)
             self._read_ok, first = vrs, vrs[0] if vrs else 0
@@ -168,6 +201,7 @@ def get_real(self, vrs):
 
 def set_real(self, vrs, values):
     try:
+        keep_thread_state()
         if vrs != self._write_ok:
             if not self._table.settable["Real", self._fixed].issuperset(vrs):
                 return _write_checked(self, vrs, values, "Real")
@@ -296,6 +330,7 @@ def guarded_step(slave, advance, current_time, step_size) -> bool:
     status and answered with False (fmi2Discard). advance() must leave the
     state as it was when it fails."""
     try:
+        keep_thread_state()
         if advance is None:
             slave.log(slave._init_error or "doStep called before initialization finished "
                       "(call exitInitializationMode first)", Fmi2Status.error)
