@@ -2,8 +2,8 @@
 
     .venv/bin/python bench/run_all.py [--out DIR] [SECTION ...]
 
-Sections: core, fmu, scipy, startup, memory, dask (default: all, in that
-order). Figures are printed as measured and written to DIR/figures.json
+Sections: core, fmu, c_host, scipy, startup, memory, dask (default: all, in
+that order). Figures are printed as measured and written to DIR/figures.json
 (default out/bench), with the machine they were measured on. Nothing here
 asserts a time: compare the ratios printed side by side.
 """
@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import bench_c_host
 import bench_core
 import bench_dask
 import bench_fmu
@@ -23,7 +24,7 @@ import bench_scipy
 import bench_startup
 from common import ROOT, machine
 
-SECTIONS = {"core": bench_core.main, "fmu": bench_fmu.main, "scipy": bench_scipy.main,
+SECTIONS = {"core": bench_core.main, "fmu": bench_fmu.main, "c_host": bench_c_host.main, "scipy": bench_scipy.main,
             "startup": bench_startup.main, "memory": bench_memory.main, "dask": bench_dask.main}
 
 
