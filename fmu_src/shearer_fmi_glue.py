@@ -88,9 +88,13 @@ def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is t
 # above zero: pythonfmu's Release then only hands the GIL back, and the thread
 # keeps one thread state for its life, as a Python-created thread does. The
 # threading.local lives in the thread state itself, so a state that was destroyed
-# (before this ran on it) is pinned anew. (The same pin in a C shim in front of
-# pythonfmu could also drop it when the thread ends; from Python it stays until the
-# interpreter finalizes: one small thread state per host thread that called in.)
+# (before this ran on it) is pinned anew. Pinned at instantiation, by every doStep
+# and on the checked paths of get_real/set_real; not on their fast paths (a call
+# costs ~0.1-0.3 us more with the check), so a thread that only ever reads single
+# variables or repeats one list is not pinned, while one that steps is. (The same
+# pin in a C shim in front of pythonfmu could also drop it when the thread ends;
+# from Python it stays until the interpreter finalizes: one small thread state per
+# host thread that called in.)
 _pinned = threading.local()
 _ENSURE = getattr(ctypes.pythonapi, "PyGILState_Ensure", None)   # ctypes.PyDLL: called with the GIL held
 
@@ -143,6 +147,7 @@ def attach(slave, table: Table):
     start, slave._other = table.start_values()
     slave._real = (ctypes.c_double * len(start))(*start)
     slave._table, slave._fixed, slave._stale = table, False, True
+    slave._reals = table.typed["Real"]
     slave._read_ok = slave._write_ok = slave._read_span = None
 
 
@@ -179,12 +184,12 @@ def no_provisional(slave):
 
 def get_real(self, vrs):
     try:
-        keep_thread_state()
         if self._stale and not self._table.outputs.isdisjoint(vrs):
             self._update_provisional()
         if vrs != self._read_ok:
-            if len(vrs) == 1 and vrs[0] in self._table.typed["Real"]:
+            if len(vrs) == 1 and vrs[0] in self._reals:
                 return [self._real[vrs[0]]]   # one variable a call (the FMI Compliance Checker's way)
+            keep_thread_state()
             if not self._table.typed["Real"].issuperset(vrs):
                 return _read_checked(self, vrs, "Real", math.nan)
             self._read_ok, first = vrs, vrs[0] if vrs else 0
@@ -201,8 +206,8 @@ def get_real(self, vrs):
 
 def set_real(self, vrs, values):
     try:
-        keep_thread_state()
         if vrs != self._write_ok:
+            keep_thread_state()
             if not self._table.settable["Real", self._fixed].issuperset(vrs):
                 return _write_checked(self, vrs, values, "Real")
             self._write_ok = vrs

@@ -5,12 +5,15 @@
    mechanism). Run the pythonfmu FMU with the `shearer host-env` settings.
 
        cc -O2 -I FMI_HEADERS fmu_reads.c -ldl -lpthread -o fmu_reads
-       ./fmu_reads MODE BINARY RESOURCE_URI GUID T_END H NTHREADS VR...
+       ./fmu_reads MODE BINARY RESOURCE_URI GUID T_END H NTHREADS LOADS IN_VRS VR...
 
    MODE: "each" (one call per output), "batch" (one call for all), or
    "tstate" (a few steps, then whether this thread's Python thread state, as
    PyGILState_GetThisThreadState sees it, survives between fmi2 calls).
    NTHREADS instances, each stepped on a thread of its own, started together.
+   LOADS: a file of doubles, len(IN_VRS) per step, set with one fmi2SetReal
+   before each doStep (the inputs of a co-simulation), or "-" for none; IN_VRS:
+   their value references, comma-separated ("-": none). VR...: the outputs read.
    Prints one JSON object per instance, then one for the run. */
 #include <dlfcn.h>
 #include <pthread.h>
@@ -32,13 +35,16 @@ static struct {
     fmi2ExitInitializationModeTYPE *ExitInitializationMode;
     fmi2TerminateTYPE *Terminate;
     fmi2GetRealTYPE *GetReal;
+    fmi2SetRealTYPE *SetReal;
     fmi2DoStepTYPE *DoStep;
 } fmi;
 
 static const char *mode, *resources, *guid;
 static double t_end, h;
-static fmi2ValueReference vrs[MAX_VRS];
-static size_t n_vrs;
+static fmi2ValueReference vrs[MAX_VRS], in_vrs[MAX_VRS];
+static size_t n_vrs, n_in;
+static double *loads;   /* n_in per step, or NULL */
+static long n_loads;    /* steps' worth of loads */
 static pthread_barrier_t start_together;
 static void *(*this_thread_state)(void);   /* PyGILState_GetThisThreadState, if libpython is loaded */
 
@@ -92,6 +98,8 @@ static void *simulate(void *arg)
     long n = tstate ? 50 : (long)(t_end / h + 0.5);
     double start = now();
     for (long k = 0; k < n; k++) {
+        if (loads != NULL && n_in > 0)
+            run->errors += fmi.SetReal(c, in_vrs, n_in, &loads[(k < n_loads ? k : n_loads - 1) * n_in]) > fmi2Warning;
         run->errors += fmi.DoStep(c, k * h, h, fmi2True) > fmi2Warning;
         if (tstate) note_tstate(run);
         if (each) {
@@ -123,16 +131,37 @@ static void *symbol(void *library, const char *name)
 
 int main(int argc, char **argv)
 {
-    if (argc < 9) {
-        fprintf(stderr, "usage: fmu_reads each|batch|tstate BINARY RESOURCE_URI GUID T_END H NTHREADS VR...\n");
+    if (argc < 11) {
+        fprintf(stderr, "usage: fmu_reads each|batch|tstate BINARY RESOURCE_URI GUID T_END H NTHREADS "
+                        "LOADS IN_VRS VR...\n");
         return 2;
     }
     mode = argv[1], resources = argv[3], guid = argv[4];
     t_end = atof(argv[5]), h = atof(argv[6]);
     int n_threads = atoi(argv[7]);
-    n_vrs = (size_t)(argc - 8);
+    n_vrs = (size_t)(argc - 10);
     if (n_vrs > MAX_VRS || n_threads < 1 || n_threads > MAX_THREADS) return 2;
-    for (size_t i = 0; i < n_vrs; i++) vrs[i] = (fmi2ValueReference)strtoul(argv[8 + i], NULL, 10);
+    for (size_t i = 0; i < n_vrs; i++) vrs[i] = (fmi2ValueReference)strtoul(argv[10 + i], NULL, 10);
+    for (char *p = argv[9]; strcmp(argv[9], "-") != 0 && *p != '\0' && n_in < MAX_VRS; n_in++) {
+        in_vrs[n_in] = (fmi2ValueReference)strtoul(p, &p, 10);
+        if (*p == ',') p++;
+    }
+    if (strcmp(argv[8], "-") != 0 && n_in > 0) {
+        FILE *file = fopen(argv[8], "rb");
+        if (file == NULL) {
+            fprintf(stderr, "cannot open %s\n", argv[8]);
+            return 2;
+        }
+        fseek(file, 0, SEEK_END);
+        n_loads = ftell(file) / (long)(sizeof(double) * n_in);
+        rewind(file);
+        loads = malloc((size_t)(n_loads > 0 ? n_loads : 1) * n_in * sizeof(double));
+        if (n_loads < 1 || fread(loads, sizeof(double) * n_in, (size_t)n_loads, file) != (size_t)n_loads) {
+            fprintf(stderr, "%s: no whole step of %zu loads\n", argv[8], n_in);
+            return 2;
+        }
+        fclose(file);
+    }
     void *library = dlopen(argv[2], RTLD_NOW | RTLD_LOCAL);
     if (library == NULL) {
         fprintf(stderr, "%s\n", dlerror());
@@ -145,6 +174,7 @@ int main(int argc, char **argv)
     *(void **)&fmi.ExitInitializationMode = symbol(library, "fmi2ExitInitializationMode");
     *(void **)&fmi.Terminate = symbol(library, "fmi2Terminate");
     *(void **)&fmi.GetReal = symbol(library, "fmi2GetReal");
+    *(void **)&fmi.SetReal = symbol(library, "fmi2SetReal");
     *(void **)&fmi.DoStep = symbol(library, "fmi2DoStep");
     *(void **)&this_thread_state = dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
 
@@ -169,5 +199,6 @@ int main(int argc, char **argv)
     printf("{\"mode\": \"%s\", \"threads\": %d, \"outputs\": %zu, \"wall_s\": %.9g, \"errors\": %ld, "
            "\"python_loaded\": %s}\n", mode, n_threads, n_vrs, now() - start, errors,
            this_thread_state ? "true" : "false");
+    free(loads);
     return errors != 0;
 }

@@ -3,8 +3,10 @@
     run(host, fmu, "each" | "batch" | "tstate", t_end, threads) -> {"instances": [...], "run": {...}}
 
 The host gets the `shearer host-env` settings (shearer_host.host_env), which the
-pythonfmu FMU needs in a C host (the native FMU ignores them), and reads every
-output of the FMU's modelDescription.xml each step.
+pythonfmu FMU needs in a C host (the native FMU ignores them), sets the loads
+f1..f4 before every doStep (the paper's Eq. 8, shearer_core.loads.HarmonicLoads,
+sampled at the step's start and held over it, as fmpy holds an input table)
+and reads every output of the FMU's modelDescription.xml after it.
 """
 from __future__ import annotations
 
@@ -14,6 +16,10 @@ import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
+
+import numpy as np
+
+from shearer_core.loads import HarmonicLoads
 
 SOURCE = Path(__file__).resolve().with_suffix(".c")
 
@@ -35,14 +41,19 @@ def run(host: Path, fmu: Path, mode: str, t_end: float, threads: int = 1, h: flo
     from shearer_host.host_env import host_environment
 
     md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
     outputs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"]
+    steps = round(t_end / h)
+    loads = HarmonicLoads()(np.arange(steps) * h)   # (steps, 4): f1..f4 at each step's start
     with tempfile.TemporaryDirectory(prefix="fmu_reads_") as tmp:
         folder = Path(tmp)
         with zipfile.ZipFile(fmu) as archive:
             archive.extractall(folder)
         binary = next((folder / "binaries" / "linux64").glob("*.so"))
+        (folder / "loads.bin").write_bytes(np.ascontiguousarray(loads, dtype="<f8").tobytes())
+        inputs = ",".join(str(vr[f"f{i}"]) for i in range(1, 5))
         done = subprocess.run([str(host), mode, str(binary), (folder / "resources").as_uri(), md.guid,
-                               repr(t_end), repr(h), str(threads), *outputs],
+                               repr(t_end), repr(h), str(threads), str(folder / "loads.bin"), inputs, *outputs],
                               capture_output=True, text=True, env=dict(os.environ, **host_environment()),
                               timeout=timeout)
     if done.returncode != 0:
