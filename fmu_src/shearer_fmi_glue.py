@@ -14,7 +14,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import math
-import warnings
+import threading
 import weakref
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
@@ -22,7 +22,7 @@ from pythonfmu.enums import Fmi2Status
 
 from shearer_core import state_bytes
 from shearer_core.interface import VARIABILITY
-from shearer_core.params import number_text
+from shearer_core.params import noting, number_text
 from shearer_core.state_bytes import BOOL, TEXT, Floats, Record
 from shearer_core.stepper import StepError
 
@@ -79,6 +79,38 @@ def register(slave, table: Table):
 
 def _never(*_):   # pythonfmu's own get_real etc. are overridden: the table is the only way in
     raise AssertionError("variables are accessed through the value-reference table")
+
+
+# -- one Python thread state per host thread ---------------------------------------------------
+# pythonfmu's C++ layer wraps every fmi2 call in PyGILState_Ensure/Release. On a
+# host thread that Python did not create (a C host's, libcosim's workers), Ensure
+# finds no thread state, so it creates one, and Release destroys it again: every
+# fmi2GetReal paid a thread state's set-up and tear-down (its frame stack is an
+# mmap'd chunk: an mmap/munmap pair per call). One more Ensure of our own, taken
+# once per thread state while pythonfmu holds the GIL for us, keeps its counter
+# above zero: pythonfmu's Release then only hands the GIL back, and the thread
+# keeps one thread state for its life, as a Python-created thread does. The
+# threading.local lives in the thread state itself, so a state that was destroyed
+# (before this ran on it) is pinned anew. Pinned at instantiation, by every doStep
+# and on the checked paths of get_real/set_real; not on their fast paths (a call
+# costs ~0.1-0.3 us more with the check), so a thread that only ever reads single
+# variables or repeats one list is not pinned, while one that steps is. (The same
+# pin in a C shim in front of pythonfmu could also drop it when the thread ends;
+# from Python it stays until the interpreter finalizes: one small thread state per
+# host thread that called in.)
+_pinned = threading.local()
+_ENSURE = getattr(ctypes.pythonapi, "PyGILState_Ensure", None)   # ctypes.PyDLL: called with the GIL held
+
+
+def keep_thread_state():
+    """Pin this thread's Python thread state: once per thread state, never raising
+    (without the pin a C host is only slower)."""
+    if not getattr(_pinned, "done", False):
+        _pinned.done = True
+        try:
+            _ENSURE()
+        except Exception:
+            pass
 
 
 # -- variable access through the table ---------------------------------------------------------
@@ -142,9 +174,11 @@ def _owner(cls):
 def attach(slave, table: Table):
     """Give the slave its table and its buffer of start values: a ctypes array of
     doubles indexed by value reference (so a compiled doStep can work on views of it)."""
+    keep_thread_state()
     start, slave._other = table.start_values()
     slave._real = (ctypes.c_double * len(start))(*start)
     slave._table, slave._fixed, slave._stale = table, False, True
+    slave._reals = table.typed["Real"]
     slave._read_ok = slave._write_ok = slave._read_span = None
     instances = type(slave).__dict__.get("_instances")
     if instances is not None:   # a class of its own (one_class_per_instance)
@@ -193,6 +227,9 @@ def get_real(self, vrs):
         if self._stale and not self._table.outputs.isdisjoint(vrs):
             self._update_provisional()
         if vrs != self._read_ok:
+            if len(vrs) == 1 and vrs[0] in self._reals:
+                return [self._real[vrs[0]]]   # one variable a call (the FMI Compliance Checker's way)
+            keep_thread_state()
             if not self._table.typed["Real"].issuperset(vrs):
                 return _read_checked(self, vrs, "Real", math.nan)
             self._read_ok, first = vrs, vrs[0] if vrs else 0
@@ -210,6 +247,7 @@ def get_real(self, vrs):
 def set_real(self, vrs, values):
     try:
         if vrs != self._write_ok:
+            keep_thread_state()
             if not self._table.settable["Real", self._fixed].issuperset(vrs):
                 return _write_checked(self, vrs, values, "Real")
             self._write_ok = vrs
@@ -300,28 +338,22 @@ def remember_start_time(slave, start_time, stop_time=None, tolerance=None):
     slave._start_time = float(start_time)
 
 
-def collecting_warnings(make):
-    """(make(), the text of every Python warning it raised): the slaves log them
-    (PlausibilityWarning of a unit slip) instead of leaving them to the host's stderr."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = make()
-    return result, [str(w.message) for w in caught]
-
-
-def logging_warnings(slave, make):
-    """make(), each Python warning it raised logged with fmi2Warning status
-    (e.g. a unit slip at exitInitializationMode: accepted, but said)."""
-    result, notes = collecting_warnings(make)
+def logging_notes(slave, make):
+    """make(), each plausibility note of the parameters it built logged with
+    fmi2Warning status (a unit slip at exitInitializationMode: accepted, but said).
+    The notes are collected in this call's own context (shearer_core.params.noting),
+    never through the process-wide warnings machinery: instances on other host
+    threads, at the same moment, keep theirs."""
+    result, notes = noting(make)
     for note in notes:
         slave.log(note, Fmi2Status.warning)
     return result
 
 
 def quietly(make):
-    """make() with its warnings dropped: provisional outputs and restored states
-    rebuild what exitInitializationMode built, whose warnings were logged then."""
-    return collecting_warnings(make)[0]
+    """make() with its plausibility notes dropped: provisional outputs and restored
+    states rebuild what exitInitializationMode built, whose notes were logged then."""
+    return noting(make)[0]
 
 
 def initialization_failed(slave, message):
@@ -352,6 +384,7 @@ def guarded_step(slave, advance, current_time, step_size) -> bool:
     status and answered with False (fmi2Discard). advance() must leave the
     state as it was when it fails."""
     try:
+        keep_thread_state()
         if advance is None:
             slave.log(slave._init_error or "doStep called before initialization finished "
                       "(call exitInitializationMode first)", Fmi2Status.error)

@@ -38,12 +38,11 @@ K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, fields
 
 from . import dostep
 from .dostep import STROKES  # noqa: F401 - this module's API
-from .params import PlausibilityWarning, plausibility_warnings
+from .params import note_plausibility, plausibility_warnings
 from .state_bytes import FLOAT, Floats, Record
 from .stepper import StepError, checked_input, checked_max_step, checked_step
 
@@ -71,8 +70,8 @@ def _check(owner, positive=(), non_negative=()):
         if f.name in non_negative and value < 0:
             raise ValueError(f"parameter {f.name} = {value!r} must be >= 0")
     values = {f.name: float(getattr(owner, f.name)) for f in fields(owner)}
-    for message in plausibility_warnings(values, PLAUSIBLE, UNITS, "a shearer cylinder"):
-        warnings.warn(message, PlausibilityWarning, stacklevel=4)   # the caller of SpringDamper(...)
+    # stacklevel 4: the caller of SpringDamper(...)
+    note_plausibility(plausibility_warnings(values, PLAUSIBLE, UNITS, "a shearer cylinder"), 4)
 
 
 @dataclass(frozen=True)
