@@ -3,9 +3,11 @@
     python -m shearer_codegen.codegen          # rewrite shearer_core/_kernel.py, _dostep.c, _dostep.h
     python -m shearer_codegen.codegen --check  # exit 1 if a committed file is stale
 
-The kernel is plain Python on scalars (`math` functions, common subexpressions
-eliminated, an unrolled LDL^T solve of the symmetric positive-definite mass
-matrix), so it runs without numpy per call and compiles unchanged with numba.
+The kernel is plain Python on scalars (common subexpressions eliminated, an
+unrolled LDL^T solve of the symmetric positive-definite mass matrix, math.sqrt,
+and sin and cos of its own: shearer_codegen.libm prints them into it, and into
+the C, so that no platform's libm shapes a bit), so it runs without numpy per
+call and compiles unchanged with numba.
 Its header records a hash of the derivation's sources: a test fails when the
 committed kernel no longer matches them.
 """
@@ -18,11 +20,11 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from . import derivation
+from . import derivation, libm
 from shearer_core.params import field_names
 
 KERNEL_PATH = Path(__file__).resolve().parent.parent / "shearer_core" / "_kernel.py"
-_SOURCES = (Path(derivation.__file__), Path(__file__))
+_SOURCES = (Path(derivation.__file__), Path(__file__), Path(libm.__file__), libm.SOURCE)
 
 # Order of the values that `observables_into` writes; result columns and FMU
 # outputs use these names.
@@ -38,10 +40,17 @@ OBSERVABLES = (
 
 
 class _KernelPrinter(PythonCodePrinter):
-    """Python printer with bare `sqrt/sin/cos` names and multiplications for small powers."""
+    """Python printer with a bare `sqrt`, the kernel's own sin and cos (libm.FUNCTIONS)
+    and multiplications for small powers."""
 
     def __init__(self):
         super().__init__({"fully_qualified_modules": False, "standard": "python3"})
+
+    def _print_sin(self, expr):
+        return f"{libm.FUNCTIONS['sin']}({self._print(expr.args[0])})"
+
+    def _print_cos(self, expr):
+        return f"{libm.FUNCTIONS['cos']}({self._print(expr.args[0])})"
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.base, expr.exp
@@ -293,7 +302,10 @@ def generate(d=None) -> str:
         f"# source-hash: {source_hash()}",
         f"# sympy-version: {sp.__version__}",
         '"""Numeric kernel of the 5-DOF shearer model (generated; see shearer_codegen.derivation)."""',
-        "from math import cos, sin, sqrt",
+        "from math import sqrt",
+        "",
+        *libm.python_lines(),
+        "",
         "",
         f"PARAMETERS = {tuple(field_names())!r}",
         f"PORT = {tuple(str(sym) for sym in d.port)!r}",

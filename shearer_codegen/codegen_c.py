@@ -13,8 +13,9 @@ header. shearer_core.compiled builds and loads them.
 `generate_c()` prints the very assignments `codegen` writes into _kernel.py
 (the same derivation, the same cse, the same LDL^T solve, the same printer),
 as C: the expressions the Python printer makes from this model are valid C
-(`*`, `/`, `+`, `-`, float literals, sin, cos, sqrt), and anything else is
-refused rather than mistranslated. The RK4 step and drivers mirror
+(`*`, `/`, `+`, `-`, float literals, sqrt, and the kernel's own shearer_sin and
+shearer_cos, which shearer_codegen.libm prints into both), and anything else,
+a platform sin or cos included, is refused rather than mistranslated. The RK4 step and drivers mirror
 shearer_core.integrator operation for operation, so results agree with the
 Python and numba backends to round-off.
 
@@ -34,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from shearer_core import compiled, dostep, model
+
+from . import libm
 from shearer_core.compiled import CompilerUnavailable, compiler  # noqa: F401 - this module's API
 
 DOSTEP_C, DOSTEP_H = compiled.SOURCE, compiled.HEADER
@@ -41,7 +44,7 @@ DOSTEP_C, DOSTEP_H = compiled.SOURCE, compiled.HEADER
 N_STATES = 10
 N_PORT = 10     # the kernel's hydraulic port vector (_kernel.PORT)
 CFLAGS = compiled.CFLAGS
-_C_FUNCTIONS = {"sin", "cos", "sqrt", "pow"}
+_C_FUNCTIONS = {*libm.FUNCTIONS.values(), "sqrt", "pow"}
 _STATEMENT = re.compile(r"^    (\w+(?:\[\d+\])?) = (.+)$")
 
 # integrator.py as C: _derivative, rk4_step (work rows 0..3: stage derivatives,
@@ -291,12 +294,14 @@ def generate_c() -> str:
         "   The equations of shearer_core/_kernel.py, printed as C, and the RK4 of integrator.py. */",
         "#include <math.h>",
         "",
+        *libm.c_lines(),
     ]
     return "\n".join(header + _kernel_functions(d)) + _RK4.format(cols=dostep.WORK_COLS) + _DRIVERS
 
 
 # What shapes the generated doStep C besides the derivation: its mirrors and their constants.
 _DOSTEP_SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/codegen.py", "shearer_codegen/codegen_c.py",
+                   "shearer_codegen/libm.py", "shearer_codegen/libm_source.py",
                    "shearer_core/dostep.py", "shearer_core/integrator.py")
 
 
@@ -396,6 +401,7 @@ def generate_dostep_c() -> str:
         "#include <math.h>",
         '#include "_dostep.h"',
         "",
+        *libm.c_lines(),
     ]
     return ("\n".join(header + _kernel_functions(d, storage="static ")) + _RK4.format(cols=dostep.WORK_COLS)
             + _DOSTEP.format(**names))

@@ -120,15 +120,20 @@ class NumbaBackend(PythonBackend):
         # their array views need no reference counting: about half the time per
         # RK4 step, same bits (bench/README.md has the measured figures).
         inline = numba.njit(cache=True, nogil=True, inline="always")
-        acc = inline(_kernel.accelerations_into)
-        obs = jit(_kernel.observables_into)
-        strokes = inline(_kernel.port_strokes_into)
+        # The kernel's own sin and cos (numba resolves globals at compile time, so each
+        # function is bound to its compiled callees, and the kernel to them)
+        libm = {}
+        for name in _kernel.LIBM_FUNCTIONS:
+            libm[name] = _rebound(jit, getattr(_kernel, name), **libm)
+        acc = _rebound(inline, _kernel.accelerations_into, **libm)
+        obs = _rebound(jit, _kernel.observables_into, **libm)
+        strokes = _rebound(inline, _kernel.port_strokes_into, **libm)
         derivative = _rebound(inline, integrator._derivative, accelerations_into=acc)
         rk4 = _rebound(inline, integrator.rk4_step, _derivative=derivative)
         self.accelerations_into = acc
         self.observables_into = obs
         self.port_strokes_into = strokes
-        self.port_forces_into = jit(_kernel.port_forces_into)
+        self.port_forces_into = _rebound(jit, _kernel.port_forces_into, **libm)
         self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4, port_strokes_into=strokes)
         self.integrate_into = _rebound(jit, integrator.integrate_into, rk4_step=rk4)
         self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
