@@ -130,6 +130,7 @@ class NumbaBackend(PythonBackend):
         strokes = _rebound(inline, _kernel.port_strokes_into, **libm)
         derivative = _rebound(inline, integrator._derivative, accelerations_into=acc)
         rk4 = _rebound(inline, integrator.rk4_step, _derivative=derivative)
+        self.libm = libm        # name -> compiled function (tests hold them to the Python's bits)
         self.accelerations_into = acc
         self.observables_into = obs
         self.port_strokes_into = strokes
