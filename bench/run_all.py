@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/run_all.py [--out DIR] [SECTION ...]
 
-Sections: core, fmu, scipy, startup, memory, dask (default: all, in that
+Sections: core, libm, fmu, scipy, startup, memory, dask (default: all, in that
 order). Figures are printed as measured and written to DIR/figures.json
 (default out/bench), with the machine they were measured on. Nothing here
 asserts a time: compare the ratios printed side by side.
@@ -18,12 +18,13 @@ from pathlib import Path
 import bench_core
 import bench_dask
 import bench_fmu
+import bench_libm
 import bench_memory
 import bench_scipy
 import bench_startup
 from common import ROOT, machine
 
-SECTIONS = {"core": bench_core.main, "fmu": bench_fmu.main, "scipy": bench_scipy.main,
+SECTIONS = {"core": bench_core.main, "libm": bench_libm.main, "fmu": bench_fmu.main, "scipy": bench_scipy.main,
             "startup": bench_startup.main, "memory": bench_memory.main, "dask": bench_dask.main}
 
 

@@ -58,10 +58,7 @@ def python_lines() -> list:
     """libm_source.py's constants and functions, verbatim, for the Python kernel."""
     text, tree = _module()
     lines = [f"# {line}".rstrip() for line in _NOTICE.splitlines()]
-    for node in _body(tree):
-        segment = ast.get_source_segment(text, node)
-        lines += ["", ""] if isinstance(node, ast.FunctionDef) else []
-        lines += segment.splitlines()
+    lines += text.splitlines()[_body(tree)[0].lineno - 1:]     # with its comments
     lines += ["", f"LIBM_FUNCTIONS = {function_names()!r}"]
     return lines
 
@@ -308,8 +305,10 @@ def c_lines() -> list:
                     raise ValueError(f"{name}: a table holds ints or floats")
                 kind = "int" if kinds == {int} else "float"
                 values = [ast.literal_eval(e) for e in value.elts]
-                text = ", ".join(str(v) if kind == "int" else _hex(v) for v in values)
-                lines.append(f"static const {'int' if kind == 'int' else 'double'} {name}[{len(values)}] = {{{text}}};")
+                items = [str(v) if kind == "int" else _hex(v) for v in values]
+                rows = [", ".join(items[i:i + 6]) for i in range(0, len(items), 6)]
+                lines.append(f"static const {'int' if kind == 'int' else 'double'} {name}[{len(values)}] = {{")
+                lines += [f"    {row}," for row in rows[:-1]] + [f"    {rows[-1]}", "};"]
                 constants[name] = (kind, True)
             else:
                 kind, number = _constant_kind(value)

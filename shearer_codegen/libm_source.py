@@ -14,11 +14,12 @@ The algorithm and every coefficient are fdlibm's (Sun Microsystems, 1993; the no
 below, as fdlibm asks), as in FreeBSD msun and openlibm (JuliaMath/openlibm, src/):
 - k_sin.c / k_cos.c: the minimax polynomials on [-pi/4, pi/4] (S1..S6, C1..C6),
   FreeBSD's form of __kernel_cos (no bit access), error < 1 ulp;
-- e_rem_pio2.c, medium arguments (|x| < 2^20 pi/2): Cody-Waite reduction with fdlibm's
-  pio2_1, pio2_2, pio2_3, pio2_3t (33+33+33+53 bits of pi/2, so n*pio2_k is exact for
-  n <= 2^20: their last 21 bits are zero). fdlibm reads exponents from the bits to decide whether its 2nd and 3rd rounds
-  are needed; here both are always taken, as exact two-sums (Knuth's TwoSum), which is at
-  least as accurate and needs no bits;
+- e_rem_pio2.c, medium arguments (|x| < 2^20 pi/2, so n <= 2^20): Cody-Waite reduction
+  with fdlibm's pio2_1, pio2_2, pio2_3, pio2_3t (pi/2 in pieces whose last 21 bits are
+  zero but the last's, so n*pio2_k is exact for n < 2^21). fdlibm reads exponents from
+  the bits to decide whether its 2nd and 3rd rounds are needed; here both are always
+  taken, as exact two-sums (Knuth's TwoSum), which is at least as accurate and needs no
+  bits;
 - k_rem_pio2.c, large arguments (up to DBL_MAX): __kernel_rem_pio2 (Payne-Hanek with
   2/pi in 24-bit chunks, ipio2[]), prec = 1, transcribed; ilogb/scalbn/floor become exact
   scalings by powers of 2 and truncations of non-negative doubles.
