@@ -40,7 +40,8 @@ JACOBIAN_H = ROOT / "shearer_core" / "_jacobian.h"
 # What shapes the generated files: the derivation, the kernel's equations and printers, this
 # generator and the Python the C wrapper mirrors.
 _SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/codegen.py", "shearer_codegen/codegen_c.py",
-            "shearer_codegen/codegen_jacobian.py", "shearer_core/jacobian.py", "shearer_core/dostep.py")
+            "shearer_codegen/codegen_jacobian.py", "shearer_codegen/libm.py", "shearer_codegen/libm_source.py",
+            "shearer_core/jacobian.py", "shearer_core/dostep.py")
 
 
 COLUMNS = COORDINATES + RATES + LOADS + PORT   # the z of accelerations_jacobian_into, in order
@@ -337,13 +338,15 @@ def _banner():
 
 
 def generate_c(items) -> str:
-    from . import codegen_c
+    from . import codegen_c, libm
     printer = codegen_c._c_printer()
     lines = _banner() + [
         "/* Exact partial derivatives of the shearer's state derivatives and outputs: the assignments of",
         "   shearer_core/_jacobian.py printed as C, and shearer_core/jacobian.py. API: _jacobian.h. */",
         "#include <math.h>",
         '#include "_jacobian.h"',
+        "",
+        *libm.c_lines(),   # the kernel's own sin and cos, as _dostep.c has them (static: no clash)
         "",
     ]
     for name, body in _bodies(items, printer).items():
