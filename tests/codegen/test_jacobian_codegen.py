@@ -93,6 +93,8 @@ def test_the_c_exports_only_the_functions_of_its_header():
 
 def test_the_generated_functions_compile_with_numba_and_give_the_python_bits():
     numba = pytest.importorskip("numba")
+    from shearer_core import backend
+    own_libm = backend.get("numba").libm   # the kernel's own sin/cos, compiled as the kernel binds them
     params = ShearerParams.guided()
     p = np.array(params.as_tuple())
     for name, _, external, x, inputs, ref in cases(seed=5):
@@ -105,7 +107,7 @@ def test_the_generated_functions_compile_with_numba_and_give_the_python_bits():
                 (_jacobian.accelerations_jacobian_into, (q, qd, f, port, p), (5, 120)),
                 (_jacobian.observables_jacobian_into, (q, qd, p), (240,)),
                 (_jacobian.port_forces_jacobian_into, (q, qd, port, p), (40,))):
-            compiled_function = numba.njit(cache=False)(function)
+            compiled_function = backend._rebound(numba.njit(cache=False), function, **own_libm)
             python = [[0.0] * n for n in sizes]
             function(*(a.tolist() for a in args), *python)
             jit = [np.zeros(n) for n in sizes]
