@@ -298,9 +298,11 @@ def state_refused(slave, error):
 def guarded_step(slave, advance, current_time, step_size) -> bool:
     """One doStep that never raises: advance(current_time, step_size), or None
     before (or after a failed) initialization, which refuses the step. A
-    StepError or any other exception from advance() is logged with fmi2Error
-    status and answered with False (fmi2Discard). advance() must leave the
-    state as it was when it fails."""
+    StepError (a step refused, state kept) is logged with fmi2Discard status,
+    any other exception from advance() with fmi2Error; both are answered with
+    False. The linux64 shim (fmu_src/shim) returns the worst status logged:
+    fmi2Discard, or fmi2Error. advance() must leave the state as it was when it
+    fails."""
     try:
         if advance is None:
             slave.log(slave._init_error or "doStep called before initialization finished "
@@ -309,7 +311,7 @@ def guarded_step(slave, advance, current_time, step_size) -> bool:
         advance(current_time, step_size)
         return True
     except StepError as error:
-        slave.log(str(error), Fmi2Status.error)
+        slave.log(str(error), Fmi2Status.discard)
     except Exception as error:
         slave.log(f"doStep at t = {current_time!r} s failed: {error!r}; state unchanged", Fmi2Status.error)
     return False

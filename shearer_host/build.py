@@ -18,6 +18,10 @@ the import statements of the copies rewritten to match. A host that imported
 modules of the plain names (the project itself, or anything else so named),
 or another build of the same FMU, then never lends the FMU its code
 (docs/fmu.md, "Every FMU runs its own code").
+
+The linux64 binary is a C shim that enforces FMI 2.0's life cycle in front of
+pythonfmu's library, which it renames to binaries/linux64/<model>_pythonfmu.so
+(shearer_host/shim.py).
 """
 from __future__ import annotations
 
@@ -35,6 +39,7 @@ from shearer_core import interface
 
 from .binary_patch import patch_fmu
 from .model_description import complete_fmu
+from .shim import install_shim
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -213,6 +218,7 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path 
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
+    install_shim(fmu, fmu.stem)   # FMI 2.0's life cycle in front of pythonfmu (shearer_host/shim.py)
     return fmu
 
 

@@ -14,6 +14,10 @@
    No function here trusts its arguments: NULL pointers, unknown value
    references, NaN and absurd values, calls out of order and foreign FMU
    state bytes are refused with a status and a log line, never a crash.
+   The calls allowed in each state are FMI 2.0's (shearer_core/lifecycle.py,
+   generated into shearer_config.h): every exported function starts with
+   ENTER, which refuses a pointer that is no live instance of ours (the
+   registry: never read through a freed one) and a call outside its states.
    Portable C99 (no %zu: the MinGW runtime's printf may lack it). */
 #include <math.h>
 #include <stdarg.h>
@@ -25,6 +29,8 @@
 #include "fmi2Functions.h"
 #include "_dostep.h"
 #include "shearer_config.h"
+#include "fmi2_registry.h"
+#include "fmi2_log_filter.h"
 
 #define INSTANCE_MAGIC 0x53484541u   /* marks a live Instance */
 #define STATE_MAGIC 0x53544154u      /* marks an FMU state made by fmi2GetFMUstate */
@@ -35,15 +41,11 @@
 enum { T_INTEGER = 2, T_STRING = 3 };   /* beside the config's T_REAL, T_BOOLEAN: types no variable has */
 static const char *const TYPE_NAMES[] = {"Real", "Boolean", "Integer", "String"};
 
-enum Mode {   /* FMI 2.0 co-simulation states this layer tells apart */
-    MODE_INSTANTIATED = 1, MODE_INITIALIZATION = 2, MODE_STEP = 4, MODE_TERMINATED = 8, MODE_ERROR = 16
-};
-
 /* Everything an FMU state saves: a later fmi2SetFMUstate, in this or any other
    instance of the FMU, continues from it bit for bit. */
 typedef struct {
     uint32_t magic;
-    int32_t mode;
+    int32_t mode;                   /* the life-cycle state: one ST_* bit (shearer_config.h) */
     double time;                    /* s: the model time (the start time before initialization) */
     double values[N_VARIABLES];     /* by value reference; Booleans as 0.0 / 1.0 */
     double x[SHEARER_N_STATES];     /* q then qd */
@@ -61,12 +63,6 @@ typedef struct {
     unsigned categories;            /* bit i: LOG_CATEGORIES[i] enabled */
     double work[SHEARER_WORK_SIZE];
 } Instance;
-
-static const char *const LOG_CATEGORIES[] = {
-    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"
-};
-#define N_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
-#define LOG_ALL 4u
 
 /* The generated doStep's own words for its refusals (_dostep.h). */
 static const char *const STATE_CHECKS[] = SHEARER_STATE_CHECKS;
@@ -117,27 +113,14 @@ static const char *short_text(double x, char *buf)
     return buf;
 }
 
-static unsigned category_of(fmi2Status status)
-{
-    switch (status) {
-    case fmi2Warning: return 0;
-    case fmi2Discard: return 1;
-    case fmi2Error: return 2;
-    case fmi2Fatal: return 3;
-    default: return LOG_ALL;
-    }
-}
-
-/* Send one message to the host. Problems (any status but fmi2OK) are always
-   sent unless the host disabled their category; information only with
-   logging on. The text goes out as the logger's format, so '%' is doubled. */
+/* Send one message to the host, if its logging settings want it (fmi2_log_filter.h).
+   The text goes out as the logger's format, so '%' is doubled. */
 static void log_message(Instance *m, fmi2Status status, const char *format, ...)
 {
     char text[1200], safe[2400];
     unsigned category = category_of(status);
     if (!m->logger) return;
-    if (status == fmi2OK ? !(m->logging_on && (m->categories >> LOG_ALL & 1u))
-                         : !(m->categories >> category & 1u)) return;
+    if (!log_wanted(m->logging_on, m->categories, status)) return;
     va_list args;
     va_start(args, format);
     vsnprintf(text, sizeof text, format, args);
@@ -151,11 +134,40 @@ static void log_message(Instance *m, fmi2Status status, const char *format, ...)
     m->logger(m->environment, m->name, status, LOG_CATEGORIES[category], safe);
 }
 
+static Registry live_instances, live_states;
+
 static Instance *instance_of(fmi2Component c)
 {
     Instance *m = (Instance *)c;
-    return m && m->magic == INSTANCE_MAGIC ? m : NULL;
+    return registry_has(&live_instances, m) && m->magic == INSTANCE_MAGIC ? m : NULL;
 }
+
+/* 1 if the instance's state allows `function` (mask, from the life-cycle table); else logged. */
+static int allowed(Instance *m, int mask, const char *function, const char *states)
+{
+    if (m->s.mode & mask) return 1;
+    log_message(m, fmi2Error, "%s is not allowed in state %s (FMI 2.0 allows it in: %s)%s%s", function,
+                lifecycle_state_name(m->s.mode), states, m->s.mode == ST_ERROR && m->s.init_error[0] ? "; " : "",
+                m->s.mode == ST_ERROR ? m->s.init_error : "");
+    return 0;
+}
+
+static fmi2Status moved(Instance *m, int to, fmi2Status status)
+{
+    if (to != ST_RESTORED) m->s.mode = to;
+    return status;
+}
+
+/* The first line of every exported function F: m is the live instance c, in a state F is allowed in. */
+#define ENTER(F) \
+    Instance *m = instance_of(c); \
+    if (!m || !allowed(m, MASK_##F, #F, ALLOWED_TEXT_##F)) return fmi2Error
+/* Return the status of `call`, the instance moved to the state the table says F leaves. */
+#define LEAVE(F, call) \
+    do { \
+        const fmi2Status status_ = (call); \
+        return moved(m, LIFECYCLE_AFTER(F, m->s.mode, status_), status_); \
+    } while (0)
 
 /* -- values and checks ---------------------------------------------------------------- */
 
@@ -190,7 +202,7 @@ static void fresh_snapshot(Snapshot *s)
 {
     memset(s, 0, sizeof *s);
     s->magic = STATE_MAGIC;
-    s->mode = MODE_INSTANTIATED;
+    s->mode = ON_OK_fmi2Instantiate;
     s->time = 0.0;
     for (int vr = 0; vr < N_VARIABLES; vr++) s->values[vr] = VARIABLES[vr].start;
 }
@@ -318,7 +330,7 @@ static int arrays_given(Instance *m, const void *vr, size_t nvr, const void *val
 
 static int before_initialization(const Instance *m)
 {
-    return m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION;
+    return (m->s.mode & (ST_INSTANTIATED | ST_INITIALIZATION_MODE)) != 0;
 }
 
 /* Outputs read before exitInitializationMode follow the start values (masters
@@ -349,8 +361,8 @@ static fmi2Status get_values(Instance *m, const fmi2ValueReference vr[], size_t 
     return fmi2OK;
 }
 
-/* Store one value the host set; refused for outputs, for parameters after
-   initialization, and after fmi2Terminate. */
+/* Store one value the host set; refused for outputs and for parameters after
+   initialization. */
 static fmi2Status set_value(Instance *m, fmi2ValueReference vr, double value, int type, const char *function)
 {
     char a[32];
@@ -363,10 +375,6 @@ static fmi2Status set_value(Instance *m, fmi2ValueReference vr, double value, in
     if (v->causality == C_PARAMETER && !before_initialization(m)) {
         log_message(m, fmi2Error, "parameter %s is fixed after initialization; set to %s ignored", v->name,
                     type == T_BOOLEAN ? (value != 0.0 ? "true" : "false") : real_text(value, a));
-        return fmi2Error;
-    }
-    if (m->s.mode == MODE_TERMINATED) {
-        log_message(m, fmi2Error, "%s: %s set after fmi2Terminate; ignored", function, v->name);
         return fmi2Error;
     }
     m->s.values[vr] = value;
@@ -422,6 +430,12 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     m->logging_on = loggingOn != fmi2False;
     m->categories = ~0u;
     fresh_snapshot(&m->s);
+    if (!registry_add(&live_instances, m)) {
+        free(m);
+        free(name);
+        log_message(&probe, fmi2Fatal, "fmi2Instantiate: out of memory");
+        return NULL;
+    }
     log_message(m, fmi2OK, "%s %s: native FMU, the generated C doStep (%d variables)", MODEL_IDENTIFIER,
                 INSTANTIATION_TOKEN, N_VARIABLES);
     return m;
@@ -429,9 +443,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
 
 FMI2_Export void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *m = instance_of(c);
-    if (!m) return;
-    m->magic = 0;   /* a second free of the same pointer is then ignored while the memory lasts */
+    Instance *m = instance_of(c);   /* a second free, or a pointer never ours: not live, ignored */
+    if (!m || !allowed(m, MASK_fmi2FreeInstance, "fmi2FreeInstance", ALLOWED_TEXT_fmi2FreeInstance)) return;
+    if (!registry_remove(&live_instances, m)) return;
+    m->magic = 0;
     free(m->name);
     free(m);
 }
@@ -439,53 +454,26 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                            const fmi2String categories[])
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
-    if (nCategories == 0) {
-        m->logging_on = loggingOn != fmi2False;
-        m->categories = ~0u;
-        return fmi2OK;
-    }
-    if (!categories) {
+    ENTER(fmi2SetDebugLogging);
+    const char *unknown = NULL;
+    if (nCategories > 0 && !categories) {
         log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %lu",
                     (unsigned long)nCategories);
         return fmi2Error;
     }
-    fmi2Status status = fmi2OK;
-    for (size_t i = 0; i < nCategories; i++) {
-        unsigned k = 0;
-        while (k < N_CATEGORIES && !(categories[i] && strcmp(categories[i], LOG_CATEGORIES[k]) == 0)) k++;
-        if (k == N_CATEGORIES) {
-            log_message(m, fmi2Error, "fmi2SetDebugLogging: unknown log category %s",
-                        categories[i] ? categories[i] : "NULL");
-            status = fmi2Error;
-            continue;
-        }
-        unsigned bits = k == LOG_ALL ? ~0u : 1u << k;
-        m->categories = loggingOn ? m->categories | bits : m->categories & ~bits;
+    if (!log_filter_set(&m->logging_on, &m->categories, loggingOn, nCategories, categories, &unknown)) {
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: unknown log category %s", unknown);
+        return fmi2Error;
     }
-    if (loggingOn) m->logging_on = 1;
-    return status;
-}
-
-static fmi2Status refuse_call(Instance *m, const char *function)
-{
-    static const char *const NAMES[] = {"", "instantiated", "initialization mode", "", "step mode", "", "", "",
-                                        "terminated", "", "", "", "", "", "", "", "error (initialization failed)"};
-    int mode = m->s.mode;
-    log_message(m, fmi2Error, "%s is not allowed when the FMU is %s", function,
-                mode > 0 && mode <= MODE_ERROR ? NAMES[mode] : "?");
-    return fmi2Error;
+    return fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                            fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    Instance *m = instance_of(c);
+    ENTER(fmi2SetupExperiment);
     char a[32];
     (void)toleranceDefined, (void)tolerance, (void)stopTimeDefined, (void)stopTime;   /* fixed-step RK4 */
-    if (!m) return fmi2Error;
-    if (m->s.mode != MODE_INSTANTIATED) return refuse_call(m, "fmi2SetupExperiment");
     if (!isfinite(startTime)) {
         log_message(m, fmi2Error, "fmi2SetupExperiment: start time %s s is not finite", real_text(startTime, a));
         return fmi2Error;
@@ -496,11 +484,8 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
 
 FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
-    if (m->s.mode != MODE_INSTANTIATED) return refuse_call(m, "fmi2EnterInitializationMode");
-    m->s.mode = MODE_INITIALIZATION;
-    return fmi2OK;
+    ENTER(fmi2EnterInitializationMode);
+    LEAVE(fmi2EnterInitializationMode, fmi2OK);
 }
 
 /* Hints for a value outside its plausible range: the slips SLIPS[first .. first + n)
@@ -544,59 +529,55 @@ static fmi2Status plausibility_warnings(Instance *m)
     return status;
 }
 
-/* Invalid parameters or initial state: fmi2Error, the reason logged here and
-   repeated by every later doStep until fmi2Reset. */
-FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+/* Invalid parameters or initial state: fmi2Error (the error state), the reason logged here and
+   repeated by every call refused in that state until fmi2Reset. */
+static fmi2Status exit_initialization(Instance *m)
 {
-    Instance *m = instance_of(c);
     char why[600];
-    if (!m) return fmi2Error;
-    if (m->s.mode != MODE_INITIALIZATION) return refuse_call(m, "fmi2ExitInitializationMode");
     if (initial_outputs(m, m->s.values + VR_OUTPUTS, why, sizeof why)) {
         memset(m->s.values + VR_OUTPUTS, 0, sizeof(double) * SHEARER_N_OUTPUTS);
         memset(m->s.init_error, 0, sizeof m->s.init_error);
         snprintf(m->s.init_error, sizeof m->s.init_error, "initialization failed: %s", why);
-        m->s.mode = MODE_ERROR;
         log_message(m, fmi2Error, "%s", m->s.init_error);
         return fmi2Error;
     }
     memcpy(m->s.x, m->s.values + VR_X0, sizeof m->s.x);
     port_strokes(m->s.values, m->s.port_ref);   /* the cylinders evaluate at the initial strokes */
-    m->s.mode = MODE_STEP;
     return plausibility_warnings(m);
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    ENTER(fmi2ExitInitializationMode);
+    LEAVE(fmi2ExitInitializationMode, exit_initialization(m));
 }
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
-    if (m->s.mode != MODE_STEP && m->s.mode != MODE_ERROR) return refuse_call(m, "fmi2Terminate");
-    m->s.mode = MODE_TERMINATED;
-    return fmi2OK;
+    ENTER(fmi2Terminate);
+    LEAVE(fmi2Terminate, fmi2OK);
 }
 
 FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2Reset);
     fresh_snapshot(&m->s);
-    return fmi2OK;
+    LEAVE(fmi2Reset, fmi2OK);
 }
 
 /* -- FMI: variables -------------------------------------------------------------------- */
 
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    Instance *m = instance_of(c);
-    return m ? get_values(m, vr, nvr, value, T_REAL, "fmi2GetReal") : fmi2Error;
+    ENTER(fmi2GetReal);
+    return get_values(m, vr, nvr, value, T_REAL, "fmi2GetReal");
 }
 
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                    const fmi2Real value[])
 {
-    Instance *m = instance_of(c);
+    ENTER(fmi2SetReal);
     fmi2Status status = fmi2OK;
-    if (!m) return fmi2Error;
     if (!arrays_given(m, vr, nvr, value, "fmi2SetReal")) return fmi2Error;
     for (size_t i = 0; i < nvr; i++)   /* every value is tried, as the pythonfmu FMU does */
         if (set_value(m, vr[i], value[i], T_REAL, "fmi2SetReal") != fmi2OK) status = fmi2Error;
@@ -606,8 +587,7 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
 FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       fmi2Boolean value[])
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2GetBoolean);
     if (!arrays_given(m, vr, nvr, value, "fmi2GetBoolean")) return fmi2Error;
     for (size_t i = 0; i < nvr; i++) {
         if (!known_vr(m, vr[i], T_BOOLEAN, "fmi2GetBoolean")) return fmi2Error;
@@ -619,9 +599,8 @@ FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference 
 FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       const fmi2Boolean value[])
 {
-    Instance *m = instance_of(c);
+    ENTER(fmi2SetBoolean);
     fmi2Status status = fmi2OK;
-    if (!m) return fmi2Error;
     if (!arrays_given(m, vr, nvr, value, "fmi2SetBoolean")) return fmi2Error;
     for (size_t i = 0; i < nvr; i++)
         if (set_value(m, vr[i], value[i] != fmi2False ? 1.0 : 0.0, T_BOOLEAN, "fmi2SetBoolean") != fmi2OK)
@@ -630,11 +609,9 @@ FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference 
 }
 
 /* CoalShearer has no Integer or String variable: any value reference is refused. */
-static fmi2Status no_variable_of_type(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+static fmi2Status no_variable_of_type(Instance *m, const fmi2ValueReference vr[], size_t nvr,
                                       const void *value, int type, const char *function)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
     if (!arrays_given(m, vr, nvr, value, function)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
     known_vr(m, vr[0], type, function);   /* logs why */
@@ -644,50 +621,40 @@ static fmi2Status no_variable_of_type(fmi2Component c, const fmi2ValueReference 
 FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       fmi2Integer value[])
 {
-    return no_variable_of_type(c, vr, nvr, value, T_INTEGER, "fmi2GetInteger");
+    ENTER(fmi2GetInteger);
+    return no_variable_of_type(m, vr, nvr, value, T_INTEGER, "fmi2GetInteger");
 }
 
 FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       const fmi2Integer value[])
 {
-    return no_variable_of_type(c, vr, nvr, value, T_INTEGER, "fmi2SetInteger");
+    ENTER(fmi2SetInteger);
+    return no_variable_of_type(m, vr, nvr, value, T_INTEGER, "fmi2SetInteger");
 }
 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                      fmi2String value[])
 {
-    return no_variable_of_type(c, vr, nvr, value, T_STRING, "fmi2GetString");
+    ENTER(fmi2GetString);
+    return no_variable_of_type(m, vr, nvr, value, T_STRING, "fmi2GetString");
 }
 
 FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                      const fmi2String value[])
 {
-    return no_variable_of_type(c, vr, nvr, value, T_STRING, "fmi2SetString");
+    ENTER(fmi2SetString);
+    return no_variable_of_type(m, vr, nvr, value, T_STRING, "fmi2SetString");
 }
 
 /* -- FMI: the step ------------------------------------------------------------------------ */
 
 /* As stepper.checked_step and HeldInputStepper.step: the step size, then the
    time, then the substep count; the inputs and the resulting state are checked
-   by shearer_do_step, which changes nothing when it refuses. */
-FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
-                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+   by shearer_do_step, which changes nothing when it refuses (fmi2Discard: the
+   instance is then stepFailed until fmi2SetFMUstate or fmi2Reset). */
+static fmi2Status do_step(Instance *m, const double t, const double H)
 {
-    Instance *m = instance_of(c);
-    const double t = currentCommunicationPoint, H = communicationStepSize;
     char a[32], b[32], d[32];
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (!m) return fmi2Error;
-    if (m->s.mode == MODE_ERROR) {
-        log_message(m, fmi2Error, "%s", m->s.init_error);
-        return fmi2Error;
-    }
-    if (m->s.mode != MODE_STEP) {
-        log_message(m, fmi2Error, before_initialization(m)
-                    ? "doStep called before initialization finished (call exitInitializationMode first)"
-                    : "doStep called after fmi2Terminate");
-        return fmi2Error;
-    }
     if (!(isfinite(H) && H > 0.0)) {
         log_message(m, fmi2Discard, "communication step size %s s must be finite and > 0", real_text(H, a));
         return fmi2Discard;
@@ -744,43 +711,49 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     return fmi2Discard;
 }
 
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ENTER(fmi2DoStep);
+    LEAVE(fmi2DoStep, do_step(m, currentCommunicationPoint, communicationStepSize));
+}
+
+/* Allowed only while a step is pending (stepInProgress), which this FMU never has:
+   ENTER always refuses it with fmi2Error. */
 FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
-    log_message(m, fmi2Discard, "fmi2CancelStep: no step is running (fmi2DoStep never returns fmi2Pending)");
-    return fmi2Discard;
+    ENTER(fmi2CancelStep);
+    return fmi2Error;
 }
 
 /* Statuses of an asynchronous step: this FMU never has one. fmi2Discard
    answers a status kind that does not apply, as FMI 2.0 says. */
-static fmi2Status no_such_status(fmi2Component c)
-{
-    return instance_of(c) ? fmi2Discard : fmi2Error;
-}
-
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
-    (void)s, (void)value;
-    return no_such_status(c);
+    ENTER(fmi2GetStatus);
+    (void)s, (void)value, (void)m;
+    return fmi2Discard;
 }
 
 FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
-    (void)s, (void)value;
-    return no_such_status(c);
+    ENTER(fmi2GetIntegerStatus);
+    (void)s, (void)value, (void)m;
+    return fmi2Discard;
 }
 
 FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
-    (void)s, (void)value;
-    return no_such_status(c);
+    ENTER(fmi2GetStringStatus);
+    (void)s, (void)value, (void)m;
+    return fmi2Discard;
 }
 
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
-    Instance *m = instance_of(c);
-    if (!m || !value) return fmi2Error;
+    ENTER(fmi2GetRealStatus);
+    if (!value) return fmi2Error;
     if (s != fmi2LastSuccessfulTime) return fmi2Discard;
     *value = m->s.time;
     return fmi2OK;
@@ -788,17 +761,15 @@ FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
 
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
-    Instance *m = instance_of(c);
-    if (!m || !value) return fmi2Error;
+    ENTER(fmi2GetBooleanStatus);
+    if (!value) return fmi2Error;
     if (s != fmi2Terminated) return fmi2Discard;
     *value = fmi2False;   /* the FMU never asks the master to stop */
     return fmi2OK;
 }
 
-static fmi2Status not_provided(fmi2Component c, const char *function, const char *why)
+static fmi2Status not_provided(Instance *m, const char *function, const char *why)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
     log_message(m, fmi2Error, "%s is not provided: %s", function, why);
     return fmi2Error;
 }
@@ -807,14 +778,16 @@ FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2Va
                                                    const fmi2Integer order[], const fmi2Real value[])
 {
     (void)vr, (void)nvr, (void)order, (void)value;
-    return not_provided(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false (inputs are held)");
+    ENTER(fmi2SetRealInputDerivatives);
+    return not_provided(m, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false (inputs are held)");
 }
 
 FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                     const fmi2Integer order[], fmi2Real value[])
 {
     (void)vr, (void)nvr, (void)order, (void)value;
-    return not_provided(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+    ENTER(fmi2GetRealOutputDerivatives);
+    return not_provided(m, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
@@ -822,7 +795,8 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
                                                     size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
     (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    return not_provided(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    ENTER(fmi2GetDirectionalDerivative);
+    return not_provided(m, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
 }
 
 /* -- FMI: FMU state ------------------------------------------------------------------------- */
@@ -830,7 +804,7 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
 static Snapshot *state_of(Instance *m, fmi2FMUstate state, const char *function)
 {
     Snapshot *s = (Snapshot *)state;
-    if (!s || s->magic != STATE_MAGIC) {
+    if (!registry_has(&live_states, s) || s->magic != STATE_MAGIC) {
         log_message(m, fmi2Error, "%s: %s is not an FMU state of %s", function, s ? "the pointer" : "NULL",
                     MODEL_IDENTIFIER);
         return NULL;
@@ -838,19 +812,25 @@ static Snapshot *state_of(Instance *m, fmi2FMUstate state, const char *function)
     return s;
 }
 
+/* A new FMU state, registered as live; NULL (logged) if out of memory. */
+static Snapshot *new_state(Instance *m, const char *function)
+{
+    Snapshot *s = malloc(sizeof *s);
+    if (s && registry_add(&live_states, s)) return s;
+    free(s);
+    log_message(m, fmi2Error, "%s: out of memory", function);
+    return NULL;
+}
+
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2GetFMUstate);
     if (!FMUstate) {
         log_message(m, fmi2Error, "fmi2GetFMUstate: FMUstate is NULL");
         return fmi2Error;
     }
-    Snapshot *s = *FMUstate ? state_of(m, *FMUstate, "fmi2GetFMUstate") : malloc(sizeof *s);
-    if (!s) {
-        if (!*FMUstate) log_message(m, fmi2Error, "fmi2GetFMUstate: out of memory");
-        return fmi2Error;
-    }
+    Snapshot *s = *FMUstate ? state_of(m, *FMUstate, "fmi2GetFMUstate") : new_state(m, "fmi2GetFMUstate");
+    if (!s) return fmi2Error;
     memcpy(s, &m->s, sizeof *s);
     *FMUstate = s;
     return fmi2OK;
@@ -858,21 +838,19 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2SetFMUstate);
     Snapshot *s = state_of(m, FMUstate, "setting the FMU state failed, the instance is unchanged");
     if (!s) return fmi2Error;
-    memcpy(&m->s, s, sizeof *s);
-    return fmi2OK;
+    memcpy(&m->s, s, sizeof *s);   /* its life-cycle state too */
+    LEAVE(fmi2SetFMUstate, fmi2OK);
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2FreeFMUstate);
     if (!FMUstate || !*FMUstate) return fmi2OK;   /* nothing to free */
     Snapshot *s = state_of(m, *FMUstate, "fmi2FreeFMUstate");
-    if (!s) return fmi2Error;
+    if (!s || !registry_remove(&live_states, s)) return fmi2Error;
     s->magic = 0;
     free(s);
     *FMUstate = NULL;
@@ -893,8 +871,7 @@ static uint64_t checksum(const unsigned char *bytes, size_t n)
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2SerializedFMUstateSize);
     if (!size) {
         log_message(m, fmi2Error, "fmi2SerializedFMUstateSize: size is NULL");
         return fmi2Error;
@@ -907,8 +884,7 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                              size_t size)
 {
-    Instance *m = instance_of(c);
-    if (!m) return fmi2Error;
+    ENTER(fmi2SerializeFMUstate);
     const Snapshot *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
     if (!s) return fmi2Error;
     if (!serializedState || size != BLOB_BYTES) {
@@ -933,14 +909,14 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                                fmi2FMUstate *FMUstate)
 {
-    Instance *m = instance_of(c);
+    ENTER(fmi2DeSerializeFMUstate);
     const unsigned char *in = (const unsigned char *)serializedState;
     const char *problem = NULL;
     uint32_t version = 0;
     uint64_t sum = 0;
     Snapshot s;
-    if (!m) return fmi2Error;
     if (!FMUstate) problem = "FMUstate is NULL";
+    else if (*FMUstate && !state_of(m, *FMUstate, "fmi2DeSerializeFMUstate")) return fmi2Error;
     else if (!in) problem = "serializedState is NULL";
     else if (size != BLOB_BYTES || memcmp(in, BLOB_MAGIC, 8) != 0) problem = "not a serialized state of this FMU";
     else {
@@ -953,8 +929,7 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
         else if (memcmp(in + 24, token, TOKEN_BYTES) != 0) problem = "a state of another build of this FMU";
         else if (checksum((const unsigned char *)&s, sizeof s) != sum) problem = "checksum mismatch (damaged bytes)";
         else if (s.magic != STATE_MAGIC || s.init_error[sizeof s.init_error - 1] != '\0' ||
-                 (s.mode != MODE_INSTANTIATED && s.mode != MODE_INITIALIZATION && s.mode != MODE_STEP &&
-                  s.mode != MODE_TERMINATED && s.mode != MODE_ERROR))
+                 !(s.mode & ST_SAVABLE) || (s.mode & (s.mode - 1)) != 0)   /* one state of the table */
             problem = "inconsistent contents";
     }
     if (problem) {
@@ -962,11 +937,9 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
                     (unsigned long)size);
         return fmi2Error;
     }
-    Snapshot *copy = malloc(sizeof *copy);
-    if (!copy) {
-        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
-        return fmi2Error;
-    }
+    /* the state handed in is overwritten in place (FMI 2.0), else a new one is made */
+    Snapshot *copy = *FMUstate ? (Snapshot *)*FMUstate : new_state(m, "fmi2DeSerializeFMUstate");
+    if (!copy) return fmi2Error;
     memcpy(copy, &s, sizeof s);
     *FMUstate = copy;
     return fmi2OK;

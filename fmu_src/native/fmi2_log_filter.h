@@ -1,0 +1,64 @@
+/* Which log messages reach the host: FMI 2.0's logging settings, shared by the
+   native layer (fmi2_shearer.c) and the pythonfmu shim (fmu_src/shim/fmi2_shim.c),
+   so both FMUs answer fmi2SetDebugLogging alike.
+
+   Problems (any status but fmi2OK) are always sent unless the host switched
+   their category off; information (fmi2OK) only with logging on and logAll
+   enabled. The categories are those both modelDescriptions declare. */
+#ifndef FMI2_LOG_FILTER_H
+#define FMI2_LOG_FILTER_H
+
+#include <string.h>
+
+static const char *const LOG_CATEGORIES[] = {
+    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"
+};
+#define N_CATEGORIES (sizeof LOG_CATEGORIES / sizeof LOG_CATEGORIES[0])
+#define LOG_ALL 4u
+
+static unsigned category_of(fmi2Status status)
+{
+    switch (status) {
+    case fmi2Warning: return 0;
+    case fmi2Discard: return 1;
+    case fmi2Error: return 2;
+    case fmi2Fatal: return 3;
+    default: return LOG_ALL;
+    }
+}
+
+/* 1 if a message of this status goes to the host (categories: bit i for LOG_CATEGORIES[i]). */
+static int log_wanted(int logging_on, unsigned categories, fmi2Status status)
+{
+    return status == fmi2OK ? logging_on && (categories >> LOG_ALL & 1u)
+                            : (categories >> category_of(status) & 1u) != 0;
+}
+
+/* Apply fmi2SetDebugLogging(loggingOn, n, names) to the settings; 0 if a name is NULL or
+   unknown (*unknown: the first such, the known ones are applied), else 1. No category
+   given: all of them, logging as loggingOn says. */
+static int log_filter_set(int *logging_on, unsigned *categories, fmi2Boolean loggingOn, size_t n,
+                          const fmi2String names[], const char **unknown)
+{
+    int ok = 1;
+    if (n == 0) {
+        *logging_on = loggingOn != fmi2False;
+        *categories = ~0u;
+        return 1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        unsigned k = 0;
+        while (k < N_CATEGORIES && !(names[i] && strcmp(names[i], LOG_CATEGORIES[k]) == 0)) k++;
+        if (k == N_CATEGORIES) {
+            if (ok) *unknown = names[i] ? names[i] : "NULL";
+            ok = 0;
+            continue;
+        }
+        unsigned bits = k == LOG_ALL ? ~0u : 1u << k;
+        *categories = loggingOn ? *categories | bits : *categories & ~bits;
+    }
+    if (loggingOn) *logging_on = 1;
+    return ok;
+}
+
+#endif

@@ -1,0 +1,522 @@
+/* The pythonfmu FMUs' binary: FMI 2.0's life cycle in front of pythonfmu's library.
+
+   pythonfmu 0.7's C++ layer ignores every Python return value but do_step's
+   and turns exceptions into fmi2Fatal, so the Python slaves alone cannot
+   return fmi2Error, nor refuse a call out of order. This library is the FMU's
+   binaries/linux64/<model>.so; pythonfmu's (patched: shearer_host/binary_patch.py)
+   lies beside it as INNER_LIBRARY (shim_config.h) and is loaded from the folder
+   this library was loaded from. Every fmi2 function:
+
+   - refuses a pointer that is no live instance (fmi2_registry.h) and a call
+     outside the states FMI 2.0 allows (the masks generated from
+     shearer_core/lifecycle.py), with fmi2Error and a log line naming the
+     function and the state;
+   - forwards the call and returns the worse of pythonfmu's status and the
+     worst status the slave logged during it: a slave that logs with
+     Fmi2Status.error makes the call return fmi2Error (the glue's contract,
+     fmu_src/shearer_fmi_glue.py);
+   - moves the instance to the state the table says.
+
+   pythonfmu is instantiated with logging always on and this library's logger,
+   so every message of the slave is seen (pythonfmu forwards nothing with
+   logging off); the host gets them as its fmi2SetDebugLogging settings say
+   (fmi2_log_filter.h, as the native FMU). FMU states are wrapped, so that
+   fmi2SetFMUstate restores the life-cycle state they were taken in; their
+   serialized bytes are pythonfmu's followed by an 8-byte trailer holding it.
+   C99 plus POSIX dlopen/dladdr (Linux: Py* symbols resolve from the process,
+   as for pythonfmu's library alone). */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "shim_config.h"
+#include "fmi2_registry.h"
+#include "fmi2_log_filter.h"
+
+#define SHIM_MAGIC 0x53484d49u      /* a live Shim */
+#define STATE_MAGIC 0x53485354u     /* a wrapped FMU state */
+#define TRAILER_MAGIC "LCS1"        /* the serialized life-cycle state: magic, uint32 state */
+#define TRAILER_BYTES 8
+
+/* pythonfmu's functions, looked up once in INNER_LIBRARY */
+#define INNER_FUNCTIONS(X) \
+    X(Instantiate) X(FreeInstance) X(SetupExperiment) X(EnterInitializationMode) X(ExitInitializationMode) \
+    X(Terminate) X(Reset) X(GetReal) X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) \
+    X(SetBoolean) X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize) \
+    X(SerializeFMUstate) X(DeSerializeFMUstate) X(GetDirectionalDerivative) X(SetRealInputDerivatives) \
+    X(GetRealOutputDerivatives) X(DoStep) X(GetRealStatus) X(GetIntegerStatus) \
+    X(GetBooleanStatus) X(GetStringStatus)
+#define FIELD(F) fmi2##F##TYPE *F;
+static struct { INNER_FUNCTIONS(FIELD) } inner;
+static volatile RegistryLock loading;
+static int loaded;   /* 1: inner is complete; -1: loading failed (load_error says why) */
+static char load_error[4200 + 200];
+static const char anchor = 0;   /* an address inside this library, for dladdr */
+
+typedef struct {
+    uint32_t magic;
+    int state;                      /* one ST_* bit */
+    fmi2Component inner;
+    char *name;
+    fmi2CallbackFunctions host;     /* the host's callbacks */
+    fmi2CallbackFunctions mine;     /* pythonfmu's: our logger, this Shim as environment */
+    int logging_on;
+    unsigned categories;
+    fmi2Status worst;               /* the worst status the slave logged in the current call */
+    char last_error[600];           /* its last error message: why the state is error */
+} Shim;
+
+typedef struct {
+    uint32_t magic;
+    int state;                      /* the life-cycle state the FMU state was taken in */
+    fmi2FMUstate inner;
+} ShimState;
+
+static Registry live_instances, live_states;
+
+static void send(Shim *m, fmi2Status status, const char *category, const char *text)
+{
+    char safe[9200];
+    size_t j = 0;
+    if (!m->host.logger || !log_wanted(m->logging_on, m->categories, status)) return;
+    for (size_t i = 0; text[i] && j + 2 < sizeof safe; i++) {   /* the text is the logger's format */
+        if (text[i] == '%') safe[j++] = '%';
+        safe[j++] = text[i];
+    }
+    safe[j] = '\0';
+    m->host.logger(m->host.componentEnvironment, m->name, status, category ? category
+                   : LOG_CATEGORIES[category_of(status)], safe);
+}
+
+static void log_message(Shim *m, fmi2Status status, const char *format, ...)
+{
+    char text[4600];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    send(m, status, NULL, text);
+}
+
+/* pythonfmu's logger: its message is plain text (pythonfmu passes it as the format). */
+static void slave_logger(fmi2ComponentEnvironment environment, fmi2String instance, fmi2Status status,
+                         fmi2String category, fmi2String message, ...)
+{
+    Shim *m = (Shim *)environment;
+    (void)instance;
+    if (!m || !message) return;
+    if (status > m->worst && status <= fmi2Fatal) m->worst = status;
+    if (status >= fmi2Error) snprintf(m->last_error, sizeof m->last_error, "%s", message);
+    send(m, status, category, message);
+}
+
+/* Load pythonfmu's library from the folder this one was loaded from (once per process). */
+static int load_inner(void)
+{
+    Dl_info self;
+    char path[4096];
+    while (__sync_lock_test_and_set(&loading, 1)) {}
+    if (loaded == 0) {
+        void *library = NULL;
+        const char *slash = NULL;
+        if (dladdr((const void *)&anchor, &self) && self.dli_fname) slash = strrchr(self.dli_fname, '/');
+        if (!slash) {
+            snprintf(load_error, sizeof load_error, "cannot tell where %s.so was loaded from", MODEL_IDENTIFIER);
+        } else if (snprintf(path, sizeof path, "%.*s/%s", (int)(slash - self.dli_fname), self.dli_fname,
+                            INNER_LIBRARY) >= (int)sizeof path) {
+            snprintf(load_error, sizeof load_error, "the FMU's path is too long");
+        } else if (!(library = dlopen(path, RTLD_NOW | RTLD_LOCAL))) {
+            snprintf(load_error, sizeof load_error, "cannot load pythonfmu's library %s: %s", path, dlerror());
+        }
+        loaded = library ? 1 : -1;
+#define LOOKUP(F) \
+        if (loaded == 1 && !(*(void **)&inner.F = dlsym(library, "fmi2" #F))) { \
+            snprintf(load_error, sizeof load_error, "%s has no fmi2" #F, path); \
+            loaded = -1; \
+        }
+        INNER_FUNCTIONS(LOOKUP)
+    }
+    __sync_lock_release(&loading);
+    return loaded == 1;
+}
+
+static Shim *shim_of(fmi2Component c)
+{
+    Shim *m = (Shim *)c;
+    return registry_has(&live_instances, m) && m->magic == SHIM_MAGIC ? m : NULL;
+}
+
+static int allowed(Shim *m, int mask, const char *function, const char *states)
+{
+    if (m->state & mask) return 1;
+    log_message(m, fmi2Error, "%s is not allowed in state %s (FMI 2.0 allows it in: %s)%s%s", function,
+                lifecycle_state_name(m->state), states, m->state == ST_ERROR && m->last_error[0] ? "; " : "",
+                m->state == ST_ERROR ? m->last_error : "");
+    return 0;
+}
+
+static fmi2Status finished(Shim *m, int to, fmi2Status status)
+{
+    if (to != ST_RESTORED) m->state = to;
+    return status;
+}
+
+/* The first line of every function F: m is the live Shim c, in a state F is allowed in. */
+#define ENTER(F) \
+    Shim *m = shim_of(c); \
+    if (!m || !allowed(m, MASK_##F, #F, ALLOWED_TEXT_##F)) return fmi2Error; \
+    m->worst = fmi2OK
+/* Return the worse of `call`'s status and what the slave logged; move as the table says. */
+#define LEAVE(F, call) \
+    do { \
+        fmi2Status status_ = (call); \
+        if (m->worst > status_) status_ = m->worst; \
+        return finished(m, LIFECYCLE_AFTER(F, m->state, status_), status_); \
+    } while (0)
+#define FORWARD(F, ...) \
+    ENTER(fmi2##F); \
+    LEAVE(fmi2##F, inner.F(m->inner, __VA_ARGS__))
+
+/* pythonfmu sends the slave's queued messages at the end of each call, except Instantiate and
+   Reset (which make a new Python instance), and sends what is still queued from its destructor,
+   after its logger is gone: an instance freed right after either crashed the host. A call
+   that reads nothing (getInteger of no variable) sends them now, within the call that made them. */
+static fmi2Status flush_log(Shim *m)
+{
+    return inner.GetInteger(m->inner, NULL, 0, NULL);
+}
+
+/* -- creation and logging ------------------------------------------------------------ */
+
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                                          fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    if (!functions) return NULL;
+    Shim *m = calloc(1, sizeof *m);
+    const char *name = instanceName ? instanceName : "?";
+    if (!m || !(m->name = malloc(strlen(name) + 1))) {
+        free(m);
+        return NULL;
+    }
+    strcpy(m->name, name);
+    m->magic = SHIM_MAGIC;
+    m->host = *functions;
+    m->mine = *functions;
+    m->mine.logger = slave_logger;
+    m->mine.componentEnvironment = m;
+    m->logging_on = loggingOn != fmi2False;
+    m->categories = ~0u;
+    if (!load_inner()) {
+        log_message(m, fmi2Error, "fmi2Instantiate: %s", load_error);
+    } else if ((m->inner = inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &m->mine,
+                                             visible, fmi2True)) != NULL) {
+        if (registry_add(&live_instances, m)) {
+            m->state = ON_OK_fmi2Instantiate;
+            flush_log(m);
+            return m;
+        }
+        inner.FreeInstance(m->inner);
+    }
+    free(m->name);
+    free(m);
+    return NULL;
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c)
+{
+    Shim *m = shim_of(c);   /* a second free, or a pointer never ours: not live, ignored */
+    if (!m || !allowed(m, MASK_fmi2FreeInstance, "fmi2FreeInstance", ALLOWED_TEXT_fmi2FreeInstance)) return;
+    if (!registry_remove(&live_instances, m)) return;
+    inner.FreeInstance(m->inner);
+    m->magic = 0;
+    free(m->name);
+    free(m);
+}
+
+/* Handled here: pythonfmu keeps logging everything to us, the host's settings filter. */
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                                           const fmi2String categories[])
+{
+    ENTER(fmi2SetDebugLogging);
+    const char *unknown = NULL;
+    if (nCategories > 0 && !categories) {
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %lu",
+                    (unsigned long)nCategories);
+        return fmi2Error;
+    }
+    if (!log_filter_set(&m->logging_on, &m->categories, loggingOn, nCategories, categories, &unknown)) {
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: unknown log category %s", unknown);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* -- life cycle, variables, step: forwarded ----------------------------------------------- */
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                           fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    FORWARD(SetupExperiment, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime);
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    ENTER(fmi2EnterInitializationMode);
+    LEAVE(fmi2EnterInitializationMode, inner.EnterInitializationMode(m->inner));
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    ENTER(fmi2ExitInitializationMode);
+    LEAVE(fmi2ExitInitializationMode, inner.ExitInitializationMode(m->inner));
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
+{
+    ENTER(fmi2Terminate);
+    LEAVE(fmi2Terminate, inner.Terminate(m->inner));
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
+{
+    ENTER(fmi2Reset);
+    m->last_error[0] = '\0';
+    fmi2Status status = inner.Reset(m->inner);
+    if (status <= fmi2Warning) status = flush_log(m);
+    LEAVE(fmi2Reset, status);
+}
+
+#define GET_SET(T, V) \
+    FMI2_Export fmi2Status fmi2Get##T(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, V value[]) \
+    { \
+        FORWARD(Get##T, vr, nvr, value); \
+    } \
+    FMI2_Export fmi2Status fmi2Set##T(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, \
+                                      const V value[]) \
+    { \
+        FORWARD(Set##T, vr, nvr, value); \
+    }
+GET_SET(Real, fmi2Real)
+GET_SET(Integer, fmi2Integer)
+GET_SET(Boolean, fmi2Boolean)
+GET_SET(String, fmi2String)
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                                    size_t nUnknown, const fmi2ValueReference vKnown_ref[],
+                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    FORWARD(GetDirectionalDerivative, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                   const fmi2Integer order[], const fmi2Real value[])
+{
+    FORWARD(SetRealInputDerivatives, vr, nvr, order, value);
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                                    const fmi2Integer order[], fmi2Real value[])
+{
+    FORWARD(GetRealOutputDerivatives, vr, nvr, order, value);
+}
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                                  fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    FORWARD(DoStep, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint);
+}
+
+/* Allowed only while a step is pending, which never happens: always refused by ENTER. */
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    ENTER(fmi2CancelStep);
+    return fmi2Error;
+}
+
+/* Answered here: no step is ever pending, so no fmi2DoStepStatus or fmi2PendingStatus can be
+   given: fmi2Discard, as FMI 2.0 says (pythonfmu answers fmi2Error). */
+FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    ENTER(fmi2GetStatus);
+    (void)s, (void)value, (void)m;
+    return fmi2Discard;
+}
+
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    FORWARD(GetRealStatus, s, value);
+}
+
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    FORWARD(GetIntegerStatus, s, value);
+}
+
+FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    FORWARD(GetBooleanStatus, s, value);
+}
+
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    FORWARD(GetStringStatus, s, value);
+}
+
+/* -- FMU states: pythonfmu's, wrapped with the life-cycle state ---------------------------- */
+
+static ShimState *state_of(Shim *m, fmi2FMUstate state, const char *function)
+{
+    ShimState *s = (ShimState *)state;
+    if (registry_has(&live_states, s) && s->magic == STATE_MAGIC) return s;
+    log_message(m, fmi2Error, "%s: %s is not an FMU state of %s", function, s ? "the pointer" : "NULL",
+                MODEL_IDENTIFIER);
+    return NULL;
+}
+
+static ShimState *new_state(Shim *m, const char *function)
+{
+    ShimState *s = calloc(1, sizeof *s);
+    if (s && registry_add(&live_states, s)) {
+        s->magic = STATE_MAGIC;
+        return s;
+    }
+    free(s);
+    log_message(m, fmi2Error, "%s: out of memory", function);
+    return NULL;
+}
+
+static void free_state(Shim *m, ShimState *s)
+{
+    if (!registry_remove(&live_states, s)) return;
+    if (s->inner) inner.FreeFMUstate(m->inner, &s->inner);
+    s->magic = 0;
+    free(s);
+}
+
+/* Replace s's pythonfmu state by `fresh` (freeing the one it held). */
+static void hold(Shim *m, ShimState *s, fmi2FMUstate fresh, int state)
+{
+    if (s->inner && s->inner != fresh) inner.FreeFMUstate(m->inner, &s->inner);
+    s->inner = fresh;
+    s->state = state;
+}
+
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    ENTER(fmi2GetFMUstate);
+    if (!FMUstate) {
+        log_message(m, fmi2Error, "fmi2GetFMUstate: FMUstate is NULL");
+        return fmi2Error;
+    }
+    ShimState *s = *FMUstate ? state_of(m, *FMUstate, "fmi2GetFMUstate") : new_state(m, "fmi2GetFMUstate");
+    fmi2FMUstate fresh = NULL;
+    if (!s) return fmi2Error;
+    fmi2Status status = inner.GetFMUstate(m->inner, &fresh);
+    if (m->worst > status) status = m->worst;
+    if (status <= fmi2Warning && fresh) {
+        hold(m, s, fresh, m->state);
+        *FMUstate = s;
+    } else if (!*FMUstate) {
+        free_state(m, s);
+    }
+    LEAVE(fmi2GetFMUstate, status);
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    ENTER(fmi2SetFMUstate);
+    ShimState *s = state_of(m, FMUstate, "setting the FMU state failed, the instance is unchanged");
+    if (!s) return fmi2Error;
+    fmi2Status status = inner.SetFMUstate(m->inner, s->inner);
+    if (m->worst > status) status = m->worst;
+    if (status <= fmi2Warning) m->state = s->state;   /* the state it was taken in */
+    LEAVE(fmi2SetFMUstate, status);
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    ENTER(fmi2FreeFMUstate);
+    if (!FMUstate || !*FMUstate) return fmi2OK;   /* nothing to free */
+    ShimState *s = state_of(m, *FMUstate, "fmi2FreeFMUstate");
+    if (!s) return fmi2Error;
+    free_state(m, s);
+    *FMUstate = NULL;
+    LEAVE(fmi2FreeFMUstate, fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    ENTER(fmi2SerializedFMUstateSize);
+    ShimState *s = state_of(m, FMUstate, "fmi2SerializedFMUstateSize");
+    if (!s) return fmi2Error;
+    if (!size) {
+        log_message(m, fmi2Error, "fmi2SerializedFMUstateSize: size is NULL");
+        return fmi2Error;
+    }
+    fmi2Status status = inner.SerializedFMUstateSize(m->inner, s->inner, size);
+    if (status <= fmi2Warning) *size += TRAILER_BYTES;
+    LEAVE(fmi2SerializedFMUstateSize, status);
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                             size_t size)
+{
+    ENTER(fmi2SerializeFMUstate);
+    ShimState *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
+    if (!s) return fmi2Error;
+    if (!serializedState || size < TRAILER_BYTES) {
+        log_message(m, fmi2Error, "fmi2SerializeFMUstate: needs the buffer of fmi2SerializedFMUstateSize's "
+                    "size (got %s, %lu bytes)", serializedState ? "one" : "NULL", (unsigned long)size);
+        return fmi2Error;
+    }
+    const uint32_t state = (uint32_t)s->state;
+    memcpy(serializedState + size - TRAILER_BYTES, TRAILER_MAGIC, 4);
+    memcpy(serializedState + size - 4, &state, 4);
+    LEAVE(fmi2SerializeFMUstate, inner.SerializeFMUstate(m->inner, s->inner, serializedState,
+                                                          size - TRAILER_BYTES));
+}
+
+/* The state handed in (*FMUstate not NULL) is reused and its old contents freed (FMI 2.0). */
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                               fmi2FMUstate *FMUstate)
+{
+    ENTER(fmi2DeSerializeFMUstate);
+    uint32_t state = 0;
+    const char *problem = NULL;
+    if (!FMUstate) problem = "FMUstate is NULL";
+    else if (!serializedState) problem = "serializedState is NULL";
+    else if (size < TRAILER_BYTES || memcmp(serializedState + size - TRAILER_BYTES, TRAILER_MAGIC, 4) != 0)
+        problem = "not a serialized state of this FMU (no life-cycle trailer)";
+    else {
+        memcpy(&state, serializedState + size - 4, 4);
+        if (!(state & ST_SAVABLE) || (state & (state - 1)) != 0) problem = "not a life-cycle state of FMI 2.0";
+    }
+    if (problem) {
+        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s (%lu bytes)", problem, (unsigned long)size);
+        return fmi2Error;
+    }
+    ShimState *s = *FMUstate ? state_of(m, *FMUstate, "fmi2DeSerializeFMUstate")
+                             : new_state(m, "fmi2DeSerializeFMUstate");
+    fmi2FMUstate fresh = NULL;   /* pythonfmu overwrites what it is handed: always a new one */
+    if (!s) return fmi2Error;
+    fmi2Status status = inner.DeSerializeFMUstate(m->inner, serializedState, size - TRAILER_BYTES, &fresh);
+    if (m->worst > status) status = m->worst;
+    if (status <= fmi2Warning && fresh) {
+        hold(m, s, fresh, (int)state);
+        *FMUstate = s;
+    } else {
+        if (fresh) inner.FreeFMUstate(m->inner, &fresh);
+        if (!*FMUstate) free_state(m, s);
+    }
+    LEAVE(fmi2DeSerializeFMUstate, status);
+}

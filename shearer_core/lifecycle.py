@@ -1,0 +1,103 @@
+"""The FMI 2.0 co-simulation life cycle, as one table: which fmi2 function is
+allowed in which state, and where a call leaves the instance.
+
+Transcribed from the standard (FMI 2.0.5, section 4.2.4 "State Machine of
+Calling Sequence from Master to Slave", its table of allowed calls per
+state; a numbered footnote there is a condition on the variable, not on the
+state, and counts as allowed). The Reference-FMUs' `src/fmi2Functions.c`
+masks are the same table. Both CoalShearer FMUs enforce it in C, generated
+from here (`shearer_host.lifecycle_c`): the native layer in
+`fmu_src/native/fmi2_shearer.c`, the pythonfmu FMUs in the shim in front of
+pythonfmu's library (`fmu_src/shim/fmi2_shim.c`). docs/fmu.md prints it.
+
+A call outside its states returns fmi2Error, logs the function and the state,
+and changes nothing. Neither FMU ever returns fmi2Pending, so stepInProgress
+and stepCanceled are never entered (fmi2CancelStep, allowed only in
+stepInProgress, is always refused); fatal is entered only by the pythonfmu
+FMUs, when pythonfmu answers fmi2Fatal.
+"""
+from __future__ import annotations
+
+# The standard's states, in its table's column order ("start, end" is the
+# absence of an instance: only the instance-free functions are called there).
+STATES = ("instantiated", "initializationMode", "stepComplete", "stepInProgress", "stepFailed",
+          "stepCanceled", "terminated", "error", "fatal")
+NEVER_ENTERED = frozenset({"stepInProgress", "stepCanceled"})   # no fmi2Pending, ever
+START_END = "startEnd"
+
+_ALL = frozenset(STATES)
+_EXCEPT = lambda *left_out: _ALL - frozenset(left_out)
+_ONLY = lambda *states: frozenset(states)
+
+# function -> the states it is allowed in (the standard's table, row by row)
+ALLOWED = {
+    "fmi2GetTypesPlatform": _EXCEPT("fatal") | {START_END},
+    "fmi2GetVersion": _EXCEPT("fatal") | {START_END},
+    "fmi2SetDebugLogging": _EXCEPT("fatal"),
+    "fmi2Instantiate": _ONLY(START_END),
+    "fmi2FreeInstance": _EXCEPT("stepInProgress", "fatal"),
+    "fmi2SetupExperiment": _ONLY("instantiated"),
+    "fmi2EnterInitializationMode": _ONLY("instantiated"),
+    "fmi2ExitInitializationMode": _ONLY("initializationMode"),
+    "fmi2Terminate": _ONLY("stepComplete", "stepFailed"),
+    "fmi2Reset": _EXCEPT("stepInProgress", "fatal"),
+    **{f"fmi2Get{t}": _EXCEPT("instantiated", "stepInProgress", "fatal")
+       for t in ("Real", "Integer", "Boolean", "String")},
+    **{f"fmi2Set{t}": _ONLY("instantiated", "initializationMode", "stepComplete")
+       for t in ("Real", "Integer", "Boolean", "String")},
+    **{f: _EXCEPT("stepInProgress", "fatal")
+       for f in ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
+                 "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")},
+    "fmi2GetDirectionalDerivative": _EXCEPT("instantiated", "stepInProgress", "fatal"),
+    "fmi2SetRealInputDerivatives": _ONLY("instantiated", "initializationMode", "stepComplete"),
+    "fmi2GetRealOutputDerivatives": _ONLY("stepComplete", "stepFailed", "stepCanceled", "terminated", "error"),
+    "fmi2DoStep": _ONLY("stepComplete"),
+    "fmi2CancelStep": _ONLY("stepInProgress"),
+    **{f"fmi2Get{t}Status": _ONLY("stepComplete", "stepInProgress", "stepFailed", "terminated")
+       for t in ("", "Real", "Integer", "Boolean", "String")},
+}
+
+# The functions that take no instance (no state to check).
+INSTANCE_FREE = frozenset({"fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2Instantiate"})
+
+RESTORED = "restored"   # fmi2SetFMUstate: the state the FMU state was taken in
+
+# function -> {returned status: state it leaves the instance in}; "ok" also
+# stands for fmi2Warning. A status not listed leaves the state as it was: a
+# call refused for its arguments changes nothing. Any fmi2Fatal means fatal.
+MOVES = {
+    "fmi2Instantiate": {"ok": "instantiated"},
+    "fmi2EnterInitializationMode": {"ok": "initializationMode"},
+    "fmi2ExitInitializationMode": {"ok": "stepComplete", "error": "error"},
+    "fmi2DoStep": {"ok": "stepComplete", "discard": "stepFailed", "error": "error"},
+    "fmi2Terminate": {"ok": "terminated"},
+    "fmi2Reset": {"ok": "instantiated"},
+    "fmi2SetFMUstate": {"ok": RESTORED},
+    "fmi2FreeInstance": {"ok": START_END},
+}
+STATUSES = ("ok", "discard", "error")   # the statuses MOVES may name
+
+
+def check() -> None:
+    """ValueError if the table is not well formed (every function and state known)."""
+    known = _ALL | {START_END}
+    for function, states in ALLOWED.items():
+        if not states <= known:
+            raise ValueError(f"{function}: unknown states {sorted(states - known)}")
+    for function, moves in MOVES.items():
+        if function not in ALLOWED or not set(moves) <= set(STATUSES):
+            raise ValueError(f"{function}: {moves}")
+        if not set(moves.values()) <= known | {RESTORED}:
+            raise ValueError(f"{function}: moves to an unknown state: {moves}")
+
+
+def allowed_in(state: str) -> list:
+    """The functions allowed in `state`, in the table's order."""
+    return [f for f, states in ALLOWED.items() if state in states]
+
+
+def after(function: str, status: str, state: str) -> str:
+    """The state a call of `function` allowed in `state` that returned `status` leaves."""
+    if status == "fatal":
+        return "fatal"
+    return MOVES.get(function, {}).get("ok" if status == "warning" else status, state)

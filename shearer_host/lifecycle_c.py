@@ -1,0 +1,77 @@
+"""shearer_core.lifecycle as C: the allowed-state masks and moves of every fmi2
+function, printed into the generated headers of the native layer
+(`shearer_config.h`, shearer_host.native) and of the pythonfmu shim
+(`shim_config.h`, shearer_host.shim), so the C restates nothing by hand.
+
+Each state is one bit (ST_*); MASK_<function> is the states the function is
+allowed in, ALLOWED_TEXT_<function> their names for the log, ON_OK_/ON_DISCARD_/
+ON_ERROR_<function> the state a call leaves (ST_UNCHANGED, or ST_RESTORED for
+the state saved in the FMU state). lifecycle_after() applies them.
+"""
+from __future__ import annotations
+
+import re
+
+from shearer_core import lifecycle
+
+
+def state_macro(state: str) -> str:
+    """"stepComplete" -> "ST_STEP_COMPLETE"."""
+    return "ST_" + re.sub(r"(?<!^)(?=[A-Z])", "_", state).upper()
+
+
+def _mask(states) -> str:
+    named = [state_macro(s) for s in lifecycle.STATES if s in states]
+    return "(" + " | ".join(named) + ")" if named else "0"
+
+
+def _target(target) -> str:
+    if target is None:
+        return "ST_UNCHANGED"
+    return "ST_RESTORED" if target == lifecycle.RESTORED else state_macro(target)
+
+
+def header_lines() -> list:
+    lifecycle.check()
+    states = lifecycle.STATES
+    lines = ["/* The FMI 2.0 co-simulation life cycle (shearer_core/lifecycle.py; the standard's table of",
+             "   allowed calls per state): one bit per state, a mask per function. */",
+             "enum {",
+             f"    {state_macro(lifecycle.START_END)} = 0,   /* no instance */",
+             *(f"    {state_macro(s)} = 0x{1 << i:x}," for i, s in enumerate(states)),
+             "    ST_UNCHANGED = -1, ST_RESTORED = -2",
+             "};",
+             f"#define N_LIFECYCLE_STATES {len(states)}",
+             f"#define ST_SAVABLE {_mask(lifecycle.ALLOWED['fmi2GetFMUstate'] - lifecycle.NEVER_ENTERED)}"
+             "   /* the states an FMU state can hold */",
+             "static const char *const LIFECYCLE_STATE_NAMES[N_LIFECYCLE_STATES] = {"
+             + ", ".join(f'"{s}"' for s in states) + "};",
+             ""]
+    for function, allowed in lifecycle.ALLOWED.items():
+        moves = lifecycle.MOVES.get(function, {})
+        text = ", ".join(s for s in (lifecycle.START_END, *states) if s in allowed)
+        lines += [f"#define MASK_{function} {_mask(allowed)}",
+                  f"#define ALLOWED_TEXT_{function} \"{text}\"",
+                  *(f"#define ON_{status.upper()}_{function} {_target(moves.get(status))}"
+                    for status in lifecycle.STATUSES)]
+    lines += [
+        "",
+        "static const char *lifecycle_state_name(int state)",
+        "{",
+        "    for (int i = 0; i < N_LIFECYCLE_STATES; i++)",
+        "        if (state == 1 << i) return LIFECYCLE_STATE_NAMES[i];",
+        "    return \"(no state)\";",
+        "}",
+        "",
+        "/* The state a call allowed in `state` leaves after returning `status`: fmi2Fatal is fatal",
+        "   (lifecycle.after); restored is the caller's to apply. */",
+        "static int lifecycle_after(int state, fmi2Status status, int on_ok, int on_discard, int on_error)",
+        "{",
+        "    int to = status <= fmi2Warning ? on_ok : status == fmi2Discard ? on_discard",
+        "             : status == fmi2Error ? on_error : status == fmi2Fatal ? ST_FATAL : ST_UNCHANGED;",
+        "    return to == ST_UNCHANGED ? state : to;",
+        "}",
+        "#define LIFECYCLE_AFTER(F, state, status) lifecycle_after(state, status, ON_OK_##F, ON_DISCARD_##F, "
+        "ON_ERROR_##F)",
+    ]
+    return lines
