@@ -56,7 +56,7 @@ def header_lines() -> list:
                     for status in lifecycle.STATUSES)]
     lines += [
         "",
-        "static const char *lifecycle_state_name(int state)",
+        "static inline const char *lifecycle_state_name(int state)",
         "{",
         "    for (int i = 0; i < N_LIFECYCLE_STATES; i++)",
         "        if (state == 1 << i) return LIFECYCLE_STATE_NAMES[i];",
@@ -65,7 +65,7 @@ def header_lines() -> list:
         "",
         "/* The state a call allowed in `state` leaves after returning `status`: fmi2Fatal is fatal",
         "   (lifecycle.after); restored is the caller's to apply. */",
-        "static int lifecycle_after(int state, fmi2Status status, int on_ok, int on_discard, int on_error)",
+        "static inline int lifecycle_after(int state, fmi2Status status, int on_ok, int on_discard, int on_error)",
         "{",
         "    int to = status <= fmi2Warning ? on_ok : status == fmi2Discard ? on_discard",
         "             : status == fmi2Error ? on_error : status == fmi2Fatal ? ST_FATAL : ST_UNCHANGED;",

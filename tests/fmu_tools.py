@@ -25,35 +25,14 @@ OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 @dataclass(frozen=True)
 class ShearerFmu:
     """One build of CoalShearer under test: "pythonfmu" (build/CoalShearer.fmu) or
-    "native" (build/native/CoalShearer.fmu). Where pythonfmu 0.7 cannot return a
-    status (docs/fmu.md, Errors) the native FMU returns the one FMI intends; the
-    properties say which status each build gives."""
+    "native" (build/native/CoalShearer.fmu). Both answer with the same statuses
+    (the pythonfmu FMU's through its life-cycle shim, docs/fmu.md)."""
     kind: str
     path: Path
 
     @property
     def native(self) -> bool:
         return self.kind == "native"
-
-    @property
-    def init_error_status(self) -> int:
-        """exitInitializationMode with invalid parameters."""
-        return ERROR if self.native else OK
-
-    @property
-    def out_of_order_status(self) -> int:
-        """doStep before (or after a failed) initialization."""
-        return ERROR if self.native else DISCARD
-
-    @property
-    def fixed_parameter_status(self) -> int:
-        """setReal of a fixed parameter after initialization."""
-        return ERROR if self.native else OK
-
-    @property
-    def refusal_log_status(self) -> int:
-        """The status of the log line that explains a discarded doStep."""
-        return DISCARD if self.native else ERROR
 
 
 def run_script(fmu, ops, python=sys.executable, env=None, jit=False):

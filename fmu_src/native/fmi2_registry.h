@@ -71,6 +71,11 @@ static int registry_remove(Registry *r, const void *p)
             found = 1;
             break;
         }
+    if (r->n == 0) {   /* nothing live: nothing kept (a library unloaded now leaks nothing) */
+        free((void *)r->items);
+        r->items = NULL;
+        r->capacity = 0;
+    }
     REGISTRY_UNLOCK(r);
     return p != NULL && found;
 }

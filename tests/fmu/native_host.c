@@ -164,9 +164,12 @@ int main(int argc, char **argv)
                                     fmi2True);
     CHECK(c != NULL);
     CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error);            /* before initialization */
-    CHECK(strstr(last_message, "before initialization") != NULL);
+    CHECK(strstr(last_message, "fmi2DoStep is not allowed in state instantiated") != NULL);
     CHECK(F.ExitInitializationMode(c) == fmi2Error);                  /* not in initialization mode */
-    /* bad arrays and value references */
+    CHECK(F.GetReal(c, &u, 1, &value) == fmi2Error);                 /* FMI 2.0: no get when instantiated */
+    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
+    /* bad arrays and value references (in initialization mode, where all of these are allowed) */
     CHECK(F.GetReal(c, NULL, 1, &value) == fmi2Error);
     CHECK(F.GetReal(c, &u, 1, NULL) == fmi2Error);
     CHECK(F.GetReal(c, NULL, 0, NULL) == fmi2OK);
@@ -192,29 +195,43 @@ int main(int argc, char **argv)
     /* invalid parameter: exitInitializationMode fails, doStep repeats why, reset recovers */
     const double bad = -1.0;
     CHECK(F.SetReal(c, &k1, 1, &bad) == fmi2OK);
-    CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
-    CHECK(F.EnterInitializationMode(c) == fmi2OK);
     CHECK(F.ExitInitializationMode(c) == fmi2Error);
     CHECK(strstr(last_message, "k1") != NULL);
     CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error && strstr(last_message, "k1") != NULL);
     CHECK(F.Reset(c) == fmi2OK);
+    CHECK(F.EnterInitializationMode(c) == fmi2OK);
     CHECK(F.GetReal(c, &k1, 1, &value) == fmi2OK && value == VARIABLES[k1].start);
     F.FreeInstance(c);
+    /* freed: a second free or any call is refused, never a read of the freed memory (valgrind) */
+    F.FreeInstance(c);
+    CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error);
+    CHECK(F.GetReal(c, &u, 1, &value) == fmi2Error);
 
-    /* a run, then every bad step refused with the state kept */
+    /* a run, then every bad step refused with the state kept; after each (stepFailed) a
+       doStep is refused until the saved state is restored */
     c = initialized("b");
     double t = run(c, 0.0, 300, 1e-3), before[SHEARER_N_OUTPUTS], after[SHEARER_N_OUTPUTS];
+    fmi2FMUstate start = NULL;
+    CHECK(F.GetFMUstate(c, &start) == fmi2OK);
     outputs(c, before);
     CHECK(before[0] != 0.0 && isfinite(before[0]));
     const double steps[] = {0.0, -1e-3, NAN, INFINITY, -INFINITY, 1e30, 1e300};
-    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) CHECK(F.DoStep(c, t, steps[i], fmi2True) == fmi2Discard);
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        CHECK(F.DoStep(c, t, steps[i], fmi2True) == fmi2Discard);
+        CHECK(F.DoStep(c, t, 1e-3, fmi2True) == fmi2Error && strstr(last_message, "stepFailed") != NULL);
+        CHECK(F.SetFMUstate(c, start) == fmi2OK);
+    }
     CHECK(F.DoStep(c, t + 1.0, 1e-3, fmi2True) == fmi2Discard);       /* not the model's time */
+    CHECK(F.SetFMUstate(c, start) == fmi2OK);
     CHECK(F.DoStep(c, NAN, 1e-3, fmi2True) == fmi2Discard);
+    CHECK(F.SetFMUstate(c, start) == fmi2OK);
     const double inputs[] = {NAN, INFINITY, -INFINITY, 1e13, -1e300};
     for (size_t i = 0; i < sizeof inputs / sizeof inputs[0]; i++) {
         CHECK(F.SetReal(c, &f1, 1, &inputs[i]) == fmi2OK);
         CHECK(F.DoStep(c, t, 1e-3, fmi2True) == fmi2Discard);
         CHECK(strstr(last_message, "input f1") != NULL);
+        CHECK(F.SetReal(c, &f1, 1, &inputs[i]) == fmi2Error);        /* stepFailed: no set */
+        CHECK(F.SetFMUstate(c, start) == fmi2OK);
     }
     const double crush = -5e9;
     fmi2ValueReference f2 = vr_of("f2");
@@ -224,8 +241,10 @@ int main(int argc, char **argv)
     CHECK(strstr(last_message, "state kept") != NULL);
     outputs(c, after);
     CHECK(memcmp(before, after, sizeof before) == 0);
+    CHECK(F.SetFMUstate(c, start) == fmi2OK);
+    CHECK(F.FreeFMUstate(c, &start) == fmi2OK && start == NULL);
     CHECK(F.SetReal(c, &k1, 1, &(double){1.0}) == fmi2Error);        /* fixed after initialization */
-    CHECK(F.CancelStep(c) == fmi2Discard);
+    CHECK(F.CancelStep(c) == fmi2Error);                               /* no step is pending */
     fmi2Status status = fmi2OK;
     CHECK(F.GetStatus(c, fmi2DoStepStatus, &status) == fmi2Discard);
     CHECK(F.GetRealStatus(c, fmi2LastSuccessfulTime, &value) == fmi2OK && value == t);
@@ -259,6 +278,8 @@ int main(int argc, char **argv)
     double fake[64] = {0.0};
     CHECK(F.SetFMUstate(c, fake) == fmi2Error);
     CHECK(F.DeSerializeFMUstate(c, blob, size, &copy) == fmi2OK && copy != NULL);
+    fmi2FMUstate handed = copy;                                        /* reused, nothing leaks */
+    CHECK(F.DeSerializeFMUstate(c, blob, size, &copy) == fmi2OK && copy == handed);
 
     double first[SHEARER_N_OUTPUTS], replay[SHEARER_N_OUTPUTS], transplant[SHEARER_N_OUTPUTS];
     CHECK(F.SetReal(c, &f2, 1, &(double){800.0}) == fmi2OK);
@@ -278,10 +299,13 @@ int main(int argc, char **argv)
     CHECK(F.FreeFMUstate(c, &state) == fmi2OK && state == NULL);
     CHECK(F.FreeFMUstate(c, &copy) == fmi2OK && copy == NULL);
     CHECK(F.FreeFMUstate(c, &state) == fmi2OK);                        /* already NULL */
+    CHECK(F.FreeFMUstate(c, &handed) == fmi2Error);                    /* freed: not read */
     free(blob);
 
     CHECK(F.Terminate(c) == fmi2OK);
     CHECK(F.DoStep(c, t, 1e-3, fmi2True) == fmi2Error);                /* after terminate */
+    CHECK(F.SetReal(c, &f1, 1, &(double){1.0}) == fmi2Error);
+    CHECK(F.GetReal(c, &u, 1, &value) == fmi2OK);                      /* the final values */
     CHECK(F.Terminate(other) == fmi2OK);
     F.FreeInstance(c);
     F.FreeInstance(other);

@@ -197,13 +197,14 @@ def test_reset_returns_to_the_freshly_instantiated_state(shearer):
     run = {"op": "run", "id": "a", "t": 0.0, "steps": [1e-3] * 50, "inputs_per_step": _inputs(50),
            "record": STATE_NAMES}
     defaults = {"k1": None, "u0": None, "rk4_max_step": None}
-    ops = _setup("a", {"k1": 4e6, "u0": 0.003}) + [run, {"op": "reset", "id": "a"},
+    # values are read from initialization mode on (FMI 2.0: not in the instantiated state)
+    ops = _setup("a", {"k1": 4e6, "u0": 0.003}) + [run, {"op": "reset", "id": "a"}, {"op": "enter_init", "id": "a"},
                                                   {"op": "get", "id": "a", "names": list(defaults)},
-                                                  {"op": "init", "id": "a"}, run]
+                                                  {"op": "exit_init", "id": "a"}, run]
     ops += _setup("fresh") + [run | {"id": "fresh"}]
     results = run_script(shearer.path, ops)
-    assert results[5]["values"] == {"k1": 5e6, "u0": 0.0, "rk4_max_step": 1e-3}
-    after_reset, fresh = np.array(results[7]["rows"]), np.array(results[-1]["rows"])
+    assert results[6]["values"] == {"k1": 5e6, "u0": 0.0, "rk4_max_step": 1e-3}
+    after_reset, fresh = np.array(results[8]["rows"]), np.array(results[-1]["rows"])
     assert np.array_equal(after_reset, fresh)
     assert not np.array_equal(np.array(results[3]["rows"]), fresh)
 
@@ -220,17 +221,21 @@ def _stepped(id="a", values=None, n=20):
 def test_bad_input_is_discarded_named_and_state_kept(shearer, name, value):
     n = 20
     get = {"op": "get", "id": "a", "names": OUTPUT_NAMES}
-    ops = _stepped(n=n) + [get, {"op": "set_real", "id": "a", "values": {name: value}},
+    ops = _stepped(n=n) + [get, {"op": "get_state", "id": "a", "slot": "s"},
+                           {"op": "set_real", "id": "a", "values": {name: value}},
                            {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3}, get,
+                           {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3},     # stepFailed: refused
+                           {"op": "set_state", "id": "a", "slot": "s"},
                            {"op": "set_real", "id": "a", "values": _inputs(1, n)[0]},
                            {"op": "step", "id": "a", "t": n * 1e-3, "h": 1e-3},
                            {"op": "get", "id": "a", "names": STATE_NAMES}]
     results = run_script(shearer.path, ops)
-    before, refused, after_refusal, good = results[3], results[5], results[6], results[-1]
+    before, refused, after_refusal, good = results[3], results[6], results[7], results[-1]
     assert refused["status"] == DISCARD
-    assert name in _logs(refused) and any(e["status"] == shearer.refusal_log_status for e in refused["log"])
+    assert name in _logs(refused) and any(e["status"] == DISCARD for e in refused["log"])
     assert after_refusal["values"] == before["values"]
-    # still usable, and the refused step left no trace
+    assert results[8]["status"] == ERROR and "not allowed in state stepFailed" in _logs(results[8])
+    # usable again once a state is restored, and the refused step left no trace
     reference = held_input_reference(ShearerParams(), [0.0] * 10, [1e-3] * (n + 1),
                                      [_loads(i) for i in range(n + 1)], 1e-3)[-1]
     assert good["status"] == 0
@@ -239,16 +244,18 @@ def test_bad_input_is_discarded_named_and_state_kept(shearer, name, value):
 
 def test_step_to_a_meaningless_state_is_discarded_and_rolled_back(shearer):
     get = {"op": "get", "id": "a", "names": STATE_NAMES}
-    ops = _stepped() + [get, {"op": "set_real", "id": "a", "values": {"f2": -5e9}},
+    ops = _stepped() + [get, {"op": "get_state", "id": "a", "slot": "s"},
+                        {"op": "set_real", "id": "a", "values": {"f2": -5e9}},
                         {"op": "step", "id": "a", "t": 0.02, "h": 0.05}, get,
+                        {"op": "set_state", "id": "a", "slot": "s"},
                         {"op": "set_real", "id": "a", "values": {"f2": 800.0}},
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    assert results[5]["status"] == DISCARD
-    assert "state kept" in _logs(results[5])
+    assert results[6]["status"] == DISCARD
+    assert "state kept" in _logs(results[6])
     if shearer.native:   # the refused state, named as the outputs
-        assert "phi1 = " in _logs(results[5]) and "theta_dot = " in _logs(results[5])
-    assert results[6]["values"] == results[3]["values"]
+        assert "phi1 = " in _logs(results[6]) and "theta_dot = " in _logs(results[6])
+    assert results[7]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
 
 
@@ -269,17 +276,18 @@ def test_invalid_parameters_fail_initialization_and_no_step_runs(shearer, values
     results = run_script(shearer.path, ops)
     init, step = results[2], results[3]
     assert named in _logs(init) and init["log"][0]["status"] == ERROR
-    assert init["status"] == shearer.init_error_status
-    assert step["status"] == shearer.out_of_order_status and named in _logs(step)
-    assert results[4]["status"] == 0   # the instance still answers
+    assert init["status"] == ERROR
+    # the error state: no step, the refusal repeats why
+    assert step["status"] == ERROR and "not allowed in state error" in _logs(step) and named in _logs(step)
+    assert results[4]["status"] == 0   # the instance still answers (values for debugging)
 
 
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf")])
 def test_non_positive_or_non_finite_step_size_is_refused(shearer, h):
-    ops = _stepped() + [{"op": "step", "id": "a", "t": 0.02, "h": h},
-                        {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
+    ops = _stepped() + [{"op": "get_state", "id": "a", "slot": "s"}, {"op": "step", "id": "a", "t": 0.02, "h": h},
+                        {"op": "set_state", "id": "a", "slot": "s"}, {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    assert results[-2]["status"] == DISCARD and "step size" in _logs(results[-2])
+    assert results[-3]["status"] == DISCARD and "step size" in _logs(results[-3])
     assert results[-1]["status"] == 0
 
 
@@ -287,15 +295,17 @@ def test_calls_out_of_order_are_refused_without_crashing(shearer):
     ops = [{"op": "instantiate", "id": "a"},
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3},           # before initialization
            {"op": "init", "id": "a"},
-           {"op": "step", "id": "a", "t": 0.5, "h": 1e-3},           # wrong current time
            {"op": "set_real", "id": "a", "values": {"k1": 1.0}},     # fixed parameter after init
            {"op": "get", "id": "a", "names": ["k1"]},
+           {"op": "get_state", "id": "a", "slot": "s"},
+           {"op": "step", "id": "a", "t": 0.5, "h": 1e-3},           # wrong current time
+           {"op": "set_state", "id": "a", "slot": "s"},
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    assert results[1]["status"] == shearer.out_of_order_status and "before initialization" in _logs(results[1])
-    assert results[3]["status"] == DISCARD and "t = 0.5" in _logs(results[3])
-    assert results[4]["status"] == shearer.fixed_parameter_status
-    assert "k1" in _logs(results[4]) and results[5]["values"]["k1"] == 5e6
+    assert results[1]["status"] == ERROR and "fmi2DoStep is not allowed in state instantiated" in _logs(results[1])
+    assert results[3]["status"] == ERROR
+    assert "k1" in _logs(results[3]) and results[4]["values"]["k1"] == 5e6
+    assert results[6]["status"] == DISCARD and "t = 0.5" in _logs(results[6])
     assert results[-1]["status"] == 0
 
 
@@ -323,11 +333,9 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(shearer):
                         {"op": "set_state", "id": "a", "slot": "bad"}, get,
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    # pythonfmu unpickles anything and refuses it when set; the native FMU checks the bytes
-    refused = results[4] if shearer.native else results[5]
-    expected = "fmi2DeSerializeFMUstate: refused" if shearer.native else "setting the FMU state failed"
-    assert expected in _logs(refused) and refused["log"][0]["status"] == ERROR
-    assert refused["status"] == (ERROR if shearer.native else 0)
+    refused = results[4]   # the bytes are checked at fmi2DeSerializeFMUstate (pythonfmu: by the shim first)
+    assert "fmi2DeSerializeFMUstate: refused" in _logs(refused) and refused["log"][0]["status"] == ERROR
+    assert refused["status"] == ERROR
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
 
