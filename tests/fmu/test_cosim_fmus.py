@@ -9,14 +9,13 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_tools import run_script
+from fmu_tools import DISCARD, ERROR, run_script
 from shearer_core.interface import CUTTING_LOAD, HYDRAULIC_CYLINDER
 from shearer_core.hydraulics import Chamber, CylinderStepper
 from shearer_host.build import build
 
 ROOT = Path(__file__).resolve().parents[2]
 TRACE = ROOT / "examples" / "traces" / "cutting_load_trace.csv"
-DISCARD = 2
 LOADS = ["f1", "f2", "f3", "f4"]
 
 
@@ -149,8 +148,9 @@ def test_a_bad_trace_file_is_named_and_refuses_every_step(cutting_load_fmu, tmp_
     init_log = _messages(results[2])
     named = "trace_columns" if "trace_columns" in problem else str(path)
     assert named in init_log and problem in init_log, init_log
+    assert results[2]["status"] == ERROR   # exitInitializationMode fails: the error state
     for refused in results[4:]:
-        assert refused["status"] == DISCARD
+        assert refused["status"] == ERROR and "not allowed in state error" in _messages(refused)
         assert named in _messages(refused) and problem in _messages(refused)
 
 
@@ -207,7 +207,8 @@ def test_invalid_chamber_parameter_is_named_and_every_step_refused(cylinder_fmu)
         {"op": "step", "id": "cyl", "t": 0.0, "h": 1e-3}]
     results = run_script(cylinder_fmu, ops)
     assert "parameter V0 = -0.01 must be > 0" in _messages(results[3])
-    assert results[-1]["status"] == DISCARD and "V0" in _messages(results[-1])
+    assert results[3]["status"] == ERROR   # exitInitializationMode: the error state, no step
+    assert results[-1]["status"] == ERROR and "V0" in _messages(results[-1])
 
 
 def test_bad_stroke_input_is_refused_and_the_state_kept(cylinder_fmu):
@@ -243,12 +244,16 @@ def test_cylinder_state_rollback_replays_bit_for_bit(cylinder_fmu):
 def test_bad_step_size_is_refused_and_the_outputs_kept(request, fixture, id, h):
     ops = _start(id) + [{"op": "step", "id": id, "t": 0.0, "h": 1e-3},
                         {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "get_state", "id": id, "slot": "s"},
                         {"op": "step", "id": id, "t": 1e-3, "h": h},
                         {"op": "get", "id": id, "names": _outputs(id)},
+                        {"op": "step", "id": id, "t": 1e-3, "h": 1e-3},      # stepFailed: refused
+                        {"op": "set_state", "id": id, "slot": "s"},
                         {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
     results = run_script(request.getfixturevalue(fixture), ops)
-    assert results[5]["status"] == DISCARD and "step size" in _messages(results[5])
-    assert results[6]["values"] == results[4]["values"]
+    assert results[6]["status"] == DISCARD and "step size" in _messages(results[6])
+    assert results[7]["values"] == results[4]["values"]
+    assert results[8]["status"] == ERROR and "not allowed in state stepFailed" in _messages(results[8])
     assert results[-1]["status"] == 0
 
 
@@ -261,7 +266,7 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(request, fixtur
                         {"op": "get", "id": id, "names": _outputs(id)},
                         {"op": "step", "id": id, "t": 1e-3, "h": 1e-3}]
     results = run_script(request.getfixturevalue(fixture), ops)
-    assert "setting the FMU state failed" in _messages(results[6])
+    assert results[5]["status"] == ERROR and "fmi2DeSerializeFMUstate: refused" in _messages(results[5])
     assert results[7]["values"] == results[4]["values"]
     assert results[-1]["status"] == 0
 

@@ -146,15 +146,21 @@ def test_fmpys_sundials_load_in_a_bare_environment():
 
 def test_the_fmu_binary_lacks_only_libpython_which_its_host_provides(coal_shearer_fmu, tmp_path):
     """pythonfmu's library does not link libpython (by design: a Python host has it
-    loaded; a C host preloads it, `shearer host-env`): every other symbol resolves."""
+    loaded; a C host preloads it, `shearer host-env`): every other symbol resolves.
+    The life-cycle shim in front of it (shearer_host/shim.py) needs only libc."""
+    from shearer_host.shim import inner_name
+
     with zipfile.ZipFile(coal_shearer_fmu) as fmu:
         names = [n for n in fmu.namelist() if n.startswith("binaries/linux64/")]
         fmu.extractall(tmp_path, names)
-    assert names
+    assert sorted(names) == [f"binaries/linux64/{n}" for n in ("CoalShearer.so", inner_name("CoalShearer"))]
     for name in names:
         output = _ldd(tmp_path / name, _environment(True), relocations=True)
         resolved = _resolved(output)
         assert "not found" not in resolved.values(), output
         undefined = re.findall(r"undefined symbol: (\S+)", output)
-        assert undefined and all(re.match(r"_?Py", s) for s in undefined), sorted(set(undefined))
+        if name.endswith(inner_name("CoalShearer")):
+            assert undefined and all(re.match(r"_?Py", s) for s in undefined), sorted(set(undefined))
+        else:
+            assert undefined == [], sorted(set(undefined))
         assert all(BASE_SYSTEM.fullmatch(lib) for lib in _outside_the_venv(resolved)), resolved
