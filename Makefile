@@ -18,14 +18,16 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
+		$(wildcard fmu_src/shim/*.c) $(wildcard fmu_src/native/*.h) \
 		$(wildcard shearer_core/*.py) $(wildcard shearer_core/_dostep.*) $(wildcard shearer_host/*.py)
 	$(PY) -m shearer_host.build CoalShearer
 
 fmu: build/CoalShearer.fmu
 
 # The native twin: C FMI layer + the generated doStep, no Python inside (docs/fmu.md).
-build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.c) $(wildcard shearer_core/_dostep.*) \
-		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/model_description.py
+build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.[ch]) $(wildcard shearer_core/_dostep.*) \
+		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/lifecycle_c.py \
+		shearer_host/model_description.py
 	$(PY) -m shearer_host.native
 
 fmu-native: build/native/CoalShearer.fmu

@@ -101,3 +101,27 @@ def after(function: str, status: str, state: str) -> str:
     if status == "fatal":
         return "fatal"
     return MOVES.get(function, {}).get("ok" if status == "warning" else status, state)
+
+
+def markdown_table() -> str:
+    """docs/fmu.md's table of the calls allowed per state (tests/test_docs.py keeps it equal)."""
+    states = [s for s in STATES if s not in NEVER_ENTERED]
+    rows = ["| function | " + " | ".join(states) + " |", "| --- |" + " :-: |" * len(states)]
+    for function, allowed in ALLOWED.items():
+        if function != "fmi2Instantiate":
+            rows.append(f"| `{function}` | " + " | ".join("x" if s in allowed else "" for s in states) + " |")
+    return "\n".join(rows)
+
+
+def markdown_moves() -> str:
+    """docs/fmu.md's table of where an allowed call leaves the instance."""
+    named = {"ok": "fmi2OK, fmi2Warning", "discard": "fmi2Discard", "error": "fmi2Error"}
+    rows = ["| call | returns | the instance is then |", "| --- | --- | --- |"]
+    void = {"fmi2Instantiate": "an instance", "fmi2FreeInstance": "(void)"}
+    for function, moves in MOVES.items():
+        for status, state in moves.items():
+            target = "the state the FMU state was taken in" if state == RESTORED else \
+                "freed (no instance)" if state == START_END else state
+            rows.append(f"| `{function}` | {void.get(function, named[status])} | {target} |")
+    rows.append("| any call | fmi2Fatal | fatal |")
+    return "\n".join(rows)
