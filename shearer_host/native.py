@@ -59,7 +59,8 @@ CFLAGS = ("-O2", "-ffp-contract=off")
 # parameter in every function, so its unused ones are not reported.
 WARNINGS = {LAYER.name: ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wshadow"),
             KERNEL[0].name: ("-Wall", "-Wno-unused-variable")}
-ELF_FLAGS = ("-fPIC", "-fvisibility=hidden")   # only the fmi2 functions are exported (FMI2_Export)
+ELF_FLAGS = ("-fPIC", "-fvisibility=hidden",    # only the fmi2 functions are exported (FMI2_Export)
+             "-Wl,-z,nodelete")   # never unloaded: the live-instance registry outlasts a host's dlclose (ecos)
 WIN64_FLAGS = ("-static-libgcc",)               # the DLL needs no MinGW runtime DLL
 WIN64_CC = "x86_64-w64-mingw32-gcc"
 _CHECK = {"none": "CHECK_NONE", "finite": "CHECK_FINITE", "positive": "CHECK_POSITIVE",

@@ -6,7 +6,9 @@
    function looks the pointer up here before it reads anything through it, so
    such a call is refused without touching freed memory. Instances may be made
    and freed on several threads, so the list is guarded by a spin lock (calls
-   on one instance are never concurrent, FMI 2.0 says). Portable C99 plus the
+   on one instance are never concurrent, FMI 2.0 says). A host may dlclose the
+   library while instances live and load it again (ecos does): the library is
+   linked -z nodelete (shearer_host.native.ELF_FLAGS), so the list survives. Portable C99 plus the
    compiler's atomic exchange (GCC, clang and zig: __sync; MSVC: Interlocked). */
 #ifndef FMI2_REGISTRY_H
 #define FMI2_REGISTRY_H
