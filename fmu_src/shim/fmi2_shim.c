@@ -79,6 +79,13 @@ typedef struct {
 
 static Registry live_instances, live_states;
 
+/* pythonfmu's library takes libpython's symbols from the process (a Python host, or a C host
+   with `shearer host-env`'s LD_PRELOAD). So does this one: without them the FMU fails to load
+   at once ("undefined symbol: _Py_NoneStruct"), as pythonfmu's library alone does, rather
+   than loading and then refusing every instance (a host such as ecos runs on without them). */
+extern char _Py_NoneStruct;
+char *const shim_needs_python = &_Py_NoneStruct;
+
 static void send(Shim *m, fmi2Status status, const char *category, const char *text)
 {
     char safe[9200];

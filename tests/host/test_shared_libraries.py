@@ -147,7 +147,8 @@ def test_fmpys_sundials_load_in_a_bare_environment():
 def test_the_fmu_binary_lacks_only_libpython_which_its_host_provides(coal_shearer_fmu, tmp_path):
     """pythonfmu's library does not link libpython (by design: a Python host has it
     loaded; a C host preloads it, `shearer host-env`): every other symbol resolves.
-    The life-cycle shim in front of it (shearer_host/shim.py) needs only libc."""
+    The life-cycle shim in front of it (shearer_host/shim.py) needs libc and names
+    one Python object, so that it too fails to load in a process without Python."""
     from shearer_host.shim import inner_name
 
     with zipfile.ZipFile(coal_shearer_fmu) as fmu:
@@ -161,6 +162,6 @@ def test_the_fmu_binary_lacks_only_libpython_which_its_host_provides(coal_sheare
         undefined = re.findall(r"undefined symbol: (\S+)", output)
         if name.endswith(inner_name("CoalShearer")):
             assert undefined and all(re.match(r"_?Py", s) for s in undefined), sorted(set(undefined))
-        else:
-            assert undefined == [], sorted(set(undefined))
+        else:   # the shim: the one Python object it names, so that it fails to load without Python too
+            assert sorted(set(undefined)) == ["_Py_NoneStruct"], sorted(set(undefined))
         assert all(BASE_SYSTEM.fullmatch(lib) for lib in _outside_the_venv(resolved)), resolved
