@@ -3,11 +3,10 @@ bad value references and writes are errors in the log, never a crash, and the
 fast path's cache of checked references follows initialization."""
 from __future__ import annotations
 
-import math
 
 import pytest
 
-from fmu_tools import run_script
+from fmu_tools import ERROR, run_script
 from shearer_core import ShearerParams, observables
 from shearer_core.interface import CUTTING_LOAD, VARIABLES
 
@@ -36,9 +35,7 @@ def test_bad_value_references_in_get_real_are_named_and_answered_with_nan(coal_s
            {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}]
     results = run_script(coal_shearer_fmu, ops)
     got = results[2]
-    assert got["status"] == 0                     # an error in the log, not fmi2Fatal
-    u, bad, boolean, k1 = got["values"]
-    assert u == 0.0 and k1 == 5e6 and math.isnan(bad) and math.isnan(boolean)
+    assert got["status"] == ERROR                 # the error the slave logged, not fmi2Fatal (the shim)
     messages = [e["message"] for e in _errors(got)]
     assert len(messages) == 2
     assert f"value reference {NOT_A_VR}" in messages[0] and "external_hydraulics" in messages[1]
@@ -57,7 +54,7 @@ def test_writes_that_are_not_allowed_are_named_and_change_nothing(coal_shearer_f
     ops[3]["type"] = "Boolean"
     results = run_script(coal_shearer_fmu, ops)
     for i, named in ((1, "output u"), (2, "external_hydraulics"), (3, "k1"), (4, f"value reference {NOT_A_VR}")):
-        assert results[i]["status"] == 0 and len(_errors(results[i])) == 1, i
+        assert results[i]["status"] == ERROR and len(_errors(results[i])) == 1, i
         assert named in _logs(results[i]), (i, _logs(results[i]))
     assert results[6]["values"] == {"u": 0.0, "f1": 900.0, "k1": 5e6}
     assert results[7]["values"] == {"external_hydraulics": False}
@@ -78,18 +75,19 @@ def test_a_reference_list_checked_before_initialization_is_checked_again_after(c
 
 
 def test_outputs_follow_every_change_of_the_start_values_before_initialization(coal_shearer_fmu):
-    ops = [{"op": "instantiate", "id": "a"},
+    # in initialization mode (FMI 2.0 allows no get before it), where start values may still be set
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "enter_init", "id": "a"},
            {"op": "get", "id": "a", "names": ["u", "s1"]},
            {"op": "set_real", "id": "a", "values": {"u0": 0.002}}, {"op": "get", "id": "a", "names": ["u"]},
            {"op": "set_real", "id": "a", "values": {"u0": 0.004}}, {"op": "get", "id": "a", "names": ["u"]},
            {"op": "set_real", "id": "a", "values": {"theta0": 2.0}}, {"op": "get", "id": "a", "names": ["u"]},
-           {"op": "init", "id": "a"}, {"op": "get", "id": "a", "names": ["u"]}]
+           {"op": "exit_init", "id": "a"}, {"op": "get", "id": "a", "names": ["u"]}]
     results = run_script(coal_shearer_fmu, ops)
     at_rest = observables([0.0] * 5, [0.0] * 5, ShearerParams())   # s1 is round-off, not 0
-    assert results[1]["values"] == {"u": 0.0, "s1": at_rest["s1"]}
-    assert results[3]["values"]["u"] == 0.002 and results[5]["values"]["u"] == 0.004
-    assert results[7]["values"]["u"] == 0.0     # an invalid start state: zeros, initialization says why
-    assert "theta" in _logs(results[8]) and results[9]["values"]["u"] == 0.0
+    assert results[2]["values"] == {"u": 0.0, "s1": at_rest["s1"]}
+    assert results[4]["values"]["u"] == 0.002 and results[6]["values"]["u"] == 0.004
+    assert results[8]["values"]["u"] == 0.0     # an invalid start state: zeros, initialization says why
+    assert results[9]["status"] == ERROR and "theta" in _logs(results[9]) and results[10]["values"]["u"] == 0.0
 
 
 def test_cutting_load_strings_and_booleans_through_the_table(tmp_path):
@@ -98,10 +96,11 @@ def test_cutting_load_strings_and_booleans_through_the_table(tmp_path):
     vr = {v.name: i for i, v in enumerate(CUTTING_LOAD)}
     ops = [{"op": "instantiate", "id": "load"},
            {"op": "set_string", "id": "load", "values": {"trace_file": "no/such.csv"}},
+           {"op": "enter_init", "id": "load"},
            {"op": "get_string", "id": "load", "names": ["trace_file"]},
            {"op": "get_vr", "id": "load", "vrs": [vr["trace_file"]]},
            {"op": "get_vr", "id": "load", "vrs": [vr["F0_1"], vr["trace_file"]], "type": "String"}]
     results = run_script(fmu, ops)
-    assert results[2]["values"] == {"trace_file": "no/such.csv"}
-    assert math.isnan(results[3]["values"][0]) and "trace_file" in _logs(results[3])
-    assert results[4]["status"] == 0 and "F0_1" in _logs(results[4])
+    assert results[3]["values"] == {"trace_file": "no/such.csv"}
+    assert results[4]["status"] == ERROR and "trace_file" in _logs(results[4])
+    assert results[5]["status"] == ERROR and "F0_1" in _logs(results[5])

@@ -29,7 +29,8 @@ from fmu_host import host_script
 from shearer_host.binary_patch import SYMBOL, _symbol_file_offset, patch_library
 
 ORIGINAL = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-LIBRARY = "binaries/linux64/CoalShearer.so"
+LIBRARY = "binaries/linux64/CoalShearer_pythonfmu.so"   # pythonfmu's, behind the life-cycle shim
+SHIM = "binaries/linux64/CoalShearer.so"
 
 _SIMULATE = """
 import sys, fmpy
@@ -54,7 +55,7 @@ def _library(fmu):
 def test_built_fmu_carries_exactly_the_one_byte_patch(coal_shearer_fmu):
     with zipfile.ZipFile(coal_shearer_fmu) as fmu:
         libraries = [n for n in fmu.namelist() if n.startswith("binaries/linux64/")]
-    assert libraries == [LIBRARY]
+    assert sorted(libraries) == sorted([SHIM, LIBRARY])
     ours, original = _library(coal_shearer_fmu), ORIGINAL.read_bytes()
     assert patch_library(ours)[1] == "already patched"
     offset = _symbol_file_offset(original, SYMBOL)
