@@ -3,7 +3,6 @@ bad value references and writes are errors in the log, never a crash, and the
 fast path's cache of checked references follows initialization."""
 from __future__ import annotations
 
-
 import pytest
 
 from fmu_tools import ERROR, run_script
