@@ -22,7 +22,9 @@
    logging off); the host gets them as its fmi2SetDebugLogging settings say
    (fmi2_log_filter.h, as the native FMU). FMU states are wrapped, so that
    fmi2SetFMUstate restores the life-cycle state they were taken in; their
-   serialized bytes are pythonfmu's followed by an 8-byte trailer holding it.
+   serialized bytes are the slave's alone (shearer_core/state_bytes.py checks
+   them), so a state made from bytes restores stepComplete, the state
+   checkpoints are taken in (the slave refuses a step its state cannot make).
    C99 plus POSIX dlopen/dladdr (Linux: Py* symbols resolve from the process,
    as for pythonfmu's library alone). */
 #define _GNU_SOURCE
@@ -40,8 +42,7 @@
 
 #define SHIM_MAGIC 0x53484d49u      /* a live Shim */
 #define STATE_MAGIC 0x53485354u     /* a wrapped FMU state */
-#define TRAILER_MAGIC "LCS1"        /* the serialized life-cycle state: magic, uint32 state */
-#define TRAILER_BYTES 8
+#define RESTORED_FROM_BYTES ST_STEP_COMPLETE   /* the life-cycle state of a state made from bytes */
 
 /* pythonfmu's functions, looked up once in INNER_LIBRARY */
 #define INNER_FUNCTIONS(X) \
@@ -470,9 +471,7 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
         log_message(m, fmi2Error, "fmi2SerializedFMUstateSize: size is NULL");
         return fmi2Error;
     }
-    fmi2Status status = inner.SerializedFMUstateSize(m->inner, s->inner, size);
-    if (status <= fmi2Warning) *size += TRAILER_BYTES;
-    LEAVE(fmi2SerializedFMUstateSize, status);
+    LEAVE(fmi2SerializedFMUstateSize, inner.SerializedFMUstateSize(m->inner, s->inner, size));
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
@@ -481,16 +480,11 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
     ENTER(fmi2SerializeFMUstate);
     ShimState *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
     if (!s) return fmi2Error;
-    if (!serializedState || size < TRAILER_BYTES) {
-        log_message(m, fmi2Error, "fmi2SerializeFMUstate: needs the buffer of fmi2SerializedFMUstateSize's "
-                    "size (got %s, %lu bytes)", serializedState ? "one" : "NULL", (unsigned long)size);
+    if (!serializedState) {
+        log_message(m, fmi2Error, "fmi2SerializeFMUstate: serializedState is NULL");
         return fmi2Error;
     }
-    const uint32_t state = (uint32_t)s->state;
-    memcpy(serializedState + size - TRAILER_BYTES, TRAILER_MAGIC, 4);
-    memcpy(serializedState + size - 4, &state, 4);
-    LEAVE(fmi2SerializeFMUstate, inner.SerializeFMUstate(m->inner, s->inner, serializedState,
-                                                          size - TRAILER_BYTES));
+    LEAVE(fmi2SerializeFMUstate, inner.SerializeFMUstate(m->inner, s->inner, serializedState, size));
 }
 
 /* The state handed in (*FMUstate not NULL) is reused and its old contents freed (FMI 2.0). */
@@ -498,28 +492,19 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
                                                fmi2FMUstate *FMUstate)
 {
     ENTER(fmi2DeSerializeFMUstate);
-    uint32_t state = 0;
-    const char *problem = NULL;
-    if (!FMUstate) problem = "FMUstate is NULL";
-    else if (!serializedState) problem = "serializedState is NULL";
-    else if (size < TRAILER_BYTES || memcmp(serializedState + size - TRAILER_BYTES, TRAILER_MAGIC, 4) != 0)
-        problem = "not a serialized state of this FMU (no life-cycle trailer)";
-    else {
-        memcpy(&state, serializedState + size - 4, 4);
-        if (!(state & ST_SAVABLE) || (state & (state - 1)) != 0) problem = "not a life-cycle state of FMI 2.0";
-    }
-    if (problem) {
-        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s (%lu bytes)", problem, (unsigned long)size);
+    const char *problem = !FMUstate ? "FMUstate is NULL" : !serializedState ? "serializedState is NULL" : NULL;
+    if (problem) {   /* the bytes themselves are the slave's to check */
+        log_message(m, fmi2Error, "fmi2DeSerializeFMUstate: refused, %s", problem);
         return fmi2Error;
     }
     ShimState *s = *FMUstate ? state_of(m, *FMUstate, "fmi2DeSerializeFMUstate")
                              : new_state(m, "fmi2DeSerializeFMUstate");
     fmi2FMUstate fresh = NULL;   /* pythonfmu overwrites what it is handed: always a new one */
     if (!s) return fmi2Error;
-    fmi2Status status = inner.DeSerializeFMUstate(m->inner, serializedState, size - TRAILER_BYTES, &fresh);
+    fmi2Status status = inner.DeSerializeFMUstate(m->inner, serializedState, size, &fresh);
     if (m->worst > status) status = m->worst;
     if (status <= fmi2Warning && fresh) {
-        hold(m, s, fresh, (int)state);
+        hold(m, s, fresh, RESTORED_FROM_BYTES);
         *FMUstate = s;
     } else {
         if (fresh) inner.FreeFMUstate(m->inner, &fresh);

@@ -333,8 +333,10 @@ def test_a_state_that_is_not_ours_is_refused_and_changes_nothing(shearer):
                         {"op": "set_state", "id": "a", "slot": "bad"}, get,
                         {"op": "step", "id": "a", "t": 0.02, "h": 1e-3}]
     results = run_script(shearer.path, ops)
-    refused = results[4]   # the bytes are checked at fmi2DeSerializeFMUstate (pythonfmu: by the shim first)
-    assert "fmi2DeSerializeFMUstate: refused" in _logs(refused) and refused["log"][0]["status"] == ERROR
+    # both check the bytes at deserialize and answer fmi2Error (pythonfmu: the slave logs it, the shim returns it)
+    refused = results[4]
+    assert "fmi2DeSerializeFMUstate: refused, not a serialized state of this FMU" in _logs(refused)
+    assert [e["status"] for e in refused["log"]] == [ERROR]
     assert refused["status"] == ERROR
     assert results[6]["values"] == results[3]["values"]
     assert results[-1]["status"] == 0
