@@ -344,10 +344,9 @@ def test_a_refusal_is_logged_on_the_instance_called_even_after_a_reset(coal_shea
         assert refusals[0]["message"].startswith("fmi2DeSerializeFMUstate: refused, not a serialized state")
 
 
-@pytest.mark.xfail(strict=True, reason="needs the lifecycle shim: pythonfmu 0.7 returns fmi2OK from "
-                                       "fmi2DeSerializeFMUstate whatever the slave logs")
 @pytest.mark.parametrize("name", sorted(SUBJECTS))
 def test_refused_bytes_get_fmi2error_from_deserialize(request, name):
+    """pythonfmu 0.7 returns fmi2OK whatever the slave logs; the linux64 shim returns the error."""
     s = SUBJECTS[name]
     fmu = request.getfixturevalue(s.fixture)
     pairs, *_ = _refusals(fmu, s, [b"junk", _real_bytes(fmu, s)[:-1]])
