@@ -237,11 +237,14 @@ def test_refused_steps_are_explained_in_the_pythonfmu_fmus_words(native_shearer_
     Python's templates (generated into shearer_config.h) with the same numbers, word for word."""
     steps = [(0.0, math.nan), (0.0, -1e-3), (0.1 + 0.2, 1e-3), (0.0, 1e300), (0.0, 1.7976931348623157e308)]
     inputs = [("f1", math.nan), ("f3", -math.inf), ("f2", 1e13), ("f4", 2.0000000000000004e12), ("f1", 1e15)]
-    ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"}]
-    ops += [{"op": "step", "id": "a", "t": t, "h": h} for t, h in steps]
+    # a refused step leaves the instance stepFailed (FMI 2.0): each one is followed by a restore
+    restore = {"op": "set_state", "id": "a", "slot": "start"}
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"}, {"op": "get_state", "id": "a", "slot": "start"}]
+    for t, h in steps:
+        ops += [{"op": "step", "id": "a", "t": t, "h": h}, restore]
     for name, value in inputs:
         ops += [{"op": "set_real", "id": "a", "values": {name: value}},
-                {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}, {"op": "set_real", "id": "a", "values": {name: 800.0}}]
+                {"op": "step", "id": "a", "t": 0.0, "h": 1e-3}, restore]
     ops += [{"op": "set_real", "id": "a", "values": {"k1": 0.1 + 0.2}},   # fixed parameters set late
             {"op": "set_boolean", "id": "a", "values": {"external_hydraulics": True}}]
     said = {}
