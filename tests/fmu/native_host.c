@@ -184,11 +184,14 @@ static void extremes(void)
     CHECK(F.SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
     CHECK(F.EnterInitializationMode(c) == fmi2OK);
     CHECK(F.ExitInitializationMode(c) == fmi2OK);
+    fmi2FMUstate start = NULL;                                      /* a Discard leaves stepFailed: restore */
+    CHECK(F.GetFMUstate(c, &start) == fmi2OK);
     for (size_t i = 0; i < n_values; i++) {                         /* H / rk4_max_step overflows */
         if (values[i] == 5e-324) continue;                              /* a step that is fine */
         const fmi2Status status = F.DoStep(c, 0.0, values[i], fmi2True);
         CHECK(status == fmi2Discard);
         CHECK(strstr(last_message, "communication step") != NULL);
+        CHECK(F.SetFMUstate(c, start) == fmi2OK);
     }
     for (fmi2ValueReference vr = VR_INPUTS; vr < VR_INPUTS + N_FMU_INPUTS; vr++)   /* every input, the port's too */
         for (size_t i = 0; i < n_values; i++) {
@@ -196,8 +199,9 @@ static void extremes(void)
             CHECK(F.SetReal(c, &vr, 1, &values[i]) == fmi2OK);
             CHECK(F.DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Discard);
             CHECK(strstr(last_message, VARIABLES[vr].name) != NULL);
-            CHECK(F.SetReal(c, &vr, 1, &(double){0.0}) == fmi2OK);
+            CHECK(F.SetFMUstate(c, start) == fmi2OK);
         }
+    CHECK(F.FreeFMUstate(c, &start) == fmi2OK);
     CHECK(F.SetReal(c, &ext, 1, &(double){1.0}) == fmi2Error);       /* a Boolean set as a Real */
     CHECK(F.SetReal(c, &rk4, 1, &(double){NAN}) == fmi2Error);        /* fixed: the message writes nan */
     CHECK(strstr(last_message, "set to nan ignored") != NULL);
