@@ -7,9 +7,10 @@
 
 `build(directory, cc=None, name=None) -> Path` compiles the committed
 `shearer_core/_dostep.c` (with `_dostep.h` beside it) into a shared library
-in `directory` (`.so`; `.dll` for a mingw cross compiler; `.dylib` on macOS)
-with CFLAGS: -O2, no -ffast-math, and -ffp-contract=off so that no compiler
-fuses a*b + c into one rounding: the bits are Python's. cc: the compiler
+in `directory` (`.so`; `.dylib` on macOS) for this machine with CFLAGS: IEEE_FLAGS
+(-O2, no -ffast-math, and -ffp-contract=off so that no compiler fuses a*b + c
+into one rounding: the bits are Python's), which the FMU builds for other
+platforms use too (shearer_host.toolchain). cc: the compiler
 (default `compiler()`: $CC, cc, gcc or clang); raises CompilerUnavailable
 when there is none, RuntimeError with the compiler's output when it fails.
 
@@ -45,7 +46,9 @@ from .integrator import N_STATES
 
 SOURCE = Path(__file__).with_name("_dostep.c")
 HEADER = Path(__file__).with_name("_dostep.h")
-CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+API = ("shearer_do_step", "shearer_outputs")   # _dostep.h's functions: all that a library of it exports
+IEEE_FLAGS = ("-O2", "-ffp-contract=off")
+CFLAGS = (*IEEE_FLAGS, "-fPIC", "-shared")
 
 
 class CompilerUnavailable(RuntimeError):
@@ -61,9 +64,7 @@ def compiler() -> str | None:
     return None
 
 
-def library_suffix(cc: str) -> str:
-    if "mingw" in Path(cc).name:
-        return ".dll"
+def library_suffix() -> str:
     return ".dylib" if sys.platform == "darwin" else ".so"
 
 
@@ -88,7 +89,7 @@ def build(directory, cc: str | None = None, name: str = "shearer_dostep") -> Pat
         raise CompilerUnavailable("no C compiler found (set CC, or install cc/gcc/clang)")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    return compile_shared(SOURCE, directory / f"{name}{library_suffix(cc)}", cc, include=[SOURCE.parent])
+    return compile_shared(SOURCE, directory / f"{name}{library_suffix()}", cc, include=[SOURCE.parent])
 
 
 class CompiledDoStep:

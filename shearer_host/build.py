@@ -6,9 +6,10 @@ Each FMU bundles, in its resources/, the slave script, the shared glue module
 and the shearer_core modules it imports (RUNTIME_MODULES), so it runs in any
 Python that has numpy, with the project not installed. CoalShearer also
 carries the compiled doStep (shearer_core/_dostep.c, built here with
-shearer_core.compiled) in resources/dostep/<platform>/: linux64 with the
-machine's cc, win64 when x86_64-w64-mingw32-gcc is on PATH. Its slave loads
-the one that fits the host (and falls back to numba or Python without it).
+shearer_host.toolchain: zig cc, or $CC for this machine) in
+resources/dostep/<platform>/ for every FMI 2.0 platform: linux64, win64,
+darwin64. Its slave loads the one that fits the host (and falls back to numba
+or Python without it).
 
 pythonfmu imports an FMU's Python by name into the host's own sys.modules, so
 every bundled module is renamed for its build: `shearer_core` becomes
@@ -24,15 +25,14 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib
-import os
 import re
-import shutil
 import sys
 import tempfile
 from pathlib import Path
 
 from shearer_core import interface
 
+from . import toolchain
 from .binary_patch import patch_fmu
 from .model_description import complete_fmu
 
@@ -66,7 +66,6 @@ VARIABLES = {name: getattr(interface, table) for name, table in _TABLES.items()}
 COMPILED = frozenset({"CoalShearer"})
 DOSTEP_DIR = "dostep"
 DOSTEP_NAME = "shearer_dostep"
-WIN64_CC = "x86_64-w64-mingw32-gcc"
 _OPTIONS = dict(needsExecutionTool=False, canHandleVariableCommunicationStepSize=True,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 DIGEST_LENGTH = 12      # hex digits of the build digest in the bundled names
@@ -83,25 +82,22 @@ def bundle_sources(script: Path, modules, core: Path = CORE) -> dict:
     }
 
 
-def compile_dostep(dest: Path) -> list:
-    """Compile the C doStep for each platform this machine can build for into
-    dest/<platform>/; returns the libraries made (none, with a warning, when
-    there is no compiler: the FMU then runs numba or Python)."""
+def compile_dostep(dest: Path, targets=toolchain.FMI2_TARGETS) -> list:
+    """Compile the C doStep into dest/<FMI 2.0 platform>/ for each target; returns the
+    libraries made (none, with a warning, when there is no compiler: the FMU then
+    runs numba or Python)."""
     from shearer_core import compiled
 
-    dest.mkdir(parents=True, exist_ok=True)
-    targets = []
-    if sys.platform.startswith("linux") and os.uname().machine == "x86_64":
-        targets.append(("linux64", compiled.compiler()))
-    if shutil.which(WIN64_CC):
-        targets.append(("win64", shutil.which(WIN64_CC)))
     made = []
-    for platform, cc in targets:
-        if cc is None:
-            print(f"warning: no C compiler for {platform}: the FMU will step with numba or Python there",
-                  file=sys.stderr)
+    for target in targets:
+        library = dest / target.fmi2 / f"{DOSTEP_NAME}{target.suffix}"
+        try:
+            toolchain.compile_library(target, [compiled.SOURCE], library, include=[compiled.SOURCE.parent],
+                                      exports=compiled.API)
+        except toolchain.ToolchainUnavailable as error:
+            print(f"warning: {error}: the FMU will step with numba or Python on {target.fmi2}", file=sys.stderr)
             continue
-        made.append(compiled.build(dest / platform, cc=cc, name=DOSTEP_NAME))
+        made.append(library)
     return made
 
 

@@ -13,8 +13,9 @@ Python (C/C++ masters such as the ecos command line, Simulink, Dymola):
   generated shearer_core/_dostep.c/.h (the physics), shearer_config.h
   generated here from the variable table, and the FMI 2.0 headers, listed in
   <SourceFiles> and sources/buildDescription.xml, so a host can rebuild it;
-- binaries/linux64/CoalShearer.so built with the system cc (and
-  binaries/win64/CoalShearer.dll when x86_64-w64-mingw32-gcc is on PATH).
+- binaries/linux64/CoalShearer.so, win64/CoalShearer.dll and
+  darwin64/CoalShearer.dylib, cross-compiled by shearer_host.toolchain (PyPI's
+  zig cc; CC= selects a system compiler for this machine's own platform).
 
 IEEE arithmetic as in Python (-O2, no -ffast-math, no contraction into fused
 multiply-adds), so the FMU gives the pythonfmu FMU's numbers bit for bit.
@@ -24,9 +25,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import shutil
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -40,6 +38,7 @@ from shearer_core.params import (_ABSURD, _ANGLES, _NON_NEGATIVE, _POSITIVE, GEN
 from shearer_core.hydraulics import STROKES
 from shearer_core.stepper import MAX_SUBSTEPS, MIN_STEP
 
+from . import toolchain
 from .model_description import complete_model_description, to_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,15 +49,12 @@ CONFIG = "shearer_config.h"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 SOURCE_FILES = (LAYER.name, KERNEL[0].name)   # the translation units, in <SourceFiles>
 MODEL = interface.MODEL_NAME
-# -ffp-contract=off: no fused multiply-add where the target has one, as in Python.
-CFLAGS = ("-O2", "-ffp-contract=off")
+# -O2 -ffp-contract=off: no fused multiply-add where the target has one, as in Python.
+CFLAGS = toolchain.CFLAGS
 # The hand-written layer is kept free of warnings; the generated kernel declares every
 # parameter in every function, so its unused ones are not reported.
 WARNINGS = {LAYER.name: ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wshadow"),
             KERNEL[0].name: ("-Wall", "-Wno-unused-variable")}
-ELF_FLAGS = ("-fPIC", "-fvisibility=hidden")   # only the fmi2 functions are exported (FMI2_Export)
-WIN64_FLAGS = ("-static-libgcc",)               # the DLL needs no MinGW runtime DLL
-WIN64_CC = "x86_64-w64-mingw32-gcc"
 _CHECK = {"none": "CHECK_NONE", "finite": "CHECK_FINITE", "positive": "CHECK_POSITIVE",
           "non_negative": "CHECK_NON_NEGATIVE", "angle": "CHECK_ANGLE", "magnitude": "CHECK_MAGNITUDE",
           "min_step": "CHECK_MIN_STEP"}
@@ -325,54 +321,26 @@ def write_sources(directory: Path) -> str:
     return token
 
 
-def _run(command) -> str:
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed:\n{done.stderr[-4000:]}")
-    return done.stderr
+def compile_binary(sources: Path, library: Path, target="x86_64-linux") -> str:
+    """Compile the FMU's sources into one shared library for a target (shearer_host.toolchain:
+    exported are the functions the layer marks FMI2_Export, nothing else); returns the
+    compiler's warnings (also printed: shown, never hidden)."""
+    return toolchain.compile_library(target, [sources / name for name in SOURCE_FILES], library,
+                                     include=[sources], source_flags=WARNINGS)
 
 
-def compile_binary(sources: Path, library: Path, cc: str, extra=()) -> str:
-    """Compile the FMU's sources into one shared library with the C compiler cc;
-    returns the compiler's warnings (also printed: shown, never hidden)."""
-    library.parent.mkdir(parents=True, exist_ok=True)
-    warnings, objects = "", []
-    with tempfile.TemporaryDirectory(prefix="shearer_objects_") as tmp:
-        for name in SOURCE_FILES:
-            objects.append(str(Path(tmp) / f"{name}.o"))
-            warnings += _run([cc, *CFLAGS, *extra, *WARNINGS[name], f"-I{sources}", "-c",
-                              str(sources / name), "-o", objects[-1]])
-        warnings += _run([cc, "-shared", *extra, "-o", str(library), *objects, "-lm"])
-    if warnings.strip():
-        print(warnings, file=sys.stderr)
-    return warnings
-
-
-def c_compiler() -> str | None:
-    """$CC, else cc, gcc or clang on PATH."""
-    for name in filter(None, (os.environ.get("CC"), "cc", "gcc", "clang")):
-        if shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
-def build(dest: Path = BUILD, windows: bool | None = None) -> Path:
-    """Build dest/CoalShearer.fmu; returns its path. windows: also the win64 DLL (default:
-    when x86_64-w64-mingw32-gcc is on PATH)."""
-    cc = c_compiler()
-    if cc is None:
-        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
-    windows = shutil.which(WIN64_CC) is not None if windows is None else windows
+def build(dest: Path = BUILD, targets=toolchain.FMI2_TARGETS) -> Path:
+    """Build dest/CoalShearer.fmu with binaries/<platform>/ for each FMI 2.0 target; returns its path."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="shearer_native_") as tmp:
         tree = Path(tmp)
         token = write_sources(tree / "sources")
         (tree / "modelDescription.xml").write_bytes(model_description(token))
-        compile_binary(tree / "sources", tree / "binaries" / "linux64" / f"{MODEL}.so", cc, ELF_FLAGS)
-        if windows:
-            compile_binary(tree / "sources", tree / "binaries" / "win64" / f"{MODEL}.dll", shutil.which(WIN64_CC),
-                           WIN64_FLAGS)
+        for target in map(toolchain.target, targets):
+            if target.fmi2 is None:
+                raise ValueError(f"{target.name}: FMI 2.0 defines no binaries/ folder for it")
+            compile_binary(tree / "sources", tree / "binaries" / target.fmi2 / f"{MODEL}{target.suffix}", target)
         fmu = dest / f"{MODEL}.fmu"
         partial = fmu.with_suffix(".fmu.part")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:

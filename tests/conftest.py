@@ -13,9 +13,10 @@ def coal_shearer_fmu(tmp_path_factory):
 @pytest.fixture(scope="session")
 def native_shearer_fmu(tmp_path_factory):
     """build/native/CoalShearer.fmu's twin: the C FMI layer over the generated doStep."""
-    from shearer_host.native import build, c_compiler
-    if c_compiler() is None:
-        pytest.skip("no C compiler (cc, gcc or clang): the native FMU cannot be built")
+    from shearer_host import toolchain
+    from shearer_host.native import build
+    if not all(toolchain.available(t) for t in toolchain.FMI2_TARGETS):
+        pytest.skip("no zig (PyPI's ziglang, in .[test]): the native FMU's binaries cannot be built")
     return build(tmp_path_factory.mktemp("native"))
 
 

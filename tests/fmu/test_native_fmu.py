@@ -14,7 +14,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -30,7 +29,7 @@ from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, V
 from shearer_core.params import (PlausibilityWarning, ShearerParams, field_names, plausibility_warnings,
                                  validation_errors)
 from shearer_core.stepper import HeldInputStepper
-from shearer_host import native
+from shearer_host import native, toolchain
 
 HERE = Path(__file__).resolve().parent
 OUTPUT_NAMES = [v.name for v in OUTPUTS]
@@ -85,34 +84,14 @@ def test_the_fmu_holds_no_python_and_exports_only_fmi2(native_shearer_fmu, tmp_p
     assert not [name for name in undefined if name.startswith(("Py", "_Py"))]
 
 
-def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path):
-    """The hand-written C, with the strict warnings it is built with, as errors."""
-    cc = native.c_compiler()
-    if cc is None:
-        pytest.skip("no C compiler")
+@pytest.mark.parametrize("target", list(toolchain.TARGETS))
+def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path, target):
+    """The hand-written C, with the strict warnings it is built with, as errors, for every target."""
     sources = _extract(native_shearer_fmu, tmp_path) / "sources"
-    done = subprocess.run([cc, *native.CFLAGS, *native.WARNINGS[native.LAYER.name], "-Werror", f"-I{sources}", "-c",
-                           str(sources / native.LAYER.name), "-o", str(tmp_path / "layer.o")],
-                          capture_output=True, text=True)
+    done = subprocess.run([*toolchain.compiler(target), *native.CFLAGS, *native.WARNINGS[native.LAYER.name],
+                           "-Werror", f"-I{sources}", "-c", str(sources / native.LAYER.name),
+                           "-o", str(tmp_path / "layer.o")], capture_output=True, text=True)
     assert done.returncode == 0 and not done.stderr, done.stderr
-
-
-def test_windows_dll_is_built_when_mingw_is_there(native_shearer_fmu):
-    names = zipfile.ZipFile(native_shearer_fmu).namelist()
-    has_mingw = shutil.which(native.WIN64_CC) is not None
-    assert ("binaries/win64/CoalShearer.dll" in names) == has_mingw
-    if not has_mingw:
-        pytest.skip(f"{native.WIN64_CC} not installed: no win64 binary to check")
-    objdump = shutil.which("x86_64-w64-mingw32-objdump")
-    if objdump:
-        with tempfile.TemporaryDirectory() as folder:
-            dll = Path(zipfile.ZipFile(native_shearer_fmu).extract("binaries/win64/CoalShearer.dll", folder))
-            table = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
-        exported = {line.split()[-1] for line in table.splitlines() if "] fmi2" in line or "] shearer" in line}
-        imported = {line.split()[-1] for line in table.splitlines() if "DLL Name" in line}
-        assert {"fmi2Instantiate", "fmi2DoStep", "fmi2SerializeFMUstate"} <= exported
-        assert all(name.startswith("fmi2") for name in exported)
-        assert imported <= {"KERNEL32.dll", "msvcrt.dll"}, imported   # no MinGW runtime DLL, no Python
 
 
 # -- the same numbers --------------------------------------------------------------------------
@@ -231,12 +210,9 @@ def test_parameter_checks_decide_as_the_python_checks(native_shearer_fmu):
 @pytest.fixture(scope="module")
 def c_host(native_shearer_fmu, tmp_path_factory):
     """tests/native_host.c compiled against the FMU's own sources/; (host, binary)."""
-    cc = native.c_compiler()
-    if cc is None:
-        pytest.skip("no C compiler")
     unzipped = _extract(native_shearer_fmu, tmp_path_factory.mktemp("native_host"))
     host = unzipped / "native_host"
-    subprocess.run([cc, "-O1", "-g", "-Wall", "-Wextra", "-Werror", f"-I{unzipped / 'sources'}",
+    subprocess.run([*toolchain.compiler(toolchain.native_target()), "-O1", "-g", "-Wall", "-Wextra", "-Werror", f"-I{unzipped / 'sources'}",
                     str(HERE / "native_host.c"), "-ldl", "-lm", "-o", str(host)], check=True)
     return host, unzipped / "binaries" / "linux64" / "CoalShearer.so"
 
