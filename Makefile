@@ -25,7 +25,8 @@ fmu: build/CoalShearer.fmu
 
 # The native twin: C FMI layer + the generated doStep, no Python inside (docs/fmu.md).
 build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.c) $(wildcard shearer_core/_dostep.*) \
-		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/model_description.py
+		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/model_description.py \
+		shearer_host/toolchain.py
 	$(PY) -m shearer_host.native
 
 fmu-native: build/native/CoalShearer.fmu

@@ -38,15 +38,18 @@ N_STEPS = 30000
 PRESET_NAMES = ("paper", "guided")
 WINDOWS, LINUX = toolchain.TARGETS["x86_64-windows"], toolchain.TARGETS["x86_64-linux"]
 
-pytestmark = pytest.mark.skipif(shutil.which("wine") is None,
-                                reason="wine not installed (apt-get install wine): the win64 binaries are not run")
-
 
 @pytest.fixture(scope="module")
 def wine():
     """Environment for wine: a temporary prefix of its own (made on the first run, about
     30 s; never the user's ~/.wine), no debug output, no display, no Mono/Gecko install
-    prompts. The prefix's wineserver is stopped and the prefix removed afterwards."""
+    prompts. The prefix's wineserver is stopped and the prefix removed afterwards.
+    Without wine: skip, or fail where SHEARER_REQUIRE_TOOLS names it (.ci/run)."""
+    if shutil.which("wine") is None:
+        why = "wine not installed (apt-get install wine): the win64 binaries are not run"
+        if "wine" in [tool.strip() for tool in os.environ.get("SHEARER_REQUIRE_TOOLS", "").split(",")]:
+            pytest.fail(f"SHEARER_REQUIRE_TOOLS requires wine: {why}")
+        pytest.skip(why)
     with tempfile.TemporaryDirectory(prefix="shearer_wine_") as prefix:
         env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
         env.update(WINEPREFIX=prefix, WINEDEBUG="-all", WINEDLLOVERRIDES="mscoree,mshtml=")
@@ -59,7 +62,7 @@ def _windows_path(path: Path) -> str:
 
 
 @pytest.fixture(scope="module")
-def hosts(native_shearer_fmu, tmp_path_factory):
+def hosts(native_shearer_fmu, wine, tmp_path_factory):
     """{target: case_host executable}, compiled against the FMU's sources/ (the FMI
     headers and _dostep.h)."""
     folder = tmp_path_factory.mktemp("case_host")
