@@ -192,7 +192,8 @@ def dostep_binaries(coal_shearer_fmu, tmp_path_factory):
 def test_the_pythonfmu_fmu_carries_the_dostep_for_every_fmi2_desktop(coal_shearer_fmu):
     from shearer_host.build import DOSTEP_DIR, DOSTEP_NAME
 
-    names = {n for n in zipfile.ZipFile(coal_shearer_fmu).namelist() if f"/{DOSTEP_DIR}/" in n and "." in n[-7:]}
+    names = {n for n in zipfile.ZipFile(coal_shearer_fmu).namelist()
+             if f"/{DOSTEP_DIR}/" in n and n.rsplit("/", 1)[-1].startswith(DOSTEP_NAME)}
     assert names == {f"resources/{DOSTEP_DIR}/{t.fmi2}/{DOSTEP_NAME}{t.suffix}" for t in toolchain.FMI2_TARGETS}
 
 

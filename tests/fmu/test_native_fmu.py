@@ -68,20 +68,12 @@ def test_model_description_declares_what_the_pythonfmu_one_declares(native_shear
     assert ours.get("guid") != theirs.get("guid")
 
 
-def test_the_fmu_holds_no_python_and_exports_only_fmi2(native_shearer_fmu, tmp_path):
+def test_the_fmu_holds_no_python_and_all_its_sources(native_shearer_fmu, tmp_path):
     unzipped = _extract(native_shearer_fmu, tmp_path)
     files = sorted(p.relative_to(unzipped).as_posix() for p in unzipped.rglob("*") if p.is_file())
     assert not [f for f in files if f.endswith((".py", ".pyc")) or f.startswith("resources/")]
     assert {f"sources/{n}" for n in native.SOURCE_FILES} | {"sources/shearer_config.h"} <= set(files)
-    binary = unzipped / "binaries" / "linux64" / "CoalShearer.so"
-    needed = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True).stdout
-    libraries = {line.split("[")[1].rstrip("]") for line in needed.splitlines() if "(NEEDED)" in line}
-    assert libraries <= {"libm.so.6", "libc.so.6"}, libraries
-    dynamic = subprocess.run(["nm", "-D", str(binary)], capture_output=True, text=True, check=True).stdout
-    defined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[-2:-1] == ["T"]]
-    undefined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[0] == "U"]
-    assert defined and all(name.startswith("fmi2") for name in defined), defined
-    assert not [name for name in undefined if name.startswith(("Py", "_Py"))]
+    # what each binary exports and imports (libc/libm only, no Python): tests/fmu/test_binaries.py
 
 
 @pytest.mark.parametrize("target", list(toolchain.TARGETS))

@@ -62,7 +62,7 @@ def _windows_path(path: Path) -> str:
 
 
 @pytest.fixture(scope="module")
-def hosts(native_shearer_fmu, wine, tmp_path_factory):
+def hosts(wine, native_shearer_fmu, tmp_path_factory):
     """{target: case_host executable}, compiled against the FMU's sources/ (the FMI
     headers and _dostep.h)."""
     folder = tmp_path_factory.mktemp("case_host")
@@ -142,7 +142,7 @@ OUTPUT_INDEX = {v.name: i for i, v in enumerate(OUTPUTS)}
 
 
 @pytest.fixture(scope="module")
-def native_runs(native_shearer_fmu, hosts, wine, tmp_path_factory):
+def native_runs(wine, native_shearer_fmu, hosts, tmp_path_factory):
     """{(preset, target): outputs} of the native FMU's linux64 and win64 binaries."""
     folder = tmp_path_factory.mktemp("native_runs")
     with zipfile.ZipFile(native_shearer_fmu) as archive:
@@ -159,7 +159,7 @@ def native_runs(native_shearer_fmu, hosts, wine, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def dostep_runs(coal_shearer_fmu, hosts, wine, tmp_path_factory):
+def dostep_runs(wine, coal_shearer_fmu, hosts, tmp_path_factory):
     """{(preset, target): outputs} of the pythonfmu FMU's compiled doStep, linux64 and win64."""
     folder = tmp_path_factory.mktemp("dostep_runs")
     with zipfile.ZipFile(coal_shearer_fmu) as archive:
@@ -191,7 +191,7 @@ def test_the_host_drives_both_builds_alike_on_linux(native_runs, dostep_runs, pr
     assert native_runs[preset, LINUX].tobytes() == dostep_runs[preset, LINUX].tobytes()
 
 
-def test_a_broken_dll_fails_the_run(hosts, wine, tmp_path):
+def test_a_broken_dll_fails_the_run(wine, hosts, tmp_path):
     """A DLL that loads but whose doStep refuses, and one that is no DLL: the host exits
     non-zero under Wine, and run_host fails the test."""
     junk = tmp_path / "junk.dll"
