@@ -338,9 +338,7 @@ def build(dest: Path = BUILD, targets=toolchain.FMI2_TARGETS) -> Path:
         token = write_sources(tree / "sources")
         (tree / "modelDescription.xml").write_bytes(model_description(token))
         for target in map(toolchain.target, targets):
-            if target.fmi2 is None:
-                raise ValueError(f"{target.name}: FMI 2.0 defines no binaries/ folder for it")
-            compile_binary(tree / "sources", tree / "binaries" / target.fmi2 / f"{MODEL}{target.suffix}", target)
+            compile_binary(tree / "sources", tree / target.binary(MODEL), target)
         fmu = dest / f"{MODEL}.fmu"
         partial = fmu.with_suffix(".fmu.part")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:

@@ -8,7 +8,8 @@ target's C library stubs) cross-compiles the FMUs' C on any machine, no MinGW ne
 
 `TARGETS`: one `Target` per platform, keyed by its FMI 3.0 platform tuple, with its
 FMI 2.0 folder (`fmi2`, None where FMI 2.0 defines none) and zig's target triple.
-`FMI2_TARGETS`: the targets an FMI 2.0 FMU ships (linux64, win64, darwin64).
+`FMI2_TARGETS`: the targets an FMI 2.0 FMU ships (linux64, win64, darwin64);
+`Target.binary(model_identifier, fmi_version)`: the library's path inside an FMU.
 
 `compile_library(target, sources, library, *, include=(), exports=None, source_flags=None)`
 compiles each source to an object (CFLAGS, `source_flags[file name]` added: warnings)
@@ -65,6 +66,13 @@ class Target:
     @property
     def suffix(self) -> str:
         return {"linux": ".so", "windows": ".dll", "darwin": ".dylib"}[self.system]
+
+    def binary(self, model_identifier: str, fmi_version: int = 2) -> str:
+        """Where an FMU of that FMI version keeps this target's library: binaries/<folder>/<id><suffix>."""
+        folder = self.fmi2 if fmi_version == 2 else self.name
+        if folder is None:
+            raise ValueError(f"{self.name}: FMI 2.0 defines no binaries/ folder for it")
+        return f"binaries/{folder}/{model_identifier}{self.suffix}"
 
 
 TARGETS = {t.name: t for t in (

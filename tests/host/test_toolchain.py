@@ -17,6 +17,11 @@ def test_the_table_names_the_fmi2_and_fmi3_platform_folders():
     assert toolchain.target("win64") is toolchain.target("x86_64-windows") is toolchain.TARGETS["x86_64-windows"]
     with pytest.raises(KeyError, match="linux64"):
         toolchain.target("linux32")
+    assert toolchain.target("win64").binary("M") == "binaries/win64/M.dll"
+    assert toolchain.target("darwin64").binary("M", 3) == "binaries/x86_64-darwin/M.dylib"
+    assert toolchain.target("aarch64-darwin").binary("M", 3) == "binaries/aarch64-darwin/M.dylib"
+    with pytest.raises(ValueError, match="FMI 2.0 defines no"):
+        toolchain.target("aarch64-linux").binary("M", 2)
 
 
 def test_zig_cross_compiles_every_target_and_cc_selects_only_this_machines(monkeypatch):
