@@ -28,7 +28,7 @@ fmu: build/CoalShearer.fmu
 build/native/CoalShearer.fmu: $(STAMP) $(wildcard fmu_src/native/*.[ch]) $(wildcard shearer_core/_dostep.*) \
 		$(wildcard shearer_core/_jacobian.*) \
 		$(wildcard shearer_core/*.py) shearer_host/native.py shearer_host/lifecycle_c.py \
-		shearer_host/model_description.py
+		shearer_host/model_description.py shearer_host/toolchain.py
 	$(PY) -m shearer_host.native
 
 fmu-native: build/native/CoalShearer.fmu

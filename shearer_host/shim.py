@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
 
-from . import lifecycle_c, native
+from . import lifecycle_c, native, toolchain
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIM = ROOT / "fmu_src" / "shim" / "fmi2_shim.c"
@@ -49,20 +48,18 @@ def config_header(model: str) -> str:
     return "\n".join(lines)
 
 
-def compile_shim(sources: Path, library: Path, cc: str) -> None:
-    """The one compiler call (the native layer's flags and warnings, plus -ldl)."""
-    command = [cc, *native.CFLAGS, *native.WARNINGS[native.LAYER.name], *native.ELF_FLAGS, f"-I{sources}",
-               "-shared", "-o", str(library), str(sources / SHIM.name), "-ldl"]
-    done = subprocess.run(command, capture_output=True, text=True)
-    if done.returncode != 0 or done.stderr.strip():
-        raise RuntimeError(f"{' '.join(command)}:\n{done.stderr[-4000:]}")
+def compile_shim(sources: Path, library: Path) -> None:
+    """The one compiler call: linux64 through shearer_host.toolchain, the native layer's
+    warnings (any warning is an error here), libdl for dlopen."""
+    warnings = toolchain.compile_library("x86_64-linux", [sources / SHIM.name], library, include=[sources],
+                                         source_flags={SHIM.name: native.WARNINGS[native.LAYER.name]},
+                                         libraries=("dl",))
+    if warnings.strip():
+        raise RuntimeError(f"the shim compiles with warnings:\n{warnings[-4000:]}")
 
 
-def build_shim(model: str, library: Path, cc: str | None = None) -> Path:
+def build_shim(model: str, library: Path) -> Path:
     """Compile the shim for FMU `model` into `library`."""
-    cc = cc or native.c_compiler()
-    if cc is None:
-        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
     with tempfile.TemporaryDirectory(prefix="shearer_shim_") as tmp:
         sources = Path(tmp)
         for path in (SHIM, *SHARED_HEADERS):
@@ -71,7 +68,7 @@ def build_shim(model: str, library: Path, cc: str | None = None) -> Path:
             shutil.copyfile(native.fmi_headers_dir() / name, sources / name)
         (sources / CONFIG).write_text(config_header(model))
         library.parent.mkdir(parents=True, exist_ok=True)
-        compile_shim(sources, library, cc)
+        compile_shim(sources, library)
     return library
 
 

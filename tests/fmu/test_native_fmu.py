@@ -14,7 +14,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -31,7 +30,7 @@ from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS, V
 from shearer_core.params import (NOT_FINITE, PlausibilityWarning, ShearerParams, field_names,
                                  plausibility_warnings, rules_problem, validation_errors)
 from shearer_core.stepper import HeldInputStepper
-from shearer_host import native
+from shearer_host import native, toolchain
 
 HERE = Path(__file__).resolve().parent
 OUTPUT_NAMES = [v.name for v in OUTPUTS]
@@ -70,50 +69,22 @@ def test_model_description_declares_what_the_pythonfmu_one_declares(native_shear
     assert ours.get("guid") != theirs.get("guid")
 
 
-def test_the_fmu_holds_no_python_and_exports_only_fmi2(native_shearer_fmu, tmp_path):
+def test_the_fmu_holds_no_python_and_all_its_sources(native_shearer_fmu, tmp_path):
     unzipped = _extract(native_shearer_fmu, tmp_path)
     files = sorted(p.relative_to(unzipped).as_posix() for p in unzipped.rglob("*") if p.is_file())
     assert not [f for f in files if f.endswith((".py", ".pyc")) or f.startswith("resources/")]
     assert {f"sources/{n}" for n in native.SOURCE_FILES} | {"sources/shearer_config.h"} <= set(files)
-    binary = unzipped / "binaries" / "linux64" / "CoalShearer.so"
-    needed = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True).stdout
-    libraries = {line.split("[")[1].rstrip("]") for line in needed.splitlines() if "(NEEDED)" in line}
-    assert libraries <= {"libm.so.6", "libc.so.6"}, libraries
-    dynamic = subprocess.run(["nm", "-D", str(binary)], capture_output=True, text=True, check=True).stdout
-    defined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[-2:-1] == ["T"]]
-    undefined = [line.split()[-1] for line in dynamic.splitlines() if line.split()[0] == "U"]
-    assert defined and all(name.startswith("fmi2") for name in defined), defined
-    assert not [name for name in undefined if name.startswith(("Py", "_Py"))]
+    # what each binary exports and imports (libc/libm only, no Python): tests/fmu/test_binaries.py
 
 
-def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path):
-    """The hand-written C, with the strict warnings it is built with, as errors."""
-    cc = native.c_compiler()
-    if cc is None:
-        pytest.skip("no C compiler")
+@pytest.mark.parametrize("target", list(toolchain.TARGETS))
+def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path, target):
+    """The hand-written C, with the strict warnings it is built with, as errors, for every target."""
     sources = _extract(native_shearer_fmu, tmp_path) / "sources"
-    done = subprocess.run([cc, *native.CFLAGS, *native.WARNINGS[native.LAYER.name], "-Werror", f"-I{sources}", "-c",
-                           str(sources / native.LAYER.name), "-o", str(tmp_path / "layer.o")],
-                          capture_output=True, text=True)
+    done = subprocess.run([*toolchain.compiler(target), *native.CFLAGS, *native.WARNINGS[native.LAYER.name],
+                           "-Werror", f"-I{sources}", "-c", str(sources / native.LAYER.name),
+                           "-o", str(tmp_path / "layer.o")], capture_output=True, text=True)
     assert done.returncode == 0 and not done.stderr, done.stderr
-
-
-def test_windows_dll_is_built_when_mingw_is_there(native_shearer_fmu):
-    names = zipfile.ZipFile(native_shearer_fmu).namelist()
-    has_mingw = shutil.which(native.WIN64_CC) is not None
-    assert ("binaries/win64/CoalShearer.dll" in names) == has_mingw
-    if not has_mingw:
-        pytest.skip(f"{native.WIN64_CC} not installed: no win64 binary to check")
-    objdump = shutil.which("x86_64-w64-mingw32-objdump")
-    if objdump:
-        with tempfile.TemporaryDirectory() as folder:
-            dll = Path(zipfile.ZipFile(native_shearer_fmu).extract("binaries/win64/CoalShearer.dll", folder))
-            table = subprocess.run([objdump, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
-        exported = {line.split()[-1] for line in table.splitlines() if "] fmi2" in line or "] shearer" in line}
-        imported = {line.split()[-1] for line in table.splitlines() if "DLL Name" in line}
-        assert {"fmi2Instantiate", "fmi2DoStep", "fmi2SerializeFMUstate"} <= exported
-        assert all(name.startswith("fmi2") for name in exported)
-        assert imported <= {"KERNEL32.dll", "msvcrt.dll"}, imported   # no MinGW runtime DLL, no Python
 
 
 # -- the same numbers --------------------------------------------------------------------------
@@ -263,12 +234,9 @@ def test_refused_steps_are_explained_in_the_pythonfmu_fmus_words(native_shearer_
 @pytest.fixture(scope="module")
 def c_host(native_shearer_fmu, tmp_path_factory):
     """tests/native_host.c compiled against the FMU's own sources/; (host, binary)."""
-    cc = native.c_compiler()
-    if cc is None:
-        pytest.skip("no C compiler")
     unzipped = _extract(native_shearer_fmu, tmp_path_factory.mktemp("native_host"))
     host = unzipped / "native_host"
-    subprocess.run([cc, "-O1", "-g", "-Wall", "-Wextra", "-Werror", f"-I{unzipped / 'sources'}",
+    subprocess.run([*toolchain.compiler(toolchain.native_target()), "-O1", "-g", "-Wall", "-Wextra", "-Werror", f"-I{unzipped / 'sources'}",
                     str(HERE / "native_host.c"), "-ldl", "-lm", "-o", str(host)], check=True)
     return host, unzipped / "binaries" / "linux64" / "CoalShearer.so"
 
@@ -327,7 +295,7 @@ def test_the_c_host_suite_is_clean_under_address_undefined_and_divide_by_zero_sa
         pytest.skip(why)
     sources = _extract(native_shearer_fmu, tmp_path / "fmu") / "sources"
     binary, host = tmp_path / "sanitized.so", tmp_path / "sanitized_host"
-    subprocess.run([cc, "-O1", "-g", *SANITIZERS, *native.CFLAGS, *native.ELF_FLAGS, f"-I{sources}", "-shared",
+    subprocess.run([cc, "-O1", "-g", *SANITIZERS, *native.CFLAGS, "-fPIC", "-fvisibility=hidden", f"-I{sources}", "-shared",
                     *(str(sources / name) for name in native.SOURCE_FILES), "-lm", "-o", str(binary)], check=True)
     subprocess.run([cc, "-O1", "-g", *SANITIZERS, f"-I{sources}", str(HERE / "native_host.c"), "-ldl", "-lm",
                     "-o", str(host)], check=True)
