@@ -132,7 +132,10 @@ static int load_inner(void)
     if (loaded == 0) {
         void *library = NULL;
         const char *slash = NULL;
-        if (dladdr((const void *)&anchor, &self) && self.dli_fname) slash = strrchr(self.dli_fname, '/');
+        /* the last '/', by hand: newer glibc headers make strrchr a C11 _Generic macro (not C99) */
+        if (dladdr((const void *)&anchor, &self) && self.dli_fname)
+            for (const char *p = self.dli_fname; *p; p++)
+                if (*p == '/') slash = p;
         if (!slash) {
             snprintf(load_error, sizeof load_error, "cannot tell where %s.so was loaded from", MODEL_IDENTIFIER);
         } else if (snprintf(path, sizeof path, "%.*s/%s", (int)(slash - self.dli_fname), self.dli_fname,
