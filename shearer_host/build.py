@@ -97,13 +97,23 @@ def compile_dostep(dest: Path, targets=toolchain.FMI2_TARGETS) -> list:
     for target in targets:
         library = dest / target.fmi2 / f"{DOSTEP_NAME}{target.suffix}"
         try:
-            toolchain.compile_library(target, [compiled.SOURCE], library, include=[compiled.SOURCE.parent],
-                                      exports=compiled.API)
+            compile_dostep_library(target, library)
         except toolchain.ToolchainUnavailable as error:
             print(f"warning: {error}: the FMU will step with numba or Python on {target.fmi2}", file=sys.stderr)
             continue
         made.append(library)
     return made
+
+
+def compile_dostep_library(target, library: Path) -> Path:
+    """shearer_core/_dostep.c as a library of its own for one target, exporting its API
+    (compiled.API) and nothing else."""
+    from shearer_core import compiled
+
+    toolchain.compile_library(target, [compiled.SOURCE], library, include=[compiled.SOURCE.parent],
+                              exports=compiled.API,
+                              source_flags={compiled.SOURCE.name: ("-DSHEARER_DOSTEP_EXPORT",)})
+    return Path(library)
 
 
 def build_digest(sources: dict) -> str:

@@ -17,9 +17,9 @@ and links them into the shared library `library`; returns the compilers' warning
 (also printed). What the library exports:
 - `exports=None`: what the sources mark (`FMI2_Export`: dllexport on Windows, default
   visibility elsewhere); everything else is compiled with hidden visibility;
-- `exports=(names...)`: exactly those names, by the linker (ELF version script,
-  Mach-O exported-symbols list, PE .def file): for sources that mark nothing
-  (the generated `_dostep.c`).
+- `exports=(names...)`: at most those names, by the linker (ELF version script,
+  PE .def file; zig's Mach-O linker ignores its exported-symbols list, so there
+  the sources' own visibility marks decide: everything is compiled hidden).
 Raises ToolchainUnavailable when neither zig nor (for the build machine's own
 target) $CC is there, RuntimeError with the compiler's output when a command fails.
 
@@ -168,7 +168,9 @@ def compile_library(name, sources, library, *, include=(), exports=None, source_
     t, library = target(name), Path(library)
     cc = compiler(t)
     pic = [] if t.system == "windows" else ["-fPIC"]
-    hidden = ["-fvisibility=hidden"] if exports is None else []
+    # hidden always: zig's Mach-O linker ignores an exported-symbols list, so even with
+    # `exports` the sources must mark what they export (as _dostep.h's SHEARER_DOSTEP_API does)
+    hidden = ["-fvisibility=hidden"]
     includes = [f"-I{folder}" for folder in include]
     library.parent.mkdir(parents=True, exist_ok=True)
     warnings = ""

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from shearer_core import compiled
-from shearer_host import native, toolchain
+from shearer_host import build, native, toolchain
 
 lief = pytest.importorskip("lief", reason="lief (in .[test]) reads the binaries")
 
@@ -184,8 +184,7 @@ def dostep_binaries(coal_shearer_fmu, tmp_path_factory):
     for t in toolchain.TARGETS.values():
         if t.fmi2 is None:
             binaries[t] = folder / t.name / f"{DOSTEP_NAME}{t.suffix}"
-            toolchain.compile_library(t, [compiled.SOURCE], binaries[t], include=[compiled.SOURCE.parent],
-                                      exports=compiled.API)
+            build.compile_dostep_library(t, binaries[t])
     return binaries
 
 

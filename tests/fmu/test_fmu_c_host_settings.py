@@ -63,8 +63,8 @@ def test_with_the_host_env_settings_it_runs_a_life_cycle(loader):
     assert done.stdout.endswith("freed\n")
 
 
-@pytest.mark.xfail(strict=True, reason="pythonfmu 0.7: fmi2FreeInstance right after fmi2Instantiate segfaults "
-                                       "in PySlaveInstance::clearLogBuffer (the life-cycle shim's to refuse or fix)")
 def test_freeing_right_after_instantiate_does_not_crash(loader):
+    """pythonfmu 0.7 alone segfaults here (PySlaveInstance::clearLogBuffer logs through a logger
+    already gone); the life-cycle shim flushes the slave's log queue inside fmi2Instantiate."""
     done = _run(loader, host_environment({}), "free-at-once")
     assert done.returncode == 0, (done.returncode, done.stdout, done.stderr)

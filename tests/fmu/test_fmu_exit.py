@@ -87,7 +87,9 @@ def _freed_memory_uses(fmu, folder):
                           capture_output=True, text=True, timeout=600, env=env, cwd=folder)
     assert done.stdout.strip() == "6", done.stderr[-2000:]
     records = re.split(r"==\d+== \n", log.read_text())
-    return [r for r in records if re.search(r"Invalid (read|write|free)", r) and "CoalShearer.so" in r]
+    # in pythonfmu's library or in the shim in front of it
+    return [r for r in records if re.search(r"Invalid (read|write|free)", r) and
+            (Path(LIBRARY).name in r or Path(SHIM).name in r)]
 
 
 @pytest.mark.valgrind

@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shearer_core import HarmonicLoads, ShearerParams, compiled
+from shearer_core import HarmonicLoads, ShearerParams
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, VARIABLES
 from shearer_core.params import PRESETS
 from shearer_core.stepper import substep_count
-from shearer_host import native, toolchain
+from shearer_host import build, native, toolchain
 from shearer_host.build import DOSTEP_DIR, DOSTEP_NAME
 from shearer_host.run import input_table
 
@@ -201,7 +201,6 @@ def test_a_broken_dll_fails_the_run(wine, hosts, tmp_path):
     refusing = dostep_case("paper")
     refusing[1 + 6] = 1e-300   # p[6] = h: the walking units' length check refuses the first step
     library = tmp_path / f"{DOSTEP_NAME}.dll"
-    toolchain.compile_library(WINDOWS, [compiled.SOURCE], library, include=[compiled.SOURCE.parent],
-                              exports=compiled.API)
+    build.compile_dostep_library(WINDOWS, library)
     with pytest.raises(AssertionError, match="exit 3"):
         run_host(hosts[WINDOWS], ["dostep", library], refusing, tmp_path / "refusing", env=wine)
