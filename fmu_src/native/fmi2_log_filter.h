@@ -8,6 +8,7 @@
 #ifndef FMI2_LOG_FILTER_H
 #define FMI2_LOG_FILTER_H
 
+#include <stdio.h>
 #include <string.h>
 
 static const char *const LOG_CATEGORIES[] = {
@@ -34,13 +35,17 @@ static int log_wanted(int logging_on, unsigned categories, fmi2Status status)
                             : (categories >> category_of(status) & 1u) != 0;
 }
 
-/* Apply fmi2SetDebugLogging(loggingOn, n, names) to the settings; 0 if a name is NULL or
-   unknown (*unknown: the first such, the known ones are applied), else 1. No category
-   given: all of them, logging as loggingOn says. */
+/* Apply fmi2SetDebugLogging(loggingOn, n, names) to the settings; 0 if names is NULL with
+   n > 0, or a name is NULL or unknown (the known ones are applied), with why it failed in
+   `why`; else 1. No category given: all of them, logging as loggingOn says. */
 static int log_filter_set(int *logging_on, unsigned *categories, fmi2Boolean loggingOn, size_t n,
-                          const fmi2String names[], const char **unknown)
+                          const fmi2String names[], char *why, size_t size)
 {
     int ok = 1;
+    if (n > 0 && !names) {
+        snprintf(why, size, "categories is NULL with nCategories = %lu", (unsigned long)n);
+        return 0;
+    }
     if (n == 0) {
         *logging_on = loggingOn != fmi2False;
         *categories = ~0u;
@@ -50,7 +55,7 @@ static int log_filter_set(int *logging_on, unsigned *categories, fmi2Boolean log
         unsigned k = 0;
         while (k < N_CATEGORIES && !(names[i] && strcmp(names[i], LOG_CATEGORIES[k]) == 0)) k++;
         if (k == N_CATEGORIES) {
-            if (ok) *unknown = names[i] ? names[i] : "NULL";
+            if (ok) snprintf(why, size, "unknown log category %s", names[i] ? names[i] : "NULL");
             ok = 0;
             continue;
         }

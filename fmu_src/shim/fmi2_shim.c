@@ -259,14 +259,9 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
                                            const fmi2String categories[])
 {
     ENTER(fmi2SetDebugLogging);
-    const char *unknown = NULL;
-    if (nCategories > 0 && !categories) {
-        log_message(m, fmi2Error, "fmi2SetDebugLogging: categories is NULL with nCategories = %lu",
-                    (unsigned long)nCategories);
-        return fmi2Error;
-    }
-    if (!log_filter_set(&m->logging_on, &m->categories, loggingOn, nCategories, categories, &unknown)) {
-        log_message(m, fmi2Error, "fmi2SetDebugLogging: unknown log category %s", unknown);
+    char why[200];
+    if (!log_filter_set(&m->logging_on, &m->categories, loggingOn, nCategories, categories, why, sizeof why)) {
+        log_message(m, fmi2Error, "fmi2SetDebugLogging: %s", why);
         return fmi2Error;
     }
     return fmi2OK;
