@@ -4,6 +4,7 @@
    no arithmetic of its own beyond t_k = k * H: the loads come sampled in the case file.
 
        case_host fmu LIBRARY GUID CASE OUT      an FMI 2.0 co-simulation FMU's binary
+       case_host fmi3 LIBRARY TOKEN CASE OUT    an FMI 3.0 co-simulation FMU's binary (same case)
        case_host dostep LIBRARY CASE OUT        a compiled doStep (shearer_core/_dostep.h)
 
    CASE holds little-endian doubles (counts too):
@@ -12,7 +13,8 @@
      dostep: n_p, p x n_p, x0 x SHEARER_N_STATES, external, n_sub, n_steps, H, n_in (must be
              SHEARER_N_INPUTS), inputs n_steps x n_in
    OUT: (n_steps + 1) rows of the outputs (after initialization, then after each step).
-   Prints "ok N" and exits 0 only when every call returned fmi2OK / SHEARER_OK; otherwise
+   Prints "ok N" and exits 0 only when every call returned fmi2OK / fmi3OK / SHEARER_OK (and each
+   fmi3DoStep reached t + H without early return, event or termination); otherwise
    prints what failed and exits 3 (2: usage or files). */
 #include <stdarg.h>
 #include <stdio.h>
@@ -30,6 +32,7 @@ static void *symbol(void *library, const char *name) { return dlsym(library, nam
 #endif
 
 #include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
 #include "_dostep.h"
 
 static double *case_data;
@@ -147,6 +150,73 @@ static int run_fmu(void *library, const char *guid, FILE *out)
     return (int)n_steps;
 }
 
+static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
+{
+    (void)env;
+    fprintf(stderr, "[fmi3 %d %s] %s\n", (int)status, category ? category : "", message ? message : "");
+}
+
+#define OK3(call) do { fmi3Status s_ = (call); if (s_ != fmi3OK) fail(3, #call, (long)s_); } while (0)
+
+/* The FMI 2.0 case through FMI 3.0 co-simulation: parameters set in instantiated, the first
+   inputs in initialization mode, then set, fmi3DoStep, get per step. */
+static int run_fmi3(void *library, const char *token, FILE *out)
+{
+    fmi3InstantiateCoSimulationTYPE *instantiate =
+        (fmi3InstantiateCoSimulationTYPE *)needed(library, "fmi3InstantiateCoSimulation");
+    fmi3EnterInitializationModeTYPE *enter =
+        (fmi3EnterInitializationModeTYPE *)needed(library, "fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *leave =
+        (fmi3ExitInitializationModeTYPE *)needed(library, "fmi3ExitInitializationMode");
+    fmi3SetFloat64TYPE *set_float = (fmi3SetFloat64TYPE *)needed(library, "fmi3SetFloat64");
+    fmi3GetFloat64TYPE *get_float = (fmi3GetFloat64TYPE *)needed(library, "fmi3GetFloat64");
+    fmi3DoStepTYPE *do_step = (fmi3DoStepTYPE *)needed(library, "fmi3DoStep");
+    fmi3TerminateTYPE *terminate = (fmi3TerminateTYPE *)needed(library, "fmi3Terminate");
+    fmi3FreeInstanceTYPE *free_instance = (fmi3FreeInstanceTYPE *)needed(library, "fmi3FreeInstance");
+
+    long n_set = next_count();
+    fmi3ValueReference *set_vr = malloc(sizeof *set_vr * (size_t)(n_set + 1));
+    double *set_value = malloc(sizeof *set_value * (size_t)(n_set + 1));
+    for (long i = 0; i < n_set; i++) {
+        set_vr[i] = (fmi3ValueReference)next_count();
+        set_value[i] = next();
+    }
+    long n_in = next_count();
+    fmi3ValueReference *in_vr = malloc(sizeof *in_vr * (size_t)(n_in + 1));
+    for (long i = 0; i < n_in; i++) in_vr[i] = (fmi3ValueReference)next_count();
+    long n_out = next_count();
+    fmi3ValueReference *out_vr = malloc(sizeof *out_vr * (size_t)(n_out + 1));
+    for (long i = 0; i < n_out; i++) out_vr[i] = (fmi3ValueReference)next_count();
+    long n_steps = next_count();
+    double H = next();
+    if (case_size - case_at != n_steps * n_in) fail(2, "inputs: not n_steps x n_in doubles", case_size - case_at);
+    const double *inputs = case_data + case_at;
+    double *row = malloc(sizeof *row * (size_t)(n_out + 1));
+
+    fmi3Instance c = instantiate("case", token, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
+                                 logger3, NULL);
+    if (!c) fail(3, "fmi3InstantiateCoSimulation returned NULL", 0);
+    if (n_set) OK3(set_float(c, set_vr, (size_t)n_set, set_value, (size_t)n_set));
+    OK3(enter(c, fmi3False, 0.0, 0.0, fmi3True, (double)n_steps * H));
+    if (n_in && n_steps) OK3(set_float(c, in_vr, (size_t)n_in, inputs, (size_t)n_in));
+    OK3(leave(c));
+    OK3(get_float(c, out_vr, (size_t)n_out, row, (size_t)n_out));
+    fwrite(row, sizeof *row, (size_t)n_out, out);
+    for (long k = 0; k < n_steps; k++) {
+        fmi3Boolean event = fmi3True, stop = fmi3True, early = fmi3True;
+        double reached = -1.0;
+        if (n_in) OK3(set_float(c, in_vr, (size_t)n_in, inputs + k * n_in, (size_t)n_in));
+        OK3(do_step(c, (double)k * H, H, fmi3True, &event, &stop, &early, &reached));
+        if (event || stop || early || reached != (double)k * H + H) fail(3, "fmi3DoStep did not reach t + H", k);
+        OK3(get_float(c, out_vr, (size_t)n_out, row, (size_t)n_out));
+        if (fwrite(row, sizeof *row, (size_t)n_out, out) != (size_t)n_out) fail(2, "cannot write", k);
+    }
+    OK3(terminate(c));
+    free_instance(c);
+    free(set_vr), free(set_value), free(in_vr), free(out_vr), free(row);
+    return (int)n_steps;
+}
+
 typedef int DoStep(double *, double, long, const double *, const double *, int, double *, double *, long *);
 typedef void Outputs(const double *, const double *, const double *, int, double *);
 
@@ -182,9 +252,10 @@ static int run_dostep(void *library, FILE *out)
 
 int main(int argc, char **argv)
 {
-    int fmu = argc == 6 && strcmp(argv[1], "fmu") == 0, dostep = argc == 5 && strcmp(argv[1], "dostep") == 0;
+    int fmi3 = argc == 6 && strcmp(argv[1], "fmi3") == 0;
+    int fmu = fmi3 || (argc == 6 && strcmp(argv[1], "fmu") == 0), dostep = argc == 5 && strcmp(argv[1], "dostep") == 0;
     if (!fmu && !dostep) {
-        fprintf(stderr, "usage: case_host fmu LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE OUT\n");
+        fprintf(stderr, "usage: case_host fmu|fmi3 LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE OUT\n");
         return 2;
     }
     void *library = open_library(argv[2]);
@@ -192,7 +263,7 @@ int main(int argc, char **argv)
     read_case(argv[fmu ? 4 : 3]);
     FILE *out = fopen(argv[fmu ? 5 : 4], "wb");
     if (!out) fail(2, "cannot open the output file", 0);
-    int steps = fmu ? run_fmu(library, argv[3], out) : run_dostep(library, out);
+    int steps = fmi3 ? run_fmi3(library, argv[3], out) : fmu ? run_fmu(library, argv[3], out) : run_dostep(library, out);
     if (fclose(out) != 0) fail(2, "cannot close the output file", 0);
     printf("ok %d\n", steps);
     return 0;
