@@ -1,0 +1,795 @@
+/* The FMI 3.0 front of the native CoalShearer FMU: argument shapes, FMI 3.0's life cycle
+   and types and logger, over the same version-neutral instance layer as the FMI 2.0 front
+   (shearer_instance.h: variables, checks, doStep, FMU states, every refusal explained), as
+   the Modelica Reference-FMUs put one model behind fmi2Functions.c and fmi3Functions.c.
+
+   The calls allowed in each state are FMI 3.0's (shearer_core/lifecycle_fmi3.py, generated
+   into fmi3_lifecycle.h): every exported function starts with ENTER, which refuses a pointer
+   that is no live instance of ours (the registry: never read through a freed one), a call
+   outside its states and a function of the other interface type. As FMI 3.0 says, any
+   fmi3Error leaves the instance terminated and fmi3Discard changes nothing.
+
+   What differs from FMI 2.0 and is handled here, not in the instance:
+   - the independent variable `time` (value reference VR_TIME, after the FMI 2.0 ones);
+   - Float64/Boolean arrays with nValues (all variables are scalars: nValues = nvr);
+   - fmi3EnterInitializationMode carries the start and stop times: a step past the stop
+     time is fmi3Error;
+   - no event mode in co-simulation (hasEventMode = false), no clocks, no structural
+     parameters, no intermediate update: those functions refuse, saying why.
+   Portable C99. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "shearer_instance.h"
+#include "fmi3_lifecycle.h"
+#include "fmi2_registry.h"
+
+/* fmi2_log_filter.h is the one body of the logging settings (shared with the FMI 2.0 front
+   and the shim); FMI 3.0's statuses, Booleans and strings have FMI 2.0's values and meaning,
+   so it is read with FMI 2.0's names bound to them. */
+typedef fmi3Status fmi2Status;
+typedef fmi3Boolean fmi2Boolean;
+typedef fmi3String fmi2String;
+#define fmi2OK fmi3OK
+#define fmi2Warning fmi3Warning
+#define fmi2Discard fmi3Discard
+#define fmi2Error fmi3Error
+#define fmi2Fatal fmi3Fatal
+#define fmi2False fmi3False
+#include "fmi2_log_filter.h"
+
+#define COMPONENT_MAGIC 0x53484633u   /* marks a live Component ("SHF3") */
+#define VR_TIME N_VARIABLES           /* shearer_host.native_fmi3.TIME_VR */
+
+/* What an fmi3Instance points to: the instance, its interface type and the host's logging. */
+typedef struct {
+    uint32_t magic;
+    Instance core;
+    int interface;                  /* IF_ME or IF_CS (fmi3_lifecycle.h) */
+    fmi3LogMessageCallback logger;
+    fmi3InstanceEnvironment environment;
+    int logging_on;
+    unsigned categories;            /* bit i: LOG_CATEGORIES[i] enabled */
+    int stop_defined;
+    double stop_time;
+} Component;
+
+/* The states an FMU state of each interface type can be in (ST_SAVABLE less the other's modes). */
+#define ME_SAVABLE (ST_SAVABLE & ~ST_STEP_MODE)
+#define CS_SAVABLE (ST_SAVABLE & ~(ST_EVENT_MODE | ST_CONTINUOUS_TIME_MODE))
+
+static void to_host(void *context, InstanceStatus status, const char *text)
+{
+    const Component *k = (const Component *)context;
+    if (!k->logger || !log_wanted(k->logging_on, k->categories, (fmi3Status)status)) return;
+    k->logger(k->environment, (fmi3Status)status, LOG_CATEGORIES[category_of((fmi3Status)status)], text);
+}
+
+static Registry live_components;
+
+static Component *component_of(fmi3Instance instance)
+{
+    Component *k = (Component *)instance;
+    return registry_has(&live_components, k) && k->magic == COMPONENT_MAGIC ? k : NULL;
+}
+
+static const char *interface_name(int interface)
+{
+    return interface == IF_ME ? "Model Exchange" : "Co-Simulation";
+}
+
+/* 1 if the instance's state and interface type allow `function`; else logged, and the
+   instance is terminated (FMI 3.0: a call not allowed is fmi3Error, and fmi3Error terminates). */
+static int allowed(Component *k, int mask, int interfaces, const char *function, const char *states)
+{
+    Instance *m = &k->core;
+    if ((m->s.mode & mask) && (interfaces & k->interface)) return 1;
+    if (!(interfaces & k->interface))
+        instance_log(m, INSTANCE_ERROR, "%s is not a %s function (this instance is %s)", function,
+                     interface_name(interfaces), interface_name(k->interface));
+    else
+        instance_log(m, INSTANCE_ERROR, "%s is not allowed in state %s (FMI 3.0 allows it in: %s)%s%s", function,
+                     lifecycle_state_name(m->s.mode), states, m->s.init_error[0] ? "; " : "", m->s.init_error);
+    if (m->s.mode != ST_FATAL) m->s.mode = ST_TERMINATED;
+    return 0;
+}
+
+static fmi3Status moved(Component *k, int to, fmi3Status status)
+{
+    if (to == ST_INITIALIZED) to = k->interface == IF_ME ? ST_EVENT_MODE : ST_STEP_MODE;
+    if (to != ST_RESTORED) k->core.s.mode = to;
+    return status;
+}
+
+/* The first lines of every exported function F: k the live component, m its instance, in a
+   state F is allowed in. */
+#define ENTER(F) \
+    Component *k = component_of(instance); \
+    if (!k || !allowed(k, MASK_##F, IFACE_##F, #F, ALLOWED_TEXT_##F)) return fmi3Error; \
+    Instance *const m = &k->core; \
+    (void)m
+/* Return the status of `call`, the instance moved to the state the table says F leaves. */
+#define LEAVE(F, call) \
+    do { \
+        const fmi3Status status_ = (fmi3Status)(call); \
+        return moved(k, LIFECYCLE_AFTER(F, m->s.mode, status_), status_); \
+    } while (0)
+
+static fmi3Status refused(Instance *m, const char *function, const char *why)
+{
+    instance_log(m, INSTANCE_ERROR, "%s: %s", function, why);
+    return fmi3Error;
+}
+
+/* -- creation, logging, life cycle ---------------------------------------------------------- */
+
+FMI3_Export const char *fmi3GetVersion(void) { return fmi3Version; }
+
+static fmi3Instance instantiate(int interface, fmi3String instanceName, fmi3String token,
+                                fmi3Boolean loggingOn, fmi3InstanceEnvironment environment,
+                                fmi3LogMessageCallback logMessage, const char *function)
+{
+    Component probe;   /* logs before the instance exists */
+    memset(&probe, 0, sizeof probe);
+    probe.logger = logMessage;
+    probe.environment = environment;
+    probe.categories = ~0u;
+    probe.core.log = to_host;
+    probe.core.log_context = &probe;
+    if (!instanceName || !*instanceName) {
+        instance_log(&probe.core, INSTANCE_ERROR, "%s: instanceName must be a non-empty string", function);
+        return NULL;
+    }
+    if (!token || strcmp(token, INSTANTIATION_TOKEN) != 0) {
+        instance_log(&probe.core, INSTANCE_ERROR, "%s: instantiationToken %s is not this FMU's %s", function,
+                     token ? token : "NULL", INSTANTIATION_TOKEN);
+        return NULL;
+    }
+    Component *k = calloc(1, sizeof *k);
+    if (!k) {
+        instance_log(&probe.core, INSTANCE_FATAL, "%s: out of memory", function);
+        return NULL;
+    }
+    k->magic = COMPONENT_MAGIC;
+    k->interface = interface;
+    k->logger = logMessage;
+    k->environment = environment;
+    k->logging_on = loggingOn != fmi3False;
+    k->categories = ~0u;
+    instance_init(&k->core, to_host, k);
+    k->core.s.mode = ST_INSTANTIATED;
+    if (!registry_add(&live_components, k)) {
+        free(k);
+        instance_log(&probe.core, INSTANCE_FATAL, "%s: out of memory", function);
+        return NULL;
+    }
+    instance_log(&k->core, INSTANCE_OK, "%s %s: native FMU, FMI 3.0 %s, the generated C doStep (%d variables)",
+                 MODEL_IDENTIFIER, INSTANTIATION_TOKEN, interface_name(interface), N_VARIABLES);
+    return k;
+}
+
+FMI3_Export fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                                      fmi3String resourcePath, fmi3Boolean visible,
+                                                      fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                                      fmi3LogMessageCallback logMessage)
+{
+    (void)resourcePath, (void)visible, (void)instanceName, (void)instantiationToken, (void)loggingOn;
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateModelExchange: this build of " MODEL_IDENTIFIER " is Co-Simulation only "
+                   "(its modelDescription.xml has no <ModelExchange>)");
+    return NULL;
+}
+
+FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                                     fmi3String resourcePath, fmi3Boolean visible,
+                                                     fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+                                                     fmi3Boolean earlyReturnAllowed,
+                                                     const fmi3ValueReference requiredIntermediateVariables[],
+                                                     size_t nRequiredIntermediateVariables,
+                                                     fmi3InstanceEnvironment instanceEnvironment,
+                                                     fmi3LogMessageCallback logMessage,
+                                                     fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    (void)resourcePath, (void)visible, (void)earlyReturnAllowed, (void)intermediateUpdate;   /* never returns early */
+    if (eventModeUsed || nRequiredIntermediateVariables > 0) {
+        if (logMessage)
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                       eventModeUsed ? "fmi3InstantiateCoSimulation: " MODEL_IDENTIFIER " has no event mode "
+                                       "(hasEventMode=\"false\"): eventModeUsed must be false"
+                                     : "fmi3InstantiateCoSimulation: " MODEL_IDENTIFIER " provides no intermediate "
+                                       "update (providesIntermediateUpdate=\"false\"): no intermediate variables");
+        return NULL;
+    }
+    (void)requiredIntermediateVariables;
+    return instantiate(IF_CS, instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage,
+                       "fmi3InstantiateCoSimulation");
+}
+
+FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                                           fmi3String resourcePath, fmi3Boolean visible,
+                                                           fmi3Boolean loggingOn,
+                                                           fmi3InstanceEnvironment instanceEnvironment,
+                                                           fmi3LogMessageCallback logMessage,
+                                                           fmi3ClockUpdateCallback clockUpdate,
+                                                           fmi3LockPreemptionCallback lockPreemption,
+                                                           fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
+    (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateScheduledExecution: " MODEL_IDENTIFIER " has no <ScheduledExecution> interface");
+    return NULL;
+}
+
+FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
+{
+    Component *k = component_of(instance);   /* NULL, a second free, or a pointer never ours: ignored */
+    if (!k || !(k->core.s.mode & MASK_fmi3FreeInstance)) return;
+    if (!registry_remove(&live_components, k)) return;
+    k->magic = 0;
+    free(k);
+}
+
+FMI3_Export fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                                           const fmi3String categories[])
+{
+    ENTER(fmi3SetDebugLogging);
+    char why[200];
+    if (!log_filter_set(&k->logging_on, &k->categories, loggingOn, nCategories, categories, why, sizeof why))
+        LEAVE(fmi3SetDebugLogging, refused(m, "fmi3SetDebugLogging", why));
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+                                                   fmi3Float64 tolerance, fmi3Float64 startTime,
+                                                   fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    ENTER(fmi3EnterInitializationMode);
+    (void)toleranceDefined, (void)tolerance;   /* fixed-step RK4 */
+    if (stopTimeDefined && !isgreaterequal(stopTime, startTime))   /* NaN too, quietly */
+        LEAVE(fmi3EnterInitializationMode, refused(m, "fmi3EnterInitializationMode",
+                                                   "stopTime is not a time at or after startTime"));
+    fmi3Status status = (fmi3Status)instance_set_start_time(m, startTime, "fmi3EnterInitializationMode");
+    if (status == fmi3OK) {
+        k->stop_defined = stopTimeDefined != fmi3False;
+        k->stop_time = stopTime;
+    }
+    LEAVE(fmi3EnterInitializationMode, status);
+}
+
+/* Invalid parameters or initial state: fmi3Error (terminated), the reason logged here and
+   repeated by every call refused after it until fmi3Reset. */
+FMI3_Export fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+{
+    ENTER(fmi3ExitInitializationMode);
+    LEAVE(fmi3ExitInitializationMode, instance_exit_initialization(m));
+}
+
+/* Co-Simulation: allowed in stepMode only with eventModeUsed, which this FMU refuses. */
+FMI3_Export fmi3Status fmi3EnterEventMode(fmi3Instance instance)
+{
+    ENTER(fmi3EnterEventMode);
+    if (k->interface == IF_CS)
+        LEAVE(fmi3EnterEventMode, refused(m, "fmi3EnterEventMode", "this FMU has no event mode in Co-Simulation "
+                                                                   "(hasEventMode=\"false\")"));
+    LEAVE(fmi3EnterEventMode, fmi3OK);
+}
+
+FMI3_Export fmi3Status fmi3Terminate(fmi3Instance instance)
+{
+    ENTER(fmi3Terminate);
+    LEAVE(fmi3Terminate, fmi3OK);
+}
+
+FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
+{
+    ENTER(fmi3Reset);
+    instance_reset(m);
+    k->stop_defined = 0;
+    LEAVE(fmi3Reset, fmi3OK);
+}
+
+/* -- variables -------------------------------------------------------------------------------- */
+
+/* Every variable is a scalar: nValues must equal nValueReferences. */
+static int scalars(Instance *m, size_t nvr, size_t nValues, const char *function)
+{
+    if (nValues == nvr) return 1;
+    instance_log(m, INSTANCE_ERROR, "%s: nValues = %lu, but the %lu value references are scalars (nValues = %lu)",
+                 function, (unsigned long)nValues, (unsigned long)nvr, (unsigned long)nvr);
+    return 0;
+}
+
+static int holds_time(const fmi3ValueReference vr[], size_t nvr)
+{
+    for (size_t i = 0; i < nvr; i++)
+        if (vr[i] == VR_TIME) return 1;
+    return 0;
+}
+
+static fmi3Status get_float64(Instance *m, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
+                              size_t nValues)
+{
+    const char *function = "fmi3GetFloat64";
+    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
+        return fmi3Error;
+    if (!holds_time(vr, nvr)) return (fmi3Status)instance_get_reals(m, vr, nvr, values, function);
+    for (size_t i = 0; i < nvr; i++) {   /* the independent variable is the front's */
+        if (vr[i] == VR_TIME) values[i] = m->s.time;
+        else if (instance_get_reals(m, &vr[i], 1, &values[i], function) != INSTANCE_OK) return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, fmi3Float64 values[], size_t nValues)
+{
+    ENTER(fmi3GetFloat64);
+    LEAVE(fmi3GetFloat64, get_float64(m, valueReferences, nValueReferences, values, nValues));
+}
+
+static fmi3Status set_float64(Component *k, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[],
+                              size_t nValues)
+{
+    Instance *m = &k->core;
+    const char *function = "fmi3SetFloat64";
+    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
+        return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == VR_TIME)
+            return refused(m, function, "time (the independent variable) cannot be set");
+        if (m->s.mode == ST_CONTINUOUS_TIME_MODE && vr[i] < N_VARIABLES && VARIABLES[vr[i]].causality != C_INPUT) {
+            instance_log(m, INSTANCE_ERROR, "%s: %s is no continuous input: only those are set in "
+                         "continuousTimeMode", function, VARIABLES[vr[i]].name);
+            return fmi3Error;
+        }
+    }
+    return (fmi3Status)instance_set_reals(m, vr, nvr, values, function);
+}
+
+FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
+{
+    ENTER(fmi3SetFloat64);
+    LEAVE(fmi3SetFloat64, set_float64(k, valueReferences, nValueReferences, values, nValues));
+}
+
+static fmi3Status get_booleans(Instance *m, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
+                               size_t nValues)
+{
+    const char *function = "fmi3GetBoolean";
+    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
+        return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        int b = 0;
+        if (instance_get_boolean(m, vr[i], &b, function) != INSTANCE_OK) return fmi3Error;
+        values[i] = b ? fmi3True : fmi3False;
+    }
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, fmi3Boolean values[], size_t nValues)
+{
+    ENTER(fmi3GetBoolean);
+    LEAVE(fmi3GetBoolean, get_booleans(m, valueReferences, nValueReferences, values, nValues));
+}
+
+static fmi3Status set_booleans(Instance *m, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
+                               size_t nValues)
+{
+    const char *function = "fmi3SetBoolean";
+    fmi3Status status = fmi3OK;
+    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
+        return fmi3Error;
+    for (size_t i = 0; i < nvr; i++)   /* every value is tried, as the FMI 2.0 FMUs do */
+        if (instance_set_boolean(m, vr[i], values[i] != fmi3False, function) != INSTANCE_OK) status = fmi3Error;
+    return status;
+}
+
+FMI3_Export fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
+{
+    ENTER(fmi3SetBoolean);
+    LEAVE(fmi3SetBoolean, set_booleans(m, valueReferences, nValueReferences, values, nValues));
+}
+
+/* CoalShearer has Float64 and Boolean variables only: a value reference of any other type is
+   refused (none: fmi3OK). */
+static fmi3Status no_variable_of_type(Instance *m, const fmi3ValueReference vr[], size_t nvr, const char *type,
+                                      const char *function)
+{
+    if (nvr == 0) return fmi3OK;
+    if (!vr) return refused(m, function, "valueReferences is NULL");
+    instance_log(m, INSTANCE_ERROR, "%s: value reference %u is no %s variable (%s has Float64 and Boolean "
+                 "variables only)", function, (unsigned)vr[0], type, MODEL_IDENTIFIER);
+    return fmi3Error;
+}
+
+#define NO_VARIABLES_OF_TYPE(T, VALUE_TYPE)                                                                        \
+    FMI3_Export fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],          \
+                                      size_t nValueReferences, VALUE_TYPE values[], size_t nValues)               \
+    {                                                                                                             \
+        ENTER(fmi3Get##T);                                                                                        \
+        (void)values, (void)nValues;                                                                              \
+        LEAVE(fmi3Get##T, no_variable_of_type(m, valueReferences, nValueReferences, #T, "fmi3Get" #T));           \
+    }                                                                                                             \
+    FMI3_Export fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],          \
+                                      size_t nValueReferences, const VALUE_TYPE values[], size_t nValues)         \
+    {                                                                                                             \
+        ENTER(fmi3Set##T);                                                                                        \
+        (void)values, (void)nValues;                                                                              \
+        LEAVE(fmi3Set##T, no_variable_of_type(m, valueReferences, nValueReferences, #T, "fmi3Set" #T));           \
+    }
+
+NO_VARIABLES_OF_TYPE(Float32, fmi3Float32)
+NO_VARIABLES_OF_TYPE(Int8, fmi3Int8)
+NO_VARIABLES_OF_TYPE(UInt8, fmi3UInt8)
+NO_VARIABLES_OF_TYPE(Int16, fmi3Int16)
+NO_VARIABLES_OF_TYPE(UInt16, fmi3UInt16)
+NO_VARIABLES_OF_TYPE(Int32, fmi3Int32)
+NO_VARIABLES_OF_TYPE(UInt32, fmi3UInt32)
+NO_VARIABLES_OF_TYPE(Int64, fmi3Int64)
+NO_VARIABLES_OF_TYPE(UInt64, fmi3UInt64)
+NO_VARIABLES_OF_TYPE(String, fmi3String)
+
+FMI3_Export fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                     size_t nValueReferences, size_t valueSizes[], fmi3Binary values[],
+                                     size_t nValues)
+{
+    ENTER(fmi3GetBinary);
+    (void)valueSizes, (void)values, (void)nValues;
+    LEAVE(fmi3GetBinary, no_variable_of_type(m, valueReferences, nValueReferences, "Binary", "fmi3GetBinary"));
+}
+
+FMI3_Export fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                     size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
+                                     size_t nValues)
+{
+    ENTER(fmi3SetBinary);
+    (void)valueSizes, (void)values, (void)nValues;
+    LEAVE(fmi3SetBinary, no_variable_of_type(m, valueReferences, nValueReferences, "Binary", "fmi3SetBinary"));
+}
+
+FMI3_Export fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                    size_t nValueReferences, fmi3Clock values[])
+{
+    ENTER(fmi3GetClock);
+    (void)values;
+    LEAVE(fmi3GetClock, no_variable_of_type(m, valueReferences, nValueReferences, "Clock", "fmi3GetClock"));
+}
+
+FMI3_Export fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                    size_t nValueReferences, const fmi3Clock values[])
+{
+    ENTER(fmi3SetClock);
+    (void)values;
+    LEAVE(fmi3SetClock, no_variable_of_type(m, valueReferences, nValueReferences, "Clock", "fmi3SetClock"));
+}
+
+/* -- dependencies (as <ModelStructure>: outputs depend on no input; nothing else is an unknown) -- */
+
+static int is_output(fmi3ValueReference vr) { return vr < N_VARIABLES && VARIABLES[vr].causality == C_OUTPUT; }
+
+FMI3_Export fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                                           size_t *nDependencies)
+{
+    ENTER(fmi3GetNumberOfVariableDependencies);
+    if (!nDependencies) LEAVE(fmi3GetNumberOfVariableDependencies,
+                              refused(m, "fmi3GetNumberOfVariableDependencies", "nDependencies is NULL"));
+    if (!is_output(valueReference)) {
+        instance_log(m, INSTANCE_ERROR, "fmi3GetNumberOfVariableDependencies: value reference %u is no unknown "
+                     "(output) of the model structure", (unsigned)valueReference);
+        LEAVE(fmi3GetNumberOfVariableDependencies, fmi3Error);
+    }
+    *nDependencies = 0;
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                                   size_t elementIndicesOfDependent[],
+                                                   fmi3ValueReference independents[],
+                                                   size_t elementIndicesOfIndependents[],
+                                                   fmi3DependencyKind dependencyKinds[], size_t nDependencies)
+{
+    ENTER(fmi3GetVariableDependencies);
+    (void)elementIndicesOfDependent, (void)independents, (void)elementIndicesOfIndependents, (void)dependencyKinds;
+    if (!is_output(dependent) || nDependencies != 0) {
+        instance_log(m, INSTANCE_ERROR, "fmi3GetVariableDependencies: value reference %u is no output, or "
+                     "nDependencies = %lu is not its 0 dependencies", (unsigned)dependent,
+                     (unsigned long)nDependencies);
+        LEAVE(fmi3GetVariableDependencies, fmi3Error);
+    }
+    return fmi3OK;
+}
+
+/* -- FMU state (the instance's: the same bytes layout as FMI 2.0, this build's token) ----------- */
+
+FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    ENTER(fmi3GetFMUState);
+    LEAVE(fmi3GetFMUState, instance_get_state(m, FMUState, "fmi3GetFMUState"));
+}
+
+FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+{
+    ENTER(fmi3SetFMUState);
+    const Snapshot *s = instance_state_of(m, FMUState, "fmi3SetFMUState");
+    if (!s) LEAVE(fmi3SetFMUState, fmi3Error);
+    if (!(s->mode & (k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE))) {
+        instance_log(m, INSTANCE_ERROR, "fmi3SetFMUState: the FMU state is in %s, a state of the other interface "
+                     "type (this instance is %s)", lifecycle_state_name(s->mode), interface_name(k->interface));
+        LEAVE(fmi3SetFMUState, fmi3Error);
+    }
+    LEAVE(fmi3SetFMUState, instance_set_state(m, FMUState, "setting the FMU state failed, the instance is unchanged"));
+}
+
+FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    ENTER(fmi3FreeFMUState);
+    LEAVE(fmi3FreeFMUState, instance_free_state(m, FMUState, "fmi3FreeFMUState"));
+}
+
+FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+{
+    ENTER(fmi3SerializedFMUStateSize);
+    LEAVE(fmi3SerializedFMUStateSize, instance_serialized_size(m, FMUState, size, "fmi3SerializedFMUStateSize"));
+}
+
+FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
+                                             fmi3Byte serializedState[], size_t size)
+{
+    ENTER(fmi3SerializeFMUState);
+    LEAVE(fmi3SerializeFMUState, instance_serialize(m, FMUState, serializedState, size, "fmi3SerializeFMUState"));
+}
+
+FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                               fmi3FMUState *FMUState)
+{
+    ENTER(fmi3DeserializeFMUState);
+    LEAVE(fmi3DeserializeFMUState,
+          instance_deserialize(m, serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE,
+                               "fmi3DeserializeFMUState"));
+}
+
+/* -- partial derivatives -------------------------------------------------------------------- */
+
+FMI3_Export fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                                    size_t nUnknowns, const fmi3ValueReference knowns[],
+                                                    size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+                                                    fmi3Float64 sensitivity[], size_t nSensitivity)
+{
+    ENTER(fmi3GetDirectionalDerivative);
+    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
+    (void)nSensitivity;
+    LEAVE(fmi3GetDirectionalDerivative, refused(m, "fmi3GetDirectionalDerivative",
+                                                "not provided (providesDirectionalDerivative is false)"));
+}
+
+FMI3_Export fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                                size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
+                                                const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+                                                size_t nSensitivity)
+{
+    ENTER(fmi3GetAdjointDerivative);
+    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
+    (void)nSensitivity;
+    LEAVE(fmi3GetAdjointDerivative, refused(m, "fmi3GetAdjointDerivative",
+                                            "not provided (providesAdjointDerivatives is false)"));
+}
+
+/* -- configuration, clocks, discrete states: none in this model ------------------------------- */
+
+FMI3_Export fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance)
+{
+    ENTER(fmi3EnterConfigurationMode);
+    LEAVE(fmi3EnterConfigurationMode, refused(m, "fmi3EnterConfigurationMode", "this FMU has no structural parameters"));
+}
+
+FMI3_Export fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
+{
+    ENTER(fmi3ExitConfigurationMode);   /* never allowed: the configuration modes are never entered */
+    return fmi3Error;
+}
+
+/* No clocks: every value reference is refused (none: fmi3OK). */
+#define NO_CLOCKS(F, UNUSED)                                                                                   \
+    {                                                                                                         \
+        ENTER(F);                                                                                             \
+        UNUSED;                                                                                               \
+        LEAVE(F, no_variable_of_type(m, valueReferences, nValueReferences, "Clock", #F));                     \
+    }
+#define VR_ARGS fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences
+
+FMI3_Export fmi3Status fmi3GetIntervalDecimal(VR_ARGS, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+NO_CLOCKS(fmi3GetIntervalDecimal, (void)intervals; (void)qualifiers)
+FMI3_Export fmi3Status fmi3GetIntervalFraction(VR_ARGS, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                                               fmi3IntervalQualifier qualifiers[])
+NO_CLOCKS(fmi3GetIntervalFraction, (void)counters; (void)resolutions; (void)qualifiers)
+FMI3_Export fmi3Status fmi3GetShiftDecimal(VR_ARGS, fmi3Float64 shifts[])
+NO_CLOCKS(fmi3GetShiftDecimal, (void)shifts)
+FMI3_Export fmi3Status fmi3GetShiftFraction(VR_ARGS, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+NO_CLOCKS(fmi3GetShiftFraction, (void)counters; (void)resolutions)
+FMI3_Export fmi3Status fmi3SetIntervalDecimal(VR_ARGS, const fmi3Float64 intervals[])
+NO_CLOCKS(fmi3SetIntervalDecimal, (void)intervals)
+FMI3_Export fmi3Status fmi3SetIntervalFraction(VR_ARGS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+NO_CLOCKS(fmi3SetIntervalFraction, (void)counters; (void)resolutions)
+FMI3_Export fmi3Status fmi3SetShiftDecimal(VR_ARGS, const fmi3Float64 shifts[])
+NO_CLOCKS(fmi3SetShiftDecimal, (void)shifts)
+FMI3_Export fmi3Status fmi3SetShiftFraction(VR_ARGS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+NO_CLOCKS(fmi3SetShiftFraction, (void)counters; (void)resolutions)
+
+/* No discrete states, no events: nothing to evaluate or update. */
+FMI3_Export fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
+{
+    ENTER(fmi3EvaluateDiscreteStates);
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                                fmi3Boolean *terminateSimulation,
+                                                fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                                fmi3Boolean *valuesOfContinuousStatesChanged,
+                                                fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
+{
+    ENTER(fmi3UpdateDiscreteStates);
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = fmi3False;
+    if (nextEventTimeDefined) *nextEventTimeDefined = fmi3False;
+    if (nextEventTime) *nextEventTime = 0.0;
+    return fmi3OK;
+}
+
+/* -- Model Exchange: not in this build (fmi3InstantiateModelExchange refuses, so ENTER refuses
+   each of these for the Co-Simulation instances there are) ------------------------------------- */
+
+FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+{
+    ENTER(fmi3EnterContinuousTimeMode);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                                   fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint, (void)enterEventMode, (void)terminateSimulation;
+    ENTER(fmi3CompletedIntegratorStep);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
+{
+    (void)time;
+    ENTER(fmi3SetTime);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                               size_t nContinuousStates)
+{
+    (void)continuousStates, (void)nContinuousStates;
+    ENTER(fmi3SetContinuousStates);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                                         size_t nContinuousStates)
+{
+    (void)derivatives, (void)nContinuousStates;
+    ENTER(fmi3GetContinuousStateDerivatives);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
+                                              size_t nEventIndicators)
+{
+    (void)eventIndicators, (void)nEventIndicators;
+    ENTER(fmi3GetEventIndicators);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
+                                               size_t nContinuousStates)
+{
+    (void)continuousStates, (void)nContinuousStates;
+    ENTER(fmi3GetContinuousStates);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                                         size_t nContinuousStates)
+{
+    (void)nominals, (void)nContinuousStates;
+    ENTER(fmi3GetNominalsOfContinuousStates);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{
+    (void)nEventIndicators;
+    ENTER(fmi3GetNumberOfEventIndicators);
+    return fmi3Error;
+}
+
+FMI3_Export fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{
+    (void)nContinuousStates;
+    ENTER(fmi3GetNumberOfContinuousStates);
+    return fmi3Error;
+}
+
+/* -- Co-Simulation ---------------------------------------------------------------------------- */
+
+FMI3_Export fmi3Status fmi3EnterStepMode(fmi3Instance instance)
+{
+    ENTER(fmi3EnterStepMode);   /* only from eventMode, which a Co-Simulation instance never enters */
+    LEAVE(fmi3EnterStepMode, fmi3OK);
+}
+
+FMI3_Export fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                                size_t nValueReferences, const fmi3Int32 orders[],
+                                                fmi3Float64 values[], size_t nValues)
+{
+    ENTER(fmi3GetOutputDerivatives);
+    (void)valueReferences, (void)nValueReferences, (void)orders, (void)values, (void)nValues;
+    LEAVE(fmi3GetOutputDerivatives, refused(m, "fmi3GetOutputDerivatives",
+                                            "not provided (maxOutputDerivativeOrder is 0)"));
+}
+
+/* 1 if a step from t of H ends after the stop time (FMI 3.0: computing past stopTime is
+   fmi3Error), within 1e-9 of it (t + H is the host's rounding). Quiet comparisons, and no sum
+   that could overflow: t or H not finite or huge is left to the instance's own checks. */
+#define HUGE_TIME 1e300
+static int past_stop(const Component *k, double t, double H)
+{
+    if (!k->stop_defined || !(isless(fabs(t), HUGE_TIME) && isless(fabs(H), HUGE_TIME))) return 0;
+    const double end = t + H, stop = k->stop_time;
+    return isgreater(end - stop, 1e-9 * fmax(1.0, fabs(stop)));
+}
+
+static fmi3Status do_step(Component *k, double t, double H, fmi3Boolean *eventHandlingNeeded,
+                          fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    Instance *m = &k->core;
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        return refused(m, "fmi3DoStep", "an output argument (eventHandlingNeeded, terminateSimulation, "
+                                        "earlyReturn, lastSuccessfulTime) is NULL");
+    if (past_stop(k, t, H)) {
+        instance_log(m, INSTANCE_ERROR, "fmi3DoStep: the step from %.17g s of %.17g s ends after the stop time "
+                     "%.17g s given to fmi3EnterInitializationMode", t, H, k->stop_time);
+        return fmi3Error;
+    }
+    const fmi3Status status = (fmi3Status)instance_do_step(m, t, H);
+    *eventHandlingNeeded = fmi3False;   /* no events */
+    *terminateSimulation = fmi3False;   /* the FMU never asks the importer to stop */
+    *earlyReturn = fmi3False;           /* the whole step, or none (fmi3Discard: the state kept) */
+    *lastSuccessfulTime = m->s.time;
+    return status;
+}
+
+FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                                  fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                  fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
+                                  fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ENTER(fmi3DoStep);
+    LEAVE(fmi3DoStep, do_step(k, currentCommunicationPoint, communicationStepSize, eventHandlingNeeded,
+                              terminateSimulation, earlyReturn, lastSuccessfulTime));
+}
+
+/* Scheduled Execution only (fmi3InstantiateScheduledExecution refuses): never allowed. */
+FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                                  fmi3Float64 activationTime)
+{
+    (void)clockReference, (void)activationTime;
+    ENTER(fmi3ActivateModelPartition);
+    return fmi3Error;
+}
