@@ -174,8 +174,31 @@ def markdown_table() -> str:
     states = [s for s in STATES if s not in NEVER_ENTERED]
     rows = ["| function | " + " | ".join(states) + " |", "| --- |" + " :-: |" * len(states)]
     only = {MODEL_EXCHANGE: " (ME)", CO_SIMULATION: " (CS)"}
+    groups = []   # consecutive functions with the same row share it
     for function, allowed in ALLOWED.items():
-        if function not in INSTANCE_FREE - {"fmi3GetVersion"}:
-            rows.append(f"| `{function}`{only.get(INTERFACE.get(function), '')} | "
-                        + " | ".join("x" if s in allowed else "" for s in states) + " |")
+        if function in INSTANCE_FREE - {"fmi3GetVersion"}:
+            continue
+        cells = (" | ".join("x" if s in allowed else "" for s in states), INTERFACE.get(function))
+        if groups and groups[-1][1] == cells:
+            groups[-1][0].append(function)
+        else:
+            groups.append(([function], cells))
+    for functions, (cells, interface) in groups:
+        rows.append(f"| {', '.join(f'`{f}`' for f in functions)}{only.get(interface, '')} | {cells} |")
+    return "\n".join(rows)
+
+
+def markdown_moves() -> str:
+    """docs/fmu.md's table of where an allowed FMI 3.0 call leaves the instance."""
+    rows = ["| call | returns | the instance is then |", "| --- | --- | --- |"]
+    words = {RESTORED: "the state the FMU state was taken in", START_END: "freed (no instance)",
+             INITIALIZED: "eventMode (ME), stepMode (CS)"}
+    for function, moves in MOVES.items():
+        if "ok" in moves:
+            returned = "an instance" if function in INSTANCE_FREE else \
+                "(void)" if function == "fmi3FreeInstance" else "fmi3OK, fmi3Warning"
+            rows.append(f"| `{function}` | {returned} | {words.get(moves['ok'], moves['ok'])} |")
+    rows.append("| any call of an instance, refused or failed | fmi3Error | terminated |")
+    rows.append("| any call | fmi3Discard | unchanged |")
+    rows.append("| any call | fmi3Fatal | fatal |")
     return "\n".join(rows)

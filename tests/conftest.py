@@ -20,6 +20,15 @@ def native_shearer_fmu(tmp_path_factory):
     return build(tmp_path_factory.mktemp("native"))
 
 
+@pytest.fixture(scope="session")
+def native_fmi3_fmu(tmp_path_factory):
+    """build/native/fmi3/CoalShearer.fmu's twin: the FMI 3.0 front over the same instance code."""
+    from shearer_host import native_fmi3, toolchain
+    if not all(toolchain.available(t) for t in native_fmi3.TARGETS):
+        pytest.skip("no zig (PyPI's ziglang, in .[test]): the FMI 3.0 FMU's binaries cannot be built")
+    return native_fmi3.build(tmp_path_factory.mktemp("native_fmi3"))
+
+
 @pytest.fixture(params=["pythonfmu", "native"])
 def shearer(request):
     """Each CoalShearer build in turn, as a fmu_tools.ShearerFmu."""

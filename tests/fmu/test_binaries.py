@@ -4,7 +4,9 @@ FMI 3.0), the pythonfmu FMU's compiled doStep for each FMI 2.0 platform.
 
 - architecture and format are the platform's (darwin64 is x86_64, one architecture);
 - the native FMU exports every FMI 2.0 co-simulation function and nothing but FMI 2.0
-  functions; a doStep library exports its two functions (shearer_core.compiled.API);
+  functions; the native FMI 3.0 FMU ships x86_64-linux, x86_64-windows, x86_64-darwin and
+  aarch64-darwin and exports exactly the functions fmi3Functions.h declares; a doStep
+  library exports its two functions (shearer_core.compiled.API);
 - imports: Linux only libc/libm at glibc <= 2.17; Windows only KERNEL32 and the
   Universal C Runtime's API sets; macOS only libSystem, from macOS 11.
 
@@ -19,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from shearer_core import compiled
-from shearer_host import build, native, toolchain
+from shearer_host import build, native, native_fmi3, toolchain
 
 lief = pytest.importorskip("lief", reason="lief (in .[test]) reads the binaries")
 
@@ -167,6 +169,47 @@ def test_a_native_binary_exports_the_fmi2_co_simulation_set_and_nothing_else(nat
     exported = exported_beyond_the_linker(binary)
     assert CO_SIMULATION <= exported, sorted(CO_SIMULATION - exported)
     assert exported <= ALL_FMI2, sorted(exported - ALL_FMI2)
+
+
+# -- the native FMI 3.0 FMU: the four desktops FMI 3.0 names ------------------------------------
+
+def fmi3_functions() -> set:
+    """The functions fmi3Functions.h declares (every interface type's: an FMI 3.0 binary has them all)."""
+    text = (native_fmi3.fmi3_headers_dir() / "fmi3Functions.h").read_text()
+    return set(re.findall(r"^\s*FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);", text, re.MULTILINE))
+
+
+FMI3 = fmi3_functions()
+
+
+def test_the_standard_header_parses_into_the_fmi3_function_set():
+    """FMI 3.0.1's 75 functions: common, ME, CS and Scheduled Execution."""
+    assert len(FMI3) == 75
+    assert {"fmi3InstantiateCoSimulation", "fmi3DoStep", "fmi3GetContinuousStateDerivatives",
+            "fmi3ActivateModelPartition", "fmi3GetFloat64"} <= FMI3
+
+
+@pytest.fixture(scope="module")
+def fmi3_binaries(native_fmi3_fmu, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fmi3_binaries")
+    with zipfile.ZipFile(native_fmi3_fmu) as archive:
+        archive.extractall(folder)
+    return {t: folder / t.binary(native.MODEL, fmi_version=3) for t in native_fmi3.TARGETS}
+
+
+def test_the_fmi3_fmu_ships_the_four_desktops_under_their_fmi3_tuples(native_fmi3_fmu):
+    names = {n for n in zipfile.ZipFile(native_fmi3_fmu).namelist() if n.startswith("binaries/")}
+    assert names == {f"binaries/{t.name}/{native.MODEL}{t.suffix}" for t in native_fmi3.TARGETS}
+    assert {t.name for t in native_fmi3.TARGETS} == {"x86_64-linux", "x86_64-windows", "x86_64-darwin",
+                                                      "aarch64-darwin"}
+
+
+@pytest.mark.parametrize("name", [t.name for t in native_fmi3.TARGETS])
+def test_an_fmi3_binary_exports_the_fmi3_api_and_nothing_else(fmi3_binaries, name):
+    target = toolchain.TARGETS[name]
+    binary = Binary(fmi3_binaries[target])
+    check_platform(binary, target)
+    assert exported_beyond_the_linker(binary) == FMI3
 
 
 # -- the pythonfmu FMU's compiled doStep ---------------------------------------------------------

@@ -5,6 +5,8 @@ runs the paper and guided 30 s cases at 1 ms (the paper's loads, Eq. 8, sampled 
 every communication point as shearer_host.run.input_table samples them; all outputs
 every step) on:
 - the native FMU's binaries/linux64 .so, and its win64 .dll under Wine;
+- the native FMI 3.0 FMU's binaries/x86_64-linux .so and x86_64-windows .dll (case_host's
+  fmi3 mode: FMI 3.0 co-simulation);
 - the pythonfmu FMU's compiled doStep, resources/dostep/linux64 and win64.
 The outputs must be equal bit for bit. The loads are computed here, once, so that the
 hosts' own libm plays no part.
@@ -72,7 +74,8 @@ def hosts(wine, native_shearer_fmu, tmp_path_factory):
     for target, name, libraries in ((LINUX, "case_host", ["-ldl"]), (WINDOWS, "case_host.exe", [])):
         made[target] = folder / name
         subprocess.run([*toolchain.compiler(target), "-O1", "-std=c99", "-Wall", "-Wextra", "-Werror",
-                        f"-I{folder / 'sources'}", str(HERE / "case_host.c"), "-o", str(made[target]), *libraries],
+                        f"-I{folder / 'sources'}", f"-I{native.fmi_headers_dir()}",   # FMI 3.0's headers too
+                        str(HERE / "case_host.c"), "-o", str(made[target]), *libraries],
                        check=True, cwd=folder)
     return made
 
@@ -159,6 +162,23 @@ def native_runs(wine, native_shearer_fmu, hosts, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def fmi3_runs(wine, native_fmi3_fmu, hosts, tmp_path_factory):
+    """{(preset, target): outputs} of the native FMI 3.0 FMU's x86_64-linux and x86_64-windows binaries."""
+    folder = tmp_path_factory.mktemp("fmi3_runs")
+    with zipfile.ZipFile(native_fmi3_fmu) as archive:
+        archive.extractall(folder / "fmu")
+    from xml.etree import ElementTree
+    token = ElementTree.parse(folder / "fmu" / "modelDescription.xml").getroot().get("instantiationToken")
+    runs = {}
+    for preset in PRESET_NAMES:
+        for target in (LINUX, WINDOWS):
+            binary = folder / "fmu" / target.binary(native.MODEL, fmi_version=3)
+            runs[preset, target] = run_host(hosts[target], ["fmi3", binary, token], fmu_case(preset),
+                                            folder / f"{preset}-{target.name}", env=wine)
+    return runs
+
+
+@pytest.fixture(scope="module")
 def dostep_runs(wine, coal_shearer_fmu, hosts, tmp_path_factory):
     """{(preset, target): outputs} of the pythonfmu FMU's compiled doStep, linux64 and win64."""
     folder = tmp_path_factory.mktemp("dostep_runs")
@@ -176,6 +196,12 @@ def dostep_runs(wine, coal_shearer_fmu, hosts, tmp_path_factory):
 @pytest.mark.parametrize("preset", PRESET_NAMES)
 def test_the_native_win64_dll_gives_the_linux64_bits(native_runs, preset):
     assert_same_bits(native_runs[preset, WINDOWS], native_runs[preset, LINUX])
+
+
+@pytest.mark.parametrize("preset", PRESET_NAMES)
+def test_the_native_fmi3_win64_dll_gives_the_linux64_bits_and_the_fmi2_ones(fmi3_runs, native_runs, preset):
+    assert_same_bits(fmi3_runs[preset, WINDOWS], fmi3_runs[preset, LINUX])
+    assert fmi3_runs[preset, LINUX].tobytes() == native_runs[preset, LINUX].tobytes()
 
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)

@@ -1,0 +1,327 @@
+"""The native FMI 3.0 CoalShearer (build/native/fmi3/CoalShearer.fmu, shearer_host.native_fmi3):
+the FMI 2.0 FMU's instance code behind a thin FMI 3.0 front (fmu_src/native/fmi3_shearer.c).
+
+- `fmpy validate` is clean, and its variables are the FMI 2.0 FMU's (value references,
+  causality, variability, units, start values, minima), plus FMI 3.0's independent `time`;
+- co-simulation gives the FMI 2.0 FMU's bits: the 30 s paper case through fmpy, each FMU in
+  its own process;
+- a C host without Python (tests/fmu/case_host.c, its fmi3 mode) runs it, and gets the FMI 2.0
+  FMU's bits from case_host's fmu mode;
+- FMU states: get/set and serialize/deserialize continue bit for bit; bytes of the FMI 2.0 FMU,
+  damaged or truncated ones are refused with fmi3Error and a log line;
+- the life cycle: FMI 3.0's allowed calls in each state a co-simulation instance enters, the
+  expectations pasted from the standard (not from shearer_core.lifecycle_fmi3), and fmi3Error
+  leaving the instance terminated.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+from cosim_tools import fmpy_input_run
+from test_wine import N_STEPS, fmu_case, run_host
+from shearer_core.interface import OUTPUTS, VARIABLES
+from shearer_host import native, native_fmi3, toolchain
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy.fmi1 import FMICallException   # noqa: E402  (fmpy's exception for a status above warning)
+from fmpy.fmi3 import FMU3Slave   # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+LINUX = toolchain.TARGETS["x86_64-linux"]
+VR = {v.name: vr for vr, v in enumerate(VARIABLES)}
+OUTPUT_VRS = [VR[v.name] for v in OUTPUTS]
+
+
+def _extract(fmu, folder: Path) -> Path:
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    return folder
+
+
+def _token(folder: Path) -> str:
+    return ElementTree.parse(folder / "modelDescription.xml").getroot().get("instantiationToken")
+
+
+@pytest.fixture(scope="module")
+def fmi3_dir(native_fmi3_fmu, tmp_path_factory):
+    return _extract(native_fmi3_fmu, tmp_path_factory.mktemp("fmi3_fmu"))
+
+
+# -- the model description ----------------------------------------------------------------------
+
+def test_fmpy_validates_it_clean(native_fmi3_fmu):
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(native_fmi3_fmu)) == []
+    description = fmpy.read_model_description(str(native_fmi3_fmu))
+    assert description.fmiVersion == "3.0" and description.coSimulation is not None
+
+
+def test_its_variables_are_the_fmi2_fmus(native_fmi3_fmu, native_shearer_fmu):
+    """Same value references and attributes, read back by fmpy from both files; FMI 3.0 adds the
+    independent variable only."""
+    three, two = (fmpy.read_model_description(str(f)) for f in (native_fmi3_fmu, native_shearer_fmu))
+
+    def described(variables):
+        return {v.name: (v.valueReference, v.causality, v.variability, v.unit, v.displayUnit, v.start, v.min,
+                         v.description, "Real" if v.type in ("Real", "Float64") else v.type) for v in variables}
+
+    ours, theirs = described(three.modelVariables), described(two.modelVariables)
+    time = ours.pop("time")
+    assert ours == theirs
+    assert time[:3] == (native_fmi3.TIME_VR, "independent", "continuous") and time[5] is None
+    assert [v.name for v in VARIABLES] == sorted(theirs, key=lambda n: theirs[n][0])
+    assert {u.variable.name for u in three.outputs} == {u.variable.name for u in two.outputs}
+    assert {u.variable.name for u in three.initialUnknowns} == {u.variable.name for u in two.initialUnknowns}
+    assert {u.name for u in three.unitDefinitions} >= {u.name for u in two.unitDefinitions}
+    assert three.defaultExperiment.stopTime == two.defaultExperiment.stopTime
+
+
+# -- the same bits as FMI 2.0 -------------------------------------------------------------------
+
+def test_the_paper_case_gives_the_fmi2_bits_through_fmpy(native_fmi3_fmu, native_shearer_fmu):
+    """30 s of the paper's case at 1 ms (chaotic: one ulp anywhere would show by 30 s)."""
+    runs = [fmpy_input_run(fmu, "HarmonicLoads()", 30.0, 1e-3) for fmu in (native_fmi3_fmu, native_shearer_fmu)]
+    ours, theirs = ({k: np.asarray(v) for k, v in run.items()} for run in runs)
+    assert set(ours) == set(theirs) and len(ours["time"]) == 30001
+    assert np.max(np.abs(theirs["phi1"])) > 1e-4 and np.all(np.isfinite(theirs["phi1"]))
+    for name in theirs:
+        assert ours[name].tobytes() == theirs[name].tobytes(), name
+
+
+@pytest.fixture(scope="module")
+def c_host(native_fmi3_fmu, tmp_path_factory) -> Path:
+    """case_host for this machine (zig cc), with the FMI 2.0 and 3.0 headers and _dostep.h."""
+    folder = _extract(native_fmi3_fmu, tmp_path_factory.mktemp("fmi3_case_host"))
+    host = folder / "case_host"
+    subprocess.run([*toolchain.compiler(LINUX), "-O1", "-std=c99", "-Wall", "-Wextra", "-Werror",
+                    f"-I{folder / 'sources'}", f"-I{native.fmi_headers_dir()}", str(HERE / "case_host.c"),
+                    "-o", str(host), "-ldl"], check=True, cwd=folder)
+    return host
+
+
+@pytest.mark.parametrize("preset", ["paper", "guided"])
+def test_a_c_host_without_python_gets_the_fmi2_bits(c_host, native_fmi3_fmu, native_shearer_fmu, preset, tmp_path):
+    """The 30 s case through FMI 3.0 co-simulation in a C host (no Python in the process: the
+    .so is dlopened by a C program), against the FMI 2.0 FMU in the same host."""
+    three = _extract(native_fmi3_fmu, tmp_path / "three")
+    two = _extract(native_shearer_fmu, tmp_path / "two")
+    guid = ElementTree.parse(two / "modelDescription.xml").getroot().get("guid")
+    ours = run_host(c_host, ["fmi3", three / LINUX.binary(native.MODEL, 3), _token(three)], fmu_case(preset),
+                    tmp_path / "run3")
+    theirs = run_host(c_host, ["fmu", two / LINUX.binary(native.MODEL, 2), guid], fmu_case(preset), tmp_path / "run2")
+    assert ours.shape == (N_STEPS + 1, len(OUTPUTS)) and np.max(np.abs(theirs[:, 3])) > 1e-4
+    assert ours.tobytes() == theirs.tobytes()
+
+
+def test_the_c_host_fails_on_a_wrong_token(c_host, native_fmi3_fmu, tmp_path):
+    three = _extract(native_fmi3_fmu, tmp_path / "three")
+    with pytest.raises(AssertionError, match="exit 3"):
+        run_host(c_host, ["fmi3", three / LINUX.binary(native.MODEL, 3), "{not-the-token}"], fmu_case("paper"),
+                 tmp_path / "run")
+
+
+# -- through fmpy's FMI 3.0 calls -----------------------------------------------------------------
+
+class Logged:
+    """An FMI 3.0 logMessage callback that keeps (status, message)."""
+
+    def __init__(self):
+        self.lines = []
+
+    def __call__(self, environment, status, category, message):
+        self.lines.append((status, message.decode()))
+
+    def errors(self) -> str:
+        return "\n".join(text for status, text in self.lines if status >= 3)
+
+
+def _instance(fmi3_dir: Path, name="t") -> tuple:
+    log = Logged()
+    fmu = FMU3Slave(guid=_token(fmi3_dir), unzipDirectory=str(fmi3_dir), modelIdentifier=native.MODEL,
+                    instanceName=name)
+    fmu.instantiate(logMessage=log)
+    return fmu, log
+
+
+def _started(fmi3_dir: Path, name="t"):
+    fmu, log = _instance(fmi3_dir, name)
+    fmu.setFloat64([VR["f1"], VR["f2"]], [2e4, -3e4])
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    return fmu, log
+
+
+def _steps(fmu, t0, n, H=1e-3) -> np.ndarray:
+    rows = []
+    for k in range(n):
+        fmu.setFloat64([VR["f1"]], [2e4 * np.sin(7.0 * (t0 + k * H))])
+        fmu.doStep(t0 + k * H, H)
+        rows.append(fmu.getFloat64(OUTPUT_VRS))
+    return np.array(rows)
+
+
+def test_fmu_states_continue_bit_for_bit(fmi3_dir):
+    fmu, _ = _started(fmi3_dir)
+    _steps(fmu, 0.0, 300)
+    state = fmu.getFMUState()
+    blob = fmu.serializeFMUState(state)
+    first = _steps(fmu, 0.3, 300)
+    fmu.setFMUState(state)
+    again = _steps(fmu, 0.3, 300)
+    other, _ = _instance(fmi3_dir, "other")
+    other.setFMUState(other.deserializeFMUState(blob))
+    restored = _steps(other, 0.3, 300)
+    assert np.max(np.abs(first[:, 3])) > 1e-6
+    assert again.tobytes() == first.tobytes() and restored.tobytes() == first.tobytes()
+    end = (0.3 + 299 * 1e-3) + 1e-3   # the last step's t + H, as the instance adds them
+    assert fmu.getFloat64([native_fmi3.TIME_VR]) == [end] and other.getFloat64([native_fmi3.TIME_VR]) == [end]
+    fmu.freeFMUState(state)
+    for f in (fmu, other):
+        f.terminate()
+        f.freeInstance()
+
+
+def _fmi2_state_bytes(native_shearer_fmu, tmp_path) -> bytes:
+    from fmpy.fmi2 import FMU2Slave
+    folder = _extract(native_shearer_fmu, tmp_path / "two")
+    guid = ElementTree.parse(folder / "modelDescription.xml").getroot().get("guid")
+    two = FMU2Slave(guid=guid, unzipDirectory=str(folder), modelIdentifier=native.MODEL, instanceName="two")
+    two.instantiate()
+    two.setupExperiment(startTime=0.0)
+    two.enterInitializationMode()
+    two.exitInitializationMode()
+    blob = two.serializeFMUstate(two.getFMUstate())
+    two.terminate()
+    two.freeInstance()
+    return bytes(blob)
+
+
+def test_foreign_and_damaged_state_bytes_are_refused(fmi3_dir, native_shearer_fmu, tmp_path):
+    fmu, _ = _started(fmi3_dir)
+    good = bytes(fmu.serializeFMUState(fmu.getFMUState()))
+    damaged = bytearray(good)
+    damaged[-20] ^= 0x10
+    cases = {"the FMI 2.0 FMU's": (_fmi2_state_bytes(native_shearer_fmu, tmp_path), "another build"),
+             "damaged": (bytes(damaged), "checksum"), "truncated": (good[:-1], "not a serialized state"),
+             "empty": (b"", "refused")}
+    for case, (blob, words) in cases.items():
+        fmu, log = _started(fmi3_dir, case)
+        with pytest.raises(FMICallException) as refused:
+            fmu.deserializeFMUState(blob)
+        assert refused.value.status == 3, case
+        assert "fmi3DeserializeFMUState" in log.errors() and words in log.errors(), (case, log.errors())
+
+
+# -- the life cycle ---------------------------------------------------------------------------------
+
+# FMI 3.0.1 (2.3 "State Machine and Semantics", 4.2 "Step Mode"), for a co-simulation instance
+# without event mode: the states of those a CS instance enters in which the standard allows each call.
+ALL = {"instantiated", "initializationMode", "stepMode", "terminated"}
+STANDARD_CS = {
+    "fmi3EnterInitializationMode": {"instantiated"},
+    "fmi3ExitInitializationMode": {"initializationMode"},
+    "fmi3DoStep": {"stepMode"},
+    "fmi3Terminate": {"stepMode"},            # super state Initialized
+    "fmi3GetFloat64": ALL,                    # start values in instantiated, final ones in terminated
+    "fmi3SetFloat64": {"instantiated", "initializationMode", "stepMode"},
+    "fmi3GetBoolean": ALL,
+    "fmi3GetFMUState": ALL,                   # super state FMU State Settable
+    "fmi3SetDebugLogging": ALL,
+    "fmi3Reset": ALL,
+    "fmi3EnterEventMode": set(),              # stepMode only with eventModeUsed (hasEventMode = false)
+    "fmi3EnterStepMode": set(),               # from eventMode only
+    "fmi3GetContinuousStateDerivatives": set(),   # Model Exchange only
+    "fmi3SetTime": set(),                     # Model Exchange only
+}
+
+
+def _in_state(fmi3_dir, state):
+    fmu, log = _instance(fmi3_dir, state)
+    if state in ("initializationMode", "stepMode", "terminated"):
+        fmu.enterInitializationMode(startTime=0.0)
+    if state in ("stepMode", "terminated"):
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 1e-3)
+    if state == "terminated":
+        fmu.terminate()
+    return fmu, log
+
+
+def _call(fmu, function):
+    """Call `function` with valid arguments; its status."""
+    c, lib = fmu.component, fmu.dll
+    vr = (ctypes.c_uint32 * 1)(VR["f1"])
+    value = (ctypes.c_double * 1)(0.0)
+    flags = [ctypes.c_bool() for _ in range(3)]
+    reached = ctypes.c_double()
+    state = ctypes.c_void_p()
+    arguments = {
+        "fmi3EnterInitializationMode": (ctypes.c_bool(False), ctypes.c_double(0.0), ctypes.c_double(0.0),
+                                        ctypes.c_bool(False), ctypes.c_double(0.0)),
+        "fmi3ExitInitializationMode": (), "fmi3Terminate": (), "fmi3Reset": (), "fmi3EnterEventMode": (),
+        "fmi3EnterStepMode": (),
+        "fmi3DoStep": (ctypes.c_double(1e-3), ctypes.c_double(1e-3), ctypes.c_bool(True), *map(ctypes.byref, flags),
+                       ctypes.byref(reached)),
+        "fmi3GetFloat64": (vr, ctypes.c_size_t(1), value, ctypes.c_size_t(1)),
+        "fmi3SetFloat64": (vr, ctypes.c_size_t(1), value, ctypes.c_size_t(1)),
+        "fmi3GetBoolean": ((ctypes.c_uint32 * 1)(VR["external_hydraulics"]), ctypes.c_size_t(1),
+                           (ctypes.c_bool * 1)(), ctypes.c_size_t(1)),
+        "fmi3GetFMUState": (ctypes.byref(state),),
+        "fmi3SetDebugLogging": (ctypes.c_bool(True), ctypes.c_size_t(0), None),
+        "fmi3GetContinuousStateDerivatives": ((ctypes.c_double * 10)(), ctypes.c_size_t(10)),
+        "fmi3SetTime": (ctypes.c_double(0.0),),
+    }[function]
+    f = getattr(lib, function)
+    f.restype = ctypes.c_int
+    return f(ctypes.c_void_p(c), *arguments)
+
+
+@pytest.mark.parametrize("state", sorted(ALL))
+def test_each_call_is_allowed_where_fmi3_allows_it(fmi3_dir, state):
+    wrong = []
+    for function, states in STANDARD_CS.items():
+        fmu, log = _in_state(fmi3_dir, state)   # afresh: a refused call terminates the instance
+        status = _call(fmu, function)
+        if (status == 0) != (state in states):
+            wrong.append(f"{function} in {state}: status {status}")
+        elif status != 0 and function not in log.errors():
+            wrong.append(f"{function} in {state}: refused without a log line naming it")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_an_error_leaves_the_instance_terminated_until_reset(fmi3_dir):
+    """FMI 3.0: 'If any function called in super state FMUStateSettable returns fmi3Error, the
+    FMU enters state Terminated' (2.3); fmi3Reset is allowed there and leads to instantiated."""
+    fmu, log = _in_state(fmi3_dir, "stepMode")
+    assert _call(fmu, "fmi3EnterInitializationMode") == 3   # not allowed in stepMode
+    assert _call(fmu, "fmi3DoStep") == 3 and "not allowed in state terminated" in log.errors()
+    assert _call(fmu, "fmi3GetFloat64") == 0
+    assert _call(fmu, "fmi3Reset") == 0 and _call(fmu, "fmi3EnterInitializationMode") == 0
+
+
+def test_a_step_past_the_stop_time_is_an_error(fmi3_dir):
+    fmu, log = _instance(fmi3_dir)
+    fmu.enterInitializationMode(startTime=0.0, stopTime=2e-3)
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 1e-3)
+    fmu.doStep(1e-3, 1e-3)   # ends at the stop time (to within the host's rounding)
+    with pytest.raises(FMICallException):
+        fmu.doStep(2e-3, 1e-3)
+    assert "after the stop time" in log.errors()
+
+
+def test_event_mode_and_other_interface_types_are_refused_at_instantiation(fmi3_dir):
+    log = Logged()
+    fmu = FMU3Slave(guid=_token(fmi3_dir), unzipDirectory=str(fmi3_dir), modelIdentifier=native.MODEL,
+                    instanceName="events")
+    with pytest.raises(Exception):
+        fmu.instantiate(eventModeUsed=True, logMessage=log)
+    assert "eventModeUsed must be false" in log.errors()
