@@ -79,12 +79,14 @@ def test_the_fmu_holds_no_python_and_all_its_sources(native_shearer_fmu, tmp_pat
 
 @pytest.mark.parametrize("target", list(toolchain.TARGETS))
 def test_the_fmi_layer_compiles_without_a_warning(native_shearer_fmu, tmp_path, target):
-    """The hand-written C, with the strict warnings it is built with, as errors, for every target."""
+    """The hand-written C (the instance layer, the FMI 2.0 front), with the strict warnings it is
+    built with, as errors, for every target."""
     sources = _extract(native_shearer_fmu, tmp_path) / "sources"
-    done = subprocess.run([*toolchain.compiler(target), *native.CFLAGS, *native.WARNINGS[native.LAYER.name],
-                           "-Werror", f"-I{sources}", "-c", str(sources / native.LAYER.name),
-                           "-o", str(tmp_path / "layer.o")], capture_output=True, text=True)
-    assert done.returncode == 0 and not done.stderr, done.stderr
+    for name in native.HAND_WRITTEN:
+        done = subprocess.run([*toolchain.compiler(target), *native.CFLAGS, *native.WARNINGS[name],
+                               "-Werror", f"-I{sources}", "-c", str(sources / name),
+                               "-o", str(tmp_path / "layer.o")], capture_output=True, text=True)
+        assert done.returncode == 0 and not done.stderr, name + ": " + done.stderr
 
 
 # -- the same numbers --------------------------------------------------------------------------
