@@ -4,7 +4,7 @@
    the Modelica Reference-FMUs put one model behind fmi2Functions.c and fmi3Functions.c.
 
    The calls allowed in each state are FMI 3.0's (shearer_core/lifecycle_fmi3.py, generated
-   into fmi3_lifecycle.h): every exported function starts with ENTER, which refuses a pointer
+   into fmi3_config.h): every exported function starts with ENTER, which refuses a pointer
    that is no live instance of ours (the registry: never read through a freed one), a call
    outside its states and a function of the other interface type. As FMI 3.0 says, any
    fmi3Error leaves the instance terminated and fmi3Discard changes nothing.
@@ -24,7 +24,7 @@
 
 #include "fmi3Functions.h"
 #include "shearer_instance.h"
-#include "fmi3_lifecycle.h"
+#include "fmi3_config.h"
 #include "fmi2_registry.h"
 
 /* fmi2_log_filter.h is the one body of the logging settings (shared with the FMI 2.0 front
@@ -42,13 +42,12 @@ typedef fmi3String fmi2String;
 #include "fmi2_log_filter.h"
 
 #define COMPONENT_MAGIC 0x53484633u   /* marks a live Component ("SHF3") */
-#define VR_TIME N_VARIABLES           /* shearer_host.native_fmi3.TIME_VR */
 
 /* What an fmi3Instance points to: the instance, its interface type and the host's logging. */
 typedef struct {
     uint32_t magic;
     Instance core;
-    int interface;                  /* IF_ME or IF_CS (fmi3_lifecycle.h) */
+    int interface;                  /* IF_ME or IF_CS (fmi3_config.h) */
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment environment;
     int logging_on;
