@@ -22,7 +22,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* the standard's fmi3FunctionTypes.h declares two callbacks with `()`, which clang reports */
+#if defined(__clang__)
+#pragma clang diagnostic push
+#pragma clang diagnostic ignored "-Wstrict-prototypes"
+#endif
 #include "fmi3Functions.h"
+#if defined(__clang__)
+#pragma clang diagnostic pop
+#endif
 #include "shearer_instance.h"
 #include "fmi3_config.h"
 #include "fmi2_registry.h"

@@ -84,6 +84,16 @@ def test_its_variables_are_the_fmi2_fmus(native_fmi3_fmu, native_shearer_fmu):
     assert three.defaultExperiment.stopTime == two.defaultExperiment.stopTime
 
 
+@pytest.mark.parametrize("target", [t.name for t in native_fmi3.TARGETS])
+def test_the_fmi3_front_compiles_without_a_warning(fmi3_dir, tmp_path, target):
+    """fmi3_shearer.c with the strict warnings it is built with, as errors, for every target."""
+    sources = fmi3_dir / "sources"
+    done = subprocess.run([*toolchain.compiler(target), *native.CFLAGS, *native_fmi3.WARNINGS[native_fmi3.FRONT.name],
+                           "-Werror", f"-I{sources}", "-c", str(sources / native_fmi3.FRONT.name),
+                           "-o", str(tmp_path / "front.o")], capture_output=True, text=True)
+    assert done.returncode == 0 and not done.stderr, done.stderr
+
+
 # -- the same bits as FMI 2.0 -------------------------------------------------------------------
 
 def test_the_paper_case_gives_the_fmi2_bits_through_fmpy(native_fmi3_fmu, native_shearer_fmu):
