@@ -1,4 +1,4 @@
-"""The FMI 2.0 co-simulation life cycle, as one table: which fmi2 function is
+"""The FMI 2.0 life cycle, as one table per interface: which fmi2 function is
 allowed in which state, and where a call leaves the instance.
 
 Transcribed from the standard (FMI 2.0.5, section 4.2.4 "State Machine of
@@ -15,6 +15,12 @@ and changes nothing. Neither FMU ever returns fmi2Pending, so stepInProgress
 and stepCanceled are never entered (fmi2CancelStep, allowed only in
 stepInProgress, is always refused); fatal is entered only by the pythonfmu
 FMUs, when pythonfmu answers fmi2Fatal.
+
+Model Exchange (`ME_ALLOWED`, `ME_MOVES`) is FMI 2.0.5 section 3.2.3's table, read by
+the same rule (footnote 8 of fmi2SetTime in eventMode counts as allowed too). Only
+the native CoalShearer has Model Exchange (the pythonfmu shim stays co-simulation):
+an instance's interface is fixed at fmi2Instantiate, and a function of the other
+interface is refused in every state.
 """
 from __future__ import annotations
 
@@ -77,48 +83,104 @@ MOVES = {
 }
 STATUSES = ("ok", "discard", "error")   # the statuses MOVES may name
 
+# -- Model Exchange (FMI 2.0.5, section 3.2.3) ---------------------------------------------------
+
+ME_STATES = ("instantiated", "initializationMode", "eventMode", "continuousTimeMode", "terminated", "error",
+             "fatal")
+ALL_STATES = STATES + tuple(s for s in ME_STATES if s not in STATES)   # one bit each, CS's first
+
+_ME_ALL = frozenset(ME_STATES)
+_ME_EXCEPT = lambda *left_out: _ME_ALL - frozenset(left_out)
+_ME_SOLVED = _ONLY("initializationMode", "eventMode", "continuousTimeMode", "terminated", "error")
+
+# function -> the states it is allowed in (the standard's table, row by row)
+ME_ALLOWED = {
+    "fmi2GetTypesPlatform": _ME_EXCEPT("fatal") | {START_END},
+    "fmi2GetVersion": _ME_EXCEPT("fatal") | {START_END},
+    "fmi2SetDebugLogging": _ME_EXCEPT("fatal"),
+    "fmi2Instantiate": _ONLY(START_END),
+    "fmi2FreeInstance": _ME_EXCEPT("fatal"),
+    "fmi2SetupExperiment": _ONLY("instantiated"),
+    "fmi2EnterInitializationMode": _ONLY("instantiated"),
+    "fmi2ExitInitializationMode": _ONLY("initializationMode"),
+    "fmi2Terminate": _ONLY("eventMode", "continuousTimeMode"),
+    "fmi2Reset": _ME_EXCEPT("fatal"),
+    **{f"fmi2Get{t}": _ME_SOLVED for t in ("Real", "Integer", "Boolean", "String")},
+    "fmi2SetReal": _ONLY("instantiated", "initializationMode", "eventMode", "continuousTimeMode"),
+    **{f"fmi2Set{t}": _ONLY("instantiated", "initializationMode", "eventMode")
+       for t in ("Integer", "Boolean", "String")},
+    **{f: _ME_EXCEPT("fatal")
+       for f in ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
+                 "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate")},
+    "fmi2GetDirectionalDerivative": _ME_SOLVED,
+    "fmi2EnterEventMode": _ONLY("eventMode", "continuousTimeMode"),
+    "fmi2NewDiscreteStates": _ONLY("eventMode"),
+    "fmi2EnterContinuousTimeMode": _ONLY("eventMode"),
+    "fmi2CompletedIntegratorStep": _ONLY("continuousTimeMode"),
+    "fmi2SetTime": _ONLY("eventMode", "continuousTimeMode"),
+    "fmi2SetContinuousStates": _ONLY("continuousTimeMode"),
+    **{f: _ME_SOLVED for f in ("fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetDerivatives")},
+    "fmi2GetNominalsOfContinuousStates": _ME_EXCEPT("fatal"),
+}
+
+ME_MOVES = {
+    "fmi2Instantiate": {"ok": "instantiated"},
+    "fmi2EnterInitializationMode": {"ok": "initializationMode"},
+    "fmi2ExitInitializationMode": {"ok": "eventMode", "error": "error"},
+    "fmi2EnterEventMode": {"ok": "eventMode"},
+    "fmi2EnterContinuousTimeMode": {"ok": "continuousTimeMode"},
+    "fmi2Terminate": {"ok": "terminated"},
+    "fmi2Reset": {"ok": "instantiated"},
+    "fmi2SetFMUstate": {"ok": RESTORED},
+    "fmi2FreeInstance": {"ok": START_END},
+}
+
+INTERFACES = {"cs": (STATES, ALLOWED, MOVES), "me": (ME_STATES, ME_ALLOWED, ME_MOVES)}
+
 
 def check() -> None:
-    """ValueError if the table is not well formed (every function and state known)."""
-    known = _ALL | {START_END}
-    for function, states in ALLOWED.items():
-        if not states <= known:
-            raise ValueError(f"{function}: unknown states {sorted(states - known)}")
-    for function, moves in MOVES.items():
-        if function not in ALLOWED or not set(moves) <= set(STATUSES):
-            raise ValueError(f"{function}: {moves}")
-        if not set(moves.values()) <= known | {RESTORED}:
-            raise ValueError(f"{function}: moves to an unknown state: {moves}")
+    """ValueError if the tables are not well formed (every function and state known)."""
+    for interface, (states, allowed, moves_of) in INTERFACES.items():
+        known = frozenset(states) | {START_END}
+        for function, where in allowed.items():
+            if not where <= known:
+                raise ValueError(f"{interface} {function}: unknown states {sorted(where - known)}")
+        for function, moves in moves_of.items():
+            if function not in allowed or not set(moves) <= set(STATUSES):
+                raise ValueError(f"{interface} {function}: {moves}")
+            if not set(moves.values()) <= known | {RESTORED}:
+                raise ValueError(f"{interface} {function}: moves to an unknown state: {moves}")
 
 
-def allowed_in(state: str) -> list:
+def allowed_in(state: str, interface: str = "cs") -> list:
     """The functions allowed in `state`, in the table's order."""
-    return [f for f, states in ALLOWED.items() if state in states]
+    return [f for f, states in INTERFACES[interface][1].items() if state in states]
 
 
-def after(function: str, status: str, state: str) -> str:
+def after(function: str, status: str, state: str, interface: str = "cs") -> str:
     """The state a call of `function` allowed in `state` that returned `status` leaves."""
     if status == "fatal":
         return "fatal"
-    return MOVES.get(function, {}).get("ok" if status == "warning" else status, state)
+    return INTERFACES[interface][2].get(function, {}).get("ok" if status == "warning" else status, state)
 
 
-def markdown_table() -> str:
+def markdown_table(interface: str = "cs") -> str:
     """docs/fmu.md's table of the calls allowed per state (tests/test_docs.py keeps it equal)."""
-    states = [s for s in STATES if s not in NEVER_ENTERED]
+    all_states, allowed_of, _ = INTERFACES[interface]
+    states = [s for s in all_states if s not in NEVER_ENTERED]
     rows = ["| function | " + " | ".join(states) + " |", "| --- |" + " :-: |" * len(states)]
-    for function, allowed in ALLOWED.items():
+    for function, allowed in allowed_of.items():
         if function != "fmi2Instantiate":
             rows.append(f"| `{function}` | " + " | ".join("x" if s in allowed else "" for s in states) + " |")
     return "\n".join(rows)
 
 
-def markdown_moves() -> str:
+def markdown_moves(interface: str = "cs") -> str:
     """docs/fmu.md's table of where an allowed call leaves the instance."""
     named = {"ok": "fmi2OK, fmi2Warning", "discard": "fmi2Discard", "error": "fmi2Error"}
     rows = ["| call | returns | the instance is then |", "| --- | --- | --- |"]
     void = {"fmi2Instantiate": "an instance", "fmi2FreeInstance": "(void)"}
-    for function, moves in MOVES.items():
+    for function, moves in INTERFACES[interface][2].items():
         for status, state in moves.items():
             target = "the state the FMU state was taken in" if state == RESTORED else \
                 "freed (no instance)" if state == START_END else state

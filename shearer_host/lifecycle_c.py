@@ -7,6 +7,11 @@ Each state is one bit (ST_*); MASK_<function> is the states the function is
 allowed in, ALLOWED_TEXT_<function> their names for the log, ON_OK_/ON_DISCARD_/
 ON_ERROR_<function> the state a call leaves (ST_UNCHANGED, or ST_RESTORED for
 the state saved in the FMU state). lifecycle_after() applies them.
+
+With model_exchange (the native FMU): the Model Exchange states get bits too
+(after co-simulation's, which keep theirs), and every function of either table
+has both sets, the co-simulation ones above and ME_MASK_, ME_ALLOWED_TEXT_,
+ME_ON_*_<function> (a function of the other interface has mask 0).
 """
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ def state_macro(state: str) -> str:
 
 
 def _mask(states) -> str:
-    named = [state_macro(s) for s in lifecycle.STATES if s in states]
+    named = [state_macro(s) for s in lifecycle.ALL_STATES if s in states]
     return "(" + " | ".join(named) + ")" if named else "0"
 
 
@@ -31,10 +36,23 @@ def _target(target) -> str:
     return "ST_RESTORED" if target == lifecycle.RESTORED else state_macro(target)
 
 
-def header_lines() -> list:
+def _function_lines(prefix, function, states, allowed_of, moves_of, other) -> list:
+    """MASK_, ALLOWED_TEXT_, ON_*_ of one function in one interface's table (prefix "" or "ME_")."""
+    allowed = allowed_of.get(function, frozenset())
+    moves = moves_of.get(function, {})
+    text = ", ".join(s for s in (lifecycle.START_END, *states) if s in allowed) or \
+        f"no state: it is not a function of {other}"
+    return [f"#define {prefix}MASK_{function} {_mask(allowed)}",
+            f"#define {prefix}ALLOWED_TEXT_{function} \"{text}\"",
+            *(f"#define {prefix}ON_{status.upper()}_{function} {_target(moves.get(status))}"
+              for status in lifecycle.STATUSES)]
+
+
+def header_lines(model_exchange: bool = False) -> list:
     lifecycle.check()
-    states = lifecycle.STATES
-    lines = ["/* The FMI 2.0 co-simulation life cycle (shearer_core/lifecycle.py; the standard's table of",
+    states = lifecycle.ALL_STATES if model_exchange else lifecycle.STATES
+    interfaces = "co-simulation and Model Exchange life cycles" if model_exchange else "co-simulation life cycle"
+    lines = [f"/* The FMI 2.0 {interfaces} (shearer_core/lifecycle.py; the standard's table of",
              "   allowed calls per state): one bit per state, a mask per function. */",
              "enum {",
              f"    {state_macro(lifecycle.START_END)} = 0,   /* no instance */",
@@ -44,16 +62,19 @@ def header_lines() -> list:
              f"#define N_LIFECYCLE_STATES {len(states)}",
              f"#define ST_SAVABLE {_mask(lifecycle.ALLOWED['fmi2GetFMUstate'] - lifecycle.NEVER_ENTERED)}"
              "   /* the states an FMU state can hold */",
+             *([f"#define ME_ST_SAVABLE {_mask(lifecycle.ME_ALLOWED['fmi2GetFMUstate'])}"] if model_exchange else []),
              "static const char *const LIFECYCLE_STATE_NAMES[N_LIFECYCLE_STATES] = {"
              + ", ".join(f'"{s}"' for s in states) + "};",
              ""]
-    for function, allowed in lifecycle.ALLOWED.items():
-        moves = lifecycle.MOVES.get(function, {})
-        text = ", ".join(s for s in (lifecycle.START_END, *states) if s in allowed)
-        lines += [f"#define MASK_{function} {_mask(allowed)}",
-                  f"#define ALLOWED_TEXT_{function} \"{text}\"",
-                  *(f"#define ON_{status.upper()}_{function} {_target(moves.get(status))}"
-                    for status in lifecycle.STATUSES)]
+    functions = list(lifecycle.ALLOWED)
+    if model_exchange:
+        functions += [f for f in lifecycle.ME_ALLOWED if f not in lifecycle.ALLOWED]
+    for function in functions:
+        lines += _function_lines("", function, lifecycle.STATES, lifecycle.ALLOWED, lifecycle.MOVES,
+                                 "FMI 2.0 for Co-Simulation")
+        if model_exchange:
+            lines += _function_lines("ME_", function, lifecycle.ME_STATES, lifecycle.ME_ALLOWED, lifecycle.ME_MOVES,
+                                     "FMI 2.0 for Model Exchange")
     lines += [
         "",
         "static inline const char *lifecycle_state_name(int state)",
@@ -74,4 +95,7 @@ def header_lines() -> list:
         "#define LIFECYCLE_AFTER(F, state, status) lifecycle_after(state, status, ON_OK_##F, ON_DISCARD_##F, "
         "ON_ERROR_##F)",
     ]
+    if model_exchange:
+        lines.append("#define LIFECYCLE_AFTER_ME(F, state, status) lifecycle_after(state, status, ME_ON_OK_##F, "
+                     "ME_ON_DISCARD_##F, ME_ON_ERROR_##F)")
     return lines

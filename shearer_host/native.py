@@ -38,10 +38,11 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import dostep, interface, model, params, stepper
+from shearer_core.interface import Variable
 from shearer_core.params import (DESCRIPTIONS, GENERIC_SLIPS, NOT_FINITE, PLAUSIBLE, RULE_TESTS, UNITS,
                                  field_names, parameter_rules, plausible_range)
 
-from . import lifecycle_c, toolchain
+from . import lifecycle_c, native_structure, toolchain
 from .model_description import complete_model_description, to_bytes
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -67,6 +68,35 @@ HAND_WRITTEN = (LAYER.name, INSTANCE[0].name)
 STRICT = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wshadow")
 WARNINGS = {LAYER.name: STRICT, INSTANCE[0].name: STRICT,
             KERNEL[0].name: ("-Wall", "-Wno-unused-variable"), JACOBIAN[0].name: ("-Wall", "-Wno-unused-variable")}
+
+
+# -- Model Exchange: the continuous states and their derivatives ------------------------------------
+
+STATES = model.COORDINATES + model.RATES   # the continuous states: outputs 0..9, in the doStep's x order
+_PER_SECOND = {"m": "m/s", "m/s": "m/s2", "rad": "rad/s", "rad/s": "rad/s2"}
+# The states' nominal values (their `nominal` attribute and fmi2GetNominalsOfContinuousStates):
+# the shearer vibrates by millimetres and milliradians, at rates of about ten times that per
+# second (the loads' 6 rad/s). Integrators scale their absolute tolerance by them (fmpy's CVode:
+# atol = rtol * nominal); FMI's default 1 would let a 1e-10 tolerance miss 1e-6 of u's 0.1 mm range.
+NOMINALS = {"m": 1e-3, "rad": 1e-3, "m/s": 1e-2, "rad/s": 1e-2}
+
+
+def state_nominals() -> list:
+    units = {v.name: v.unit for v in interface.OUTPUTS}
+    return [NOMINALS[units[name]] for name in STATES]
+
+
+def derivative_variables() -> list:
+    """der(u) .. der(phi2_dot): local variables after interface.VARIABLES (value references
+    N .. N + 9), each the derivative of its state (ModelStructure <Derivatives>)."""
+    outputs = {v.name: v for v in interface.OUTPUTS}
+    return [Variable(f"der({name})", "local", _PER_SECOND[outputs[name].unit], f"time derivative of {name}")
+            for name in STATES]
+
+
+def variables() -> list:
+    """Every variable of the native FMU, by value reference: the pythonfmu FMU's, then the derivatives."""
+    return list(interface.VARIABLES) + derivative_variables()
 
 
 # -- what the C layer checks and says, from the Python checks' own tables and words ----------------
@@ -175,6 +205,7 @@ def layout() -> dict:
                          f"and there must be {len(states)} initial values")
     out["VR_RK4_MAX_STEP"] = names.index("rk4_max_step")
     out["VR_EXTERNAL_HYDRAULICS"] = names.index("external_hydraulics")
+    out["VR_DERIVATIVES"] = len(names)   # der(x_i) at VR_DERIVATIVES + i (derivative_variables)
     return out
 
 
@@ -226,9 +257,9 @@ def config_header(token: str) -> str:
     """shearer_config.h: the variable table, value references and checks for the C layer."""
     vr = layout()
     types = {"Real": "T_REAL", "Boolean": "T_BOOLEAN"}
-    causalities = {"input": "C_INPUT", "output": "C_OUTPUT", "parameter": "C_PARAMETER"}
+    causalities = {"input": "C_INPUT", "output": "C_OUTPUT", "parameter": "C_PARAMETER", "local": "C_LOCAL"}
     rows = []
-    for v in interface.VARIABLES:
+    for v in variables():
         if v.type not in types:
             raise ValueError(f"variable {v.name}: the native layer has no {v.type} variables")
         start = 0.0 if v.start is None else float(v.start)
@@ -243,7 +274,7 @@ def config_header(token: str) -> str:
         "",
         f"#define MODEL_IDENTIFIER {_c_string(MODEL)}",
         f"#define INSTANTIATION_TOKEN {_c_string(token)}",
-        f"#define N_VARIABLES {len(interface.VARIABLES)}",
+        f"#define N_VARIABLES {len(variables())}",
         f"#define N_FMU_INPUTS {len(interface.INPUTS)}",
         *(f"#define {key} {value}" for key, value in vr.items()),
         "",
@@ -252,12 +283,15 @@ def config_header(token: str) -> str:
         f"    || SHEARER_N_PARAMS != {len(field_names())} || SHEARER_N_STATES != {len(interface.INITIAL_STATE)}",
         "#error \"_dostep.h does not match shearer_core (interface.py, dostep.py): regenerate (make regen)\"",
         "#endif",
+        f"#define N_EVENT_INDICATORS 0   /* no events: the loads and the port are continuous inputs */",
+        "/* the continuous states' nominal values (shearer_host.native.NOMINALS) */",
+        f"static const double STATE_NOMINALS[{len(STATES)}] = {{{', '.join(map(_c_double, state_nominals()))}}};",
         "",
         "/* the doStep's input index of each FMU input (shearer_core.dostep.INPUTS) */",
         f"static const int INPUT_SLOTS[N_FMU_INPUTS] = {{{', '.join(map(str, slots))}}};",
         "",
         "enum { T_REAL = 0, T_BOOLEAN = 1 };",
-        "enum { C_INPUT, C_OUTPUT, C_PARAMETER };",
+        "enum { C_INPUT, C_OUTPUT, C_PARAMETER, C_LOCAL };",
         "",
         "typedef struct {",
         "    const char *name, *unit, *description;",
@@ -290,19 +324,28 @@ def lifecycle_header() -> str:
         "#ifndef FMI2_LIFECYCLE_H",
         "#define FMI2_LIFECYCLE_H",
         "",
-        *lifecycle_c.header_lines(),
+        *lifecycle_c.header_lines(model_exchange=True),
         "",
         "#endif",
         ""])
 
 
 def _base_model_description(token: str) -> Element:
-    """The XML pythonfmu's Fmi2Slave.to_xml writes for these variables, with our CoSimulation element."""
+    """The XML pythonfmu's Fmi2Slave.to_xml writes for these variables, with our ModelExchange and
+    CoSimulation elements and the state derivatives."""
     experiment = interface.DEFAULT_EXPERIMENT
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": MODEL, "guid": token, "generationTool": "shearer_host.native",
         "variableNamingConvention": "structured", "description": interface.MODEL_DESCRIPTION,
-        "author": interface.AUTHOR})
+        "author": interface.AUTHOR, "numberOfEventIndicators": "0"})
+    # no events: the loads and the port are continuous inputs, nothing switches
+    me = SubElement(root, "ModelExchange", {
+        "modelIdentifier": MODEL, "needsExecutionTool": "false", "completedIntegratorStepNotNeeded": "true",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
+    files = SubElement(me, "SourceFiles")
+    for name in SOURCE_FILES:
+        SubElement(files, "File", name=name)
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": MODEL, "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
@@ -318,20 +361,40 @@ def _base_model_description(token: str) -> Element:
     SubElement(categories, "Category", name="logAll", description="Log all messages.")
     SubElement(root, "DefaultExperiment", startTime=repr(experiment["start_time"]),
                stopTime=repr(experiment["stop_time"]), stepSize=repr(experiment["step_size"]))
-    variables = SubElement(root, "ModelVariables")
-    for vr, v in enumerate(interface.VARIABLES):
-        scalar = SubElement(variables, "ScalarVariable", name=v.name, valueReference=str(vr),
+    listed = SubElement(root, "ModelVariables")
+    states = {f"der({name})": name for name in STATES}
+    index = {v.name: i + 1 for i, v in enumerate(variables())}
+    for vr, v in enumerate(variables()):
+        scalar = SubElement(listed, "ScalarVariable", name=v.name, valueReference=str(vr),
                             description=v.description, causality=v.causality,
-                            variability=interface.VARIABILITY[v.causality])
+                            variability=interface.VARIABILITY.get(v.causality, "continuous"))
         typed = SubElement(scalar, v.type)
-        if v.causality != "output":
+        if v.causality in ("input", "parameter"):
             typed.set("start", "")   # filled in exactly by complete_model_description
+        if v.name in states:
+            typed.set("derivative", str(index[states[v.name]]))
+        if v.name in STATES:
+            typed.set("nominal", repr(state_nominals()[STATES.index(v.name)]))
     SubElement(root, "ModelStructure")
     return root
 
 
+def _model_structure(root: Element) -> Element:
+    """ModelStructure's Outputs, Derivatives and InitialUnknowns with their dependencies, from the
+    exact Jacobian's sparsity (shearer_host.native_structure)."""
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    lists = native_structure.dependencies(variables(), {f"der({name})": name for name in STATES})
+    for tag in ("Outputs", "Derivatives", "InitialUnknowns"):
+        node = SubElement(structure, tag)
+        for unknown, known in lists[tag]:
+            SubElement(node, "Unknown", index=str(unknown), dependencies=" ".join(map(str, known)))
+    return root
+
+
 def model_description(token: str) -> bytes:
-    return to_bytes(complete_model_description(_base_model_description(token), interface.VARIABLES))
+    return to_bytes(_model_structure(complete_model_description(_base_model_description(token), variables())))
 
 
 def build_description() -> bytes:

@@ -14,6 +14,7 @@ def test_fmu_doc_lists_every_variable_as_the_interface_defines_it():
 def test_fmu_doc_lists_the_calls_allowed_per_state_as_the_life_cycle_table_says():
     doc = (ROOT / "docs" / "fmu.md").read_text()
     assert lifecycle.markdown_table() in doc and lifecycle.markdown_moves() in doc
+    assert lifecycle.markdown_table("me") in doc and lifecycle.markdown_moves("me") in doc
 
 
 def test_readme_lists_every_variable_and_starts_with_the_two_commands():

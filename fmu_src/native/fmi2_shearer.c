@@ -3,8 +3,9 @@
    which holds the variables, checks, doStep and FMU states and explains every refusal.
 
    Where pythonfmu cannot return a status (invalid parameters, calls out of order, fixed
-   parameters set late) this FMU returns fmi2Error, as FMI intends. The calls allowed in
-   each state are FMI 2.0's (shearer_core/lifecycle.py, generated into fmi2_lifecycle.h:
+   parameters set late) this FMU returns fmi2Error, as FMI intends. An instance is Model
+   Exchange or co-simulation, as fmi2Instantiate asked. The calls allowed in each state are
+   FMI 2.0's for its interface (shearer_core/lifecycle.py, generated into fmi2_lifecycle.h:
    the masks are this front's, FMI 3.0's state machine is another): every exported
    function starts with ENTER, which refuses a pointer that is no live instance of ours
    (the registry: never read through a freed one) and a call outside its states.
@@ -72,18 +73,23 @@ static fmi2Status moved(Instance *m, int to, fmi2Status status)
     return status;
 }
 
+/* F's mask and allowed states in the table of m's interface */
+#define MASK_OF(m, F) ((m)->s.model_exchange ? ME_MASK_##F : MASK_##F)
+#define ALLOWED_TEXT_OF(m, F) ((m)->s.model_exchange ? ME_ALLOWED_TEXT_##F : ALLOWED_TEXT_##F)
+
 /* The first lines of every exported function F: k the live component c, m its instance, in a
    state F is allowed in. */
 #define ENTER(F) \
     Component *k = component_of(c); \
-    if (!k || !allowed(&k->core, MASK_##F, #F, ALLOWED_TEXT_##F)) return fmi2Error; \
+    if (!k || !allowed(&k->core, MASK_OF(&k->core, F), #F, ALLOWED_TEXT_OF(&k->core, F))) return fmi2Error; \
     Instance *const m = &k->core; \
     (void)m
 /* Return the status of `call`, the instance moved to the state the table says F leaves. */
 #define LEAVE(F, call) \
     do { \
         const fmi2Status status_ = (fmi2Status)(call); \
-        return moved(m, LIFECYCLE_AFTER(F, m->s.mode, status_), status_); \
+        return moved(m, m->s.model_exchange ? LIFECYCLE_AFTER_ME(F, m->s.mode, status_) \
+                                            : LIFECYCLE_AFTER(F, m->s.mode, status_), status_); \
     } while (0)
 
 /* -- creation, logging, life cycle ---------------------------------------------------------- */
@@ -112,9 +118,9 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         instance_log(&probe.core, INSTANCE_ERROR, "fmi2Instantiate: instanceName must be a non-empty string");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
-        instance_log(&probe.core, INSTANCE_ERROR, "fmi2Instantiate: %s is a co-simulation FMU (fmuType %d requested)",
-                     MODEL_IDENTIFIER, (int)fmuType);
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        instance_log(&probe.core, INSTANCE_ERROR, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (%d) nor "
+                     "fmi2CoSimulation (%d)", (int)fmuType, (int)fmi2ModelExchange, (int)fmi2CoSimulation);
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
@@ -138,22 +144,26 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     k->logging_on = loggingOn != fmi2False;
     k->categories = ~0u;
     instance_init(&k->core, to_host, k);
-    k->core.s.mode = ON_OK_fmi2Instantiate;
+    k->core.s.model_exchange = fmuType == fmi2ModelExchange;
+    k->core.s.mode = k->core.s.model_exchange ? ME_ON_OK_fmi2Instantiate : ON_OK_fmi2Instantiate;
     if (!registry_add(&live_components, k)) {
         free(k);
         free(name);
         instance_log(&probe.core, INSTANCE_FATAL, "fmi2Instantiate: out of memory");
         return NULL;
     }
-    instance_log(&k->core, INSTANCE_OK, "%s %s: native FMU, the generated C doStep (%d variables)",
-                 MODEL_IDENTIFIER, INSTANTIATION_TOKEN, N_VARIABLES);
+    instance_log(&k->core, INSTANCE_OK, "%s %s: native FMU, %s, the generated C doStep (%d variables)",
+                 MODEL_IDENTIFIER, INSTANTIATION_TOKEN, k->core.s.model_exchange ? "Model Exchange" : "co-simulation",
+                 N_VARIABLES);
     return k;
 }
 
 FMI2_Export void fmi2FreeInstance(fmi2Component c)
 {
     Component *k = component_of(c);   /* a second free, or a pointer never ours: not live, ignored */
-    if (!k || !allowed(&k->core, MASK_fmi2FreeInstance, "fmi2FreeInstance", ALLOWED_TEXT_fmi2FreeInstance)) return;
+    if (!k || !allowed(&k->core, MASK_OF(&k->core, fmi2FreeInstance), "fmi2FreeInstance",
+                       ALLOWED_TEXT_OF(&k->core, fmi2FreeInstance)))
+        return;
     if (!registry_remove(&live_components, k)) return;
     k->magic = 0;
     free(k->name);
@@ -204,7 +214,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER(fmi2Reset);
     instance_reset(m);
-    m->s.mode = ON_OK_fmi2Instantiate;
+    m->s.mode = m->s.model_exchange ? ME_ON_OK_fmi2Instantiate : ON_OK_fmi2Instantiate;
     LEAVE(fmi2Reset, fmi2OK);
 }
 
@@ -402,11 +412,96 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
     return (fmi2Status)instance_serialize(m, FMUstate, serializedState, size, "fmi2SerializeFMUstate");
 }
 
-/* Only states an FMU state can hold in FMI 2.0's life cycle (ST_SAVABLE) are accepted. */
+/* Only states an FMU state can hold in the instance's FMI 2.0 life cycle are accepted. */
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                                fmi2FMUstate *FMUstate)
 {
     ENTER(fmi2DeSerializeFMUstate);
-    return (fmi2Status)instance_deserialize(m, serializedState, size, FMUstate, ST_SAVABLE,
+    return (fmi2Status)instance_deserialize(m, serializedState, size, FMUstate,
+                                            m->s.model_exchange ? ME_ST_SAVABLE : ST_SAVABLE,
                                             "fmi2DeSerializeFMUstate");
+}
+
+/* -- Model Exchange ------------------------------------------------------------------------------
+   No events: the loads and the port are continuous inputs and nothing in the model switches, so
+   there are no event indicators, no time events, and an event iteration needs no new discrete
+   states. */
+
+FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    ENTER(fmi2EnterEventMode);
+    LEAVE(fmi2EnterEventMode, fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
+{
+    ENTER(fmi2NewDiscreteStates);
+    if (!eventInfo) {
+        instance_log(m, INSTANCE_ERROR, "fmi2NewDiscreteStates: eventInfo is NULL");
+        return fmi2Error;
+    }
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->nextEventTimeDefined = fmi2False;
+    eventInfo->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    ENTER(fmi2EnterContinuousTimeMode);
+    LEAVE(fmi2EnterContinuousTimeMode, fmi2OK);
+}
+
+FMI2_Export fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                                   fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ENTER(fmi2CompletedIntegratorStep);
+    if (!enterEventMode || !terminateSimulation) {
+        instance_log(m, INSTANCE_ERROR, "fmi2CompletedIntegratorStep: %s is NULL",
+                     enterEventMode ? "terminateSimulation" : "enterEventMode");
+        return fmi2Error;
+    }
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    ENTER(fmi2SetTime);
+    return (fmi2Status)instance_set_time(m, time, "fmi2SetTime");
+}
+
+FMI2_Export fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    ENTER(fmi2SetContinuousStates);
+    return (fmi2Status)instance_set_continuous_states(m, x, nx, "fmi2SetContinuousStates");
+}
+
+FMI2_Export fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    ENTER(fmi2GetContinuousStates);
+    return (fmi2Status)instance_get_continuous_states(m, x, nx, "fmi2GetContinuousStates");
+}
+
+FMI2_Export fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    ENTER(fmi2GetDerivatives);
+    return (fmi2Status)instance_get_derivatives(m, derivatives, nx, "fmi2GetDerivatives");
+}
+
+FMI2_Export fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    ENTER(fmi2GetNominalsOfContinuousStates);
+    return (fmi2Status)instance_get_nominals(m, x_nominal, nx, "fmi2GetNominalsOfContinuousStates");
+}
+
+FMI2_Export fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    ENTER(fmi2GetEventIndicators);
+    return (fmi2Status)instance_get_event_indicators(m, eventIndicators, ni, "fmi2GetEventIndicators");
 }

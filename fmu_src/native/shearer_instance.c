@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "shearer_instance.h"
+#include "_jacobian.h"
 #include "fmi2_registry.h"
 
 #define STATE_MAGIC 0x53544154u      /* marks an FMU state made by instance_get_state */
@@ -177,7 +178,9 @@ static void kernel_inputs(const double *values, double *inputs)
 void instance_reset(Instance *m)
 {
     Snapshot *s = &m->s;
+    const int32_t model_exchange = s->model_exchange;   /* the interface stays the instance's */
     memset(s, 0, sizeof *s);
+    s->model_exchange = model_exchange;
     s->magic = STATE_MAGIC;
     s->mode = 0;
     s->initialized = 0;
@@ -243,13 +246,12 @@ static void state_text(const double *x, int first_vr, char *text, size_t size)
     }
 }
 
-/* 0 if the current start values make a valid initial state, its outputs in
+/* 0 if the current start values make a valid initial state, its outputs (with these inputs) in
    `outputs`; else why in msg. The state bounds are the doStep's own (shearer_check_state). */
-static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
+static int initial_outputs(Instance *m, const double *inputs, double *outputs, char *msg, size_t size)
 {
     const double *values = m->s.values;
     const int external = values[VR_EXTERNAL_HYDRAULICS] != 0.0;
-    double no_inputs[SHEARER_N_INPUTS] = {0.0};
     long where = -1;
     if (parameter_problem(values, msg, size)) return 1;
     int status = shearer_check_state(values + VR_X0, values + VR_PARAMS, external, m->work, &where);
@@ -264,9 +266,11 @@ static int initial_outputs(Instance *m, double *outputs, char *msg, size_t size)
                  where);
         return 1;
     }
-    shearer_outputs(values + VR_X0, no_inputs, values + VR_PARAMS, external, outputs);
+    shearer_outputs(values + VR_X0, inputs, values + VR_PARAMS, external, outputs);
     return 0;
 }
+
+static const double NO_INPUTS[SHEARER_N_INPUTS] = {0.0};
 
 int instance_known_vr(Instance *m, unsigned int vr, int type, const char *function)
 {
@@ -297,33 +301,78 @@ static int before_initialization(const Instance *m)
     return !m->s.initialized;
 }
 
-/* Outputs read before exitInitializationMode follow the start values (masters
-   pass them on to other FMUs); zeros while the start values are invalid. */
-static double output_value(Instance *m, unsigned int vr, double *provisional, int *ready)
+/* The continuous state now: the start values until initialization is left, then x. */
+static const double *state_now(const Instance *m)
 {
-    if (!before_initialization(m)) return m->s.values[vr];
-    if (!*ready) {
+    return before_initialization(m) ? m->s.values + VR_X0 : m->s.x;
+}
+
+/* What a read computes, at most once per call. Outputs read before exitInitializationMode follow
+   the start values (masters pass them on to other FMUs; co-simulation: with no port force, as the
+   pythonfmu FMU); Model Exchange's follow the state and inputs now, co-simulation's are the last
+   doStep's. The state derivatives are those of the state and inputs now, the port about x.
+   Zeros while the start values are invalid or after a failed initialization. */
+typedef struct {
+    int outputs_ready, derivatives_ready;
+    double outputs[SHEARER_N_OUTPUTS], dx[SHEARER_N_STATES];
+} Computed;
+
+static double output_value(Instance *m, unsigned int vr, Computed *c)
+{
+    if (!before_initialization(m) && !m->s.model_exchange) return m->s.values[vr];
+    if (!c->outputs_ready) {
         char ignored[600];
+        double inputs[SHEARER_N_INPUTS];
+        const double *values = m->s.values;
         const FpEnvironment host = fp_enter();
-        if (initial_outputs(m, provisional, ignored, sizeof ignored))
-            memset(provisional, 0, sizeof(double) * SHEARER_N_OUTPUTS);
+        kernel_inputs(values, inputs);
+        if (before_initialization(m)) {
+            if (initial_outputs(m, m->s.model_exchange ? inputs : NO_INPUTS, c->outputs, ignored, sizeof ignored))
+                memset(c->outputs, 0, sizeof c->outputs);
+        } else if (m->s.init_error[0]) {
+            memset(c->outputs, 0, sizeof c->outputs);
+        } else {
+            shearer_outputs(m->s.x, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0, c->outputs);
+        }
         fp_leave(host);
-        *ready = 1;
+        c->outputs_ready = 1;
     }
-    return provisional[vr - VR_OUTPUTS];
+    return c->outputs[vr - VR_OUTPUTS];
+}
+
+static double derivative_value(Instance *m, unsigned int vr, Computed *c)
+{
+    if (!c->derivatives_ready) {
+        char ignored[600];
+        double inputs[SHEARER_N_INPUTS], outputs[SHEARER_N_OUTPUTS];
+        const double *values = m->s.values;
+        const FpEnvironment host = fp_enter();
+        kernel_inputs(values, inputs);
+        if ((before_initialization(m) && initial_outputs(m, inputs, outputs, ignored, sizeof ignored)) ||
+            (!before_initialization(m) && m->s.init_error[0]))
+            memset(c->dx, 0, sizeof c->dx);
+        else
+            shearer_derivatives(state_now(m), inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
+                                NULL, c->dx);
+        fp_leave(host);
+        c->derivatives_ready = 1;
+    }
+    return c->dx[vr - VR_DERIVATIVES];
 }
 
 InstanceStatus instance_get_reals(Instance *m, const unsigned int vr[], size_t nvr, double out[],
                                   const char *function)
 {
     const int type = T_REAL;
-    double provisional[SHEARER_N_OUTPUTS];
-    int ready = 0;
+    Computed computed;
+    computed.outputs_ready = computed.derivatives_ready = 0;
     if (!instance_arrays_given(m, vr, nvr, out, function)) return INSTANCE_ERROR;
     for (size_t i = 0; i < nvr; i++) {
         if (!instance_known_vr(m, vr[i], type, function)) return INSTANCE_ERROR;
-        out[i] = VARIABLES[vr[i]].causality == C_OUTPUT ? output_value(m, vr[i], provisional, &ready)
-                                                        : m->s.values[vr[i]];
+        const int causality = VARIABLES[vr[i]].causality;
+        out[i] = causality == C_OUTPUT  ? output_value(m, vr[i], &computed)
+                 : causality == C_LOCAL ? derivative_value(m, vr[i], &computed)
+                                        : m->s.values[vr[i]];
     }
     return INSTANCE_OK;
 }
@@ -337,6 +386,11 @@ static InstanceStatus set_value(Instance *m, unsigned int vr, double value, int 
     const VariableInfo *v = &VARIABLES[vr];
     if (v->causality == C_OUTPUT) {
         instance_log(m, INSTANCE_ERROR, "%s: %s is an output and cannot be set", function, v->name);
+        return INSTANCE_ERROR;
+    }
+    if (v->causality == C_LOCAL) {
+        instance_log(m, INSTANCE_ERROR, "%s: %s is a state derivative (computed) and cannot be set", function,
+                     v->name);
         return INSTANCE_ERROR;
     }
     if (v->causality == C_PARAMETER && !before_initialization(m)) {
@@ -435,7 +489,7 @@ static InstanceStatus exit_initialization(Instance *m)
 {
     char why[600];
     m->s.initialized = 1;   /* parameters are fixed from now on, whatever the outcome */
-    if (initial_outputs(m, m->s.values + VR_OUTPUTS, why, sizeof why)) {
+    if (initial_outputs(m, NO_INPUTS, m->s.values + VR_OUTPUTS, why, sizeof why)) {
         memset(m->s.values + VR_OUTPUTS, 0, sizeof(double) * SHEARER_N_OUTPUTS);
         memset(m->s.init_error, 0, sizeof m->s.init_error);
         snprintf(m->s.init_error, sizeof m->s.init_error, "initialization failed: %s", why);
@@ -557,6 +611,140 @@ InstanceStatus instance_do_step(Instance *m, double t, double H)
     return status;
 }
 
+/* -- Model Exchange: the state, its derivatives, no events ------------------------------------ */
+
+static int states_given(Instance *m, const void *x, size_t nx, const char *what, const char *function)
+{
+    if (nx != SHEARER_N_STATES) {
+        instance_log(m, INSTANCE_ERROR, "%s: nx = %lu, but %s has %d continuous states", function, (unsigned long)nx,
+                     MODEL_IDENTIFIER, SHEARER_N_STATES);
+        return 0;
+    }
+    if (!x) {
+        instance_log(m, INSTANCE_ERROR, "%s: %s is NULL", function, what);
+        return 0;
+    }
+    return 1;
+}
+
+/* 1 if x passes the doStep's state checks (shearer_check_state) with the parameters now; else
+   logged, naming the bound it is outside of. */
+static int state_admissible(Instance *m, const double *x, const char *function)
+{
+    const double *values = m->s.values;
+    long where = -1;
+    char state[400];
+    if (shearer_check_state(x, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0, m->work, &where) ==
+        SHEARER_OK)
+        return 1;
+    state_text(x, VR_OUTPUTS, state, sizeof state);
+    instance_log(m, INSTANCE_ERROR, "%s: state refused: %s (%s)", function,
+                 where >= 0 && where < N_STATE_CHECKS ? STATE_CHECKS[where] : "outside the model's bounds", state);
+    return 0;
+}
+
+/* 1 if the inputs the derivatives use are finite and within the doStep's SHEARER_MAX_INPUT:
+   the loads f1..f4 (inputs 0..3) and, with external hydraulics, F_cyl1, F_cyl2 (4, 5); about
+   x itself the port's K_cyl, C_cyl do not act. Else logged, naming the input. */
+static int inputs_usable(Instance *m, const double *inputs, const char *function)
+{
+    char a[32], b[32];
+    const int used = m->s.values[VR_EXTERNAL_HYDRAULICS] != 0.0 ? 6 : 4;
+    for (int i = 0; i < used; i++) {
+        if (isfinite(inputs[i]) && islessequal(fabs(inputs[i]), SHEARER_MAX_INPUT)) continue;
+        if (isfinite(inputs[i]))
+            instance_log(m, INSTANCE_ERROR, "%s: input %s = %s is beyond any physical value (|%s| <= %s)", function,
+                         KERNEL_INPUTS[i], real_text(inputs[i], a), KERNEL_INPUTS[i], g_text(SHEARER_MAX_INPUT, b));
+        else
+            instance_log(m, INSTANCE_ERROR, "%s: input %s = %s is not finite", function, KERNEL_INPUTS[i],
+                         real_text(inputs[i], a));
+        return 0;
+    }
+    return 1;
+}
+
+/* 1 if the instance can differentiate now: parameters and start values valid (before
+   initialization), initialization not failed, the inputs usable, the state within bounds. */
+static int differentiable(Instance *m, const double *inputs, const char *function)
+{
+    char why[600];
+    if (before_initialization(m) && parameter_problem(m->s.values, why, sizeof why)) {
+        instance_log(m, INSTANCE_ERROR, "%s: %s", function, why);
+        return 0;
+    }
+    if (!before_initialization(m) && m->s.init_error[0]) {
+        instance_log(m, INSTANCE_ERROR, "%s: %s", function, m->s.init_error);
+        return 0;
+    }
+    return inputs_usable(m, inputs, function) && state_admissible(m, state_now(m), function);
+}
+
+InstanceStatus instance_set_time(Instance *m, double t, const char *function)
+{
+    if (!isfinite(t)) {
+        char a[32];
+        const FpEnvironment host = fp_enter();
+        instance_log(m, INSTANCE_ERROR, "%s: time %s s is not finite", function, real_text(t, a));
+        fp_leave(host);
+        return INSTANCE_ERROR;
+    }
+    m->s.time = t;
+    return INSTANCE_OK;
+}
+
+InstanceStatus instance_set_continuous_states(Instance *m, const double x[], size_t nx, const char *function)
+{
+    if (!states_given(m, x, nx, "x", function)) return INSTANCE_ERROR;
+    const FpEnvironment host = fp_enter();
+    const int admissible = state_admissible(m, x, function);
+    fp_leave(host);
+    if (!admissible) return INSTANCE_ERROR;
+    memcpy(m->s.x, x, sizeof m->s.x);
+    return INSTANCE_OK;
+}
+
+InstanceStatus instance_get_continuous_states(Instance *m, double x[], size_t nx, const char *function)
+{
+    if (!states_given(m, x, nx, "x", function)) return INSTANCE_ERROR;
+    memcpy(x, state_now(m), sizeof m->s.x);
+    return INSTANCE_OK;
+}
+
+InstanceStatus instance_get_derivatives(Instance *m, double dx[], size_t nx, const char *function)
+{
+    double inputs[SHEARER_N_INPUTS];
+    const double *values = m->s.values;
+    if (!states_given(m, dx, nx, "derivatives", function)) return INSTANCE_ERROR;
+    const FpEnvironment host = fp_enter();
+    kernel_inputs(values, inputs);
+    const int ok = differentiable(m, inputs, function);
+    if (ok)
+        shearer_derivatives(state_now(m), inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0, NULL,
+                            dx);
+    fp_leave(host);
+    return ok ? INSTANCE_OK : INSTANCE_ERROR;
+}
+
+/* The states' nominal attributes (shearer_config.h): their scales, mm and mrad and ten times
+   that per second, for the integrator's absolute tolerance. */
+InstanceStatus instance_get_nominals(Instance *m, double nominal[], size_t nx, const char *function)
+{
+    if (!states_given(m, nominal, nx, "x_nominal", function)) return INSTANCE_ERROR;
+    for (int i = 0; i < SHEARER_N_STATES; i++) nominal[i] = STATE_NOMINALS[i];
+    return INSTANCE_OK;
+}
+
+InstanceStatus instance_get_event_indicators(Instance *m, double z[], size_t nz, const char *function)
+{
+    (void)z;
+    if (nz != N_EVENT_INDICATORS) {
+        instance_log(m, INSTANCE_ERROR, "%s: ni = %lu, but %s has no event indicators", function, (unsigned long)nz,
+                     MODEL_IDENTIFIER);
+        return INSTANCE_ERROR;
+    }
+    return INSTANCE_OK;
+}
+
 /* -- FMU states ---------------------------------------------------------------------------- */
 
 static Registry live_states;
@@ -599,6 +787,12 @@ InstanceStatus instance_set_state(Instance *m, void *state, const char *function
 {
     Snapshot *s = instance_state_of(m, state, function);
     if (!s) return INSTANCE_ERROR;
+    if (s->model_exchange != m->s.model_exchange) {
+        instance_log(m, INSTANCE_ERROR, "%s: a state of a %s instance, this one is %s", function,
+                     s->model_exchange ? "Model Exchange" : "co-simulation",
+                     m->s.model_exchange ? "Model Exchange" : "co-simulation");
+        return INSTANCE_ERROR;
+    }
     memcpy(&m->s, s, sizeof *s);   /* its life-cycle state too */
     return INSTANCE_OK;
 }
@@ -682,7 +876,7 @@ InstanceStatus instance_deserialize(Instance *m, const void *bytes, size_t size,
         else if (memcmp(in + 24, token, TOKEN_BYTES) != 0) problem = "a state of another build of this FMU";
         else if (checksum((const unsigned char *)&s, sizeof s) != sum) problem = "checksum mismatch (damaged bytes)";
         else if (s.magic != STATE_MAGIC || s.init_error[sizeof s.init_error - 1] != '\0' ||
-                 (s.initialized != 0 && s.initialized != 1) ||
+                 (s.initialized != 0 && s.initialized != 1) || (s.model_exchange != 0 && s.model_exchange != 1) ||
                  !(s.mode & savable_modes) || (s.mode & (s.mode - 1)) != 0)   /* one state of the front's */
             problem = "inconsistent contents";
     }

@@ -41,6 +41,7 @@ typedef struct {
     uint32_t magic;
     int32_t mode;                   /* the front's life-cycle state (one bit per state): saved, not read here */
     int32_t initialized;            /* 1 once initialization was left (or failed): parameters are fixed */
+    int32_t model_exchange;         /* the interface, 1: Model Exchange (set by the front, kept by a reset) */
     double time;                    /* s: the model time (the start time before initialization) */
     double values[N_VARIABLES];     /* by value reference; Booleans as 0.0 / 1.0 */
     double x[SHEARER_N_STATES];     /* q then qd */
@@ -97,6 +98,21 @@ InstanceStatus instance_exit_initialization(Instance *m);
 /* One communication step from t of H: INSTANCE_OK, or INSTANCE_DISCARD (logged) with the
    state unchanged. */
 InstanceStatus instance_do_step(Instance *m, double t, double H);
+
+/* -- Model Exchange: the continuous states are the outputs u .. phi2_dot (x of the doStep), their
+   derivatives der(u) .. der(phi2_dot) are VR_DERIVATIVES .. + 9; nx must be SHEARER_N_STATES.
+   Before initialization is left the state is the start values (u0 ..). ------------------------ */
+
+InstanceStatus instance_set_time(Instance *m, double t, const char *function);
+/* Refused (nothing changes) for a state outside the model's bounds, the bound named. */
+InstanceStatus instance_set_continuous_states(Instance *m, const double x[], size_t nx, const char *function);
+InstanceStatus instance_get_continuous_states(Instance *m, double x[], size_t nx, const char *function);
+/* x' of the state and inputs now (the port about x); refused for invalid parameters, unusable
+   inputs or a state outside the model's bounds, each named. */
+InstanceStatus instance_get_derivatives(Instance *m, double dx[], size_t nx, const char *function);
+InstanceStatus instance_get_nominals(Instance *m, double nominal[], size_t nx, const char *function);
+/* No events: nz must be N_EVENT_INDICATORS, 0. */
+InstanceStatus instance_get_event_indicators(Instance *m, double z[], size_t nz, const char *function);
 
 /* -- FMU states (function: the caller's name for the log) ----------------------------------- */
 

@@ -266,10 +266,11 @@ int main(int argc, char **argv)
     CHECK(strcmp(F.GetVersion(), "2.0") == 0);
     CHECK(dlsym(library, "shearer_do_step") == NULL);   /* only the fmi2 functions are exported */
 
-    /* instantiation refused: wrong GUID, model exchange, no callbacks, no name */
+    /* instantiation refused: wrong GUID, an fmuType FMI 2.0 does not have, no callbacks, no name */
     CHECK(F.Instantiate("a", fmi2CoSimulation, "{not-the-guid}", NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
     CHECK(strstr(last_message, "GUID") != NULL);
-    CHECK(F.Instantiate("a", fmi2ModelExchange, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+    CHECK(F.Instantiate("a", (fmi2Type)7, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
+    CHECK(strstr(last_message, "fmuType 7") != NULL);
     CHECK(F.Instantiate("a", fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, NULL, fmi2False, fmi2False) == NULL);
     CHECK(F.Instantiate(NULL, fmi2CoSimulation, INSTANTIATION_TOKEN, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);
     CHECK(F.Instantiate("a", fmi2CoSimulation, NULL, NULL, &CALLBACKS, fmi2False, fmi2False) == NULL);

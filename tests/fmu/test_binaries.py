@@ -161,11 +161,12 @@ def test_the_native_fmu_ships_every_fmi2_desktop_and_nothing_fmi2_does_not_defin
 
 
 @pytest.mark.parametrize("name", list(toolchain.TARGETS))
-def test_a_native_binary_exports_the_fmi2_co_simulation_set_and_nothing_else(native_binaries, name):
+def test_a_native_binary_exports_the_fmi2_set_and_nothing_else(native_binaries, name):
+    """Co-simulation and Model Exchange: every function fmi2Functions.h declares, nothing more."""
     binary = Binary(native_binaries[toolchain.TARGETS[name]])
     check_platform(binary, toolchain.TARGETS[name])
     exported = exported_beyond_the_linker(binary)
-    assert CO_SIMULATION <= exported, sorted(CO_SIMULATION - exported)
+    assert ALL_FMI2 <= exported, sorted(ALL_FMI2 - exported)
     assert exported <= ALL_FMI2, sorted(exported - ALL_FMI2)
 
 

@@ -62,12 +62,54 @@ fmi2GetStringStatus          |  |  |  |x |x |x |  |x |  |
 """
 
 
-def standard() -> dict:
+# FMI 2.0.5 section 3.2.3, Model Exchange (the native FMU's ME instances), the same way
+ME_COLUMNS = ("startEnd", "instantiated", "initializationMode", "eventMode", "continuousTimeMode", "terminated",
+              "error", "fatal")
+ME_STANDARD_TABLE = """
+fmi2GetTypesPlatform              |x |x |x |x |x |x |x |
+fmi2GetVersion                    |x |x |x |x |x |x |x |
+fmi2SetDebugLogging               |  |x |x |x |x |x |x |
+fmi2Instantiate                   |x |  |  |  |  |  |  |
+fmi2FreeInstance                  |  |x |x |x |x |x |x |
+fmi2SetupExperiment               |  |x |  |  |  |  |  |
+fmi2EnterInitializationMode       |  |x |  |  |  |  |  |
+fmi2ExitInitializationMode        |  |  |x |  |  |  |  |
+fmi2Terminate                     |  |  |  |x |x |  |  |
+fmi2Reset                         |  |x |x |x |x |x |x |
+fmi2GetReal                       |  |  |2 |x |x |x |7 |
+fmi2GetInteger                    |  |  |2 |x |x |x |7 |
+fmi2GetBoolean                    |  |  |2 |x |x |x |7 |
+fmi2GetString                     |  |  |2 |x |x |x |7 |
+fmi2SetReal                       |  |1 |3 |4 |5 |  |  |
+fmi2SetInteger                    |  |1 |3 |4 |  |  |  |
+fmi2SetBoolean                    |  |1 |3 |4 |  |  |  |
+fmi2SetString                     |  |1 |3 |4 |  |  |  |
+fmi2GetFMUstate                   |  |x |x |x |x |x |7 |
+fmi2SetFMUstate                   |  |x |x |x |x |x |x |
+fmi2FreeFMUstate                  |  |x |x |x |x |x |x |
+fmi2SerializedFMUstateSize        |  |x |x |x |x |x |x |
+fmi2SerializeFMUstate             |  |x |x |x |x |x |x |
+fmi2DeSerializeFMUstate           |  |x |x |x |x |x |x |
+fmi2GetDirectionalDerivative      |  |  |x |x |x |x |7 |
+fmi2EnterEventMode                |  |  |  |x |x |  |  |
+fmi2NewDiscreteStates             |  |  |  |x |  |  |  |
+fmi2EnterContinuousTimeMode       |  |  |  |x |  |  |  |
+fmi2CompletedIntegratorStep       |  |  |  |  |x |  |  |
+fmi2SetTime                       |  |  |  |8 |x |  |  |
+fmi2SetContinuousStates           |  |  |  |  |x |  |  |
+fmi2GetEventIndicators            |  |  |x |x |x |x |7 |
+fmi2GetContinuousStates           |  |  |x |x |x |x |7 |
+fmi2GetDerivatives                |  |  |x |x |x |x |7 |
+fmi2GetNominalsOfContinuousStates |  |x |x |x |x |x |7 |
+"""
+
+
+def standard(table_text=STANDARD_TABLE, columns=COLUMNS) -> dict:
     """{function: the states the standard allows it in}."""
     table = {}
-    for row in STANDARD_TABLE.strip().splitlines():
+    for row in table_text.strip().splitlines():
         name, *cells = [cell.strip() for cell in row.split("|")]
-        table[name] = {state for state, cell in zip(COLUMNS, cells) if cell}
+        table[name] = {state for state, cell in zip(columns, cells) if cell}
     return table
 
 
@@ -146,3 +188,13 @@ def test_the_table_is_the_standards():
     names = {"startEnd": lifecycle.START_END}
     for function, states in rules.items():
         assert lifecycle.ALLOWED[function] == {names.get(s, s) for s in states}, function
+
+
+def test_the_model_exchange_table_is_the_standards():
+    """lifecycle.ME_ALLOWED, which the native FMU's Model Exchange masks are generated from,
+    against the copy of the standard's Model Exchange table above."""
+    rules = standard(ME_STANDARD_TABLE, ME_COLUMNS)
+    assert set(lifecycle.ME_ALLOWED) == set(rules)
+    names = {"startEnd": lifecycle.START_END}
+    for function, states in rules.items():
+        assert lifecycle.ME_ALLOWED[function] == {names.get(s, s) for s in states}, function

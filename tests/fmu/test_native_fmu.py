@@ -50,22 +50,34 @@ def _extract(fmu, directory):
 # -- a drop-in twin ------------------------------------------------------------------------------
 
 def test_model_description_declares_what_the_pythonfmu_one_declares(native_shearer_fmu, coal_shearer_fmu):
+    """The pythonfmu FMU's variables come first with the same value references and attributes
+    (the states add their nominal), then the state derivatives; the same CoSimulation element;
+    ModelStructure lists the same outputs and initial unknowns (its dependencies, from the
+    Jacobian, and the Derivatives for Model Exchange: tests/fmu/test_native_me.py)."""
     ours, theirs = _xml(native_shearer_fmu), _xml(coal_shearer_fmu)
     for key in ("fmiVersion", "modelName", "description", "author", "variableNamingConvention"):
         assert ours.get(key) == theirs.get(key), key
-    for tag in ("DefaultExperiment", "UnitDefinitions", "LogCategories", "ModelStructure"):
+    for tag in ("DefaultExperiment", "LogCategories"):
         assert ElementTree.tostring(ours.find(tag)) == ElementTree.tostring(theirs.find(tag)), tag
+    their_units = {u.get("name"): ElementTree.tostring(u) for u in theirs.find("UnitDefinitions")}
+    our_units = {u.get("name"): ElementTree.tostring(u) for u in ours.find("UnitDefinitions")}
+    assert {n: our_units[n] for n in their_units} == their_units
     cs_ours, cs_theirs = ours.find("CoSimulation"), theirs.find("CoSimulation")
-    assert cs_ours.attrib == cs_theirs.attrib
+    assert {k: v for k, v in cs_ours.attrib.items() if k != "providesDirectionalDerivative"} == cs_theirs.attrib
     assert [f.get("name") for f in cs_ours.find("SourceFiles")] == list(native.SOURCE_FILES)
     ours_vars, theirs_vars = list(ours.find("ModelVariables")), list(theirs.find("ModelVariables"))
-    assert len(ours_vars) == len(theirs_vars) == len(VARIABLES)
+    assert len(theirs_vars) == len(VARIABLES) and len(ours_vars) == len(VARIABLES) + len(native.STATES)
     for vr, (a, b, v) in enumerate(zip(ours_vars, theirs_vars, VARIABLES)):
         # the value reference is the position in interface.VARIABLES in both
         assert a.attrib == b.attrib and a.get("valueReference") == str(vr) and a.get("name") == v.name
-        assert [(c.tag, c.attrib) for c in a] == [(c.tag, c.attrib) for c in b], v.name
+        ours_typed = [(c.tag, {k: x for k, x in c.attrib.items() if k != "nominal"}) for c in a]
+        assert ours_typed == [(c.tag, c.attrib) for c in b], v.name
+        assert (a[0].get("nominal") is not None) == (v.name in native.STATES), v.name
         if v.start is not None and v.type == "Real":   # exact, not pythonfmu's 16 digits
             assert float(a.find("Real").get("start")) == v.start, v.name
+    for tag in ("Outputs", "InitialUnknowns"):
+        indices = lambda root: [u.get("index") for u in root.find("ModelStructure").find(tag)]
+        assert indices(ours)[:len(indices(theirs))] == indices(theirs), tag
     assert ours.get("guid") != theirs.get("guid")
 
 
