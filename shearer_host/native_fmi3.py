@@ -6,10 +6,13 @@ model.c into both versions.
 
 `make fmu-native` builds it beside build/native/CoalShearer.fmu. What it holds:
 - modelDescription.xml (FMI 3.0) from the same tables as the FMI 2.0 one:
-  shearer_core.interface (variables, value references, start values, DefaultExperiment),
-  shearer_host.model_description (units, display units, exact start literals); Float64 and
-  Boolean variables with the FMI 2.0 FMU's value references, plus the independent variable
-  `time` (FMI 3.0 requires one) after them; <ModelStructure> with Output and InitialUnknown;
+  shearer_core.interface and shearer_host.native.variables() (variables, value references,
+  start values, the state derivatives der(u) .. and the states' nominals, DefaultExperiment),
+  shearer_host.model_description (units, display units, exact start literals),
+  shearer_host.native_structure (the dependencies, from the exact Jacobian's sparsity);
+  Float64 and Boolean variables with the FMI 2.0 FMU's value references, plus the independent
+  variable `time` (FMI 3.0 requires one) after them; <ModelExchange> and <CoSimulation>;
+  <ModelStructure> with Output, ContinuousStateDerivative and InitialUnknown;
 - sources/: the front fmu_src/native/fmi3_shearer.c, the instance layer and the generated
   kernel (the FMI 2.0 FMU's files), shearer_config.h (shearer_host.native.config_header),
   fmi3_config.h (the front's: shearer_core.lifecycle_fmi3 as C masks by shearer_host.lifecycle_c,
@@ -38,7 +41,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 from shearer_core import interface
 
-from . import lifecycle_c, native, toolchain
+from . import lifecycle_c, native, native_structure, toolchain
 from .model_description import DISPLAY_UNITS, UNITS, start_literal, to_bytes
 
 ROOT = native.ROOT
@@ -50,7 +53,7 @@ FRONT_CONFIG = "fmi3_config.h"
 TARGETS = tuple(toolchain.TARGETS[name] for name in
                 ("x86_64-linux", "x86_64-windows", "x86_64-darwin", "aarch64-darwin"))
 # The independent variable (FMI 3.0: exactly one, a float without start), after the FMI 2.0 references.
-TIME_VR = len(interface.VARIABLES)
+TIME_VR = len(native.variables())
 # the front is held to the FMI 2.0 front's warnings, the rest to their own
 WARNINGS = {**native.WARNINGS, FRONT.name: native.WARNINGS[native.LAYER.name]}
 LOG_CATEGORIES = (("logStatusWarning", "fmi3Warning"), ("logStatusDiscard", "fmi3Discard"),
@@ -107,12 +110,18 @@ def model_description(token: str) -> bytes:
         "fmiVersion": "3.0", "modelName": MODEL, "instantiationToken": token,
         "description": interface.MODEL_DESCRIPTION, "author": interface.AUTHOR,
         "generationTool": "shearer_host.native_fmi3", "variableNamingConvention": "structured"})
+    # no events: the loads and the port are continuous inputs, nothing switches (as FMI 2.0's)
+    SubElement(root, "ModelExchange", {
+        "modelIdentifier": MODEL, "needsCompletedIntegratorStep": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true"})
     SubElement(root, "CoSimulation", {
         "modelIdentifier": MODEL, "canHandleVariableCommunicationStepSize": "true",
         "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "hasEventMode": "false",
         "providesIntermediateUpdate": "false"})
-    root.append(_unit_definitions(interface.VARIABLES))
+    variables_ = native.variables()
+    root.append(_unit_definitions(variables_))
     categories = SubElement(root, "LogCategories")
     for name, status in LOG_CATEGORIES:
         SubElement(categories, "Category", name=name, description=f"Log messages with {status} status.")
@@ -123,24 +132,31 @@ def model_description(token: str) -> bytes:
     SubElement(variables, "Float64", name="time", valueReference=str(TIME_VR), causality="independent",
                variability="continuous", description="simulation time", unit="s")
     types = {"Real": "Float64", "Boolean": "Boolean"}
-    for vr, v in enumerate(interface.VARIABLES):
+    vr_of = {v.name: vr for vr, v in enumerate(variables_)}
+    state_of = {f"der({name})": name for name in native.STATES}
+    nominals = dict(zip(native.STATES, native.state_nominals()))
+    for vr, v in enumerate(variables_):
         if v.type not in types:
             raise ValueError(f"variable {v.name}: the native FMU has no {v.type} variables")
         attributes = {"name": v.name, "valueReference": str(vr), "description": v.description,
-                      "causality": v.causality, "variability": interface.VARIABILITY[v.causality]}
+                      "causality": v.causality, "variability": interface.VARIABILITY.get(v.causality, "continuous")}
         if v.type == "Real":
             attributes.update(_float_attributes(v))
+        if v.name in nominals:
+            attributes["nominal"] = repr(nominals[v.name])
+        if v.name in state_of:
+            attributes["derivative"] = str(vr_of[state_of[v.name]])
         elif v.start is not None:
             attributes["start"] = start_literal(v)
         SubElement(variables, types[v.type], attributes)
+    # The FMI 2.0 FMU's dependencies (1-based indices into variables_), as value references.
     structure = SubElement(root, "ModelStructure")
-    outputs = [vr for vr, v in enumerate(interface.VARIABLES) if v.causality == "output"]
-    # Outputs are functions of the state only (updated by doStep and at initialization): no
-    # direct dependency on an input, as in the FMI 2.0 FMU.
-    for vr in outputs:
-        SubElement(structure, "Output", valueReference=str(vr), dependencies="")
-    for vr in outputs:
-        SubElement(structure, "InitialUnknown", valueReference=str(vr))
+    lists = native_structure.dependencies(variables_, state_of)
+    for tag, fmi3_tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
+                          ("InitialUnknowns", "InitialUnknown")):
+        for unknown, known in lists[tag]:
+            SubElement(structure, fmi3_tag, valueReference=str(unknown - 1),
+                       dependencies=" ".join(str(k - 1) for k in known))
     return to_bytes(root)
 
 

@@ -183,12 +183,9 @@ FMI3_Export fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, f
                                                       fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                                       fmi3LogMessageCallback logMessage)
 {
-    (void)resourcePath, (void)visible, (void)instanceName, (void)instantiationToken, (void)loggingOn;
-    if (logMessage)
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateModelExchange: this build of " MODEL_IDENTIFIER " is Co-Simulation only "
-                   "(its modelDescription.xml has no <ModelExchange>)");
-    return NULL;
+    (void)resourcePath, (void)visible;   /* nothing is read from resources/ */
+    return instantiate(IF_ME, instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage,
+                       "fmi3InstantiateModelExchange");
 }
 
 FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
@@ -654,82 +651,91 @@ FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boole
     return fmi3OK;
 }
 
-/* -- Model Exchange: not in this build (fmi3InstantiateModelExchange refuses, so ENTER refuses
-   each of these for the Co-Simulation instances there are) ------------------------------------- */
+/* -- Model Exchange: the continuous states are the outputs u .. phi2_dot, no events ------------ */
 
 FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
     ENTER(fmi3EnterContinuousTimeMode);
-    return fmi3Error;
+    LEAVE(fmi3EnterContinuousTimeMode, fmi3OK);
 }
 
+/* Nothing to do after an integrator step (needsCompletedIntegratorStep="false"); never an event. */
 FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                                    fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
 {
-    (void)noSetFMUStatePriorToCurrentPoint, (void)enterEventMode, (void)terminateSimulation;
+    (void)noSetFMUStatePriorToCurrentPoint;
     ENTER(fmi3CompletedIntegratorStep);
-    return fmi3Error;
+    if (!enterEventMode || !terminateSimulation)
+        LEAVE(fmi3CompletedIntegratorStep, refused(m, "fmi3CompletedIntegratorStep",
+                                                   "enterEventMode or terminateSimulation is NULL"));
+    *enterEventMode = fmi3False;
+    *terminateSimulation = fmi3False;
+    return fmi3OK;
 }
 
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 {
-    (void)time;
     ENTER(fmi3SetTime);
-    return fmi3Error;
+    LEAVE(fmi3SetTime, instance_set_time(m, time, "fmi3SetTime"));
 }
 
 FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
 {
-    (void)continuousStates, (void)nContinuousStates;
     ENTER(fmi3SetContinuousStates);
-    return fmi3Error;
+    LEAVE(fmi3SetContinuousStates,
+          instance_set_continuous_states(m, continuousStates, nContinuousStates, "fmi3SetContinuousStates"));
 }
 
 FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                                          size_t nContinuousStates)
 {
-    (void)derivatives, (void)nContinuousStates;
     ENTER(fmi3GetContinuousStateDerivatives);
-    return fmi3Error;
+    LEAVE(fmi3GetContinuousStateDerivatives,
+          instance_get_derivatives(m, derivatives, nContinuousStates, "fmi3GetContinuousStateDerivatives"));
 }
 
 FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
                                               size_t nEventIndicators)
 {
-    (void)eventIndicators, (void)nEventIndicators;
     ENTER(fmi3GetEventIndicators);
-    return fmi3Error;
+    LEAVE(fmi3GetEventIndicators,
+          instance_get_event_indicators(m, eventIndicators, nEventIndicators, "fmi3GetEventIndicators"));
 }
 
 FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
 {
-    (void)continuousStates, (void)nContinuousStates;
     ENTER(fmi3GetContinuousStates);
-    return fmi3Error;
+    LEAVE(fmi3GetContinuousStates,
+          instance_get_continuous_states(m, continuousStates, nContinuousStates, "fmi3GetContinuousStates"));
 }
 
 FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                                          size_t nContinuousStates)
 {
-    (void)nominals, (void)nContinuousStates;
     ENTER(fmi3GetNominalsOfContinuousStates);
-    return fmi3Error;
+    LEAVE(fmi3GetNominalsOfContinuousStates,
+          instance_get_nominals(m, nominals, nContinuousStates, "fmi3GetNominalsOfContinuousStates"));
 }
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
-    (void)nEventIndicators;
     ENTER(fmi3GetNumberOfEventIndicators);
-    return fmi3Error;
+    if (!nEventIndicators)
+        LEAVE(fmi3GetNumberOfEventIndicators, refused(m, "fmi3GetNumberOfEventIndicators", "nEventIndicators is NULL"));
+    *nEventIndicators = N_EVENT_INDICATORS;
+    return fmi3OK;
 }
 
 FMI3_Export fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
-    (void)nContinuousStates;
     ENTER(fmi3GetNumberOfContinuousStates);
-    return fmi3Error;
+    if (!nContinuousStates)
+        LEAVE(fmi3GetNumberOfContinuousStates,
+              refused(m, "fmi3GetNumberOfContinuousStates", "nContinuousStates is NULL"));
+    *nContinuousStates = SHEARER_N_STATES;
+    return fmi3OK;
 }
 
 /* -- Co-Simulation ---------------------------------------------------------------------------- */

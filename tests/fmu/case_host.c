@@ -5,6 +5,9 @@
 
        case_host fmu LIBRARY GUID CASE OUT      an FMI 2.0 co-simulation FMU's binary
        case_host fmi3 LIBRARY TOKEN CASE OUT    an FMI 3.0 co-simulation FMU's binary (same case)
+       case_host fmi3me LIBRARY TOKEN CASE OUT  the same through FMI 3.0 Model Exchange: classical RK4
+                                                of step H over fmi3GetContinuousStateDerivatives, the
+                                                inputs held over each step (what the doStep does)
        case_host dostep LIBRARY CASE OUT        a compiled doStep (shearer_core/_dostep.h)
 
    CASE holds little-endian doubles (counts too):
@@ -217,6 +220,94 @@ static int run_fmi3(void *library, const char *token, FILE *out)
     return (int)n_steps;
 }
 
+/* The case through Model Exchange, integrated here by the classical RK4 the doStep uses (one
+   stage per derivative call, inputs held over the step): x_{k+1} = x_k + H/6 (k1 + 2 k2 + 2 k3 + k4). */
+#define ME_STATES 10
+static int run_fmi3_me(void *library, const char *token, FILE *out)
+{
+    fmi3InstantiateModelExchangeTYPE *instantiate =
+        (fmi3InstantiateModelExchangeTYPE *)needed(library, "fmi3InstantiateModelExchange");
+    fmi3EnterInitializationModeTYPE *enter =
+        (fmi3EnterInitializationModeTYPE *)needed(library, "fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *leave =
+        (fmi3ExitInitializationModeTYPE *)needed(library, "fmi3ExitInitializationMode");
+    fmi3EnterContinuousTimeModeTYPE *continuous =
+        (fmi3EnterContinuousTimeModeTYPE *)needed(library, "fmi3EnterContinuousTimeMode");
+    fmi3UpdateDiscreteStatesTYPE *update = (fmi3UpdateDiscreteStatesTYPE *)needed(library, "fmi3UpdateDiscreteStates");
+    fmi3GetNumberOfContinuousStatesTYPE *n_states =
+        (fmi3GetNumberOfContinuousStatesTYPE *)needed(library, "fmi3GetNumberOfContinuousStates");
+    fmi3GetContinuousStatesTYPE *get_x = (fmi3GetContinuousStatesTYPE *)needed(library, "fmi3GetContinuousStates");
+    fmi3SetContinuousStatesTYPE *set_x = (fmi3SetContinuousStatesTYPE *)needed(library, "fmi3SetContinuousStates");
+    fmi3GetContinuousStateDerivativesTYPE *get_dx =
+        (fmi3GetContinuousStateDerivativesTYPE *)needed(library, "fmi3GetContinuousStateDerivatives");
+    fmi3SetTimeTYPE *set_time = (fmi3SetTimeTYPE *)needed(library, "fmi3SetTime");
+    fmi3CompletedIntegratorStepTYPE *completed =
+        (fmi3CompletedIntegratorStepTYPE *)needed(library, "fmi3CompletedIntegratorStep");
+    fmi3SetFloat64TYPE *set_float = (fmi3SetFloat64TYPE *)needed(library, "fmi3SetFloat64");
+    fmi3GetFloat64TYPE *get_float = (fmi3GetFloat64TYPE *)needed(library, "fmi3GetFloat64");
+    fmi3TerminateTYPE *terminate = (fmi3TerminateTYPE *)needed(library, "fmi3Terminate");
+    fmi3FreeInstanceTYPE *free_instance = (fmi3FreeInstanceTYPE *)needed(library, "fmi3FreeInstance");
+
+    long n_set = next_count();
+    fmi3ValueReference *set_vr = malloc(sizeof *set_vr * (size_t)(n_set + 1));
+    double *set_value = malloc(sizeof *set_value * (size_t)(n_set + 1));
+    for (long i = 0; i < n_set; i++) {
+        set_vr[i] = (fmi3ValueReference)next_count();
+        set_value[i] = next();
+    }
+    long n_in = next_count();
+    fmi3ValueReference *in_vr = malloc(sizeof *in_vr * (size_t)(n_in + 1));
+    for (long i = 0; i < n_in; i++) in_vr[i] = (fmi3ValueReference)next_count();
+    long n_out = next_count();
+    fmi3ValueReference *out_vr = malloc(sizeof *out_vr * (size_t)(n_out + 1));
+    for (long i = 0; i < n_out; i++) out_vr[i] = (fmi3ValueReference)next_count();
+    long n_steps = next_count();
+    double H = next();
+    if (case_size - case_at != n_steps * n_in) fail(2, "inputs: not n_steps x n_in doubles", case_size - case_at);
+    const double *inputs = case_data + case_at;
+    double *row = malloc(sizeof *row * (size_t)(n_out + 1));
+    double x[ME_STATES], stage[ME_STATES], k[4][ME_STATES];
+    size_t nx = 0;
+    fmi3Boolean b[6];
+    double next_event = 0.0;
+
+    fmi3Instance c = instantiate("case", token, NULL, fmi3False, fmi3False, NULL, logger3);
+    if (!c) fail(3, "fmi3InstantiateModelExchange returned NULL", 0);
+    OK3(n_states(c, &nx));
+    if (nx != ME_STATES) fail(3, "not 10 continuous states", (long)nx);
+    if (n_set) OK3(set_float(c, set_vr, (size_t)n_set, set_value, (size_t)n_set));
+    OK3(enter(c, fmi3False, 0.0, 0.0, fmi3True, (double)n_steps * H));
+    if (n_in && n_steps) OK3(set_float(c, in_vr, (size_t)n_in, inputs, (size_t)n_in));
+    OK3(leave(c));
+    OK3(update(c, &b[0], &b[1], &b[2], &b[3], &b[4], &next_event));
+    OK3(continuous(c));
+    OK3(get_x(c, x, nx));
+    OK3(get_float(c, out_vr, (size_t)n_out, row, (size_t)n_out));
+    fwrite(row, sizeof *row, (size_t)n_out, out);
+    static const double at[4] = {0.0, 0.5, 0.5, 1.0};
+    for (long s = 0; s < n_steps; s++) {
+        const double t = (double)s * H;
+        if (n_in) OK3(set_float(c, in_vr, (size_t)n_in, inputs + s * n_in, (size_t)n_in));
+        for (int j = 0; j < 4; j++) {
+            for (size_t i = 0; i < nx; i++) stage[i] = j == 0 ? x[i] : x[i] + at[j] * H * k[j - 1][i];
+            OK3(set_time(c, t + at[j] * H));
+            OK3(set_x(c, stage, nx));
+            OK3(get_dx(c, k[j], nx));
+        }
+        for (size_t i = 0; i < nx; i++) x[i] += H / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        OK3(set_time(c, t + H));
+        OK3(set_x(c, x, nx));
+        OK3(completed(c, fmi3True, &b[0], &b[1]));
+        if (b[0] || b[1]) fail(3, "fmi3CompletedIntegratorStep asked for an event or to stop", s);
+        OK3(get_float(c, out_vr, (size_t)n_out, row, (size_t)n_out));
+        if (fwrite(row, sizeof *row, (size_t)n_out, out) != (size_t)n_out) fail(2, "cannot write", s);
+    }
+    OK3(terminate(c));
+    free_instance(c);
+    free(set_vr), free(set_value), free(in_vr), free(out_vr), free(row);
+    return (int)n_steps;
+}
+
 typedef int DoStep(double *, double, long, const double *, const double *, int, double *, double *, long *);
 typedef void Outputs(const double *, const double *, const double *, int, double *);
 
@@ -252,10 +343,11 @@ static int run_dostep(void *library, FILE *out)
 
 int main(int argc, char **argv)
 {
-    int fmi3 = argc == 6 && strcmp(argv[1], "fmi3") == 0;
-    int fmu = fmi3 || (argc == 6 && strcmp(argv[1], "fmu") == 0), dostep = argc == 5 && strcmp(argv[1], "dostep") == 0;
+    int fmi3 = argc == 6 && strcmp(argv[1], "fmi3") == 0, fmi3me = argc == 6 && strcmp(argv[1], "fmi3me") == 0;
+    int fmu = fmi3 || fmi3me || (argc == 6 && strcmp(argv[1], "fmu") == 0);
+    int dostep = argc == 5 && strcmp(argv[1], "dostep") == 0;
     if (!fmu && !dostep) {
-        fprintf(stderr, "usage: case_host fmu|fmi3 LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE OUT\n");
+        fprintf(stderr, "usage: case_host fmu|fmi3|fmi3me LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE OUT\n");
         return 2;
     }
     void *library = open_library(argv[2]);
@@ -263,7 +355,8 @@ int main(int argc, char **argv)
     read_case(argv[fmu ? 4 : 3]);
     FILE *out = fopen(argv[fmu ? 5 : 4], "wb");
     if (!out) fail(2, "cannot open the output file", 0);
-    int steps = fmi3 ? run_fmi3(library, argv[3], out) : fmu ? run_fmu(library, argv[3], out) : run_dostep(library, out);
+    int steps = fmi3me ? run_fmi3_me(library, argv[3], out) : fmi3 ? run_fmi3(library, argv[3], out)
+                : fmu ? run_fmu(library, argv[3], out) : run_dostep(library, out);
     if (fclose(out) != 0) fail(2, "cannot close the output file", 0);
     printf("ok %d\n", steps);
     return 0;
