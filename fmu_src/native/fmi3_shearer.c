@@ -167,6 +167,7 @@ static fmi3Instance instantiate(int interface, fmi3String instanceName, fmi3Stri
     k->logging_on = loggingOn != fmi3False;
     k->categories = ~0u;
     instance_init(&k->core, to_host, k);
+    k->core.s.model_exchange = interface == IF_ME;   /* the instance's outputs follow its states in ME */
     k->core.s.mode = ST_INSTANTIATED;
     if (!registry_add(&live_components, k)) {
         free(k);
@@ -523,13 +524,7 @@ FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUS
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
     ENTER(fmi3SetFMUState);
-    const Snapshot *s = instance_state_of(m, FMUState, "fmi3SetFMUState");
-    if (!s) LEAVE(fmi3SetFMUState, fmi3Error);
-    if (!(s->mode & (k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE))) {
-        instance_log(m, INSTANCE_ERROR, "fmi3SetFMUState: the FMU state is in %s, a state of the other interface "
-                     "type (this instance is %s)", lifecycle_state_name(s->mode), interface_name(k->interface));
-        LEAVE(fmi3SetFMUState, fmi3Error);
-    }
+    /* the instance refuses a state of the other interface type (Snapshot.model_exchange) */
     LEAVE(fmi3SetFMUState, instance_set_state(m, FMUState, "setting the FMU state failed, the instance is unchanged"));
 }
 

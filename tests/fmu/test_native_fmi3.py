@@ -77,7 +77,7 @@ def test_its_variables_are_the_fmi2_fmus(native_fmi3_fmu, native_shearer_fmu):
     time = ours.pop("time")
     assert ours == theirs
     assert time[:3] == (native_fmi3.TIME_VR, "independent", "continuous") and time[5] is None
-    assert [v.name for v in VARIABLES] == sorted(theirs, key=lambda n: theirs[n][0])
+    assert [v.name for v in native.variables()] == sorted(theirs, key=lambda n: theirs[n][0])
     assert {u.variable.name for u in three.outputs} == {u.variable.name for u in two.outputs}
     assert {u.variable.name for u in three.initialUnknowns} == {u.variable.name for u in two.initialUnknowns}
     assert {u.name for u in three.unitDefinitions} >= {u.name for u in two.unitDefinitions}
@@ -335,3 +335,141 @@ def test_event_mode_and_other_interface_types_are_refused_at_instantiation(fmi3_
     with pytest.raises(Exception):
         fmu.instantiate(eventModeUsed=True, logMessage=log)
     assert "eventModeUsed must be false" in log.errors()
+
+
+# -- Model Exchange ---------------------------------------------------------------------------------
+
+def test_it_declares_model_exchange_as_the_fmi2_fmu_does(native_fmi3_fmu, native_shearer_fmu):
+    """The same states, derivatives, nominals and dependencies (fmpy reads both), no events."""
+    three, two = (fmpy.read_model_description(str(f)) for f in (native_fmi3_fmu, native_shearer_fmu))
+    assert three.modelExchange is not None and three.coSimulation is not None
+    assert three.modelExchange.modelIdentifier == three.coSimulation.modelIdentifier == native.MODEL
+    assert three.numberOfContinuousStates == two.numberOfContinuousStates == 10
+    assert three.numberOfEventIndicators == two.numberOfEventIndicators == 0
+    pairs = [(u.variable.name, u.variable.derivative.name, u.variable.derivative.nominal) for u in three.derivatives]
+    assert pairs == [(u.variable.name, u.variable.derivative.name, u.variable.derivative.nominal)
+                     for u in two.derivatives]
+
+    def dependencies(unknowns):
+        return {u.variable.name: sorted(d.name for d in (u.dependencies or [])) for u in unknowns}
+
+    for ours, theirs in ((three.outputs, two.outputs), (three.derivatives, two.derivatives),
+                         (three.initialUnknowns, two.initialUnknowns)):
+        assert dependencies(ours) == dependencies(theirs)
+    assert any(dependencies(three.derivatives).values())   # the Jacobian's sparsity, not empty lists
+
+
+ME_TIMES = np.arange(10001) * 1e-3   # the guided 10 s case, states every 1 ms
+
+
+def _cvode_states(md, fmu, set_input, rtol=1e-10) -> np.ndarray:
+    """fmpy's CVodeSolver over an initialized ME instance in continuous-time mode, as
+    test_native_me.cvode_run drives the FMI 2.0 FMU: the input table applied at every time the
+    solver sets (continuous loads), the states every ME_TIMES step."""
+    from fmpy.sundials import CVodeSolver
+    states = [VR[n] for n in native.STATES]
+
+    def set_time(t):
+        fmu.setTime(t)
+        set_input(t)
+
+    solver = CVodeSolver(set_time=set_time, startTime=0.0, maxStep=10.0 / 50, relativeTolerance=rtol, nx=10, nz=0,
+                         get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+                         get_dx=getattr(fmu, "getDerivatives", None) or fmu.getContinuousStateDerivatives,
+                         get_z=fmu.getEventIndicators, input=None, get_nominals=fmu.getNominalsOfContinuousStates)
+    get = fmu.getFloat64 if hasattr(fmu, "getFloat64") else fmu.getReal
+    out, t = [get(states)], 0.0
+    for t_next in ME_TIMES[1:]:
+        _, _, t = solver.step(t, t_next)
+        set_time(t)
+        out.append(get(states))
+    return np.array(out)
+
+
+def _guided_start_values():
+    from shearer_host.run import start_values
+    from shearer_core import ShearerParams
+    return {k: float(v) for k, v in start_values(ShearerParams.guided()).items() if not isinstance(v, bool)}
+
+
+def _table():
+    from shearer_core import HarmonicLoads
+    from shearer_host.run import input_table
+    return input_table(HarmonicLoads(), 10.0, 1e-4)
+
+
+def fmi3_cvode_run(fmi3_dir: Path) -> np.ndarray:
+    from fmpy.fmi3 import FMU3Model
+    from fmpy.simulation import Input
+    md = fmpy.read_model_description(str(fmi3_dir))
+    fmu = FMU3Model(guid=md.instantiationToken, unzipDirectory=str(fmi3_dir), modelIdentifier=native.MODEL,
+                    instanceName="me3")
+    fmu.instantiate()
+    values = _guided_start_values()
+    fmu.setFloat64([VR[k] for k in values], list(values.values()))
+    fmu.enterInitializationMode(startTime=0.0)
+    table = Input(fmu, md, _table())
+    table.apply(0.0)
+    fmu.exitInitializationMode()
+    while fmu.updateDiscreteStates()[0]:
+        pass
+    fmu.enterContinuousTimeMode()
+    states = _cvode_states(md, fmu, table.apply)
+    fmu.terminate()
+    fmu.freeInstance()
+    return states
+
+
+def fmi2_cvode_run(fmu_file) -> np.ndarray:
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.simulation import Input
+    md = fmpy.read_model_description(str(fmu_file))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(fmu_file)), modelIdentifier=native.MODEL,
+                    instanceName="me2")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    values = _guided_start_values()
+    fmu.setReal([VR[k] for k in values], list(values.values()))
+    fmu.enterInitializationMode()
+    table = Input(fmu, md, _table())
+    table.apply(0.0)
+    fmu.exitInitializationMode()
+    while fmu.newDiscreteStates()[0]:
+        pass
+    fmu.enterContinuousTimeMode()
+    states = _cvode_states(md, fmu, table.apply)
+    fmu.terminate()
+    fmu.freeInstance()
+    return states
+
+
+def test_its_model_exchange_under_cvode_equals_the_fmi2_fmus(fmi3_dir, native_shearer_fmu):
+    """The guided 10 s case, loads as a 1e-4 s table, fmpy's CVode at rtol 1e-10 over each FMU's
+    Model Exchange: the same states bit for bit (one instance code computes both FMUs'
+    derivatives; the issue's bound, 1e-9 of each state's range, is checked first, to say how far
+    off a failure is)."""
+    ours, theirs = fmi3_cvode_run(fmi3_dir), fmi2_cvode_run(native_shearer_fmu)
+    assert ours.shape == theirs.shape == (len(ME_TIMES), 10) and np.isfinite(ours).all()
+    spans = theirs.max(axis=0) - theirs.min(axis=0)
+    assert np.all(spans > 0)
+    errors = np.max(np.abs(ours - theirs), axis=0) / spans
+    assert np.max(errors) <= 1e-9, dict(zip(native.STATES, errors))
+    assert ours.tobytes() == theirs.tobytes()
+
+
+def test_a_c_host_runs_model_exchange_without_python(c_host, native_fmi3_fmu, native_shearer_fmu, tmp_path):
+    """case_host's fmi3me mode: the guided 30 s case by the classical RK4 at 1 ms over
+    fmi3GetContinuousStateDerivatives, inputs held over each step, against the FMI 2.0 FMU's
+    co-simulation (the same RK4 inside its doStep, with the stages summed as the host sums
+    them): every output bit for bit."""
+    three = _extract(native_fmi3_fmu, tmp_path / "three")
+    two = _extract(native_shearer_fmu, tmp_path / "two")
+    guid = ElementTree.parse(two / "modelDescription.xml").getroot().get("guid")
+    ours = run_host(c_host, ["fmi3me", three / LINUX.binary(native.MODEL, 3), _token(three)], fmu_case("guided"),
+                    tmp_path / "me")
+    theirs = run_host(c_host, ["fmu", two / LINUX.binary(native.MODEL, 2), guid], fmu_case("guided"), tmp_path / "cs")
+    peak = np.max(np.abs(theirs), axis=0)
+    assert np.all(peak[:10] > 0) and np.isfinite(ours).all()
+    worst = np.max(np.abs(ours - theirs) / np.where(peak > 0, peak, 1.0), axis=0)
+    assert ours.tobytes() == theirs.tobytes(), sorted(zip(worst, [v.name for v in OUTPUTS]), reverse=True)[:5]
