@@ -253,6 +253,49 @@ STANDARD_CS = {
 }
 
 
+# FMI 3.0.1 (2.3, 3.2 "Continuous-Time Mode"), for a Model Exchange instance: the states of those
+# an ME instance enters in which the standard allows each call.
+ME_ALL = {"instantiated", "initializationMode", "eventMode", "continuousTimeMode", "terminated"}
+SOLVED = {"initializationMode", "eventMode", "continuousTimeMode", "terminated"}
+STANDARD_ME = {
+    "fmi3EnterInitializationMode": {"instantiated"},
+    "fmi3ExitInitializationMode": {"initializationMode"},
+    "fmi3EnterContinuousTimeMode": {"eventMode"},
+    "fmi3EnterEventMode": {"continuousTimeMode"},
+    "fmi3UpdateDiscreteStates": {"eventMode"},
+    "fmi3Terminate": {"eventMode", "continuousTimeMode"},
+    "fmi3SetTime": {"eventMode", "continuousTimeMode"},
+    "fmi3SetContinuousStates": {"continuousTimeMode"},
+    "fmi3CompletedIntegratorStep": {"continuousTimeMode"},
+    "fmi3GetContinuousStateDerivatives": SOLVED,
+    "fmi3GetContinuousStates": SOLVED,
+    "fmi3GetFloat64": ME_ALL,
+    "fmi3SetFloat64": {"instantiated", "initializationMode", "eventMode", "continuousTimeMode"},   # an input
+    "fmi3GetNumberOfContinuousStates": ME_ALL,
+    "fmi3GetFMUState": ME_ALL,
+    "fmi3Reset": ME_ALL,
+    "fmi3DoStep": set(),                      # Co-Simulation only
+    "fmi3EnterStepMode": set(),               # Co-Simulation only
+}
+
+
+def _me_in_state(fmi3_dir, state):
+    from fmpy.fmi3 import FMU3Model
+    log = Logged()
+    fmu = FMU3Model(guid=_token(fmi3_dir), unzipDirectory=str(fmi3_dir), modelIdentifier=native.MODEL,
+                    instanceName=state)
+    fmu.instantiate(logMessage=log)
+    if state != "instantiated":
+        fmu.enterInitializationMode(startTime=0.0)
+    if state in ("eventMode", "continuousTimeMode", "terminated"):
+        fmu.exitInitializationMode()
+    if state == "continuousTimeMode":
+        fmu.enterContinuousTimeMode()
+    if state == "terminated":
+        fmu.terminate()
+    return fmu, log
+
+
 def _in_state(fmi3_dir, state):
     fmu, log = _instance(fmi3_dir, state)
     if state in ("initializationMode", "stepMode", "terminated"):
@@ -288,6 +331,13 @@ def _call(fmu, function):
         "fmi3SetDebugLogging": (ctypes.c_bool(True), ctypes.c_size_t(0), None),
         "fmi3GetContinuousStateDerivatives": ((ctypes.c_double * 10)(), ctypes.c_size_t(10)),
         "fmi3SetTime": (ctypes.c_double(0.0),),
+        "fmi3EnterContinuousTimeMode": (),
+        "fmi3UpdateDiscreteStates": tuple(ctypes.byref(ctypes.c_bool()) for _ in range(5))
+        + (ctypes.byref(ctypes.c_double()),),
+        "fmi3SetContinuousStates": ((ctypes.c_double * 10)(), ctypes.c_size_t(10)),
+        "fmi3GetContinuousStates": ((ctypes.c_double * 10)(), ctypes.c_size_t(10)),
+        "fmi3CompletedIntegratorStep": (ctypes.c_bool(True), ctypes.byref(flags[0]), ctypes.byref(flags[1])),
+        "fmi3GetNumberOfContinuousStates": (ctypes.byref(ctypes.c_size_t()),),
     }[function]
     f = getattr(lib, function)
     f.restype = ctypes.c_int
@@ -302,6 +352,19 @@ def test_each_call_is_allowed_where_fmi3_allows_it(fmi3_dir, state):
         status = _call(fmu, function)
         if (status == 0) != (state in states):
             wrong.append(f"{function} in {state}: status {status}")
+        elif status != 0 and function not in log.errors():
+            wrong.append(f"{function} in {state}: refused without a log line naming it")
+    assert not wrong, "\n".join(wrong)
+
+
+@pytest.mark.parametrize("state", sorted(ME_ALL))
+def test_each_model_exchange_call_is_allowed_where_fmi3_allows_it(fmi3_dir, state):
+    wrong = []
+    for function, states in STANDARD_ME.items():
+        fmu, log = _me_in_state(fmi3_dir, state)
+        status = _call(fmu, function)
+        if (status == 0) != (state in states):
+            wrong.append(f"{function} in {state}: status {status} {log.errors()[-200:]}")
         elif status != 0 and function not in log.errors():
             wrong.append(f"{function} in {state}: refused without a log line naming it")
     assert not wrong, "\n".join(wrong)
