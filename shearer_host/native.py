@@ -1,4 +1,5 @@
-"""Build the native CoalShearer FMU: FMI 2.0 in C over the generated doStep, no Python inside.
+"""Build the native CoalShearer FMU: FMI 2.0 in C over the generated doStep, no Python inside;
+co-simulation and Model Exchange, with exact directional derivatives (docs/fmu.md).
 
     python -m shearer_host.native [--out DIR]      # DIR/CoalShearer.fmu, default build/native
 
@@ -8,7 +9,9 @@ Python (C/C++ masters such as the ecos command line, Simulink, Dymola):
 - modelDescription.xml from the same variable table (shearer_core.interface),
   completed by the code that completes pythonfmu's XML
   (shearer_host.model_description): same model name, variables, value
-  references, units, start values, DefaultExperiment and ModelStructure;
+  references, units, start values and DefaultExperiment; for Model Exchange
+  the states' derivatives der(..) after them and the states' nominals, and
+  ModelStructure's dependencies from the exact Jacobian (native_structure);
 - sources/: the hand-written C, the version-neutral instance layer
   fmu_src/native/shearer_instance.c/.h and its FMI 2.0 front fmi2_shearer.c,
   the generated shearer_core/_dostep.c/.h (the physics) and _jacobian.c/.h,
@@ -342,7 +345,8 @@ def _base_model_description(token: str) -> Element:
     me = SubElement(root, "ModelExchange", {
         "modelIdentifier": MODEL, "needsExecutionTool": "false", "completedIntegratorStepNotNeeded": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
+        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
+        "providesDirectionalDerivative": "true"})
     files = SubElement(me, "SourceFiles")
     for name in SOURCE_FILES:
         SubElement(files, "File", name=name)
@@ -350,7 +354,8 @@ def _base_model_description(token: str) -> Element:
         "modelIdentifier": MODEL, "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
+        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
+        "providesDirectionalDerivative": "true"})
     files = SubElement(cs, "SourceFiles")
     for name in SOURCE_FILES:
         SubElement(files, "File", name=name)

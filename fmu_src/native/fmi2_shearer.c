@@ -370,13 +370,15 @@ FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2V
     return not_provided(m, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
+/* Exact (the generated Jacobian), in every state FMI 2.0 allows it in: outputs and state
+   derivatives by states and inputs (instance_get_directional_derivative). */
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                                     size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                                     size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
     ENTER(fmi2GetDirectionalDerivative);
-    return not_provided(m, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    return (fmi2Status)instance_get_directional_derivative(m, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown,
+                                                           dvUnknown, "fmi2GetDirectionalDerivative");
 }
 
 /* -- FMU state -------------------------------------------------------------------------------- */

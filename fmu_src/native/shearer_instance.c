@@ -745,6 +745,98 @@ InstanceStatus instance_get_event_indicators(Instance *m, double z[], size_t nz,
     return INSTANCE_OK;
 }
 
+/* -- directional derivatives, exact (the generated Jacobian, _jacobian.h) ------------------------ */
+
+/* Where an unknown's row is: 0..33 an output (dy/dx, dy/du), 34..43 a state derivative
+   (dx'/dx, dx'/du); -1 if vr is neither. */
+static int unknown_row(unsigned int vr)
+{
+    if (vr >= VR_OUTPUTS && vr < VR_OUTPUTS + SHEARER_N_OUTPUTS) return (int)(vr - VR_OUTPUTS);
+    if (vr >= VR_DERIVATIVES && vr < VR_DERIVATIVES + SHEARER_N_STATES) return SHEARER_N_OUTPUTS + (int)(vr - VR_DERIVATIVES);
+    return -1;
+}
+
+/* Where a known's column is: 0..9 a state, 10..19 an input; -1 if vr is no known now. Before
+   initialization is left the knowns are the inputs and the states' start values (u0 ..: the
+   InitialUnknowns' knowns with initial="exact"); afterwards the inputs and the states. */
+static int known_column(const Instance *m, unsigned int vr)
+{
+    const unsigned int states = before_initialization(m) ? VR_X0 : VR_OUTPUTS;
+    if (vr >= states && vr < states + SHEARER_N_STATES) return (int)(vr - states);
+    for (int i = 0; i < N_FMU_INPUTS; i++)
+        if (vr == (unsigned int)(VR_INPUTS + i)) return SHEARER_N_STATES + INPUT_SLOTS[i];
+    return -1;
+}
+
+/* Why vr is no known now, for the log. */
+static const char *not_a_known(const Instance *m, unsigned int vr)
+{
+    if (vr >= N_VARIABLES) return "an unknown value reference";
+    if (VARIABLES[vr].causality == C_PARAMETER)
+        return before_initialization(m) ? "a parameter other than the states' start values (no derivatives by "
+                                          "parameters are provided)"
+                                        : "a parameter (no derivatives by parameters are provided; the states' "
+                                          "start values are knowns until initialization is left)";
+    if (VARIABLES[vr].causality == C_OUTPUT)
+        return before_initialization(m) ? "an initial unknown in initialization mode (its start value is the known)"
+                                        : "an output, not a state (the knowns are the states and the inputs)";
+    return "a state derivative, an unknown";
+}
+
+InstanceStatus instance_get_directional_derivative(Instance *m, const unsigned int unknown[], size_t n_unknown,
+                                                   const unsigned int known[], size_t n_known, const double seed[],
+                                                   double out[], const char *function)
+{
+    if (!instance_arrays_given(m, unknown, n_unknown, out, function) ||
+        !instance_arrays_given(m, known, n_known, seed, function))
+        return INSTANCE_ERROR;
+    for (size_t i = 0; i < n_unknown; i++)
+        if (unknown_row(unknown[i]) < 0) {
+            instance_log(m, INSTANCE_ERROR, "%s: %s (value reference %u) is not an unknown: the outputs and the "
+                         "state derivatives der(..) are", function,
+                         unknown[i] < N_VARIABLES ? VARIABLES[unknown[i]].name : "?", unknown[i]);
+            return INSTANCE_ERROR;
+        }
+    for (size_t j = 0; j < n_known; j++)
+        if (known_column(m, known[j]) < 0) {
+            instance_log(m, INSTANCE_ERROR, "%s: %s (value reference %u) is not a known: it is %s", function,
+                         known[j] < N_VARIABLES ? VARIABLES[known[j]].name : "?", known[j], not_a_known(m, known[j]));
+            return INSTANCE_ERROR;
+        }
+    double inputs[SHEARER_N_INPUTS], dx[SHEARER_N_STATES];
+    double dfdx[SHEARER_N_STATES * SHEARER_N_STATES], dfdu[SHEARER_N_STATES * SHEARER_N_INPUTS];
+    double dydx[SHEARER_N_OUTPUTS * SHEARER_N_STATES], dydu[SHEARER_N_OUTPUTS * SHEARER_N_INPUTS];
+    const double *values = m->s.values;
+    const int external = values[VR_EXTERNAL_HYDRAULICS] != 0.0;
+    const FpEnvironment host = fp_enter();
+    kernel_inputs(values, inputs);
+    const int ok = differentiable(m, inputs, function);
+    if (ok) {
+        /* about x itself (ref NULL): Model Exchange, a communication point */
+        shearer_state_jacobian(state_now(m), inputs, values + VR_PARAMS, external, NULL, dx, dfdx, dfdu);
+        shearer_output_jacobian(state_now(m), inputs, values + VR_PARAMS, external, NULL, dydx, dydu);
+        for (size_t i = 0; i < n_unknown; i++) {
+            const int row = unknown_row(unknown[i]);
+            const double *by_x, *by_u;   /* the unknown's row of d/dx and of d/dinputs */
+            if (row < SHEARER_N_OUTPUTS) {
+                by_x = dydx + SHEARER_N_STATES * row;
+                by_u = dydu + SHEARER_N_INPUTS * row;
+            } else {
+                by_x = dfdx + SHEARER_N_STATES * (row - SHEARER_N_OUTPUTS);
+                by_u = dfdu + SHEARER_N_INPUTS * (row - SHEARER_N_OUTPUTS);
+            }
+            double sum = 0.0;
+            for (size_t j = 0; j < n_known; j++) {
+                const int column = known_column(m, known[j]);
+                sum += (column < SHEARER_N_STATES ? by_x[column] : by_u[column - SHEARER_N_STATES]) * seed[j];
+            }
+            out[i] = sum;
+        }
+    }
+    fp_leave(host);
+    return ok ? INSTANCE_OK : INSTANCE_ERROR;
+}
+
 /* -- FMU states ---------------------------------------------------------------------------- */
 
 static Registry live_states;

@@ -114,6 +114,15 @@ InstanceStatus instance_get_nominals(Instance *m, double nominal[], size_t nx, c
 /* No events: nz must be N_EVENT_INDICATORS, 0. */
 InstanceStatus instance_get_event_indicators(Instance *m, double z[], size_t nz, const char *function);
 
+/* Directional derivatives, exact (the generated Jacobian, about x itself: Model Exchange, a
+   co-simulation communication point): out[i] = sum_j d unknown[i] / d known[j] seed[j]. Unknowns:
+   the outputs and the state derivatives; knowns: the inputs and the states (before initialization
+   is left: the inputs and the states' start values u0 ..). Any other value reference is refused,
+   named; so are invalid parameters, unusable inputs and a state outside the model's bounds. */
+InstanceStatus instance_get_directional_derivative(Instance *m, const unsigned int unknown[], size_t n_unknown,
+                                                   const unsigned int known[], size_t n_known, const double seed[],
+                                                   double out[], const char *function);
+
 /* -- FMU states (function: the caller's name for the log) ----------------------------------- */
 
 /* The live FMU state behind `state`, else NULL (logged: `function`: ... is not an FMU state). */

@@ -1,6 +1,7 @@
 """Call every fmi2 function of a CoalShearer FMU in every state it can reach, raw.
 
     python lifecycle_host.py FMU > results.json
+    python lifecycle_host.py FMU --model-exchange > results.json   # the native FMU's ME instances
 
 A host through ctypes on the FMU's linux64 binary (fmpy's FMU2Slave raises on
 error statuses, so it is not used for the calls): for each state, a fresh
@@ -25,10 +26,12 @@ from fmpy import calloc, free
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 STATES = ("instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error")
+ME_STATES = ("instantiated", "initializationMode", "eventMode", "continuousTimeMode", "terminated", "error")
 
 
 class Host:
-    def __init__(self, fmu):
+    def __init__(self, fmu, model_exchange=False):
+        self.model_exchange = model_exchange
         self.md = read_model_description(fmu)
         self.unzipdir = Path(extract(fmu))
         model = self.md.coSimulation.modelIdentifier
@@ -51,7 +54,8 @@ class Host:
         return getattr(self.lib, name)(*args)
 
     def instantiate(self, name="a"):
-        return c_void_p(self.lib.fmi2Instantiate(name.encode(), 1, self.md.guid.encode(),
+        return c_void_p(self.lib.fmi2Instantiate(name.encode(), 0 if self.model_exchange else 1,
+                                                 self.md.guid.encode(),
                                                  self.unzipdir.joinpath("resources").as_uri().encode(),
                                                  byref(self.callbacks), 0, 1))
 
@@ -72,6 +76,8 @@ class Host:
             done.append(self.call("fmi2EnterInitializationMode", c))
         if state not in ("instantiated", "initializationMode"):
             done.append(self.call("fmi2ExitInitializationMode", c))
+        if state == "continuousTimeMode":
+            done.append(self.call("fmi2EnterContinuousTimeMode", c))
         if state == "stepFailed":   # a discarded step: a non-finite input
             done.append(self.set_real(c, f1=math.nan))
             done.append(self.call("fmi2DoStep", c, c_double(0.0), c_double(1e-3), 1))
@@ -114,7 +120,24 @@ class Host:
             fresh = c_void_p()
             return self.call("fmi2DeSerializeFMUstate", c, blob, size, byref(fresh))
 
+        x = (c_double * 10)()
+        me = {
+            "fmi2EnterEventMode": lambda: self.call("fmi2EnterEventMode", c),
+            "fmi2NewDiscreteStates": lambda: self.call("fmi2NewDiscreteStates", c,
+                                                       ctypes.create_string_buffer(64)),   # an fmi2EventInfo
+            "fmi2EnterContinuousTimeMode": lambda: self.call("fmi2EnterContinuousTimeMode", c),
+            "fmi2CompletedIntegratorStep": lambda: self.call("fmi2CompletedIntegratorStep", c, 1, byref(c_int()),
+                                                             byref(c_int())),
+            "fmi2SetTime": lambda: self.call("fmi2SetTime", c, c_double(0.0)),
+            "fmi2SetContinuousStates": lambda: self.call("fmi2SetContinuousStates", c, x, c_size_t(10)),
+            "fmi2GetEventIndicators": lambda: self.call("fmi2GetEventIndicators", c, None, nothing),
+            "fmi2GetContinuousStates": lambda: self.call("fmi2GetContinuousStates", c, x, c_size_t(10)),
+            "fmi2GetDerivatives": lambda: self.call("fmi2GetDerivatives", c, x, c_size_t(10)),
+            "fmi2GetNominalsOfContinuousStates": lambda: self.call("fmi2GetNominalsOfContinuousStates", c, x,
+                                                                   c_size_t(10)),
+        } if self.model_exchange else {}
         return {
+            **me,
             "fmi2GetTypesPlatform": lambda: self.lib.fmi2GetTypesPlatform().decode(),
             "fmi2GetVersion": lambda: self.lib.fmi2GetVersion().decode(),
             "fmi2SetDebugLogging": lambda: self.call("fmi2SetDebugLogging", c, 1, nothing, None),
@@ -194,7 +217,7 @@ class Host:
     def matrix(self):
         results = {}
         names = list(self.calls(c_void_p(), []))
-        for state in STATES:
+        for state in ME_STATES if self.model_exchange else STATES:
             for name in names:
                 c, reached = self.reach(state)
                 setup = []
@@ -208,8 +231,8 @@ class Host:
 
 
 def main():
-    host = Host(sys.argv[1])
-    json.dump({"matrix": host.matrix(), "sequences": host.sequences()}, sys.stdout)
+    host = Host(sys.argv[1], model_exchange="--model-exchange" in sys.argv[2:])
+    json.dump({"matrix": host.matrix(), "sequences": {} if host.model_exchange else host.sequences()}, sys.stdout)
 
 
 if __name__ == "__main__":

@@ -313,7 +313,19 @@ int main(int argc, char **argv)
     const fmi2String categories[] = {"logStatusError", "noSuchCategory"};
     CHECK(F.SetDebugLogging(c, fmi2True, 2, categories) == fmi2Error);
     CHECK(F.SetDebugLogging(c, fmi2True, 0, NULL) == fmi2OK);
-    CHECK(F.GetDirectionalDerivative(c, &u, 1, &f1, 1, &value, &value) == fmi2Error);
+    /* directional derivatives in initialization mode: knowns the inputs and the start values */
+    const fmi2ValueReference u0 = VR_X0, rk4 = VR_RK4_MAX_STEP, der_u = VR_DERIVATIVES;
+    double seed = 1.0, derivative = -1.0;
+    CHECK(F.GetDirectionalDerivative(c, &u, 1, &f1, 1, &seed, &derivative) == fmi2OK && derivative == 0.0);
+    CHECK(F.GetDirectionalDerivative(c, &u, 1, &u0, 1, &seed, &derivative) == fmi2OK && derivative == 1.0);
+    CHECK(F.GetDirectionalDerivative(c, &u, 1, &u0, 1, NULL, &derivative) == fmi2Error);
+    CHECK(F.GetDirectionalDerivative(c, NULL, 1, &u0, 1, &seed, &derivative) == fmi2Error);
+    CHECK(F.GetDirectionalDerivative(c, &unknown, 1, &u0, 1, &seed, &derivative) == fmi2Error);
+    CHECK(strstr(last_message, "value reference 999999") != NULL);
+    CHECK(F.GetDirectionalDerivative(c, &der_u, 1, &rk4, 1, &seed, &derivative) == fmi2Error);
+    CHECK(strstr(last_message, "rk4_max_step") != NULL && strstr(last_message, "a parameter") != NULL);
+    CHECK(F.GetDirectionalDerivative(c, &der_u, 1, &u, 1, &seed, &derivative) == fmi2Error);   /* not yet a known */
+    CHECK(F.GetDirectionalDerivative(c, NULL, 0, NULL, 0, NULL, NULL) == fmi2OK);
 
     /* invalid parameter: exitInitializationMode fails, doStep repeats why, reset recovers */
     const double bad = -1.0;

@@ -121,6 +121,11 @@ ANSWER = {"fmi2GetTypesPlatform": "default", "fmi2GetVersion": "2.0", "fmi2FreeI
           "fmi2GetDirectionalDerivative": ERROR, "fmi2SetRealInputDerivatives": ERROR,
           "fmi2GetRealOutputDerivatives": ERROR, "fmi2GetStatus": DISCARD, "fmi2GetIntegerStatus": DISCARD,
           "fmi2GetStringStatus": DISCARD}
+# The native FMU provides exact directional derivatives (tests/fmu/test_native_dd.py): the call
+# lifecycle_host.py makes (d u / d f1) answers fmi2OK, except where it is refused with the
+# reason: after a failed initialization, and in stepFailed, which the host reaches with a NaN load.
+NATIVE_ANSWER = {("fmi2GetDirectionalDerivative", state): OK
+                 for state in ("initializationMode", "stepComplete", "terminated")}
 # how lifecycle_host.py reaches each state: the statuses on the way
 REACHED = {"instantiated": [], "initializationMode": [OK, OK], "stepComplete": [OK, OK, OK],
            "stepFailed": [OK, OK, OK, OK, DISCARD], "terminated": [OK, OK, OK, OK], "error": [OK, OK, OK, ERROR]}
@@ -153,6 +158,8 @@ def test_every_function_in_every_state_answers_as_the_standard_says(shearer, pla
             wrong.append(f"{key}: reaching the state gave {result['reached']}, setup {result['setup']}")
         elif state in rules[function]:
             expected = ANSWER.get(function, OK)
+            if shearer.kind == "native":
+                expected = NATIVE_ANSWER.get((function, state), expected)
             if result["returned"] != expected or refused:
                 wrong.append(f"{key}: allowed, expected {expected!r}, got {result['returned']!r} {result['log']}")
             if function == "fmi2FreeInstance" and result["log"]:
@@ -198,3 +205,38 @@ def test_the_model_exchange_table_is_the_standards():
     names = {"startEnd": lifecycle.START_END}
     for function, states in rules.items():
         assert lifecycle.ME_ALLOWED[function] == {names.get(s, s) for s in states}, function
+
+
+# The native FMU's Model Exchange instances (lifecycle_host.py --model-exchange): how each state
+# is reached, and what an allowed call answers (valid arguments; after a failed initialization
+# the derivatives are refused with the reason). The co-simulation functions are in no ME state.
+ME_REACHED = {"instantiated": [], "initializationMode": [OK, OK], "eventMode": [OK, OK, OK],
+              "continuousTimeMode": [OK, OK, OK, OK], "terminated": [OK, OK, OK, OK], "error": [OK, OK, OK, ERROR]}
+ME_ANSWER = {"fmi2GetTypesPlatform": "default", "fmi2GetVersion": "2.0", "fmi2FreeInstance": ERROR}
+ME_ERROR_STATE_ANSWER = {"fmi2GetDirectionalDerivative": ERROR, "fmi2GetDerivatives": ERROR}
+
+
+def test_model_exchange_every_function_in_every_state_answers_as_the_standard_says(native_shearer_fmu):
+    done = subprocess.run([sys.executable, str(HOST), str(native_shearer_fmu), "--model-exchange"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-4000:]
+    results = json.loads(done.stdout)["matrix"]
+    rules = standard(ME_STANDARD_TABLE, ME_COLUMNS)
+    wrong = []
+    for key, result in results.items():
+        state, function = key.split()
+        refusal = f"{function} is not allowed in state {state}"
+        refused = [e for e in result["log"] if refusal in e["message"]]
+        if result["reached"] != ME_REACHED[state] or any(s != OK for s in result["setup"]):
+            wrong.append(f"{key}: reaching the state gave {result['reached']}, setup {result['setup']}")
+        elif state in rules.get(function, set()):
+            expected = ME_ERROR_STATE_ANSWER.get(function) if state == "error" else None
+            expected = ME_ANSWER.get(function, OK) if expected is None else expected
+            if result["returned"] != expected or refused:
+                wrong.append(f"{key}: allowed, expected {expected!r}, got {result['returned']!r} {result['log']}")
+        elif result["returned"] != ERROR or [e["status"] for e in refused] != [ERROR]:
+            wrong.append(f"{key}: not allowed, expected fmi2Error and one line '{refusal}', "
+                         f"got {result['returned']!r} {result['log']}")
+    assert not wrong, "\n".join(wrong)
+    called = {key.split()[1] for key in results}
+    assert set(rules) - {"fmi2Instantiate"} <= called and "fmi2DoStep" in called

@@ -290,6 +290,10 @@ def test_no_events_and_each_interface_refuses_the_others_functions(native_sheare
     status, log = me.raw("fmi2DoStep", ctypes.c_double(0.0), ctypes.c_double(1e-3), 1)
     assert status == 3 and any("fmi2DoStep is not allowed in state continuousTimeMode" in line for line in log)
     cs = Instance(native_shearer_fmu, cs=True)
+    # in the states both interfaces have, too: initializationMode, terminated
+    status, log = cs.raw("fmi2GetEventIndicators", None, ctypes.c_size_t(0))
+    assert status == 3 and any("fmi2GetEventIndicators is not allowed in state initializationMode" in line
+                               for line in log)
     cs.fmu.exitInitializationMode()
     dx = vector([0.0] * 10)
     status, log = cs.raw("fmi2GetDerivatives", dx, ctypes.c_size_t(10))
@@ -300,3 +304,6 @@ def test_no_events_and_each_interface_refuses_the_others_functions(native_sheare
     status, log = cs.status_of(cs.fmu.setFMUstate, state)
     assert status == 3 and any("a state of a Model Exchange instance, this one is co-simulation" in line
                                for line in log)
+    me.fmu.terminate()
+    status, log = me.raw("fmi2GetRealStatus", 2, ctypes.byref(ctypes.c_double()))   # fmi2LastSuccessfulTime
+    assert status == 3 and any("fmi2GetRealStatus is not allowed in state terminated" in line for line in log)
