@@ -114,11 +114,12 @@ def model_description(token: str) -> bytes:
     SubElement(root, "ModelExchange", {
         "modelIdentifier": MODEL, "needsCompletedIntegratorStep": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
-        "canSerializeFMUState": "true"})
+        "canSerializeFMUState": "true", "providesDirectionalDerivatives": "true"})
     SubElement(root, "CoSimulation", {
         "modelIdentifier": MODEL, "canHandleVariableCommunicationStepSize": "true",
         "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "hasEventMode": "false",
+        "providesDirectionalDerivatives": "true",
         "providesIntermediateUpdate": "false"})
     variables_ = native.variables()
     root.append(_unit_definitions(variables_))

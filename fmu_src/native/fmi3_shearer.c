@@ -564,10 +564,17 @@ FMI3_Export fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const
                                                     fmi3Float64 sensitivity[], size_t nSensitivity)
 {
     ENTER(fmi3GetDirectionalDerivative);
-    (void)unknowns, (void)nUnknowns, (void)knowns, (void)nKnowns, (void)seed, (void)nSeed, (void)sensitivity;
-    (void)nSensitivity;
-    LEAVE(fmi3GetDirectionalDerivative, refused(m, "fmi3GetDirectionalDerivative",
-                                                "not provided (providesDirectionalDerivative is false)"));
+    if (nSeed != nKnowns || nSensitivity != nUnknowns) {   /* every variable is a scalar */
+        instance_log(m, INSTANCE_ERROR, "fmi3GetDirectionalDerivative: nSeed = %lu and nSensitivity = %lu, but the "
+                     "%lu knowns and %lu unknowns are scalars", (unsigned long)nSeed, (unsigned long)nSensitivity,
+                     (unsigned long)nKnowns, (unsigned long)nUnknowns);
+        LEAVE(fmi3GetDirectionalDerivative, fmi3Error);
+    }
+    /* the instance's exact derivatives, about x itself (ME, a communication point); it names a
+       value reference that is no unknown or known (time included) */
+    LEAVE(fmi3GetDirectionalDerivative,
+          instance_get_directional_derivative(m, unknowns, nUnknowns, knowns, nKnowns, seed, sensitivity,
+                                              "fmi3GetDirectionalDerivative"));
 }
 
 FMI3_Export fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
