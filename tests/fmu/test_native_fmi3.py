@@ -536,3 +536,88 @@ def test_a_c_host_runs_model_exchange_without_python(c_host, native_fmi3_fmu, na
     assert np.all(peak[:10] > 0) and np.isfinite(ours).all()
     worst = np.max(np.abs(ours - theirs) / np.where(peak > 0, peak, 1.0), axis=0)
     assert ours.tobytes() == theirs.tobytes(), sorted(zip(worst, [v.name for v in OUTPUTS]), reverse=True)[:5]
+
+
+# -- directional derivatives --------------------------------------------------------------------------
+
+def _jacobian_case():
+    sys_path = str(HERE.parent / "core")
+    import sys
+    if sys_path not in sys.path:
+        sys.path.insert(0, sys_path)
+    from test_jacobian import random_case   # an admissible state and port inputs as a cylinder gives them
+    return random_case
+
+
+def _exact(x, inputs, params):
+    from shearer_core import jacobian
+    _, A, B, C, D = jacobian.jacobians(x, inputs, params, external=True)
+    return np.block([[A, B], [C, D]])
+
+
+DERIVATIVE_VRS = [native.variables().index(next(v for v in native.variables() if v.name == f"der({n})"))
+                  for n in native.STATES]
+STATE_VRS = [VR[n] for n in native.STATES]
+
+
+def _by_columns(fmu, knowns) -> np.ndarray:
+    """d(x', outputs)/d knowns, one fmi3GetDirectionalDerivative call per column."""
+    unknowns = DERIVATIVE_VRS + OUTPUT_VRS
+    return np.array([fmu.getDirectionalDerivative(unknowns, [k], [1.0]) for k in knowns]).T
+
+
+def test_directional_derivatives_are_the_exact_jacobian_in_both_interfaces(fmi3_dir):
+    """Model Exchange at random admissible states (guided, the external port) and co-simulation
+    after 20 steps: every column equals shearer_core.jacobian bit for bit (what
+    test_native_dd.py holds the FMI 2.0 FMU to, against finite differences too)."""
+    from fmpy.fmi3 import FMU3Model
+    from shearer_core import ShearerParams
+    from shearer_core.dostep import INPUTS as KERNEL_INPUTS
+    params = ShearerParams.guided()
+    values = _guided_start_values()
+    input_vrs = [VR[n] for n in KERNEL_INPUTS]
+    knowns = STATE_VRS + input_vrs
+    root = ElementTree.parse(fmi3_dir / "modelDescription.xml").getroot()   # fmpy 0.3 does not read it for FMI 3.0
+    assert all(root.find(kind).get("providesDirectionalDerivatives") == "true"
+               for kind in ("ModelExchange", "CoSimulation"))
+
+    me = FMU3Model(guid=_token(fmi3_dir), unzipDirectory=str(fmi3_dir), modelIdentifier=native.MODEL,
+                   instanceName="dd")
+    me.instantiate()
+    me.setFloat64([VR[k] for k in values], list(values.values()))
+    me.setBoolean([VR["external_hydraulics"]], [True])
+    me.enterInitializationMode(startTime=0.0)
+    me.exitInitializationMode()
+    me.enterContinuousTimeMode()
+    rng = np.random.default_rng(18)
+    random_case = _jacobian_case()
+    for _ in range(3):
+        x, inputs, _ = random_case(rng, params, True, held=False)
+        me.setFloat64(input_vrs, [float(v) for v in inputs])
+        me.setContinuousStates((ctypes.c_double * 10)(*map(float, x)), 10)
+        J = _by_columns(me, knowns)
+        assert np.array_equal(J, _exact(x, inputs, params))
+        assert np.any(J[:10, :10])
+
+    cs, _ = _instance(fmi3_dir, "dd-cs")
+    cs.setFloat64([VR[k] for k in values], list(values.values()))
+    cs.setBoolean([VR["external_hydraulics"]], [True])
+    cs.enterInitializationMode(startTime=0.0)
+    cs.exitInitializationMode()
+    inputs = [900.0, 700.0, 800.0, 600.0, 1e4, -2e4, -1e6, -1e4, -2e6, -3e4]
+    cs.setFloat64(input_vrs, inputs)
+    for k in range(20):
+        cs.doStep(k * 1e-3, 1e-3)
+    x = cs.getFloat64(STATE_VRS)
+    assert np.array_equal(_by_columns(cs, knowns), _exact(x, inputs, params))
+
+
+def test_a_directional_derivative_by_time_or_of_wrong_sizes_is_refused(fmi3_dir):
+    fmu, log = _started(fmi3_dir, "dd-refused")
+    with pytest.raises(FMICallException):
+        fmu.getDirectionalDerivative([OUTPUT_VRS[0]], [native_fmi3.TIME_VR], [1.0])
+    assert "fmi3GetDirectionalDerivative" in log.errors()
+    fmu, log = _started(fmi3_dir, "dd-sizes")
+    with pytest.raises(FMICallException):
+        fmu.getDirectionalDerivative([OUTPUT_VRS[0]], [STATE_VRS[0]], [1.0], nSensitivity=2)
+    assert "are scalars" in log.errors()
