@@ -153,6 +153,39 @@ static int run_fmu(void *library, const char *guid, FILE *out)
     return (int)n_steps;
 }
 
+typedef int DoStep(double *, double, long, const double *, const double *, int, double *, double *, long *);
+typedef void Outputs(const double *, const double *, const double *, int, double *);
+
+static int run_dostep(void *library, FILE *out)
+{
+    DoStep *do_step = (DoStep *)needed(library, "shearer_do_step");
+    Outputs *outputs = (Outputs *)needed(library, "shearer_outputs");
+    static double work[SHEARER_WORK_SIZE];
+    double x[SHEARER_N_STATES], row[SHEARER_N_OUTPUTS];
+    long n_p = next_count();
+    if (n_p != SHEARER_N_PARAMS) fail(2, "n_p is not SHEARER_N_PARAMS", n_p);
+    double *p = case_data + case_at;
+    case_at += n_p;
+    for (int i = 0; i < SHEARER_N_STATES; i++) x[i] = next();
+    int external = next() != 0.0;
+    long n_sub = next_count(), n_steps = next_count();
+    double H = next();
+    long n_in = next_count();
+    if (n_in != SHEARER_N_INPUTS) fail(2, "n_in is not SHEARER_N_INPUTS", n_in);
+    if (case_size - case_at != n_steps * n_in) fail(2, "inputs: not n_steps x n_in doubles", case_size - case_at);
+    const double *inputs = case_data + case_at;
+
+    outputs(x, inputs, p, external, row);
+    fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out);
+    for (long k = 0; k < n_steps; k++) {
+        long where = -1;
+        int status = do_step(x, H, n_sub, inputs + k * n_in, p, external, row, work, &where);
+        if (status != SHEARER_OK) fail(3, "shearer_do_step refused a step", k);
+        if (fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out) != SHEARER_N_OUTPUTS) fail(2, "cannot write", k);
+    }
+    return (int)n_steps;
+}
+
 static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
 {
     (void)env;
@@ -305,39 +338,6 @@ static int run_fmi3_me(void *library, const char *token, FILE *out)
     OK3(terminate(c));
     free_instance(c);
     free(set_vr), free(set_value), free(in_vr), free(out_vr), free(row);
-    return (int)n_steps;
-}
-
-typedef int DoStep(double *, double, long, const double *, const double *, int, double *, double *, long *);
-typedef void Outputs(const double *, const double *, const double *, int, double *);
-
-static int run_dostep(void *library, FILE *out)
-{
-    DoStep *do_step = (DoStep *)needed(library, "shearer_do_step");
-    Outputs *outputs = (Outputs *)needed(library, "shearer_outputs");
-    static double work[SHEARER_WORK_SIZE];
-    double x[SHEARER_N_STATES], row[SHEARER_N_OUTPUTS];
-    long n_p = next_count();
-    if (n_p != SHEARER_N_PARAMS) fail(2, "n_p is not SHEARER_N_PARAMS", n_p);
-    double *p = case_data + case_at;
-    case_at += n_p;
-    for (int i = 0; i < SHEARER_N_STATES; i++) x[i] = next();
-    int external = next() != 0.0;
-    long n_sub = next_count(), n_steps = next_count();
-    double H = next();
-    long n_in = next_count();
-    if (n_in != SHEARER_N_INPUTS) fail(2, "n_in is not SHEARER_N_INPUTS", n_in);
-    if (case_size - case_at != n_steps * n_in) fail(2, "inputs: not n_steps x n_in doubles", case_size - case_at);
-    const double *inputs = case_data + case_at;
-
-    outputs(x, inputs, p, external, row);
-    fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out);
-    for (long k = 0; k < n_steps; k++) {
-        long where = -1;
-        int status = do_step(x, H, n_sub, inputs + k * n_in, p, external, row, work, &where);
-        if (status != SHEARER_OK) fail(3, "shearer_do_step refused a step", k);
-        if (fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out) != SHEARER_N_OUTPUTS) fail(2, "cannot write", k);
-    }
     return (int)n_steps;
 }
 
