@@ -316,32 +316,42 @@ def equivalent_displacement(shape, params: ShearerParams) -> np.ndarray:
 
 
 def modes(lin: Linearization, params: ShearerParams) -> list:
-    """Eigen-analysis of A: one `Mode` per conjugate pair or real eigenvalue, slowest first.
+    """Eigen-analysis of A: one `Mode` per conjugate pair or real eigenvalue, slowest first
+    (`eigenmodes` with the coordinates' `levers`)."""
+    return eigenmodes(lin.A, np.arange(N_Q), levers(params), COORDINATES)
 
-    Near-zero eigenvalues come in pairs (a mechanism: position and velocity);
-    round-off makes such a pair +-i eps or +-eps, and either way it is one mode.
+
+def eigenmodes(A, shape_rows, lever, names, paired=True) -> list:
+    """One `Mode` per conjugate pair or real eigenvalue of A, slowest first.
+
+    shape_rows: the rows of the eigenvectors that make the shape (the positions), lever:
+    the length turning each into a displacement, names: theirs (the dominant one's).
+    paired (a mechanical system, positions with their rates): near-zero eigenvalues come
+    in pairs (a mechanism: position and velocity); round-off makes such a pair +-i eps or
+    +-eps, and either way it is one mode. Unpaired (first order), each is one.
     """
-    values, vectors = np.linalg.eig(lin.A)
+    lever = np.asarray(lever, dtype=float)
+    values, vectors = np.linalg.eig(A)
     result, zeros = [], 0
     for value, vector in zip(values, vectors.T):
         if value.imag < 0:
             continue
-        if abs(value) < ZERO_FREQUENCY and value.imag == 0:
+        if paired and abs(value) < ZERO_FREQUENCY and value.imag == 0:
             zeros += 1
             if zeros % 2 == 0:   # the second real member of a zero pair
                 continue
-        shape = vector[:N_Q]
-        size = equivalent_displacement(shape, params)
+        shape = vector[shape_rows]
+        size = np.abs(shape) * lever
         big = int(np.argmax(size))
         # Largest equivalent displacement becomes exactly +1 m (and real).
-        shape = shape / (shape[big] * levers(params)[big])
+        shape = shape / (shape[big] * lever[big])
         if abs(value) < ZERO_FREQUENCY:
             kind = "zero"
         elif value.imag > 0:
             kind = "oscillatory"
         else:
             kind = "real"
-        result.append(Mode(complex(value), shape, kind, COORDINATES[big]))
+        result.append(Mode(complex(value), shape, kind, names[big]))
     return sorted(result, key=lambda mode: mode.omega_n)
 
 

@@ -1,0 +1,242 @@
+"""Any FMI 2.0 Model Exchange FMU as the function x' = f(x) of its continuous states (through fmpy).
+
+`ModelExchange(fmu, values)` instantiates the FMU as Model Exchange, sets `values`
+(name -> start value of a parameter, an input or a state; the FMU's start values
+otherwise), initializes it and enters continuous-time mode. Then:
+
+- `states`: one `State` per continuous state, in the FMU's order (ModelStructure's
+  `<Derivatives>`): the state's and its derivative's variable, the derivative's
+  declared dependencies on the other states, its nominal;
+- `get_states()`, `derivatives(x)` (fmi2SetContinuousStates + fmi2GetDerivatives);
+- `directional_derivative(seed)`: d x'/dx times seed by fmi2GetDirectionalDerivative,
+  when the FMU declares `providesDirectionalDerivative` (`provides_directional_derivative`);
+- `get_real(names)`: any Real variable's value (parameters read back, for example).
+
+Errors: `ModelExchangeError`, whose message names the FMI call and carries what
+the FMU logged. This module only gives access; the equilibrium and the modes are
+`shearer_studies.fmu_modes`.
+"""
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class ModelExchangeError(RuntimeError):
+    """An FMU that cannot be used as asked: the call and what the FMU logged."""
+
+
+@dataclass(frozen=True)
+class State:
+    """One continuous state x_i.
+
+    name, vr: the state variable; derivative, derivative_vr: the variable that is x_i'
+    (declared with derivative= the state); depends_on: indices of the states x_i'
+    depends on (None: not declared, so on all of them and on every input);
+    on_inputs: whether x_i' is declared to depend on anything that is not a state;
+    nominal: the state variable's nominal (1.0 if none is declared).
+    """
+
+    name: str
+    vr: int
+    derivative: str
+    derivative_vr: int
+    depends_on: tuple | None
+    on_inputs: bool
+    nominal: float
+
+
+def _typed_setter(fmu, variable):
+    return {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
+            "Enumeration": (fmu.setInteger, int), "Boolean": (fmu.setBoolean, _boolean),
+            "String": (fmu.setString, str)}[variable.type]
+
+
+def _boolean(value):
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text not in ("true", "false", "1", "0"):
+            raise ValueError(f"not a Boolean: {value!r}")
+        return text in ("true", "1")
+    return bool(value)
+
+
+class ModelExchange:
+    """One Model Exchange instance in continuous-time mode (see the module docstring)."""
+
+    def __init__(self, fmu, values=None, *, instance_name="shearer_modes", start_time=None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+        self.path = str(fmu)
+        try:
+            md = read_model_description(self.path)
+        except Exception as error:   # not an FMU, or an invalid modelDescription
+            raise ModelExchangeError(f"{self.path}: cannot read its modelDescription.xml ({error})") from None
+        if md.fmiVersion != "2.0":
+            raise ModelExchangeError(f"{self.path} is FMI {md.fmiVersion}; this reads FMI 2.0 Model Exchange")
+        if md.modelExchange is None:
+            raise ModelExchangeError(f"{self.path} declares no ModelExchange interface (only co-simulation)")
+        if not md.derivatives:
+            raise ModelExchangeError(f"{self.path} has no continuous states (ModelStructure declares no "
+                                     "Derivatives)")
+        self.description = md
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.provides_directional_derivative = bool(md.modelExchange.providesDirectionalDerivative)
+        self.states = _states(md)
+        self.log = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._unzipdir = extract(self.path)
+        self._fmu, self._instantiated = None, False
+        try:
+            self._fmu = FMU2Model(guid=md.guid, unzipDirectory=self._unzipdir,
+                                  modelIdentifier=md.modelExchange.modelIdentifier, instanceName=instance_name)
+            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+            self._instantiated = True
+            self._initialize(values or {}, start_time)
+        except BaseException:
+            self.close()
+            raise
+        self._x = np.zeros(len(self.states))
+        self._dx = np.zeros(len(self.states))
+        self._vr_states = [s.vr for s in self.states]
+        self._vr_derivatives = [s.derivative_vr for s in self.states]
+
+    # -- set-up ----------------------------------------------------------------------------
+    def _logger(self, env, instance, status, category, message):
+        self.log.append(message.decode(errors="replace"))
+
+    def _call(self, what, function, *args, **kwargs):
+        """function(*args) with an FMI error turned into a ModelExchangeError that carries the log."""
+        from fmpy.fmi1 import FMICallException
+
+        before = len(self.log)
+        try:
+            return function(*args, **kwargs)
+        except FMICallException as error:
+            said = "; ".join(self.log[before:]) or "nothing logged"
+            raise ModelExchangeError(f"{what} failed ({error}): {said}") from None
+        except Exception as error:   # fmpy raises plain Exception when fmi2Instantiate returns NULL
+            said = "; ".join(self.log[before:]) or "nothing logged"
+            raise ModelExchangeError(f"{what} failed ({error}): {said}") from None
+
+    def _initialize(self, values, start_time):
+        md, fmu = self.description, self._fmu
+        t0 = start_time if start_time is not None else (
+            float(md.defaultExperiment.startTime) if md.defaultExperiment and md.defaultExperiment.startTime
+            else 0.0)
+        self._call("fmi2SetupExperiment", fmu.setupExperiment, startTime=t0)
+        for name, value in values.items():
+            variable = self.variables.get(name)
+            if variable is None:
+                raise ModelExchangeError(f"{self.path} has no variable {name!r}")
+            if variable.causality not in ("parameter", "input") and variable.initial not in ("exact", "approx"):
+                raise ModelExchangeError(f"variable {name!r} ({variable.causality}, initial "
+                                         f"{variable.initial}) has no start value to set")
+            setter, kind = _typed_setter(fmu, variable)
+            try:
+                typed = kind(value)
+            except (TypeError, ValueError):
+                raise ModelExchangeError(f"variable {name!r} is {variable.type}: cannot set {value!r}") from None
+            self._call(f"setting {name} = {value!r}", setter, [variable.valueReference], [typed])
+        self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        for _ in range(100):   # event iteration at the initial time (the standard's loop)
+            needed, terminate, *_ = self._call("fmi2NewDiscreteStates", fmu.newDiscreteStates)
+            if terminate:
+                raise ModelExchangeError("the FMU asked to terminate at initialization")
+            if not needed:
+                break
+        else:
+            raise ModelExchangeError("the event iteration at initialization did not end in 100 rounds")
+        self._call("fmi2EnterContinuousTimeMode", fmu.enterContinuousTimeMode)
+
+    def close(self):
+        if self._fmu is not None and self._instantiated:
+            try:
+                self._fmu.terminate()
+            except Exception:   # a failed instance may refuse terminate; it is freed all the same
+                pass
+            self._fmu.freeInstance()
+            self._instantiated = False
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- evaluation --------------------------------------------------------------------------
+    @property
+    def names(self) -> tuple:
+        return tuple(s.name for s in self.states)
+
+    def get_states(self) -> np.ndarray:
+        from ctypes import POINTER, c_double
+
+        x = np.zeros(len(self.states))
+        self._call("fmi2GetContinuousStates", self._fmu.getContinuousStates,
+                   x.ctypes.data_as(POINTER(c_double)), x.size)
+        return x
+
+    def set_states(self, x):
+        from ctypes import POINTER, c_double
+
+        self._x[:] = np.asarray(x, dtype=float).reshape(self._x.shape)
+        self._call("fmi2SetContinuousStates", self._fmu.setContinuousStates,
+                   self._x.ctypes.data_as(POINTER(c_double)), self._x.size)
+
+    def derivatives(self, x=None) -> np.ndarray:
+        """x' at the states x (default: the current ones)."""
+        from ctypes import POINTER, c_double
+
+        if x is not None:
+            self.set_states(x)
+        self._call("fmi2GetDerivatives", self._fmu.getDerivatives,
+                   self._dx.ctypes.data_as(POINTER(c_double)), self._dx.size)
+        return self._dx.copy()
+
+    def directional_derivative(self, seed, x=None) -> np.ndarray:
+        """(d x'/dx) seed at the states x (default: the current ones), by fmi2GetDirectionalDerivative."""
+        if not self.provides_directional_derivative:
+            raise ModelExchangeError(f"{self.path} does not declare providesDirectionalDerivative")
+        if x is not None:
+            self.set_states(x)
+        return np.array(self._call("fmi2GetDirectionalDerivative", self._fmu.getDirectionalDerivative,
+                                   self._vr_derivatives, self._vr_states,
+                                   [float(v) for v in np.asarray(seed, dtype=float).reshape(-1)]))
+
+    def get_real(self, names) -> list:
+        vrs = []
+        for name in names:
+            variable = self.variables.get(name)
+            if variable is None or variable.type != "Real":
+                raise ModelExchangeError(f"{self.path} has no Real variable {name!r}")
+            vrs.append(variable.valueReference)
+        return list(self._call("fmi2GetReal", self._fmu.getReal, vrs))
+
+
+def _states(md) -> tuple:
+    """The continuous states in ModelStructure's order, with what is declared about them."""
+    derivative_of = [unknown.variable for unknown in md.derivatives]
+    state_vars = []
+    for variable in derivative_of:
+        if variable.derivative is None:
+            raise ValueError(f"derivative {variable.name!r} names no state (its derivative attribute)")
+        state_vars.append(variable.derivative)
+    index = {id(v): i for i, v in enumerate(state_vars)}
+    states = []
+    for unknown, state in zip(md.derivatives, state_vars):
+        depends_on, on_inputs = None, True
+        if unknown.dependencies is not None:   # fmpy: None when the attribute is absent
+            depends_on = tuple(sorted(index[id(v)] for v in unknown.dependencies if id(v) in index))
+            on_inputs = any(id(v) not in index for v in unknown.dependencies)
+        nominal = float(state.nominal) if getattr(state, "nominal", None) not in (None, "") else 1.0
+        states.append(State(state.name, state.valueReference, unknown.variable.name,
+                            unknown.variable.valueReference, depends_on, on_inputs, nominal))
+    return tuple(states)
+
