@@ -240,3 +240,13 @@ def _states(md) -> tuple:
                             unknown.variable.valueReference, depends_on, on_inputs, nominal))
     return tuple(states)
 
+
+
+def variable_names(fmu) -> set:
+    """The names of an FMU's variables, from its modelDescription.xml (nothing instantiated)."""
+    from fmpy import read_model_description
+
+    try:
+        return {v.name for v in read_model_description(str(fmu)).modelVariables}
+    except Exception as error:
+        raise ModelExchangeError(f"{fmu}: cannot read its modelDescription.xml ({error})") from None

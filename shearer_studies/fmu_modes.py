@@ -149,7 +149,7 @@ def find_equilibrium(model, x0=None, *, tol=RESIDUAL_TOL, method="auto",
     model.set_states(x)
     residual = float(np.max(np.abs(f)))
     converged = bool(residual <= tol)
-    message = (f"equilibrium: max |x'| = {residual:.1e} after {iterations} Newton steps" if converged else
+    message = (f"max |x'| = {residual:.1e} after {iterations} Newton steps" if converged else
                f"no equilibrium from this start: max |x'| = {residual:.3g} > {tol:g} after {iterations} "
                "Newton steps (give another start state)")
     return Equilibrium(x, residual, iterations, converged, message)
@@ -182,11 +182,12 @@ def rate_pairs(states, A, tol=PAIR_TOL) -> tuple:
     return tuple((p, r) for p, r in pairs if r not in positions)   # a rate is no one's position
 
 
-def fmu_modes(model, x0=None, *, method="auto", tol=RESIDUAL_TOL, levers=None) -> FmuModes:
+def fmu_modes(model, x0=None, *, method="auto", tol=RESIDUAL_TOL, levers=None,
+              max_iterations=MAX_NEWTON) -> FmuModes:
     """Equilibrium, linearisation and modes (see the module docstring). levers: name ->
     length (m) turning a shape component into a displacement (default 1 for every state).
     Raises ValueError if no equilibrium is found from x0."""
-    equilibrium = find_equilibrium(model, x0, tol=tol, method=method)
+    equilibrium = find_equilibrium(model, x0, tol=tol, method=method, max_iterations=max_iterations)
     if not equilibrium.converged:
         raise ValueError(equilibrium.message)
     lin = linearize(model, equilibrium.x, method)

@@ -4,6 +4,11 @@ Under constant drum loads (default: the paper's static loads F_i0 = 800 N)
 and without load, plus the walking units' swing mode against the load scale.
 With --out, also writes modes.md and the figures modes.png,
 modes_unloaded.png and walking_mode.png.
+
+With --fmu FILE: the equilibrium and modes of any FMI 2.0 Model Exchange FMU instead
+(`shearer_studies.fmu_modes`), from its own state derivatives: its start values, or
+--set NAME=VALUE for its parameters and inputs, and for a CoalShearer FMU --preset,
+--param and --loads as above; Newton from its start state or --state.
 """
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from pathlib import Path
 from . import parameters
 
 SHAPE_HEADER = ("u", "w", "θ·L/2", "φ1·L1", "φ2·L2")
+DEFAULT_LOADS = "800,800,800,800"
 
 
 def _floats(text, count=None):
@@ -24,18 +30,32 @@ def _floats(text, count=None):
 
 
 def add_arguments(parser):
-    parser.add_argument("--loads", default="800,800,800,800",
+    parser.add_argument("--loads", default=None,
                         help="constant drum loads f1,f2,f3,f4 in N (default: the paper's F_i0 = 800)")
     parser.add_argument("--scales", default="0,0.05,0.25,0.5,1,2",
                         help="load scales for the walking-mode table (default 0,0.05,0.25,0.5,1,2)")
-    parameters.add_arguments(parser)
+    parameters.add_arguments(parser, default_preset=None)
     parser.add_argument("--out", help="folder for modes.md and the figures (optional)")
+    fmu = parser.add_argument_group("any Model Exchange FMU")
+    fmu.add_argument("--fmu", metavar="FILE", help="an FMI 2.0 FMU with ModelExchange: its equilibrium and modes")
+    fmu.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="with --fmu: start value of one of its parameters or inputs (held), by its name; "
+                          "repeatable")
+    fmu.add_argument("--state", metavar="X1,X2,...",
+                     help="with --fmu: Newton's start, one value per continuous state in the FMU's order "
+                          "(default: its start state)")
+    fmu.add_argument("--derivatives", choices=("auto", "directional", "differences"), default="auto",
+                     help="with --fmu: the Jacobian by fmi2GetDirectionalDerivative, by central differences "
+                          "through fmi2SetContinuousStates/fmi2GetDerivatives, or auto (the first if the FMU "
+                          "declares providesDirectionalDerivative)")
 
 
 def run(args) -> int:
+    if args.fmu:
+        return _run_fmu(args)
     try:
-        loads, scales = _floats(args.loads, 4), _floats(args.scales)
-        params = parameters.params_from(args)
+        loads, scales = _floats(args.loads or DEFAULT_LOADS, 4), _floats(args.scales)
+        params = parameters.params_from(args, preset=args.preset or "paper")
     except ValueError as error:
         print(f"shearer modes: {error}", file=sys.stderr)
         return 2
@@ -76,17 +96,101 @@ def _mode_table(params, q, f) -> list:
     from shearer_studies.analysis import levers, linearize, modes
 
     lin = linearize(params, q, f)
+    lines = _mode_rows(modes(lin, params), levers(params), SHAPE_HEADER)
+    lines.append(f"\n(finite-difference error estimate of the Jacobian: {lin.error:.1e} relative)")
+    return lines
+
+
+def _mode_rows(found, lever, header) -> list:
     lines = ["| kind | ω_n (rad/s) | f (Hz) | ζ | σ = -Re λ (1/s) | 5 % decay (s) | dominant | "
-             + " | ".join(SHAPE_HEADER) + " |", "|---|---|---|---|---|---|---|" + "---|" * len(SHAPE_HEADER)]
-    for mode in modes(lin, params):
-        shape = mode.shape.real * levers(params)
+             + " | ".join(header) + " |", "|---|---|---|---|---|---|---|" + "---|" * len(header)]
+    for mode in found:
+        shape = mode.shape.real * lever
         sigma = -mode.eigenvalue.real
         zeta = "-" if mode.kind == "zero" else f"{mode.zeta:.4g}"
         decay = f"{math.log(20.0) / sigma:.4g}" if mode.kind != "zero" and sigma > 0 else "-"
         lines.append(f"| {mode.kind} | {mode.omega_n:.4g} | {mode.frequency_hz:.4g} | {zeta} | {sigma:.4g} | "
                      f"{decay} | {mode.dominant} | " + " | ".join(f"{v:+.3f}" for v in shape) + " |")
-    lines.append(f"\n(finite-difference error estimate of the Jacobian: {lin.error:.1e} relative)")
     return lines
+
+
+# -- --fmu: any Model Exchange FMU ----------------------------------------------------------
+
+def _fmu_values(args, names) -> dict:
+    """Start values for the FMU: a CoalShearer's preset, --param and --loads, then --set."""
+    from shearer_core.model import LOADS
+    from shearer_core.params import field_names
+
+    values = {}
+    shearer = set(field_names()) | set(LOADS) <= names
+    if shearer:
+        params = parameters.params_from(args, preset=args.preset or "paper")
+        values.update(params.as_dict())
+        values.update(zip(LOADS, _floats(args.loads or DEFAULT_LOADS, 4)))
+    elif args.preset or args.param or args.loads:
+        raise ValueError(f"{args.fmu} is not a CoalShearer (it lacks the parameters and loads f1..f4): "
+                         "give its variables with --set NAME=VALUE")
+    for setting in args.set:
+        name, sep, value = setting.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"--set needs NAME=VALUE, got {setting!r}")
+        values[name.strip()] = value.strip()
+    return values
+
+
+def _run_fmu(args) -> int:
+    from shearer_host.model_exchange import ModelExchange, ModelExchangeError, variable_names
+    from shearer_studies.fmu_modes import fmu_modes
+
+    try:
+        values = _fmu_values(args, variable_names(args.fmu))
+        start = _floats(args.state) if args.state else None
+        with ModelExchange(args.fmu, values) as model:
+            result = fmu_modes(model, start, method=args.derivatives, levers=_fmu_levers(model))
+            text = "\n".join(_fmu_report(args.fmu, model, result))
+    except (ValueError, ModelExchangeError) as error:
+        print(f"shearer modes: {error}", file=sys.stderr)
+        return 2
+    print(text)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "modes.md").write_text(f"# Equilibrium and modes of {Path(args.fmu).name} (shearer modes --fmu)"
+                                      "\n\n" + text + "\n")
+        print(f"wrote {out / 'modes.md'}")
+    return 0
+
+
+def _fmu_levers(model) -> dict | None:
+    """A CoalShearer FMU's coordinates get `shearer modes`' levers (1, 1, L/2, L1, L2)."""
+    from shearer_core.model import COORDINATES
+    from shearer_core.params import ShearerParams, field_names
+    from shearer_studies.analysis import levers
+
+    if not set(COORDINATES) <= set(model.names) or not set(field_names()) <= set(model.variables):
+        return None
+    params = ShearerParams(**dict(zip(field_names(), model.get_real(field_names()))))
+    return dict(zip(COORDINATES, levers(params)))
+
+
+def _fmu_report(path, model, result) -> list:
+    lin, eq = result.linearization, result.equilibrium
+    how = ("fmi2GetDirectionalDerivative" if lin.method == "directional" else
+           f"central differences through fmi2SetContinuousStates/fmi2GetDerivatives (error estimate "
+           f"{lin.error:.1e} of max |A|)")
+    lines = [f"## Modes of {Path(path).name} (Model Exchange; A = dx'/dx by {how})", "",
+             f"Equilibrium: {eq.message}.", "",
+             "| state | " + " | ".join(model.names) + " |", "|---|" + "---|" * len(model.names),
+             "| value | " + " | ".join(f"{v:.6g}" if abs(v) > 1e-12 else "0" for v in eq.x) + " |", ""]
+    if result.pairs:
+        pairs = ", ".join(f"{model.names[p]}' = {model.names[r]}" for p, r in result.pairs)
+        lines += [f"Positions and rates: {pairs}. Shapes: the positions' part, largest "
+                  "lever-weighted component = 1.", ""]
+    else:
+        lines += ["No state is another's rate (a first-order system): shapes over all states.", ""]
+    header = [name if lever == 1.0 else f"{name}·{lever:.4g}" for name, lever in zip(result.shape_names,
+                                                                                       result.levers)]
+    return lines + _mode_rows(result.modes, result.levers, header)
 
 
 def _walking_table(params, loads, scales) -> list:
