@@ -8,6 +8,13 @@ false) is the spring-damper -(k s + c s_dot); mode 2 an oil chamber with a
 supply orifice. Outputs change only at initialization and in doStep (at the
 end of the step, s extrapolated with the held s_dot), so none depends
 directly on an input. Nothing raises out of a slave method.
+
+fmi2GetDirectionalDerivative (through the shim's channel, `fmi_get_directional_derivative`):
+the outputs' exact partial derivatives by the inputs s, s_dot at the cylinder's current
+state and inputs, from the law (`CylinderStepper.partials`): dF_cyl/ds, dF_cyl/ds_dot are
+the K, C a master gives the shearer's impedance port for a cylinder whose K_cyl, C_cyl it
+does not connect (docs/cosimulation.md). They are what a doStep of zero length would give:
+F_cyl itself changes only in doStep (the declared dependencies stay empty).
 """
 import math
 from dataclasses import fields
@@ -26,6 +33,7 @@ class HydraulicCylinder(Fmi2Slave):
     author = "shearer-fmu"
     description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+    FMI_CAPABILITIES = {"providesDirectionalDerivative": "true"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -79,6 +87,31 @@ class HydraulicCylinder(Fmi2Slave):
         self._stepper.step(current_time, step_size, self._real[_S], self._real[_S_DOT])
         self._publish(self._stepper)
 
+    def fmi_get_directional_derivative(self, unknowns, knowns, seed):
+        """sum_j d unknowns_i / d knowns_j seed_j (value references): outputs by the inputs s, s_dot,
+        at the current state and inputs (before initialization: those set so far). ValueError
+        naming the variable for anything else."""
+        for vr in knowns:
+            if vr not in _KNOWNS:
+                raise ValueError(f"directional derivative by {_name(vr)}: only the inputs s and s_dot are knowns")
+        for vr in unknowns:
+            if vr not in _UNKNOWNS:
+                raise ValueError(f"directional derivative of {_name(vr)}: only the outputs F_cyl, p, K_cyl, "
+                                 "C_cyl are unknowns")
+        if len(seed) != len(knowns):
+            raise ValueError(f"directional derivative with {len(seed)} seed values for {len(knowns)} knowns")
+        stepper = self._stepper
+        if stepper is None:   # before initialization, or it failed: the law of the values set so far
+            try:
+                stepper = glue.quietly(lambda: self._new_stepper(self._real[_S], self._real[_S_DOT]))
+            except Exception as error:
+                raise ValueError(f"no directional derivative: {self._init_error or error}") from None
+        try:
+            partials = stepper.partials(self._real[_S])
+        except Exception as error:   # StepError for a non-finite or too large s
+            raise ValueError(str(error)) from None
+        return [sum(partials[_UNKNOWNS[u]][_KNOWNS[k]] * float(v) for k, v in zip(knowns, seed)) for u in unknowns]
+
     # -- FMU state ----------------------------------------------------------------------
     @staticmethod
     def _state_schema():
@@ -107,6 +140,15 @@ class HydraulicCylinder(Fmi2Slave):
 _TABLE = glue.Table(HYDRAULIC_CYLINDER, "HydraulicCylinder")
 _S, _S_DOT, _F_CYL, _P, _P_S, _K_CYL, _C_CYL = (_TABLE.vr[name] for name in
                                                 ("s", "s_dot", "F_cyl", "p", "p_s", "K_cyl", "C_cyl"))
+_KNOWNS = {_S: 0, _S_DOT: 1}   # value reference -> column of CylinderStepper.partials
+_UNKNOWNS = {_F_CYL: "F_cyl", _P: "p", _K_CYL: "K_cyl", _C_CYL: "C_cyl"}
+_NAMES = {vr: name for name, vr in _TABLE.vr.items()}
+
+
+def _name(vr):
+    return f"{_NAMES[vr]} (value reference {vr})" if vr in _NAMES else f"value reference {vr} (no such variable)"
+
+
 # what _get_fmu_state gives, and all that fmi2DeSerializeFMUstate accepts
 _STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "init_error": Optional(TEXT), "start_time": FLOAT,
                         "stepper": Optional(CylinderStepper.STATE_SCHEMA)})

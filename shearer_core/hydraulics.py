@@ -30,7 +30,9 @@ ceil(H / max_step) classical RK4 substeps. The output after the step is
 F_cyl at t + H for the extrapolated stroke s + H s_dot, with the impedance
 K_cyl = dF_cyl/ds (N/m) and C_cyl = dF_cyl/ds_dot (N.s/m) of the law at that
 same state and point (the shearer's impedance port, docs/cosimulation.md).
-A step that fails leaves the state as it was.
+A step that fails leaves the state as it was. `partials(s)`: the outputs' exact partial
+derivatives by s and s_dot at the current state (the HydraulicCylinder FMU's
+fmi2GetDirectionalDerivative).
 
 `PortReference` is the shearer's side: it applies each cylinder's F_cyl,
 K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
@@ -96,6 +98,11 @@ class SpringDamper:
     def impedance(self, state, s) -> tuple:
         """(dF_cyl/ds, dF_cyl/ds_dot) = (-k, -c), exactly: the law is linear."""
         return -self.k, -self.c
+
+    def output_partials(self, state, s) -> dict:
+        """{output: (d/ds, d/ds_dot)} of F_cyl, p, K_cyl, C_cyl at the state and stroke s:
+        the impedance, and 0 for the rest (p is p_s, K and C constants)."""
+        return {"F_cyl": self.impedance(state, s), "p": (0.0, 0.0), "K_cyl": (0.0, 0.0), "C_cyl": (0.0, 0.0)}
 
     def problem(self, state, s):
         return None
@@ -177,6 +184,14 @@ class Chamber:
         A dp/ds = -beta_e A^2 / V(s) (p = z - beta_e ln(V / V0) at a given z) and -c_v."""
         return -self.beta_e * self.A ** 2 / self.volume(s), -self.c_v
 
+    def output_partials(self, state, s) -> dict:
+        """{output: (d/ds, d/ds_dot)} of F_cyl, p, K_cyl, C_cyl at the state z and stroke s,
+        exactly: with V = V0 + A s, dp/ds = -beta_e A / V, F_cyl's is the impedance,
+        dK_cyl/ds = beta_e A^3 / V^2; nothing but F_cyl depends on s_dot."""
+        V = self.volume(s)
+        return {"F_cyl": self.impedance(state, s), "p": (-self.beta_e * self.A / V, 0.0),
+                "K_cyl": (self.beta_e * self.A ** 3 / V ** 2, 0.0), "C_cyl": (0.0, 0.0)}
+
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
         if not self.volume(s) > 0:
@@ -231,6 +246,16 @@ class CylinderStepper:
         self.F_cyl = self.law.force(self.state, s, s_dot)
         self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
         self.p = self.law.pressure(self.state, s)
+
+    def partials(self, s) -> dict:
+        """The outputs' partial derivatives by the inputs s, s_dot for the current state at
+        stroke s (`law.output_partials`): what fmi2GetDirectionalDerivative gives. ValueError
+        if s is outside the law (the reason, as `step` would give it)."""
+        s = checked_input("s", s, MAX_STROKE, "m")
+        problem = self.law.problem(self.state, s)
+        if problem:
+            raise ValueError(f"no derivatives at stroke s = {s!r} m: it gives {problem}")
+        return self.law.output_partials(self.state, s)
 
     # what get_state gives (shearer_core.state_bytes.check); the law fixes the state's length
     STATE_SCHEMA = Record({"state": Floats(None, finite=True), "time": FLOAT, "F_cyl": FLOAT, "p": FLOAT,
