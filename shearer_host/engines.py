@@ -10,8 +10,10 @@ except `fmpy_ssp`, which has no initial row (k = 1..n).
 - fmpy_master: a fixed-step Jacobi master on fmpy's FMU2Slave that does what
   libcosim and ecos do (applies the SSD's parameter bindings, hands the
   outputs computed at initialization to the first step). It can also give a
-  foreign cylinder FMU that has no K and C outputs the impedance port, by
-  finite differences through its state save/restore (`FOREIGN_CYLINDERS`).
+  foreign cylinder FMU that has no K and C outputs the impedance port
+  (`FOREIGN_CYLINDERS`): by fmi2GetDirectionalDerivative when the FMU declares
+  providesDirectionalDerivative, else by finite differences through its state
+  save/restore.
 - fmpy_ssp: fmpy.ssp.simulate_ssp. It differs by design: its first step gets
   0 on every connected input (not the initial outputs), it ignores parameter
   bindings (we pass them in by hand) and labels each row with the start time
@@ -81,6 +83,7 @@ class _Instance:
         md = read_model_description(fmu_path)
         self.name, self.unzipdir = name, extract(fmu_path)
         self.variables = {v.name: v for v in md.modelVariables}
+        self.provides_directional_derivative = bool(md.coSimulation.providesDirectionalDerivative)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
 
@@ -116,26 +119,31 @@ def ssd_parameters(ssd) -> dict:
 
 
 # A cylinder FMU treated as foreign: its stroke input, rate input, force output, and the
-# shearer's port inputs that get the estimated K and C (see fmpy_master's impedance_by_differences).
+# shearer's port inputs that get the estimated K and C (see fmpy_master's foreign_impedance).
 FOREIGN_CYLINDERS = {"cylinder_left": ["s", "s_dot", "F_cyl", "shearer.K_cyl1", "shearer.C_cyl1"],
                      "cylinder_right": ["s", "s_dot", "F_cyl", "shearer.K_cyl2", "shearer.C_cyl2"]}
 # Differences for the estimate: stroke ds (m), rate dv (m/s), and the probe step as a fraction of dt.
 DIFFERENCES = {"ds": 1e-6, "dv": 1e-4, "probe": 1e-6}
+ESTIMATES = ("auto", "directional", "differences")
 
 
 def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=False,
-                impedance_by_differences=None, differences=None):
+                foreign_impedance=None, estimate="auto", differences=None):
     """Fixed-step Jacobi master: every component steps [t_k, t_k + dt] with the inputs
     it was given at t_k, then all outputs are passed on together. parameters:
     'component.variable' -> value, applied after the SSD's bindings. zero_first_step:
     reproduce fmpy.ssp (no exchange at initialization, 0 on every input in step 0).
-    impedance_by_differences: {component: [stroke input, rate input, force output,
-    K target, C target]} (e.g. FOREIGN_CYLINDERS; targets 'component.variable'): at
-    every communication point estimate that component's K = dF/ds and C = dF/ds_dot
-    by central differences through fmi2GetFMUstate / fmi2SetFMUstate (`_impedance`)
-    and set them on the targets; differences: overrides of DIFFERENCES."""
+    foreign_impedance: {component: [stroke input, rate input, force output, K target,
+    C target]} (e.g. FOREIGN_CYLINDERS; targets 'component.variable'): at every
+    communication point get that component's K = dF/ds and C = dF/ds_dot at its state
+    and inputs and set them on the targets (`_impedance`). estimate: "directional"
+    (fmi2GetDirectionalDerivative), "differences" (central differences through
+    fmi2GetFMUstate / fmi2SetFMUstate) or "auto" (directional when the component declares
+    providesDirectionalDerivative); differences: overrides of DIFFERENCES."""
     from fmpy.ssp.ssd import read_ssd
 
+    if estimate not in ESTIMATES:
+        raise ValueError(f"estimate must be one of {ESTIMATES}, got {estimate!r}")
     n = _steps(t_end, dt)
     ssd = read_ssd(str(ssp))
     root, inst = tempfile.mkdtemp(prefix="shearer_master_"), {}
@@ -149,16 +157,33 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
         values = {key: value for key, (_, value) in ssd_parameters(ssd).items()}
         values.update(parameters or {})
         steps = dict(DIFFERENCES, **(differences or {}))
-        foreign = {name: spec for name, spec in (impedance_by_differences or {}).items()}
+        foreign = {name: spec for name, spec in (foreign_impedance or {}).items()}
+        for name in foreign:
+            if estimate == "directional" and not inst[name].provides_directional_derivative:
+                raise ValueError(f"{name} does not declare providesDirectionalDerivative")
         return _jacobi(inst, links, values, n, dt, record, zero_first_step,
-                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps))
+                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps, estimate))
     finally:
         for c in inst.values():
             shutil.rmtree(c.unzipdir, ignore_errors=True)
         shutil.rmtree(root, ignore_errors=True)
 
 
-def _impedance(instance, spec, t, dt, steps) -> tuple:
+def _impedance(instance, spec, t, dt, steps, estimate="auto") -> tuple:
+    """(K, C) of a foreign cylinder FMU at its current state and inputs: its own
+    fmi2GetDirectionalDerivative of the force by the stroke and the rate (seeds (1, 0) and
+    (0, 1)) when estimate is "directional", or "auto" and it declares them; else
+    `_impedance_by_differences`."""
+    if estimate == "directional" or (estimate == "auto" and instance.provides_directional_derivative):
+        vr = {name: instance.variables[name].valueReference for name in spec[:3]}
+        stroke, rate, force = (vr[name] for name in spec[:3])
+        K, = instance.fmu.getDirectionalDerivative([force], [stroke, rate], [1.0, 0.0])
+        C, = instance.fmu.getDirectionalDerivative([force], [stroke, rate], [0.0, 1.0])
+        return K, C
+    return _impedance_by_differences(instance, spec, t, dt, steps)
+
+
+def _impedance_by_differences(instance, spec, t, dt, steps) -> tuple:
     """(K, C) of a foreign cylinder FMU at its current state and inputs, by central
     differences: save its state, and for each of s +- ds and s_dot +- dv set the input,
     doStep(t, probe dt), read the force, restore the state. A probe step this short
@@ -183,9 +208,9 @@ def _impedance(instance, spec, t, dt, steps) -> tuple:
     return ((probes[0] - probes[1]) / (2.0 * steps["ds"]), (probes[2] - probes[3]) / (2.0 * steps["dv"]))
 
 
-def _estimate_impedances(inst, foreign, t, dt, steps):
+def _estimate_impedances(inst, foreign, t, dt, steps, estimate="auto"):
     for name, spec in foreign.items():
-        K, C = _impedance(inst[name], spec, t, dt, steps)
+        K, C = _impedance(inst[name], spec, t, dt, steps, estimate)
         for target, value in zip(spec[3:5], (K, C)):
             component, variable = target.split(".", 1)
             inst[component].set(variable, value)

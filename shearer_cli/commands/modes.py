@@ -34,7 +34,7 @@ def add_arguments(parser):
                         help="constant drum loads f1,f2,f3,f4 in N (default: the paper's F_i0 = 800)")
     parser.add_argument("--scales", default="0,0.05,0.25,0.5,1,2",
                         help="load scales for the walking-mode table (default 0,0.05,0.25,0.5,1,2)")
-    parameters.add_arguments(parser, default_preset=None)
+    parameters.add_arguments(parser)
     parser.add_argument("--out", help="folder for modes.md and the figures (optional)")
     fmu = parser.add_argument_group("any Model Exchange FMU")
     fmu.add_argument("--fmu", metavar="FILE", help="an FMI 2.0 FMU with ModelExchange: its equilibrium and modes")
@@ -55,7 +55,7 @@ def run(args) -> int:
         return _run_fmu(args)
     try:
         loads, scales = _floats(args.loads or DEFAULT_LOADS, 4), _floats(args.scales)
-        params = parameters.params_from(args, preset=args.preset or "paper")
+        params = parameters.params_from(args)
     except ValueError as error:
         print(f"shearer modes: {error}", file=sys.stderr)
         return 2
@@ -124,10 +124,10 @@ def _fmu_values(args, names) -> dict:
     values = {}
     shearer = set(field_names()) | set(LOADS) <= names
     if shearer:
-        params = parameters.params_from(args, preset=args.preset or "paper")
+        params = parameters.params_from(args)
         values.update(params.as_dict())
         values.update(zip(LOADS, _floats(args.loads or DEFAULT_LOADS, 4)))
-    elif args.preset or args.param or args.loads:
+    elif args.preset != "paper" or args.param or args.loads:   # the paper's preset is the default
         raise ValueError(f"{args.fmu} is not a CoalShearer (it lacks the parameters and loads f1..f4): "
                          "give its variables with --set NAME=VALUE")
     for setting in args.set:

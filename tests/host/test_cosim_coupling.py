@@ -12,7 +12,7 @@ import pytest
 from cosim_tools import COORDINATES, build_all, coupling_error, jacobi_run, run_parallel
 from shearer_core import ShearerParams
 from shearer_core.hydraulics import Chamber, SpringDamper
-from shearer_host import jacobi
+from shearer_host import engines, jacobi
 from shearer_host.engines import FOREIGN_CYLINDERS
 
 T = 1.0       # s: long enough to see the coupling error, short of the model's sensitive regime
@@ -35,8 +35,20 @@ def runs(tmp_path_factory):
     jobs["mode2", H / 16] = ("fmpy_master", (paths["ShearerWithHydraulics"], T, H / 16, SHEARER), {})
     jobs["mode2 force-only", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER), {})
     jobs["mode2 differences", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
-                                    {"impedance_by_differences": FOREIGN_CYLINDERS})
-    return {key: np.column_stack([run[n] for n in SHEARER]) for key, run in run_parallel(jobs).items()}
+                                    {"foreign_impedance": FOREIGN_CYLINDERS, "estimate": "differences"})
+    if cylinder_declares_directional_derivatives(paths["HydraulicCylinder"]):
+        jobs["mode2 directional", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
+                                        {"foreign_impedance": FOREIGN_CYLINDERS, "estimate": "directional"})
+    results = {key: np.column_stack([run[n] for n in SHEARER]) for key, run in run_parallel(jobs).items()}
+    return {**results, "paths": paths}
+
+
+def cylinder_declares_directional_derivatives(fmu) -> bool:
+    """The built HydraulicCylinder declares providesDirectionalDerivative: its build copies the
+    slave's FMI_CAPABILITIES and the shim answers fmi2GetDirectionalDerivative (engineer
+    `shimfast`'s channel; before it is merged, the FMU declares neither)."""
+    from fmpy import read_model_description
+    return bool(read_model_description(str(fmu)).coSimulation.providesDirectionalDerivative)
 
 
 @pytest.mark.parametrize("mode, law, impedance", [
@@ -82,3 +94,23 @@ def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_differences(runs):
     print("differences against connected K, C: " + " ".join(f"{e:.2g}" for e in estimated))
     assert np.all(estimated < DIFFERENCES_AGREE), estimated
     assert coupling_error(runs["mode2 force-only", H], runs["mode2", H]) > 1e-2
+
+
+def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_its_directional_derivatives(runs):
+    """The same foreign cylinder, K and C from its fmi2GetDirectionalDerivative (exact, at its
+    state and inputs): the run equals the one by differences to their accuracy and the one
+    with K, C connected within DIFFERENCES_AGREE."""
+    if ("mode2 directional", H) not in runs:
+        with pytest.raises(RuntimeError, match="does not declare providesDirectionalDerivative"):
+            engines.run_isolated("fmpy_master", runs["paths"]["ShearerWithHydraulicsForceOnly"], T, H, SHEARER,
+                                 foreign_impedance=FOREIGN_CYLINDERS, estimate="directional")
+        pytest.skip("the built HydraulicCylinder does not declare providesDirectionalDerivative (the shim's "
+                    "channel and the build's FMI_CAPABILITIES, engineer `shimfast`, are not merged)")
+    directional = runs["mode2 directional", H]
+    by_differences = jacobi.coupling_error(directional, runs["mode2 differences", H])
+    connected = jacobi.coupling_error(directional, runs["mode2", H])
+    print("directional against differences: " + " ".join(f"{e:.2g}" for e in by_differences)
+          + "; against connected K, C: " + " ".join(f"{e:.2g}" for e in connected))
+    assert np.all(by_differences < DIFFERENCES_AGREE), by_differences
+    assert np.all(connected < DIFFERENCES_AGREE), connected
+    assert np.max(by_differences) > 0   # two estimates, not one run twice
