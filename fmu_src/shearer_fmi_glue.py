@@ -7,15 +7,22 @@ variable its value reference (its position); `register` declares them to
 pythonfmu (for the model description) and `table_access` makes the slave's
 get_real/set_real/... read and write one buffer indexed by value reference,
 with no Python per variable, never raising (an exception escaping a slave
-method is fmi2Fatal and kills the instance).
+method is fmi2Fatal and kills the instance). On linux64 `attach_shim` hands that
+buffer, and the slave's fmi_* derivative methods, to the C shim in front of
+pythonfmu (fmu_src/shim/fmi2_shim.c), which then answers fmi2GetReal without
+Python and gives hosts what pythonfmu 0.7 lacks: input, output and directional
+derivatives.
 """
 from __future__ import annotations
 
 import ctypes
 import gc
 import math
+import os
+import sys
 import threading
 import weakref
+from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -46,6 +53,10 @@ class Table:
         # what a host may set: inputs and parameters, only inputs once the parameters are fixed
         self.settable = {(kind, fixed): vrs - self.outputs - (self.parameters if fixed else frozenset())
                          for kind, vrs in self.typed.items() for fixed in (False, True)}
+        # per vr, which reads the shim may answer from the buffer (fmi2_shim.c READ_*): get_real's
+        # own rule: outputs only while not stale, every other Real always, nothing else ever
+        self.readable = bytes(_READ_FRESH if i in self.outputs else _READ_ALWAYS if i in self.typed["Real"]
+                              else _READ_NO for i in range(len(self.variables)))
 
     def start_values(self):
         """(real, other): a buffer indexed by vr holding every Real's start (0.0 in the
@@ -113,12 +124,129 @@ def keep_thread_state():
             pass
 
 
+# -- the linux64 shim: fast reads and what pythonfmu lacks --------------------------------------
+# While pythonfmu makes a slave (fmi2Instantiate, fmi2Reset), the shim in front of it
+# (fmu_src/shim/fmi2_shim.c) waits on that thread for shearer_shim_attach: the slave's
+# buffer of Real values, which reads the buffer may answer (Table.readable) and the
+# _fresh flag, plus one ctypes callback per fmi_* method the slave class defines:
+#   fmi_set_input_derivatives(self, vrs, orders, values) -> None
+#   fmi_get_output_derivatives(self, vrs, orders) -> list of floats
+#   fmi_get_directional_derivative(self, unknowns, knowns, seed) -> list of floats
+# A ValueError they raise is a refusal: the call returns fmi2Error and its message is
+# logged; anything else escaping is fmi2Error too, logged with its type. The shim is the
+# FMU's binaries/linux64/<model>.so, already loaded by the host: dlopen of that path
+# with RTLD_NOLOAD is the same library, and opens nothing where there is none (win64,
+# or a host that loaded pythonfmu's library itself): the slave then answers all reads.
+FAST_READS_VARIABLE = "SHEARER_FMU_FAST_READS"   # "0": every fmi2GetReal through pythonfmu
+_READ_NO, _READ_ALWAYS, _READ_FRESH = 0, 1, 2    # fmi2_shim.c READ_*
+_SHIM_SLAVE_VERSION, _LOG_QUEUED, _OK, _ERROR = 1, 0x10, 0, 3
+_VRS, _ORDERS = ctypes.POINTER(ctypes.c_uint), ctypes.POINTER(ctypes.c_int)
+_REALS, _SIZE, _TEXT = ctypes.POINTER(ctypes.c_double), ctypes.c_size_t, ctypes.c_void_p
+_CALLBACKS = {   # method -> (ctypes prototype, the call): fmi2_shim.c Shim* typedefs
+    "fmi_set_input_derivatives": (
+        ctypes.CFUNCTYPE(ctypes.c_int, _VRS, _SIZE, _ORDERS, _REALS, _TEXT, _SIZE),
+        lambda slave, vr, n, order, value: slave.fmi_set_input_derivatives(vr[:n], order[:n], value[:n])),
+    "fmi_get_output_derivatives": (
+        ctypes.CFUNCTYPE(ctypes.c_int, _VRS, _SIZE, _ORDERS, _REALS, _TEXT, _SIZE),
+        lambda slave, vr, n, order, value: _write_reals(
+            value, n, slave.fmi_get_output_derivatives(vr[:n], order[:n]), "fmi_get_output_derivatives")),
+    "fmi_get_directional_derivative": (
+        ctypes.CFUNCTYPE(ctypes.c_int, _VRS, _SIZE, _VRS, _SIZE, _REALS, _REALS, _TEXT, _SIZE),
+        lambda slave, unknown, n_unknown, known, n_known, seed, out: _write_reals(
+            out, n_unknown, slave.fmi_get_directional_derivative(unknown[:n_unknown], known[:n_known],
+                                                                 seed[:n_known]),
+            "fmi_get_directional_derivative")),
+}
+
+
+class _ShimSlave(ctypes.Structure):
+    """fmi2_shim.c's ShimSlave (its size and version are checked there)."""
+    _fields_ = [("version", ctypes.c_uint32), ("size", ctypes.c_uint32), ("n_values", ctypes.c_size_t),
+                ("real", ctypes.c_void_p), ("readable", ctypes.c_void_p), ("fresh", ctypes.c_void_p),
+                *((method.replace("fmi_", "", 1), prototype) for method, (prototype, _) in _CALLBACKS.items())]
+
+
+def attach_shim(slave, table: Table) -> bool:
+    """Hand the slave's buffer and its fmi_* methods to the linux64 shim (called by attach,
+    while the shim instantiates or resets); True if the shim took them. Never raises:
+    without the shim every read goes through pythonfmu and the derivative calls are refused."""
+    try:
+        library = _shim_library(slave)
+        if library is None:
+            return False
+        readable = ctypes.create_string_buffer(table.readable, len(table.readable))
+        handed = _ShimSlave(version=_SHIM_SLAVE_VERSION, size=ctypes.sizeof(_ShimSlave),
+                            n_values=len(table.variables))
+        if os.environ.get(FAST_READS_VARIABLE, "").strip() != "0":
+            handed.real, handed.fresh = ctypes.addressof(slave._real), ctypes.addressof(slave._fresh)
+            handed.readable = ctypes.addressof(readable)
+        owner = weakref.ref(slave)   # no cycle: pythonfmu's drop of the slave frees it at once
+        for method, (prototype, call) in _CALLBACKS.items():
+            if callable(getattr(type(slave), method, None)):
+                setattr(handed, method.replace("fmi_", "", 1), prototype(_callback(owner, call)))
+        slave._shim = (handed, readable)   # the shim reads these as long as this slave is its
+        return library.shearer_shim_attach(ctypes.byref(handed)) == 1
+    except Exception:
+        return False
+
+
+def _shim_library(slave):
+    """The shim in front of this slave's pythonfmu library, if this process loaded it."""
+    if not sys.platform.startswith("linux") or sys.maxsize <= 2 ** 32 or not slave.resources:
+        return None
+    path = Path(slave.resources).parent / "binaries" / "linux64" / f"{type(slave).__name__}.so"
+    try:
+        return ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW | os.RTLD_LOCAL)
+    except OSError:
+        return None
+
+
+def _callback(owner, call):
+    """The body of one ctypes callback: call(slave, *arguments), never raising (an exception
+    escaping a ctypes callback would be printed and read as fmi2OK). Returns fmi2OK, or
+    fmi2Error with why written into the shim's text buffer; | _LOG_QUEUED when the slave
+    has log messages queued, which the shim then sends within the same call."""
+    def callback(*arguments):
+        *arguments, why, why_size = arguments
+        slave, status = owner(), _OK
+        try:
+            keep_thread_state()
+            if slave is None:
+                raise RuntimeError("the instance is gone")
+            call(slave, *arguments)
+        except ValueError as error:   # the slave's refusal: its message names the variable
+            status, text = _ERROR, str(error)
+        except BaseException as error:
+            status, text = _ERROR, f"{type(error).__name__}: {error}"
+        try:
+            if status != _OK and why and why_size:
+                data = text.encode("utf-8", "replace")[:why_size - 1]
+                ctypes.memmove(why, data, len(data))
+                ctypes.memset(why + len(data), 0, 1)
+            queued = slave is not None and bool(getattr(slave, "log_queue", None))
+        except BaseException:
+            queued = False
+        return status | (_LOG_QUEUED if queued else 0)
+    return callback
+
+
+def _write_reals(out, n, values, method):
+    """Write a method's answer (n numbers) into the shim's array."""
+    values = [float(value) for value in values]
+    if len(values) != n:
+        raise RuntimeError(f"{method} returned {len(values)} values for {n} variables")
+    for i, value in enumerate(values):
+        out[i] = value
+
+
 # -- variable access through the table ---------------------------------------------------------
 # A slave using these (the `slave` decorator) calls attach() in __init__, which
-# sets _table (a Table), _real (a ctypes buffer of doubles indexed by vr, Real values only), _other
+# sets _table (a Table), _real (a ctypes buffer of doubles indexed by vr, Real values only;
+# written in place, never replaced: the shim reads it), _other
 # ({vr: value} of the Boolean and String variables), _fixed (True once an
 # initialization succeeded: parameters are then refused), _stale (outputs must
-# follow the start values: set by any write while not fixed) and a method
+# follow the start values: set by any write while not fixed; kept in the ctypes int
+# _fresh, which the shim reads before it answers an output from the buffer) and a method
 # _update_provisional() that refreshes the output slots and clears _stale
 # (no_provisional when outputs stay as they are until initialization).
 # pythonfmu's C layer reads the returned list by index, len(vrs) items, and
@@ -137,6 +265,7 @@ def slave(cls):
     for name in ("get_real", "set_real", "get_boolean", "set_boolean", "get_string", "set_string",
                  "get_integer", "set_integer"):
         setattr(cls, name, globals()[name])
+    cls._stale = property(_is_stale, _set_stale)
     if "_update_provisional" not in cls.__dict__:
         cls._update_provisional = no_provisional   # outputs stay as they are until initialization
     cls._fmu_state_to_bytes = classmethod(state_to_bytes)
@@ -177,12 +306,22 @@ def attach(slave, table: Table):
     keep_thread_state()
     start, slave._other = table.start_values()
     slave._real = (ctypes.c_double * len(start))(*start)
+    slave._fresh = ctypes.c_int(0)
     slave._table, slave._fixed, slave._stale = table, False, True
     slave._reals = table.typed["Real"]
     slave._read_ok = slave._write_ok = slave._read_span = None
     instances = type(slave).__dict__.get("_instances")
     if instances is not None:   # a class of its own (one_class_per_instance)
         instances.add(slave)
+    attach_shim(slave, table)
+
+
+def _is_stale(slave) -> bool:
+    return not slave._fresh.value
+
+
+def _set_stale(slave, stale):
+    slave._fresh.value = 0 if stale else 1
 
 
 def fix_parameters(slave, fixed: bool):

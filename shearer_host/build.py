@@ -22,7 +22,10 @@ or another build of the same FMU, then never lends the FMU its code
 
 The linux64 binary is a C shim that enforces FMI 2.0's life cycle in front of
 pythonfmu's library, which it renames to binaries/linux64/<model>_pythonfmu.so
-(shearer_host/shim.py).
+(shearer_host/shim.py). Through it the slave's fmi_* methods answer input, output
+and directional derivatives (shearer_fmi_glue); the slave class declares them in
+FMI_CAPABILITIES, which the build copies into the CoSimulation element
+(`slave_capabilities`).
 """
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ from shearer_core import interface
 
 from . import toolchain
 from .binary_patch import patch_fmu
-from .model_description import complete_fmu
+from .model_description import capability_attributes, complete_fmu
 from .shim import install_shim
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -218,14 +221,35 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path 
             fmu = Path(FmuBuilder.build_FMU(slave, dest=dest, project_files=project, **_OPTIONS))
             bundled = importlib.import_module(f"{names[Path(core).name]}.interface")
             variables = getattr(bundled, _TABLES[name])
+            capabilities = slave_capabilities(getattr(importlib.import_module(names[script.stem]), fmu.stem))
         finally:
             _forget(tmp, set(names.values()))
-    complete_fmu(fmu, variables)   # units, min, exact starts, ModelStructure
+    complete_fmu(fmu, variables, capabilities)   # units, min, exact starts, ModelStructure, capabilities
     for note in patch_fmu(fmu):
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
     install_shim(fmu, fmu.stem)   # FMI 2.0's life cycle in front of pythonfmu (shearer_host/shim.py)
     return fmu
+
+
+# What each declared capability needs the slave class to define (the shim calls it).
+CAPABILITY_METHODS = {"canInterpolateInputs": "fmi_set_input_derivatives",
+                      "maxOutputDerivativeOrder": "fmi_get_output_derivatives",
+                      "providesDirectionalDerivative": "fmi_get_directional_derivative"}
+
+
+def slave_capabilities(cls) -> dict:
+    """The slave class's FMI_CAPABILITIES ({} without), checked: ValueError unless it
+    names only the attributes in model_description.CAPABILITIES with values FMI 2.0
+    allows, and each one it declares (true, or an order above 0) is backed by its method."""
+    capabilities = getattr(cls, "FMI_CAPABILITIES", {})
+    attributes = capability_attributes(capabilities)
+    for name, text in attributes.items():
+        method = CAPABILITY_METHODS[name]
+        if text not in ("false", "0") and not callable(getattr(cls, method, None)):
+            raise ValueError(f"{cls.__name__}.FMI_CAPABILITIES declares {name}={text!r} but the class "
+                             f"defines no {method}")
+    return dict(capabilities)
 
 
 def _forget(folder, modules):

@@ -3,7 +3,8 @@
 One place for what both kinds of FMU declare beyond pythonfmu's own XML:
 UnitDefinitions (unit -> SI base-unit exponents, display units), unit,
 displayUnit, min and exact start attributes, and ModelStructure
-(Outputs, InitialUnknowns), all from a table of `shearer_core.interface.Variable`.
+(Outputs, InitialUnknowns), all from a table of `shearer_core.interface.Variable`,
+and the CoSimulation capabilities a slave declares (`capability_attributes`).
 pythonfmu 0.7 writes none of these (and rounds start values to 16 digits), so
 `fmpy validate` fails on a plain build; `complete_fmu` runs on every FMU that
 shearer_host.build makes, and `complete_model_description` on the native FMU's
@@ -30,6 +31,32 @@ DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / mat
                  "Pa": ("bar", 1e-5)}
 
 
+# The CoSimulation attributes an FMU may declare beyond pythonfmu's (a slave class's
+# FMI_CAPABILITIES; docs/fmu.md): name -> the kind of value FMI 2.0 gives it.
+CAPABILITIES = {"canInterpolateInputs": "boolean", "maxOutputDerivativeOrder": "order",
+                "providesDirectionalDerivative": "boolean"}
+
+
+def capability_attributes(capabilities) -> dict:
+    """{attribute: text} of a capabilities dict, checked: ValueError naming the attribute
+    unless it is one of CAPABILITIES with a value FMI 2.0 allows ("true"/"false", or
+    an order: a non-negative integer)."""
+    if not isinstance(capabilities, dict):
+        raise ValueError(f"FMI_CAPABILITIES must be a dict of attribute: text, not {type(capabilities).__name__}")
+    attributes = {}
+    for name, value in capabilities.items():
+        kind = CAPABILITIES.get(name)
+        if kind is None:
+            raise ValueError(f"FMI_CAPABILITIES names {name!r}: only {', '.join(CAPABILITIES)} can be declared")
+        text = value if isinstance(value, str) else None
+        good = text in ("true", "false") if kind == "boolean" else text is not None and text.isdigit()
+        if not good:
+            allowed = '"true" or "false"' if kind == "boolean" else 'a non-negative integer as text ("1")'
+            raise ValueError(f"FMI_CAPABILITIES[{name!r}] is {value!r}: FMI 2.0 allows {allowed}")
+        attributes[name] = text if kind == "boolean" else str(int(text))
+    return attributes
+
+
 def start_literal(variable) -> str:
     """The start attribute of a Variable: repr of a Real (exact), true/false, or the string."""
     if variable.type == "Boolean":
@@ -39,10 +66,13 @@ def start_literal(variable) -> str:
     return str(variable.start)
 
 
-def complete_model_description(root: Element, variables) -> Element:
+def complete_model_description(root: Element, variables, capabilities=None) -> Element:
     """Add UnitDefinitions, unit/displayUnit/min/start attributes and ModelStructure
     Outputs and InitialUnknowns to a model description whose ModelVariables hold
-    `variables` (matched by name)."""
+    `variables` (matched by name), and the CoSimulation attributes of `capabilities`
+    (capability_attributes)."""
+    for name, text in capability_attributes(capabilities or {}).items():
+        root.find("CoSimulation").set(name, text)
     by_name = {v.name: v for v in variables}
     used = sorted({v.unit for v in variables if v.unit})
     unknown = [u for u in used if u not in UNITS]
@@ -93,7 +123,7 @@ def to_bytes(root: Element) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode() + b"\n"
 
 
-def complete_fmu(fmu, variables) -> None:
+def complete_fmu(fmu, variables, capabilities=None) -> None:
     """Complete the modelDescription.xml inside a built FMU (in place)."""
     fmu = Path(fmu)
     with zipfile.ZipFile(fmu) as archive:
@@ -102,6 +132,6 @@ def complete_fmu(fmu, variables) -> None:
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
         for info, data in entries:
             if info.filename == MODEL_DESCRIPTION:
-                data = to_bytes(complete_model_description(fromstring(data), variables))
+                data = to_bytes(complete_model_description(fromstring(data), variables, capabilities))
             archive.writestr(info, data)
     partial.replace(fmu)

@@ -10,6 +10,7 @@ messages. Values may be NaN or Infinity (Python's JSON accepts both).
 """
 import json
 import sys
+from pathlib import Path
 
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -25,6 +26,7 @@ class Harness:
         self.instances, self.states, self.blobs = {}, {}, {}
         self.log = []
         self.backends = {}   # instance -> the doStep backend its log named
+        self.python_reads = {}   # instance -> fmi2GetReal calls that reached the slave's get_real
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -84,6 +86,46 @@ class Harness:
 
     def op_get(self, id, names):
         return {"values": dict(zip(names, self.instances[id].getReal([self.vr[n] for n in names])))}
+
+    def op_get_each(self, id, names):
+        """One fmi2GetReal per variable (as the FMI Compliance Checker reads)."""
+        fmu = self.instances[id]
+        return {"values": {n: fmu.getReal([self.vr[n]])[0] for n in names}}
+
+    def op_spy_reads(self, id):
+        """From now on, count the fmi2GetReal calls that reach the Python slave's get_real
+        (the shim answers the others from the slave's buffer). The class is the one this
+        instance was made from (the module's newest: one_class_per_instance), which fmi2Reset
+        makes its next slave from too."""
+        module = sys.modules[(Path(self.unzipdir) / "resources" / "slavemodule.txt").read_text().strip()]
+        cls = getattr(module, self.description.coSimulation.modelIdentifier)
+        original, counts = cls.get_real, self.python_reads
+        counts[id] = 0
+
+        def counted(slave, vrs):
+            counts[id] += 1
+            return original(slave, vrs)
+        cls.get_real = counted
+
+    def op_python_reads(self, id):
+        return {"python_reads": self.python_reads[id]}
+
+    def op_set_input_derivatives(self, id, names, orders, values):
+        self.instances[id].setRealInputDerivatives([self.vr[n] for n in names], orders, values)
+
+    def op_get_output_derivatives(self, id, names, orders):
+        return {"values": self.instances[id].getRealOutputDerivatives([self.vr[n] for n in names], orders)}
+
+    def op_directional(self, id, unknowns, knowns, seed):
+        fmu = self.instances[id]
+        return {"values": fmu.getDirectionalDerivative([self.vr[n] for n in unknowns],
+                                                       [self.vr[n] for n in knowns], seed)}
+
+    def op_debug_logging(self, id, on, categories):
+        self.instances[id].setDebugLogging(on, categories)
+
+    def op_terminate_only(self, id):
+        self.instances[id].terminate()
 
     def op_get_vr(self, id, vrs, type="Real"):
         """Raw value references, valid or not (the FMU must answer, never crash)."""

@@ -25,8 +25,21 @@
    serialized bytes are the slave's alone (shearer_core/state_bytes.py checks
    them), so a state made from bytes restores stepComplete, the state
    checkpoints are taken in (the slave refuses a step its state cannot make).
-   C99 plus POSIX dlopen/dladdr (Linux: Py* symbols resolve from the process,
-   as for pythonfmu's library alone). */
+   Two things bypass pythonfmu, through what the slave hands over while it is made
+   (shearer_shim_attach, called by shearer_fmi_glue.attach_shim during fmi2Instantiate
+   and fmi2Reset, on the thread that called them):
+   - fmi2GetReal of Real value references is answered from the slave's buffer of Real
+     values (indexed by value reference) while the slave says the buffer holds what its
+     get_real would answer; any other read goes to pythonfmu. A read through pythonfmu
+     costs a Python call, a list and a float per value (about 2-6 us); C hosts such as
+     the FMI Compliance Checker make one call per output per step;
+   - fmi2SetRealInputDerivatives, fmi2GetRealOutputDerivatives and
+     fmi2GetDirectionalDerivative, which pythonfmu 0.7 lacks, call the slave's
+     fmi_set_input_derivatives, fmi_get_output_derivatives and
+     fmi_get_directional_derivative (ctypes callbacks, which take the GIL), or are
+     refused when the slave class defines none.
+   C99 plus POSIX dlopen/dladdr and a thread-local (Linux: Py* symbols resolve from
+   the process, as for pythonfmu's library alone). */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -49,8 +62,7 @@
     X(Instantiate) X(FreeInstance) X(SetupExperiment) X(EnterInitializationMode) X(ExitInitializationMode) \
     X(Terminate) X(Reset) X(GetReal) X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) \
     X(SetBoolean) X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize) \
-    X(SerializeFMUstate) X(DeSerializeFMUstate) X(GetDirectionalDerivative) X(SetRealInputDerivatives) \
-    X(GetRealOutputDerivatives) X(DoStep) X(GetRealStatus) X(GetIntegerStatus) \
+    X(SerializeFMUstate) X(DeSerializeFMUstate) X(DoStep) X(GetRealStatus) X(GetIntegerStatus) \
     X(GetBooleanStatus) X(GetStringStatus)
 #define FIELD(F) fmi2##F##TYPE *F;
 static struct { INNER_FUNCTIONS(FIELD) } inner;
@@ -58,6 +70,29 @@ static volatile RegistryLock loading;
 static int loaded;   /* 1: inner is complete; -1: loading failed (load_error says why) */
 static char load_error[4200 + 200];
 static const char anchor = 0;   /* an address inside this library, for dladdr */
+
+/* -- what a slave hands over (shearer_fmi_glue.attach_shim: ctypes mirrors this layout) --- */
+#define SHIM_SLAVE_VERSION 1u
+enum { READ_NO = 0, READ_ALWAYS = 1, READ_FRESH = 2 };   /* readable[vr] */
+#define SHIM_LOG_QUEUED 0x10   /* or'ed into a callback's status: the slave queued log messages */
+/* Each callback returns an fmi2Status (maybe | SHIM_LOG_QUEUED) and, for fmi2Error, why in `why`. */
+typedef int ShimSetInputDerivatives(const fmi2ValueReference *vr, size_t nvr, const fmi2Integer *order,
+                                    const fmi2Real *value, char *why, size_t why_size);
+typedef int ShimGetOutputDerivatives(const fmi2ValueReference *vr, size_t nvr, const fmi2Integer *order,
+                                     fmi2Real *value, char *why, size_t why_size);
+typedef int ShimGetDirectionalDerivative(const fmi2ValueReference *unknown, size_t n_unknown,
+                                         const fmi2ValueReference *known, size_t n_known, const fmi2Real *seed,
+                                         fmi2Real *sensitivity, char *why, size_t why_size);
+typedef struct {
+    uint32_t version, size;         /* SHIM_SLAVE_VERSION, sizeof(ShimSlave): a stale glue is refused */
+    size_t n_values;                /* value references 0 .. n_values - 1 */
+    const double *real;             /* the slave's Real values, indexed by value reference */
+    const unsigned char *readable;  /* READ_* per value reference: which reads the buffer answers */
+    const int *fresh;               /* nonzero while the READ_FRESH slots (outputs) are current */
+    ShimSetInputDerivatives *set_input_derivatives;         /* NULL: the slave defines none */
+    ShimGetOutputDerivatives *get_output_derivatives;
+    ShimGetDirectionalDerivative *get_directional_derivative;
+} ShimSlave;
 
 typedef struct {
     uint32_t magic;
@@ -70,6 +105,7 @@ typedef struct {
     unsigned categories;
     fmi2Status worst;               /* the worst status the slave logged in the current call */
     char last_error[600];           /* its last error message: why the state is error */
+    ShimSlave slave;                /* what the current Python slave handed over (zeros: nothing) */
 } Shim;
 
 typedef struct {
@@ -79,6 +115,20 @@ typedef struct {
 } ShimState;
 
 static Registry live_instances, live_states;
+
+/* The instance whose Python slave is being made on this thread (fmi2Instantiate, fmi2Reset). */
+static __thread Shim *attaching;
+
+/* Called by the slave while it is made (shearer_fmi_glue.attach_shim, through ctypes: this
+   library, opened again by its path, is the same handle). 1 if taken; 0 outside
+   fmi2Instantiate/fmi2Reset or for another layout (the slave then answers everything itself). */
+FMI2_Export int shearer_shim_attach(const ShimSlave *slave)
+{
+    Shim *m = attaching;
+    if (!m || !slave || slave->version != SHIM_SLAVE_VERSION || slave->size != sizeof *slave) return 0;
+    m->slave = *slave;
+    return 1;
+}
 
 /* pythonfmu's library takes libpython's symbols from the process (a Python host, or a C host
    with `shearer host-env`'s LD_PRELOAD). So does this one: without them the FMU fails to load
@@ -229,14 +279,17 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     m->categories = ~0u;
     if (!load_inner()) {
         log_message(m, fmi2Error, "fmi2Instantiate: %s", load_error);
-    } else if ((m->inner = inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &m->mine,
-                                             visible, fmi2True)) != NULL) {
-        if (registry_add(&live_instances, m)) {
+    } else {
+        attaching = m;   /* the Python slave made now hands its buffer over (shearer_shim_attach) */
+        m->inner = inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &m->mine, visible,
+                                     fmi2True);
+        attaching = NULL;
+        if (m->inner && registry_add(&live_instances, m)) {
             m->state = ON_OK_fmi2Instantiate;
             flush_log(m);
             return m;
         }
-        inner.FreeInstance(m->inner);
+        if (m->inner) inner.FreeInstance(m->inner);
     }
     free(m->name);
     free(m);
@@ -297,11 +350,15 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER(fmi2Reset);
     m->last_error[0] = '\0';
+    memset(&m->slave, 0, sizeof m->slave);   /* pythonfmu drops the slave and makes a new one */
+    attaching = m;
     fmi2Status status = inner.Reset(m->inner);
+    attaching = NULL;
     if (status <= fmi2Warning) status = flush_log(m);
     LEAVE(fmi2Reset, status);
 }
 
+/* fmi2GetReal and fmi2SetReal are below (reads answered from the slave's buffer when it can). */
 #define GET_SET(T, V) \
     FMI2_Export fmi2Status fmi2Get##T(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, V value[]) \
     { \
@@ -312,28 +369,112 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     { \
         FORWARD(Set##T, vr, nvr, value); \
     }
-GET_SET(Real, fmi2Real)
 GET_SET(Integer, fmi2Integer)
 GET_SET(Boolean, fmi2Boolean)
 GET_SET(String, fmi2String)
 
-FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
-                                                    size_t nUnknown, const fmi2ValueReference vKnown_ref[],
-                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
-    FORWARD(GetDirectionalDerivative, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
+    FORWARD(SetReal, vr, nvr, value);
+}
+
+/* 1 if every vr is one the slave's buffer answers now (and the values are copied). */
+static int read_from_buffer(const ShimSlave *s, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    if (!s->real) return 0;
+    for (size_t i = 0; i < nvr; i++) {
+        unsigned char how = vr[i] < s->n_values ? s->readable[vr[i]] : READ_NO;
+        if (how == READ_NO || (how == READ_FRESH && !*s->fresh)) return 0;
+    }
+    for (size_t i = 0; i < nvr; i++) value[i] = s->real[vr[i]];
+    return 1;
+}
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    ENTER(fmi2GetReal);
+    if (nvr > 0 && (!vr || !value)) {
+        log_message(m, fmi2Error, "fmi2GetReal: refused, %s is NULL with nvr = %lu", !vr ? "vr" : "value",
+                    (unsigned long)nvr);
+        return fmi2Error;
+    }
+    if (read_from_buffer(&m->slave, vr, nvr, value)) LEAVE(fmi2GetReal, fmi2OK);
+    LEAVE(fmi2GetReal, inner.GetReal(m->inner, vr, nvr, value));
+}
+
+/* -- what pythonfmu lacks: the slave's fmi_* methods (shearer_fmi_glue, docs/fmu.md) -------- */
+
+static fmi2Status not_provided(Shim *m, const char *function, const char *method, const char *attribute)
+{
+    log_message(m, fmi2Error, "%s: %s does not provide it (its slave defines no %s; %s is not declared)",
+                function, MODEL_IDENTIFIER, method, attribute);
+    return fmi2Error;
+}
+
+static fmi2Status null_argument(Shim *m, const char *function, const char *argument, size_t n)
+{
+    log_message(m, fmi2Error, "%s: refused, %s is NULL with %lu variables", function, argument, (unsigned long)n);
+    return fmi2Error;
+}
+
+/* A callback's answer as a status: what it queued is sent now (pythonfmu would send it only
+   at its next call), and a refusal is logged with its reason, within this call. */
+static fmi2Status answered(Shim *m, const char *function, int answer, const char *why)
+{
+    fmi2Status status = (fmi2Status)(answer & ~SHIM_LOG_QUEUED);
+    if (answer & SHIM_LOG_QUEUED) flush_log(m);
+    if (status < fmi2OK || status > fmi2Fatal) status = fmi2Error;
+    if (status >= fmi2Error) log_message(m, fmi2Error, "%s: %s", function, why[0] ? why : "refused");
+    return status;
 }
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                    const fmi2Integer order[], const fmi2Real value[])
 {
-    FORWARD(SetRealInputDerivatives, vr, nvr, order, value);
+    ENTER(fmi2SetRealInputDerivatives);
+    char why[1000] = "";
+    if (!m->slave.set_input_derivatives)
+        return not_provided(m, "fmi2SetRealInputDerivatives", "fmi_set_input_derivatives", "canInterpolateInputs");
+    if (nvr > 0 && (!vr || !order || !value))
+        return null_argument(m, "fmi2SetRealInputDerivatives", !vr ? "vr" : !order ? "order" : "value", nvr);
+    LEAVE(fmi2SetRealInputDerivatives, answered(m, "fmi2SetRealInputDerivatives",
+                                                m->slave.set_input_derivatives(vr, nvr, order, value, why,
+                                                                               sizeof why), why));
 }
 
 FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                     const fmi2Integer order[], fmi2Real value[])
 {
-    FORWARD(GetRealOutputDerivatives, vr, nvr, order, value);
+    ENTER(fmi2GetRealOutputDerivatives);
+    char why[1000] = "";
+    if (!m->slave.get_output_derivatives)
+        return not_provided(m, "fmi2GetRealOutputDerivatives", "fmi_get_output_derivatives",
+                            "maxOutputDerivativeOrder");
+    if (nvr > 0 && (!vr || !order || !value))
+        return null_argument(m, "fmi2GetRealOutputDerivatives", !vr ? "vr" : !order ? "order" : "value", nvr);
+    LEAVE(fmi2GetRealOutputDerivatives, answered(m, "fmi2GetRealOutputDerivatives",
+                                                 m->slave.get_output_derivatives(vr, nvr, order, value, why,
+                                                                                 sizeof why), why));
+}
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                                    size_t nUnknown, const fmi2ValueReference vKnown_ref[],
+                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    ENTER(fmi2GetDirectionalDerivative);
+    char why[1000] = "";
+    if (!m->slave.get_directional_derivative)
+        return not_provided(m, "fmi2GetDirectionalDerivative", "fmi_get_directional_derivative",
+                            "providesDirectionalDerivative");
+    if (nUnknown > 0 && (!vUnknown_ref || !dvUnknown))
+        return null_argument(m, "fmi2GetDirectionalDerivative", !vUnknown_ref ? "vUnknown_ref" : "dvUnknown",
+                             nUnknown);
+    if (nKnown > 0 && (!vKnown_ref || !dvKnown))
+        return null_argument(m, "fmi2GetDirectionalDerivative", !vKnown_ref ? "vKnown_ref" : "dvKnown", nKnown);
+    LEAVE(fmi2GetDirectionalDerivative,
+          answered(m, "fmi2GetDirectionalDerivative",
+                   m->slave.get_directional_derivative(vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown,
+                                                       dvUnknown, why, sizeof why), why));
 }
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
