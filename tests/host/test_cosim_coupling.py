@@ -21,6 +21,8 @@ STEPS = (1e-3, 5e-4)
 SHEARER = [f"shearer.{n}" for n in COORDINATES]
 # a foreign cylinder's K, C by differences against the connected outputs (measured 6e-8)
 DIFFERENCES_AGREE = 1e-6
+# the run with K, C by directional derivatives against the run by differences (measured 1.1e-8)
+DIRECTIONAL_AGREE = 1e-7
 
 
 @pytest.fixture(scope="module")
@@ -98,8 +100,8 @@ def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_differences(runs):
 
 def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_its_directional_derivatives(runs):
     """The same foreign cylinder, K and C from its fmi2GetDirectionalDerivative (exact, at its
-    state and inputs): the run equals the one by differences to their accuracy and the one
-    with K, C connected within DIFFERENCES_AGREE."""
+    state and inputs): the run equals the one by differences within DIRECTIONAL_AGREE (their
+    accuracy) and the one with K, C connected within DIFFERENCES_AGREE."""
     if ("mode2 directional", H) not in runs:
         with pytest.raises(RuntimeError, match="does not declare providesDirectionalDerivative"):
             engines.run_isolated("fmpy_master", runs["paths"]["ShearerWithHydraulicsForceOnly"], T, H, SHEARER,
@@ -111,6 +113,6 @@ def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_its_directional_deriva
     connected = jacobi.coupling_error(directional, runs["mode2", H])
     print("directional against differences: " + " ".join(f"{e:.2g}" for e in by_differences)
           + "; against connected K, C: " + " ".join(f"{e:.2g}" for e in connected))
-    assert np.all(by_differences < DIFFERENCES_AGREE), by_differences
-    assert np.all(connected < DIFFERENCES_AGREE), connected
+    assert np.all(by_differences < DIRECTIONAL_AGREE), by_differences
+    assert np.all(connected < DIFFERENCES_AGREE), connected   # measured 5e-8
     assert np.max(by_differences) > 0   # two estimates, not one run twice
