@@ -175,8 +175,7 @@ def _impedance(instance, spec, t, dt, steps, estimate="auto") -> tuple:
     (0, 1)) when estimate is "directional", or "auto" and it declares them; else
     `_impedance_by_differences`."""
     if estimate == "directional" or (estimate == "auto" and instance.provides_directional_derivative):
-        vr = {name: instance.variables[name].valueReference for name in spec[:3]}
-        stroke, rate, force = (vr[name] for name in spec[:3])
+        stroke, rate, force = (instance.variables[name].valueReference for name in spec[:3])
         K, = instance.fmu.getDirectionalDerivative([force], [stroke, rate], [1.0, 0.0])
         C, = instance.fmu.getDirectionalDerivative([force], [stroke, rate], [0.0, 1.0])
         return K, C

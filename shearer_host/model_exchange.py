@@ -89,11 +89,11 @@ class ModelExchange:
         self.log = []
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
-        self._unzipdir = extract(self.path)
-        self._fmu, self._instantiated = None, False
+        self._unzipdir, self._fmu, self._instantiated = None, None, False
         try:
-            self._fmu = FMU2Model(guid=md.guid, unzipDirectory=self._unzipdir,
-                                  modelIdentifier=md.modelExchange.modelIdentifier, instanceName=instance_name)
+            self._unzipdir = extract(self.path)
+            self._fmu = self._call("loading its binary", FMU2Model, guid=md.guid, unzipDirectory=self._unzipdir,
+                                   modelIdentifier=md.modelExchange.modelIdentifier, instanceName=instance_name)
             self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
             self._instantiated = True
             self._initialize(values or {}, start_time)
@@ -162,7 +162,8 @@ class ModelExchange:
                 pass
             self._fmu.freeInstance()
             self._instantiated = False
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
+        if self._unzipdir:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def __enter__(self):
         return self

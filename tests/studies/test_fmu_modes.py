@@ -212,3 +212,12 @@ def test_native_me_fmu_modes_equal_shearer_modes(native_me, preset, derivatives)
     assert [m.kind for m in result.modes] == [m.kind for m in expected]
     for got, want in zip(result.modes, expected):
         assert abs(got.eigenvalue - want.eigenvalue) <= bound(want.eigenvalue), (got, want)
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_refused_by_name(tmp_path, capsys):
+    import zipfile
+    fmu = tmp_path / "nobinary.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(reference_fmus.SOURCES / "VanDerPol" / "FMI2.xml", "modelDescription.xml")
+    assert main(["modes", "--fmu", str(fmu)]) == 2
+    assert "loading its binary failed" in capsys.readouterr().err
