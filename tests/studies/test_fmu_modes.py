@@ -7,8 +7,9 @@
 - On two independent FMUs, the Reference FMUs' VanDerPol (directional derivatives) and
   Dahlquist (none), built here with zig: their eigenvalues in closed form, through fmpy.
 - The native CoalShearer's ME FMU (engineer `native`'s ModelExchange and directional
-  derivatives): equal to `shearer modes` to 1e-9; skipped while the built FMU declares no
-  ModelExchange.
+  derivatives): equal to `shearer modes` to 1e-9 (measured 7.7e-15 paper, 1.6e-15 guided),
+  by differences to their accuracy (measured 2.3e-9, 4.0e-9), and the command's table is
+  `shearer modes`' own; skipped while the built FMU declares no ModelExchange.
 """
 from __future__ import annotations
 
@@ -199,7 +200,8 @@ def native_me(native_shearer_fmu):
 @pytest.mark.parametrize("derivatives", ["directional", "differences"])
 def test_native_me_fmu_modes_equal_shearer_modes(native_me, preset, derivatives):
     """Ours: eigenvalues (so ω_n, f, ζ) equal analysis.modes' to SAME with the FMU's directional
-    derivatives, and to the differences' accuracy without them."""
+    derivatives (measured 7.7e-15 paper, 1.6e-15 guided), and to the differences' accuracy
+    without them (measured 2.3e-9 and 4.0e-9 relative, error estimates 5.9e-9 and 4.8e-10)."""
     params = ShearerParams.preset(preset)
     q, expected = _reference(params, LOADS)
     values = {**params.as_dict(), **dict(zip(("f1", "f2", "f3", "f4"), LOADS))}
@@ -221,3 +223,16 @@ def test_an_fmu_without_a_binary_for_this_platform_is_refused_by_name(tmp_path, 
         archive.write(reference_fmus.SOURCES / "VanDerPol" / "FMI2.xml", "modelDescription.xml")
     assert main(["modes", "--fmu", str(fmu)]) == 2
     assert "loading its binary failed" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("preset", ["paper", "guided"])
+def test_cli_modes_fmu_on_the_native_fmu_prints_the_table_of_shearer_modes(native_me, capsys, preset):
+    """`shearer modes --fmu CoalShearer.fmu --preset P` prints the same mode rows (every printed
+    digit: ω_n, f, ζ, σ, decay, dominant, shape) as `shearer modes --preset P` under its loads."""
+    assert main(["modes", "--preset", preset, "--scales", "1"]) == 0
+    ours = capsys.readouterr().out.split("## Without load")[0]
+    assert main(["modes", "--fmu", str(native_me), "--preset", preset]) == 0
+    fmu = capsys.readouterr().out
+    rows = [line for line in ours.splitlines() if line.startswith(("| oscillatory", "| real", "| zero"))]
+    assert len(rows) == 5 and "fmi2GetDirectionalDerivative" in fmu
+    assert rows == [line for line in fmu.splitlines() if line.startswith(("| oscillatory", "| real", "| zero"))]
