@@ -51,7 +51,8 @@ def _c_runs():
         engine = compiled.load(compiled.compile_shared(c_file, folder / f"{name}.so", include=[compiled.SOURCE.parent]))
         x, out, work, where = engine.vector([0.0] * 10), engine.zeros(dostep.N_OUTPUTS), engine.work(), engine.index()
         inputs = engine.vector(list(HarmonicLoads()(0.0)) + [0.0] * 6)
-        step = engine.bind(x, inputs, engine.params(ShearerParams().as_tuple()), False, out, work, where)
+        step = engine.bind(x, inputs, engine.zeros(dostep.N_DERIVATIVES), engine.params(ShearerParams().as_tuple()),
+                           False, out, work, where)
         runs[name] = lambda step=step: [step(1e-3, SUBSTEPS) for _ in range(CALLS)]
     return runs
 

@@ -65,13 +65,14 @@ static void derivative(const double *x, const double *f, const double *port, con
 
 /* One RK4 step from x into x_new, as shearer_core.integrator.rk4_step. */
 static void rk4_step(const double *x, double dt, const double *f_start, const double *f_mid,
-                     const double *f_end, const double *port, const double *p, double *x_new,
-                     double *work)
+                     const double *f_end, const double *port_start, const double *port_mid,
+                     const double *port_end, const double *p, double *x_new, double *work)
 {{
     double *stage = ROW(4), *acc = ROW(5);
     for (int i = 0; i < 10; i++) stage[i] = x[i];
     for (int k = 0; k < 4; k++) {{
         const double *f = k == 0 ? f_start : (k == 3 ? f_end : f_mid);
+        const double *port = k == 0 ? port_start : (k == 3 ? port_end : port_mid);
         derivative(stage, f, port, p, ROW(k), acc);
         if (k < 3) {{
             const double c = k == 2 ? dt : 0.5 * dt;
@@ -84,15 +85,34 @@ static void rk4_step(const double *x, double dt, const double *f_start, const do
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }}
 
-/* As integrator.advance_held: port[6..9] = the strokes at x, then n substeps of h. */
-static void advance_held(double *x, double h, long n, const double *f, double *port,
-                         const double *p, double *x_new, double *work)
+/* As integrator.advance_held: port[6..9] = the strokes at x, then n substeps of h with
+   the loads and the port at each stage in rows stages..stages + 5: held (n_rated = 0), or
+   the first n_rated inputs extrapolated, u + tau (u' + 0.5 tau u''), tau = (j + c) h. */
+static void advance_held(double *x, double h, long n, const double *f, const double *rates, int n_rated,
+                         double *port, const double *p, double *x_new, double *work, int stages)
 {{
     double *strokes = ROW(4);
     port_strokes_into(x, x + 5, p, strokes);
     for (int i = 0; i < 4; i++) port[6 + i] = strokes[i];
-    for (long k = 0; k < n; k++) {{
-        rk4_step(x, h, f, f, f, port, p, x_new, work);
+    for (int k = 0; k < 3; k++) {{
+        double *loads = ROW(stages + k), *at = ROW(stages + 3 + k);
+        for (int i = 0; i < {n_loads}; i++) loads[i] = f[i];
+        for (int i = 0; i < 10; i++) at[i] = port[i];
+    }}
+    for (long j = 0; j < n; j++) {{
+        for (int k = 0; k < (n_rated > 0 ? 3 : 0); k++) {{
+            const double tau = (j + 0.5 * k) * h;
+            for (int i = 0; i < n_rated; i++) {{
+                const double base = i < {n_loads} ? f[i] : port[i - {n_loads}];
+                const double value = base + tau * (rates[i] + 0.5 * tau * rates[{n_inputs} + i]);
+                if (i < {n_loads})
+                    ROW(stages + k)[i] = value;
+                else
+                    ROW(stages + 3 + k)[i - {n_loads}] = value;
+            }}
+        }}
+        rk4_step(x, h, ROW(stages), ROW(stages + 1), ROW(stages + 2), ROW(stages + 3), ROW(stages + 4),
+                 ROW(stages + 5), p, x_new, work);
         for (int i = 0; i < 10; i++) x[i] = x_new[i];
     }}
 }}
@@ -111,7 +131,7 @@ void integrate(double *x, double dt, long n_steps, const double *stage_loads, co
     for (int i = 0; i < 10; i++) out[i] = x[i];
     for (long n = 0; n < n_steps; n++) {
         rk4_step(x, dt, stage_loads + 8 * n, stage_loads + 8 * n + 4, stage_loads + 8 * n + 8,
-                 port, p, x_new, work);
+                 port, port, port, p, x_new, work);
         for (int i = 0; i < 10; i++) x[i] = x_new[i];
         if ((n + 1) % every == 0) {
             for (int i = 0; i < 10; i++) out[10 * row + i] = x[i];
@@ -166,8 +186,34 @@ static long state_code(const double *x, const double *p, double *obs)
     return -1;
 }}
 
-int shearer_do_step(double *x, double H, long n, const double *inputs, const double *p,
-                    int external_hydraulics, double *outputs, double *work, long *where)
+/* dostep.derivatives_in_use: 0 (all zero, or none given: NULL), 4 or 6 inputs extrapolated;
+   minus a refusal status, *where = the derivative's index. */
+static int derivatives_in_use(const double *derivatives, int external_hydraulics, long *where)
+{{
+    static const double limits[{n_orders}] = {{{max_derivative}}};
+    if (!derivatives) return 0;
+    const int n_used = external_hydraulics ? {n_rated} : {n_loads};
+    int moving = 0;
+    for (int k = 0; k < {n_orders}; k++) {{
+        const double limit = limits[k];
+        for (int i = 0; i < n_used; i++) {{
+            const double value = derivatives[k * {n_inputs} + i];
+            if (!isfinite(value)) {{
+                *where = k * {n_inputs} + i;
+                return -SHEARER_DERIVATIVE_NOT_FINITE;
+            }}
+            if (fabs(value) > limit) {{
+                *where = k * {n_inputs} + i;
+                return -SHEARER_DERIVATIVE_TOO_LARGE;
+            }}
+            if (value != 0.0) moving = 1;
+        }}
+    }}
+    return moving ? n_used : 0;
+}}
+
+int shearer_do_step(double *x, double H, long n, const double *inputs, const double *input_derivatives,
+                    const double *p, int external_hydraulics, double *outputs, double *work, long *where)
 {{
     const int n_used = external_hydraulics ? {n_inputs} : {n_loads};
     for (int i = 0; i < n_used; i++) {{
@@ -181,13 +227,16 @@ int shearer_do_step(double *x, double H, long n, const double *inputs, const dou
             return SHEARER_INPUT_TOO_LARGE;
         }}
     }}
+    const int n_rated = derivatives_in_use(input_derivatives, external_hydraulics, where);
+    if (n_rated < 0) return -n_rated;
     double *q = ROW({row_params});
     effective_params(p, external_hydraulics, q);
     double *port = ROW({row_port});
     for (int i = 0; i < {n_port_inputs}; i++) port[i] = external_hydraulics ? inputs[{n_loads} + i] : 0.0;
     double *trial = ROW({row_trial});
     for (int i = 0; i < 10; i++) trial[i] = x[i];
-    advance_held(trial, H / n, n, inputs, port, q, ROW({row_new}), work);
+    advance_held(trial, H / n, n, inputs, input_derivatives, n_rated, port, q, ROW({row_new}), work,
+                 {row_stages});
     double *obs = ROW({row_obs});
     const long code = state_code(trial, q, obs);
     if (code >= 0) {{
@@ -287,6 +336,10 @@ void shearer_next_reference(const double *strokes, double H, double *reference)
 """
 
 
+def _rk4() -> str:
+    return _RK4.format(cols=dostep.WORK_COLS, n_loads=dostep.N_LOADS, n_inputs=dostep.N_INPUTS)
+
+
 def _c_printer():
     from .codegen import _KernelPrinter
 
@@ -352,7 +405,7 @@ def generate_c() -> str:
         "",
         *libm.c_lines(),
     ]
-    return "\n".join(header + _kernel_functions(d)) + _RK4.format(cols=dostep.WORK_COLS) + _DRIVERS
+    return "\n".join(header + _kernel_functions(d)) + _rk4() + _DRIVERS
 
 
 # What shapes the generated doStep C besides the derivation: its mirrors and their constants.
@@ -401,6 +454,13 @@ def generate_dostep_h() -> str:
         f"#define SHEARER_N_OUTPUTS {dostep.N_OUTPUTS}       /* stepper.OUTPUT_NAMES: q, qd, OBSERVABLES */",
         f"#define SHEARER_WORK_SIZE {dostep.WORK_SIZE}      /* doubles of scratch the caller provides */",
         f"#define SHEARER_MAX_INPUT {dostep.MAX_INPUT:g}",
+        f"#define SHEARER_N_DERIVATIVE_ORDERS {dostep.N_DERIVATIVE_ORDERS}   /* input derivatives: orders 1..this */",
+        f"#define SHEARER_N_DERIVATIVES {dostep.N_DERIVATIVES}         /* SHEARER_N_DERIVATIVE_ORDERS rows of "
+        "SHEARER_N_INPUTS */",
+        f"#define SHEARER_N_RATED {len(dostep.RATED)}                /* {', '.join(dostep.RATED)}: "
+        "the inputs whose derivatives a step uses */",
+        f"#define SHEARER_MAX_INPUT_DERIVATIVE {{{', '.join(f'{v:g}' for v in dostep.MAX_INPUT_DERIVATIVE)}}}"
+        "   /* |u'|, |u''| */",
         f"/* after SHEARER_STATE_REFUSED the refused state is work[SHEARER_TRIAL_OFFSET .. + 10] */",
         f"#define SHEARER_TRIAL_OFFSET {dostep.ROW_TRIAL * dostep.WORK_COLS}",
         "",
@@ -409,10 +469,14 @@ def generate_dostep_h() -> str:
         f"#define SHEARER_INPUT_NOT_FINITE {dostep.INPUT_NOT_FINITE}  /* *where = input index */",
         f"#define SHEARER_INPUT_TOO_LARGE  {dostep.INPUT_TOO_LARGE}  /* *where = input index */",
         f"#define SHEARER_STATE_REFUSED    {dostep.STATE_REFUSED}  /* *where = index in SHEARER_STATE_CHECKS */",
+        f"#define SHEARER_DERIVATIVE_NOT_FINITE {dostep.DERIVATIVE_NOT_FINITE}  /* *where = index in the derivatives */",
+        f"#define SHEARER_DERIVATIVE_TOO_LARGE  {dostep.DERIVATIVE_TOO_LARGE}  /* *where = index in the derivatives */",
         "",
         "/* Names for messages, in index order. */",
         f"#define SHEARER_INPUT_NAMES {_c_strings(dostep.INPUTS)}",
         f"#define SHEARER_INPUT_UNITS {_c_strings(dostep.INPUT_UNITS)}",
+        f"#define SHEARER_DERIVATIVE_NAMES {_c_strings(dostep.DERIVATIVE_NAMES)}",
+        f"#define SHEARER_DERIVATIVE_UNITS {_c_strings(dostep.DERIVATIVE_UNITS)}",
         f"#define SHEARER_OUTPUT_NAMES {_c_strings(OUTPUT_NAMES)}",
         f"#define SHEARER_PARAM_NAMES {_c_strings(field_names())}",
         f"#define SHEARER_STATE_CHECKS {_c_strings(dostep.STATE_CHECKS)}",
@@ -426,11 +490,16 @@ def generate_dostep_h() -> str:
         "#define SHEARER_DOSTEP_API",
         "#endif",
         "",
-        "/* n RK4 substeps of H/n with the inputs held. p: parameter vector as given (the function itself",
+        "/* n RK4 substeps of H/n with the inputs held, or extrapolated from their time derivatives.",
+        "   input_derivatives: NULL (held), or SHEARER_N_DERIVATIVES values, one row of SHEARER_N_INPUTS per",
+        "   order (1, 2), the inputs' derivatives at the step's start: a stage at tau into the step sees",
+        "   u + tau (u' + 0.5 tau u'') for the SHEARER_N_RATED inputs in use (those of K_cyl, C_cyl are not",
+        "   read); all zero is the held step, bit for bit. p: parameter vector as given (the function itself",
         "   zeroes k3, k4, c3, c4 when external_hydraulics, and ignores inputs 4..9 when not).",
         "   On SHEARER_OK, x (10) and outputs are updated; otherwise neither is touched. */",
-        "SHEARER_DOSTEP_API int shearer_do_step(double *x, double H, long n, const double *inputs, const double *p,",
-        "                    int external_hydraulics, double *outputs, double *work, long *where);",
+        "SHEARER_DOSTEP_API int shearer_do_step(double *x, double H, long n, const double *inputs,",
+        "                    const double *input_derivatives, const double *p, int external_hydraulics,",
+        "                    double *outputs, double *work, long *where);",
         "/* outputs of state x (initialization, state restore); F_hyd1/2 = -applied cylinder force when",
         "   external (for a step starting at x: -F_cyl). */",
         "SHEARER_DOSTEP_API void shearer_outputs(const double *x, const double *inputs, const double *p,",
@@ -466,6 +535,8 @@ def generate_dostep_c() -> str:
     d = derivation.derive()
     names = dict(
         n_params=dostep.N_PARAMS, n_inputs=dostep.N_INPUTS, n_loads=dostep.N_LOADS,
+        n_orders=dostep.N_DERIVATIVE_ORDERS, n_rated=len(dostep.RATED), row_stages=dostep.ROW_STAGES,
+        max_derivative=", ".join(repr(float(v)) for v in dostep.MAX_INPUT_DERIVATIVE),
         n_port_inputs=dostep.N_INPUTS - dostep.N_LOADS, n_observables=dostep.N_OBSERVABLES,
         row_trial=dostep.ROW_TRIAL, row_new=dostep.ROW_NEW, row_port=dostep.ROW_PORT,
         row_params=dostep.ROW_PARAMS, row_obs=dostep.ROW_OBS, row_end=dostep.ROW_END,
@@ -488,7 +559,7 @@ def generate_dostep_c() -> str:
         "",
         *libm.c_lines(),
     ]
-    return ("\n".join(header + _kernel_functions(d, storage="static ")) + _RK4.format(cols=dostep.WORK_COLS)
+    return ("\n".join(header + _kernel_functions(d, storage="static ")) + _rk4()
             + _DOSTEP.format(**names))
 
 

@@ -77,10 +77,10 @@ class PythonBackend:
         same memory, as this engine indexes them."""
         return memoryview(buffer).cast("B").cast("d")[start:stop]
 
-    def bind(self, x, inputs, p, external, outputs, work, where):
+    def bind(self, x, inputs, derivatives, p, external, outputs, work, where):
         """step(H, n) -> status: do_step on these buffers (what a stepper calls per doStep)."""
         do_step = self.do_step
-        return lambda H, n: do_step(x, H, n, inputs, p, external, outputs, work, where)
+        return lambda H, n: do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where)
 
     @staticmethod
     def index():
@@ -141,8 +141,9 @@ class NumbaBackend(PythonBackend):
         forces = self.port_forces_into
         effective = inline(dostep._effective_params)
         state_code = _rebound(inline, dostep.state_code, observables_into=obs)
+        rated = _rebound(inline, dostep.derivatives_in_use)
         self.do_step = _rebound(jit, dostep.do_step, advance_held=self.advance_held, state_code=state_code,
-                                port_forces_into=forces, _effective_params=effective)
+                                port_forces_into=forces, _effective_params=effective, derivatives_in_use=rated)
         self.outputs = _rebound(jit, dostep.outputs, observables_into=obs, port_strokes_into=strokes,
                                 port_forces_into=forces, _effective_params=effective)
 

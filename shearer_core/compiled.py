@@ -19,12 +19,13 @@ A CompiledDoStep has the doStep interface of the `shearer_core.backend`
 engines, on ctypes buffers it makes itself:
 
 - `view(buffer, start, stop)`: a ctypes array over part of a buffer (the FMU's);
-- `bind(x, inputs, p, external, outputs, work, where) -> step(H, n) -> int`:
+- `bind(x, inputs, derivatives, p, external, outputs, work, where) -> step(H, n) -> int`:
   do_step on fixed buffers, for a caller that steps many times (the FMU);
-- `do_step(x, H, n, inputs, p, external, outputs, work, where) -> int` and
+- `do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where) -> int` and
   `outputs(x, inputs, p, external, out, work)`: `shearer_do_step` and
   `shearer_outputs` of `_dostep.h`, with the meaning of `shearer_core.dostep`
-  (statuses dostep.OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED).
+  (statuses dostep.OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED,
+  DERIVATIVE_NOT_FINITE, DERIVATIVE_TOO_LARGE; derivatives None: C's NULL, held).
   `outputs` takes `work` only for the engines' common signature (C needs none);
 - buffers: `vector(values)`, `zeros(n)`, `params(values)` (ctypes double
   arrays), `work()` (WORK_SIZE doubles), `index()` (one C long), `tolist(buffer)`,
@@ -101,7 +102,7 @@ class CompiledDoStep:
         lib = ctypes.CDLL(str(library))
         double_p, long_p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long)
         self._do_step = lib.shearer_do_step
-        self._do_step.argtypes = [double_p, ctypes.c_double, ctypes.c_long, double_p, double_p,
+        self._do_step.argtypes = [double_p, ctypes.c_double, ctypes.c_long, double_p, double_p, double_p,
                                   ctypes.c_int, double_p, double_p, long_p]
         self._do_step.restype = ctypes.c_int
         self._outputs = lib.shearer_outputs
@@ -109,8 +110,8 @@ class CompiledDoStep:
         self._outputs.restype = None
         self._lib, self.path = lib, Path(library)
 
-    def do_step(self, x, H, n, inputs, p, external, outputs, work, where) -> int:
-        return self._do_step(x, H, n, inputs, p, 1 if external else 0, outputs, work, where)
+    def do_step(self, x, H, n, inputs, derivatives, p, external, outputs, work, where) -> int:
+        return self._do_step(x, H, n, inputs, derivatives, p, 1 if external else 0, outputs, work, where)
 
     def outputs(self, x, inputs, p, external, out, work=None) -> None:
         self._outputs(x, inputs, p, 1 if external else 0, out)
@@ -122,14 +123,14 @@ class CompiledDoStep:
         size = ctypes.sizeof(ctypes.c_double)
         return (ctypes.c_double * (stop - start)).from_buffer(buffer, start * size)
 
-    def bind(self, x, inputs, p, external, outputs, work, where):
+    def bind(self, x, inputs, derivatives, p, external, outputs, work, where):
         """step(H, n) -> status: do_step on these buffers (ctypes arrays of this
         engine), their arguments converted once. ctypes' conversion through
         argtypes at every call costs more than the step itself (about 4 us of 9
         arguments, against 1 us passing ready ctypes objects to a function
         without argtypes); H and n are converted only when they change."""
-        sizes = ((x, N_STATES), (inputs, dostep.N_INPUTS), (p, dostep.N_PARAMS), (outputs, dostep.N_OUTPUTS),
-                 (work, dostep.WORK_SIZE))
+        sizes = ((x, N_STATES), (inputs, dostep.N_INPUTS), (derivatives, dostep.N_DERIVATIVES),
+                 (p, dostep.N_PARAMS), (outputs, dostep.N_OUTPUTS), (work, dostep.WORK_SIZE))
         for buffer, size in sizes:   # unchecked from here on: C would read or write past a short buffer
             if not (isinstance(buffer, ctypes.Array) and buffer._type_ is ctypes.c_double and len(buffer) >= size):
                 raise TypeError(f"do_step needs a ctypes array of >= {size} doubles, not {buffer!r}")
@@ -144,7 +145,7 @@ class CompiledDoStep:
                 last[0], last[1] = H, ctypes.c_double(H)
             if n != last[2]:
                 last[2], last[3] = n, ctypes.c_long(n)
-            return raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)
+            return raw(x, last[1], last[3], inputs, derivatives, p, flag, outputs, work, where)
         return step
 
     @staticmethod

@@ -2,8 +2,10 @@
 
 `do_step` does everything a normal doStep does after the step size and time
 are accepted (`stepper.checked_step`): it checks the inputs in use (finite,
-|value| <= MAX_INPUT), runs n RK4 substeps of H/n with the inputs and the
-hydraulic port held (`integrator.advance_held`), checks the resulting state
+|value| <= MAX_INPUT) and their time derivatives (finite, within
+MAX_INPUT_DERIVATIVE), runs n RK4 substeps of H/n with the inputs and the
+hydraulic port held, or extrapolated from their derivatives when any is
+non-zero (`integrator.advance_held`), checks the resulting state
 exactly as `model.state_problem` does, and writes the outputs (OUTPUT_NAMES
 order: q, qd, OBSERVABLES) into a preallocated buffer. It returns a status
 code and, on a refusal, where it failed; it never raises and never builds a
@@ -16,11 +18,18 @@ arrays. `shearer_codegen.codegen_c` prints the same function as C
 (`shearer_core/_dostep.c`, API in `_dostep.h`), operation for operation, so
 the three give the same bits.
 
-    status = do_step(x, H, n, inputs, p, external, outputs, work, where)
+    status = do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where)
 
 x: the 10 states (q then qd), replaced by the new state on OK only; H (s),
 n: the communication step and its substep count; inputs: INPUTS (10 values:
 f1..f4 in N, F_cyl1 F_cyl2 in N, K_cyl1 C_cyl1 K_cyl2 C_cyl2 in N/m, N.s/m);
+derivatives: N_DERIVATIVE_ORDERS x N_INPUTS values, one row per order (C:
+NULL for none), the inputs' time derivatives at the step's start t_k (FMI's
+fmi2SetRealInputDerivatives: "set with respect to the beginning of a
+communication time step"): a stage at t_k + tau sees u + tau (u' + 0.5 tau u'')
+for the RATED inputs in use (f1..f4; F_cyl1, F_cyl2 with external); those of
+K and C are not read (the impedance is held over a step); all of them zero
+is the held step, bit for bit;
 p: the parameters in ShearerParams field order, as given (with external
 true, k3 k4 c3 c4 are taken as 0 and inputs 4..9 drive the cylinders; else
 inputs 4..9 are ignored); outputs: N_OUTPUTS values, written on OK only;
@@ -29,6 +38,8 @@ same rows one after another); after STATE_REFUSED, work row ROW_TRIAL holds
 the refused state; where: one integer, set on a refusal.
 
 Status: OK; INPUT_NOT_FINITE or INPUT_TOO_LARGE, where = the input's index;
+DERIVATIVE_NOT_FINITE or DERIVATIVE_TOO_LARGE, where = its index in
+derivatives (DERIVATIVE_NAMES: order - 1 times N_INPUTS plus the input's);
 STATE_REFUSED, where = the failed state check (STATE_CHECKS, in the order
 of model.state_problem).
 
@@ -45,17 +56,29 @@ from __future__ import annotations
 import math
 
 from ._kernel import OBSERVABLES, PARAMETERS, observables_into, port_forces_into, port_strokes_into
-from .integrator import N_STATES, advance_held
+from . import integrator
+from .integrator import N_RATED, N_STATES, STAGE_ROWS, advance_held
 from .model import CYLINDER_MIN, RATE_LIMITS, ROCKER_LIMIT, THETA_LIMIT, WALKING_RANGE
 
 INPUTS = ("f1", "f2", "f3", "f4", "F_cyl1", "F_cyl2", "K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2")
 INPUT_UNITS = ("N", "N", "N", "N", "N", "N", "N/m", "N.s/m", "N/m", "N.s/m")
 N_INPUTS = len(INPUTS)
+assert integrator.N_INPUTS == N_INPUTS, "advance_held's rows of rates are one value per input"
 N_LOADS = 4                 # f1..f4, always in use; the rest only with external hydraulics
 N_PARAMS = len(PARAMETERS)
 N_OBSERVABLES = len(OBSERVABLES)
 N_OUTPUTS = N_STATES + N_OBSERVABLES
 MAX_INPUT = 1e12            # no drum or cylinder force, stiffness or damping comes near it
+# Input derivatives (fmi2SetRealInputDerivatives): orders 1 and 2, FMI's `order` argument.
+N_DERIVATIVE_ORDERS = 2
+N_DERIVATIVES = N_DERIVATIVE_ORDERS * N_INPUTS
+RATED = INPUTS[:N_RATED]    # f1..f4, F_cyl1, F_cyl2: whose derivatives a step uses
+assert RATED == ("f1", "f2", "f3", "f4", "F_cyl1", "F_cyl2")
+# |u'| and |u''| limits: MAX_INPUT reached from zero within 1 ms (no force changes faster:
+# beyond is a unit slip or garbage). Per order: N/s, N/s2.
+MAX_INPUT_DERIVATIVE = (1e15, 2e18)
+DERIVATIVE_NAMES = tuple(f"der({name})" for name in INPUTS) + tuple(f"der({name},2)" for name in INPUTS)
+DERIVATIVE_UNITS = tuple(f"{unit}/s" for unit in INPUT_UNITS) + tuple(f"{unit}/s2" for unit in INPUT_UNITS)
 # A doStep may not ask for more substeps than this (~a minute of CPU at worst):
 # a larger count is a unit slip in H or rk4_max_step, not a simulation.
 MAX_SUBSTEPS = 10_000_000
@@ -63,6 +86,7 @@ TIME_TOLERANCE = 1e-9           # relative (absolute below 1 s): a doStep's time
 SUBSTEP_ROUNDING = 1.0 - 1e-12   # so that 1e-3 / 1e-4 (10.000000000000002) is 10 substeps, not 11
 
 OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED = 0, 1, 2, 3
+DERIVATIVE_NOT_FINITE, DERIVATIVE_TOO_LARGE = 4, 5
 # What `where` means after STATE_REFUSED (model.state_problem's checks, in its order).
 STATE_CHECKS = (tuple(f"state x[{i}] is not finite" for i in range(N_STATES))
                 + ("|theta| >= 45 deg", "rocker 1 passes the vertical", "rocker 2 passes the vertical",
@@ -70,9 +94,9 @@ STATE_CHECKS = (tuple(f"state x[{i}] is not finite" for i in range(N_STATES))
                    "cylinder 1 shorter than 0.1 b1", "cylinder 2 shorter than 0.1 b2")
                 + tuple(f"rate x[{5 + i}] beyond {limit:g}" for i, limit in enumerate(RATE_LIMITS)))
 
-# Scratch rows: 0..5 the RK4's (integrator.rk4_step), then ours.
-ROW_TRIAL, ROW_NEW, ROW_PORT, ROW_PARAMS, ROW_OBS, ROW_END = 6, 7, 8, 9, 10, 11
-WORK_ROWS = 12
+# Scratch rows: 0..5 the RK4's (integrator.rk4_step), then ours, then advance_held's stage inputs.
+ROW_TRIAL, ROW_NEW, ROW_PORT, ROW_PARAMS, ROW_OBS, ROW_END, ROW_STAGES = 6, 7, 8, 9, 10, 11, 12
+WORK_ROWS = ROW_STAGES + STAGE_ROWS
 WORK_COLS = max(N_STATES, N_PARAMS, N_OBSERVABLES)
 WORK_SIZE = WORK_ROWS * WORK_COLS
 
@@ -90,7 +114,7 @@ STROKE_OUTPUTS = tuple(N_STATES + OBSERVABLES.index(name) for name in STROKES)
 PORT_SLOTS = tuple(tuple(INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)) for kind in ("F", "K", "C"))
 
 
-def do_step(x, H, n, inputs, p, external, outputs, work, where):
+def do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where):
     """One doStep (see the module docstring); returns OK or a refusal status."""
     n_used = N_INPUTS if external else N_LOADS
     for i in range(n_used):
@@ -101,6 +125,9 @@ def do_step(x, H, n, inputs, p, external, outputs, work, where):
         if abs(value) > MAX_INPUT:
             where[0] = i
             return INPUT_TOO_LARGE
+    n_rated = derivatives_in_use(derivatives, external, where)
+    if n_rated < 0:
+        return -n_rated
     q = work[ROW_PARAMS]
     _effective_params(p, external, q)
     port = work[ROW_PORT]
@@ -110,7 +137,7 @@ def do_step(x, H, n, inputs, p, external, outputs, work, where):
     for i in range(N_STATES):
         trial[i] = x[i]
     # The loads are inputs[0:4]: the kernel reads f[0..3] only.
-    advance_held(trial, H / n, n, inputs, port, q, work[ROW_NEW], work)
+    advance_held(trial, H / n, n, inputs, derivatives, n_rated, port, q, work[ROW_NEW], work, ROW_STAGES)
     obs = work[ROW_OBS]
     code = state_code(trial, q, obs)
     if code >= 0:
@@ -127,6 +154,29 @@ def do_step(x, H, n, inputs, p, external, outputs, work, where):
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK
+
+
+def derivatives_in_use(derivatives, external, where):
+    """How many inputs a step extrapolates (advance_held's n_rated): 0 if every
+    derivative in use is zero (the held step), else 4 (the loads) or 6 (with the
+    port's forces, external). Minus DERIVATIVE_NOT_FINITE or DERIVATIVE_TOO_LARGE,
+    where = the derivative's index, for one that is not finite or beyond
+    MAX_INPUT_DERIVATIVE."""
+    n_used = N_RATED if external else N_LOADS
+    moving = False
+    for k in range(N_DERIVATIVE_ORDERS):
+        limit = MAX_INPUT_DERIVATIVE[0] if k == 0 else MAX_INPUT_DERIVATIVE[1]
+        for i in range(n_used):
+            value = derivatives[k * N_INPUTS + i]
+            if not math.isfinite(value):
+                where[0] = k * N_INPUTS + i
+                return -DERIVATIVE_NOT_FINITE
+            if abs(value) > limit:
+                where[0] = k * N_INPUTS + i
+                return -DERIVATIVE_TOO_LARGE
+            if value != 0.0:
+                moving = True
+    return n_used if moving else 0
 
 
 def check_state(x, p, external, work, where):

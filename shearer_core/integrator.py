@@ -3,8 +3,9 @@
 The state is x = (q, qd), 10 values. Loads are sampled at the RK4 stage times
 t, t + dt/2 and t + dt; the caller passes them in, so the same step serves the
 simulator (loads evaluated at stage times) and the FMU (inputs held over a
-communication step). The hydraulic port (`port`, 10 values, see
-`_kernel.accelerations_into`) is held over a step like the loads; its
+communication step, or extrapolated from their time derivatives: FMI's
+fmi2SetRealInputDerivatives). The hydraulic port (`port`, 10 values, see
+`_kernel.accelerations_into`) is passed per stage like the loads; its
 impedance acts about the strokes at the start of the communication step,
 which `advance_held` takes from the state.
 
@@ -20,12 +21,13 @@ from ._kernel import accelerations_into, observables_into, port_strokes_into
 N_STATES = 10
 
 
-def rk4_step(x, dt, f_start, f_mid, f_end, port, p, x_new, work):
+def rk4_step(x, dt, f_start, f_mid, f_end, port_start, port_mid, port_end, p, x_new, work):
     """One RK4 step of length dt from x into x_new (x is not changed).
 
-    f_start, f_mid, f_end: drum loads (4,) at t, t + dt/2, t + dt; port (10,):
-    the hydraulic port held over the step (zeros: none); p: parameter vector;
-    work: scratch, 6 x 10 (stage derivatives k1..k4, a stage state, accelerations).
+    f_start, f_mid, f_end: drum loads (4,) at t, t + dt/2, t + dt; port_start,
+    port_mid, port_end (10,): the hydraulic port at the same times (zeros: none);
+    p: parameter vector; work: scratch, 6 x 10 (stage derivatives k1..k4, a
+    stage state, accelerations).
     """
     # One call site for the derivative, so that a compiler inlining it does so once.
     stage, acc = work[4], work[5]
@@ -33,6 +35,7 @@ def rk4_step(x, dt, f_start, f_mid, f_end, port, p, x_new, work):
         stage[i] = x[i]
     for k in range(4):
         f = f_start if k == 0 else (f_end if k == 3 else f_mid)
+        port = port_start if k == 0 else (port_end if k == 3 else port_mid)
         _derivative(stage, f, port, p, work[k], acc)
         if k < 3:
             c = dt if k == 2 else 0.5 * dt
@@ -52,18 +55,47 @@ def _derivative(x, f, port, p, dx, acc):
         dx[5 + i] = acc[i]
 
 
-def advance_held(x, h, n, f, port, p, x_new, work):
-    """One communication step: n RK4 substeps of length h with the loads f and
-    the port held; the result replaces x.
+N_LOADS = 4            # f[0..3]: the drum loads the kernel reads
+N_RATED = N_LOADS + 2  # the loads and the port's F_cyl1, F_cyl2 (port[0..1]) can have derivatives
+N_INPUTS = 10          # a row of rates: dostep.INPUTS (which checks it)
+STAGE_ROWS = 6         # scratch of advance_held: loads then port at a substep's start, middle, end
 
+
+def advance_held(x, h, n, f, rates, n_rated, port, p, x_new, work, stages):
+    """One communication step of n RK4 substeps of length h; the result replaces x.
+
+    f: the loads (f[0..3], N) and port (10,) at the step's start t_k. n_rated = 0:
+    both held over the step. n_rated = 4 (the loads) or 6 (the loads, then the
+    port's F_cyl1, F_cyl2 = port[0], port[1]): each of these inputs u_i has its
+    first and second time derivatives at t_k in rates[i] and rates[N_INPUTS + i]
+    (one row per order), and an RK4 stage at
+    t_k + tau sees u_i + tau (u_i' + 0.5 tau u_i''), with tau = (j + c) h in
+    substep j and c = 0, 1/2, 1 the stage's: the same operations in the C.
     port[6:10] (s_k1, s_dot_k1, s_k2, s_dot_k2) is overwritten with the strokes
-    at x, the start of the step, about which the port's impedance acts."""
+    at x, the start of the step, about which the port's impedance acts.
+    work: rk4_step's 6 rows; stages: the first of STAGE_ROWS more rows of work."""
     strokes = work[4]
     port_strokes_into(x[0:5], x[5:10], p, strokes)
     for i in range(4):
         port[6 + i] = strokes[i]
-    for _ in range(n):
-        rk4_step(x, h, f, f, f, port, p, x_new, work)
+    for k in range(3):   # rows stages..+2: the loads at c = 0, 1/2, 1; +3..+5: the port
+        loads, at = work[stages + k], work[stages + 3 + k]
+        for i in range(N_LOADS):
+            loads[i] = f[i]
+        for i in range(10):
+            at[i] = port[i]
+    for j in range(n):
+        for k in range(3 if n_rated > 0 else 0):   # none rated: the rows keep the held values
+            tau = (j + 0.5 * k) * h
+            for i in range(n_rated):
+                base = f[i] if i < N_LOADS else port[i - N_LOADS]
+                value = base + tau * (rates[i] + 0.5 * tau * rates[N_INPUTS + i])
+                if i < N_LOADS:
+                    work[stages + k][i] = value
+                else:
+                    work[stages + 3 + k][i - N_LOADS] = value
+        rk4_step(x, h, work[stages], work[stages + 1], work[stages + 2],
+                 work[stages + 3], work[stages + 4], work[stages + 5], p, x_new, work)
         for i in range(N_STATES):
             x[i] = x_new[i]
 
@@ -80,7 +112,7 @@ def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work
     row = 1
     for n in range(n_steps):
         rk4_step(x, dt, stage_loads[2 * n], stage_loads[2 * n + 1], stage_loads[2 * n + 2],
-                 port, p, x_new, work)
+                 port, port, port, p, x_new, work)
         for i in range(N_STATES):
             x[i] = x_new[i]
         if (n + 1) % every == 0:

@@ -2,8 +2,10 @@
 
 This is what one FMI doStep means for the shearer, free of any FMI library so
 it can be tested directly and reused by every host adapter: the inputs are
-held over the communication step H, which runs ceil(H / max_step) equal RK4
-substeps; a step that fails leaves the state exactly as it was.
+held over the communication step H, or extrapolated from their time
+derivatives at the step's start (FMI's fmi2SetRealInputDerivatives, orders 1
+and 2, for f1..f4 and the port's F_cyl1, F_cyl2), which runs ceil(H / max_step)
+equal RK4 substeps; a step that fails leaves the state exactly as it was.
 
 Hot path: one call of the engine's do_step (shearer_core.dostep: input
 checks, substeps, bounds check, outputs) on buffers kept between steps; then
@@ -18,7 +20,8 @@ import math
 
 from . import backend as backends
 from . import dostep
-from .dostep import MAX_INPUT, MAX_SUBSTEPS, N_INPUTS, N_OUTPUTS, substep_count  # noqa: F401 - API here
+from .dostep import (MAX_INPUT, MAX_INPUT_DERIVATIVE, MAX_SUBSTEPS, N_DERIVATIVE_ORDERS, N_DERIVATIVES,  # noqa: F401
+                     N_INPUTS, N_LOADS, N_OUTPUTS, substep_count)
 from .integrator import N_STATES
 from .model import COORDINATES, OBSERVABLES, RATES, state_problem
 from .params import ShearerParams, number_text, rules_problem
@@ -91,13 +94,15 @@ def checked_input(name, value, limit, unit) -> float:
 
 
 class HeldInputStepper:
-    """Advances the shearer over communication steps with held inputs.
+    """Advances the shearer over communication steps with held (or extrapolated) inputs.
 
     params: ShearerParams; x0: 10 initial values (q then qd, m, rad, /s);
     max_step: largest RK4 substep (s); external_hydraulics: replace k3, c3,
     k4, c4 by the hydraulic port: over a step from strokes s_k, rates s_dot_k,
     cylinder i pushes with F_cyl_i + K_cyl_i (s - s_k) + C_cyl_i (s_dot - s_dot_k)
-    (N, pushing longer; K_cyl = C_cyl = 0: a held force);
+    (N, pushing longer; K_cyl = C_cyl = 0: a held force), and F_cyl_i extrapolated
+    from its time derivatives when given (they are taken at fixed strokes: the
+    impedance terms already carry the strokes' motion);
     backend: "python", "numba", None (default, see shearer_core.backend), or an
     engine object with the same doStep interface (shearer_core.compiled.load(path),
     the compiled C).
@@ -120,6 +125,7 @@ class HeldInputStepper:
         self._p = engine.params(params.as_tuple())   # do_step zeroes k3 k4 c3 c4 itself when external
         self._x = engine.vector(x0)
         self._inputs = engine.zeros(N_INPUTS)   # what do_step reads (see use_buffers)
+        self._derivatives = engine.zeros(N_DERIVATIVES)   # their time derivatives, a row per order
         self._held = engine.zeros(N_INPUTS)     # _refresh_outputs' own inputs: never the caller's
         self._work, self._where = engine.work(), engine.index()
         # what do_step writes; the `outputs` list copies it in step(), not in step_inputs()
@@ -142,13 +148,19 @@ class HeldInputStepper:
         """The state (q then qd) as a list of 10 floats."""
         return [float(v) for v in self._x]
 
-    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0), K_cyl=(0.0, 0.0), C_cyl=(0.0, 0.0)):
-        """Advance from current_time by H with loads (f1..f4, N) and the port held.
+    def step(self, current_time, H, loads, F_cyl=(0.0, 0.0), K_cyl=(0.0, 0.0), C_cyl=(0.0, 0.0), *,
+             load_derivatives=(), F_cyl_derivatives=()):
+        """Advance from current_time by H with loads (f1..f4, N) and the port held,
+        or extrapolated from their derivatives at current_time.
 
         F_cyl (N), K_cyl (N/m), C_cyl (N.s/m): the hydraulic port of cylinders 1, 2,
-        used only with external_hydraulics. Raises StepError (state untouched) on
-        a bad step size, time, input, or a result that is not finite or not
-        physically meaningful.
+        used only with external_hydraulics. load_derivatives: () (held), or the
+        first (N/s) and optionally second (N/s2) time derivatives of f1..f4, 4 values
+        each; F_cyl_derivatives likewise for F_cyl1, F_cyl2 (2 values each, N/s, N/s2,
+        at fixed strokes). What is not given is zero. Raises StepError (state
+        untouched) on a bad step size, time, input or derivative, or a result that
+        is not finite or not physically meaningful; ValueError for a derivative
+        order beyond 2.
         """
         inputs = self._inputs
         inputs[0], inputs[1], inputs[2], inputs[3] = (float(v) for v in loads)
@@ -156,6 +168,7 @@ class HeldInputStepper:
             inputs[4], inputs[5] = float(F_cyl[0]), float(F_cyl[1])
             inputs[6], inputs[7], inputs[8], inputs[9] = (float(K_cyl[0]), float(C_cyl[0]),
                                                           float(K_cyl[1]), float(C_cyl[1]))
+        self._set_derivatives(load_derivatives, F_cyl_derivatives)
         self.step_inputs(current_time, H)
         self.outputs[:] = self._engine.tolist(self.output_buffer)   # in place: callers may hold this list
 
@@ -177,21 +190,39 @@ class HeldInputStepper:
             out = self.output_buffer
             self.applied_F_cyl = [-float(out[_F_HYD]), -float(out[_F_HYD + 1])]
 
-    def use_buffers(self, inputs, outputs):
-        """Read the inputs from, and write the outputs into, these buffers of the
-        engine's kind (N_INPUTS and N_OUTPUTS values, e.g. views of an FMU's variable
-        buffer) from now on: `step_inputs` then copies nothing. The current outputs
-        are written into `outputs`; `inputs` keeps what the caller put there (None:
-        the stepper's own input buffer stays, for `step`)."""
+    def _set_derivatives(self, load_derivatives, F_cyl_derivatives):
+        """The derivative buffer from step()'s arguments: rows of N_INPUTS per order, zeros elsewhere."""
+        rows = [[0.0] * N_INPUTS for _ in range(N_DERIVATIVE_ORDERS)]
+        for values, start, what in ((load_derivatives, 0, "load_derivatives"),
+                                    (F_cyl_derivatives, N_LOADS, "F_cyl_derivatives")):
+            if len(values) > N_DERIVATIVE_ORDERS:
+                raise ValueError(f"{what}: {len(values)} orders given, at most {N_DERIVATIVE_ORDERS} are taken")
+            for order, row in enumerate(values):
+                for i, value in enumerate(row):
+                    rows[order][start + i] = float(value)
+        buffer = self._derivatives
+        for order in range(N_DERIVATIVE_ORDERS):
+            for i in range(N_INPUTS):
+                buffer[order * N_INPUTS + i] = rows[order][i]
+
+    def use_buffers(self, inputs, outputs, derivatives=None):
+        """Read the inputs (and their derivatives) from, and write the outputs into,
+        these buffers of the engine's kind (N_INPUTS, N_OUTPUTS and N_DERIVATIVES
+        values, e.g. views of an FMU's variable buffers) from now on: `step_inputs`
+        then copies nothing. The current outputs are written into `outputs`;
+        `inputs` and `derivatives` keep what the caller put there (None: the
+        stepper's own buffer stays, for `step` to fill)."""
         for i in range(N_OUTPUTS):
             outputs[i] = self.output_buffer[i]
         if inputs is not None:   # None: keep reading them from the stepper's own buffer (step fills it)
             self._inputs = inputs
+        if derivatives is not None:
+            self._derivatives = derivatives
         self.output_buffer = outputs
         self._bind()
 
     def _bind(self):
-        self._call = self._engine.bind(self._x, self._inputs, self._p, self.external_hydraulics,
+        self._call = self._engine.bind(self._x, self._inputs, self._derivatives, self._p, self.external_hydraulics,
                                        self.output_buffer, self._work, self._where)
 
     def _refusal(self, status, where, current_time, H) -> str:
@@ -199,6 +230,12 @@ class HeldInputStepper:
         if status in (dostep.INPUT_NOT_FINITE, dostep.INPUT_TOO_LARGE):
             try:
                 checked_input(dostep.INPUTS[where], self._inputs[where], MAX_INPUT, dostep.INPUT_UNITS[where])
+            except StepError as error:
+                return str(error)
+        elif status in (dostep.DERIVATIVE_NOT_FINITE, dostep.DERIVATIVE_TOO_LARGE) and 0 <= where < N_DERIVATIVES:
+            try:
+                checked_input(dostep.DERIVATIVE_NAMES[where], self._derivatives[where],
+                              MAX_INPUT_DERIVATIVE[where // N_INPUTS], dostep.DERIVATIVE_UNITS[where])
             except StepError as error:
                 return str(error)
         elif status == dostep.STATE_REFUSED:

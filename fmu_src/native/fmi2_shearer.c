@@ -737,8 +737,8 @@ static fmi2Status do_step(Instance *m, const double t, const double H)
     kernel_inputs(values, inputs);
     shearer_port_strokes(values + VR_OUTPUTS, strokes);
     shearer_refer_port(inputs, strokes, m->s.port_ref);
-    int status = shearer_do_step(m->s.x, H, n, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0,
-                                 values + VR_OUTPUTS, m->work, &where);
+    int status = shearer_do_step(m->s.x, H, n, inputs, NULL, values + VR_PARAMS,
+                                 values[VR_EXTERNAL_HYDRAULICS] != 0.0, values + VR_OUTPUTS, m->work, &where);
     if (status == SHEARER_OK) {
         m->s.time = t + H;
         shearer_next_reference(strokes, H, m->s.port_ref);

@@ -278,13 +278,13 @@ def test_a_held_force_stepper_run_is_the_held_force_kernels_bit_for_bit(held_for
     stepper = HeldInputStepper(params, None, 5e-4, external_hydraulics=True, backend="python")
     values = dict(params.as_dict(), k3=0.0, k4=0.0, c3=0.0, c4=0.0)    # the cylinders are outside
     x, port, p = [0.0] * 10, [0.0] * 10, tuple(values.values())
-    x_new, work = [0.0] * 10, [[0.0] * 10 for _ in range(6)]
+    x_new, work = [0.0] * 10, [[0.0] * 10 for _ in range(12)]
     for k in range(1000):
         loads = (800.0 + 500.0 * math.sin(6e-3 * k), 800.0, 800.0, 800.0 + 500.0 * math.cos(6e-3 * k))
         F = (-(2e6 * stepper.outputs[12] + 1e3 * stepper.outputs[16]), 3e3 * math.sin(1e-2 * k))
         stepper.step(k * 1e-3, 1e-3, loads, F)
         port[0], port[1] = F
-        advance(x, 5e-4, 2, list(loads), port, p, x_new, work)
+        advance(x, 5e-4, 2, list(loads), [0.0] * 20, 0, port, p, x_new, work, 6)
         assert stepper.x == x, k
     assert max(abs(v) for v in x[3:5]) > 1e-4
 

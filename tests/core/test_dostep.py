@@ -105,8 +105,8 @@ def test_the_c_outputs_of_a_state_equal_the_python_ones(c_engine):
 def raw_step(engine, x, inputs, params=ShearerParams(), external=True, H=1e-9):
     """(status, where, x after) of one engine.do_step call."""
     x_buf, where, out = engine.vector(x), engine.index(), engine.zeros(dostep.N_OUTPUTS)
-    status = engine.do_step(x_buf, H, 1, engine.vector(inputs), engine.params(params.as_tuple()), external,
-                            out, engine.work(), where)
+    status = engine.do_step(x_buf, H, 1, engine.vector(inputs), engine.zeros(dostep.N_DERIVATIVES),
+                            engine.params(params.as_tuple()), external, out, engine.work(), where)
     return status, int(where[0]), engine.tolist(x_buf)
 
 

@@ -84,8 +84,10 @@ def test_the_compiled_engine_refuses_buffers_it_would_overrun(c_engine):
     x, p, out, work, where = (c_engine.zeros(10), c_engine.params(PARAMS.as_tuple()), c_engine.zeros(N_OUT),
                               c_engine.work(), c_engine.index())
     with pytest.raises(TypeError, match="doubles"):
-        c_engine.bind(x, c_engine.zeros(N_IN - 1), p, False, out, work, where)
+        c_engine.bind(x, c_engine.zeros(N_IN - 1), c_engine.zeros(2 * N_IN), p, False, out, work, where)
     with pytest.raises(TypeError):
-        c_engine.bind(x, [0.0] * N_IN, p, False, out, work, where)
-    step = c_engine.bind(x, c_engine.zeros(N_IN), p, False, out, work, where)
+        c_engine.bind(x, [0.0] * N_IN, c_engine.zeros(2 * N_IN), p, False, out, work, where)
+    with pytest.raises(TypeError, match="doubles"):   # the derivatives: a row of N_IN per order
+        c_engine.bind(x, c_engine.zeros(N_IN), c_engine.zeros(2 * N_IN - 1), p, False, out, work, where)
+    step = c_engine.bind(x, c_engine.zeros(N_IN), c_engine.zeros(2 * N_IN), p, False, out, work, where)
     assert step(1e-3, 1) == dostep.OK

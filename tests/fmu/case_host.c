@@ -147,7 +147,8 @@ static int run_fmu(void *library, const char *guid, FILE *out)
     return (int)n_steps;
 }
 
-typedef int DoStep(double *, double, long, const double *, const double *, int, double *, double *, long *);
+typedef int DoStep(double *, double, long, const double *, const double *, const double *, int, double *, double *,
+                   long *);
 typedef void Outputs(const double *, const double *, const double *, int, double *);
 
 static int run_dostep(void *library, FILE *out)
@@ -173,7 +174,7 @@ static int run_dostep(void *library, FILE *out)
     fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out);
     for (long k = 0; k < n_steps; k++) {
         long where = -1;
-        int status = do_step(x, H, n_sub, inputs + k * n_in, p, external, row, work, &where);
+        int status = do_step(x, H, n_sub, inputs + k * n_in, NULL, p, external, row, work, &where);   /* held */
         if (status != SHEARER_OK) fail(3, "shearer_do_step refused a step", k);
         if (fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out) != SHEARER_N_OUTPUTS) fail(2, "cannot write", k);
     }
