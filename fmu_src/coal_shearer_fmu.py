@@ -9,6 +9,13 @@ environment variable SHEARER_FMU_BACKEND (c, numba or python) asks for one.
 With external hydraulics the port's F_cyl is referred to where the cylinders
 evaluated it (shearer_core.hydraulics.PortReference). No physics here.
 
+Input derivatives (canInterpolateInputs): fmi2SetRealInputDerivatives reaches
+`fmi_set_input_derivatives` through the linux64 shim (orders 1 and 2); the
+doStep's RK4 stages then see f + f' tau + f'' tau^2 / 2 for f1..f4 and the port's
+F_cyl1, F_cyl2 (those of K_cyl, C_cyl are kept but not used: the impedance is
+held over a step). Setting an input's value zeroes its derivatives (the
+standard's rule, shearer_fmi_glue); the FMU state carries them.
+
 The variables live in one ctypes buffer indexed by value reference (inputs,
 outputs, parameters: shearer_core.interface.VARIABLES); the stepper writes its
 outputs into that buffer and, without external hydraulics, reads its inputs
@@ -31,8 +38,8 @@ from shearer_core import backend as backends
 from shearer_core import compiled, dostep, interface
 from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.params import NOT_FINITE, ShearerParams, field_names, rules_problem
-from shearer_core.state_bytes import FLOAT, TEXT, Optional, Record
-from shearer_core.stepper import HeldInputStepper
+from shearer_core.state_bytes import FLOAT, TEXT, Floats, Optional, Record
+from shearer_core.stepper import N_DERIVATIVE_ORDERS, HeldInputStepper
 
 BACKEND_VARIABLE = "SHEARER_FMU_BACKEND"
 # Where shearer_host.build puts the compiled doStep, relative to the FMU's resources folder.
@@ -44,10 +51,13 @@ class CoalShearer(Fmi2Slave):
     author = interface.AUTHOR
     description = interface.MODEL_DESCRIPTION
     default_experiment = DefaultExperiment(**interface.DEFAULT_EXPERIMENT)
+    # the CoSimulation attributes the build copies into the modelDescription (the shim's contract)
+    FMI_CAPABILITIES = {"canInterpolateInputs": "true"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         glue.attach(self, _TABLE)
+        glue.attach_derivatives(self, N_DERIVATIVE_ORDERS)
         self._stepper = None       # set by a successful exit_initialization_mode
         self._advance = None       # the stepper's step on the buffer, once initialized
         self._port = None          # where the cylinders' F_cyl, K_cyl, C_cyl refer to (with the stepper)
@@ -68,6 +78,11 @@ class CoalShearer(Fmi2Slave):
             except Exception:
                 outputs = [0.0] * _N_OUTPUTS
             self._real[_OUTPUTS] = outputs
+
+    def fmi_set_input_derivatives(self, vrs, orders, values):
+        """fmi2SetRealInputDerivatives (through the shim): ValueError naming the variable
+        for what is refused; nothing is set then."""
+        glue.set_input_derivatives(self, vrs, orders, values)
 
     # -- FMI life cycle ---------------------------------------------------------------
     setup_experiment = glue.remember_start_time
@@ -108,13 +123,17 @@ class CoalShearer(Fmi2Slave):
             stepper.use_buffers(None, outputs)
             self._advance = self._step_port
         else:
-            stepper.use_buffers(engine.view(self._real, _INPUTS.start, _INPUTS.stop), outputs)
+            stepper.use_buffers(engine.view(self._real, _INPUTS.start, _INPUTS.stop), outputs,
+                                engine.view(self._derivatives, 0, len(self._derivatives)))
             self._advance = stepper.step_inputs
         self._stepper, self._port, self._init_error = stepper, port, None
 
     def _step_port(self, current_time, step_size):
         v = self._real   # in dostep.INPUTS order: f1..f4, F_cyl1, F_cyl2, K_cyl1, C_cyl1, K_cyl2, C_cyl2
-        self._port.step(self._stepper, current_time, step_size, v[0:4], (v[4], v[5]), (v[6], v[8]), (v[7], v[9]))
+        d, n = self._derivatives, _N_INPUTS   # a row of the inputs' derivatives per order
+        self._port.step(self._stepper, current_time, step_size, v[0:4], (v[4], v[5]), (v[6], v[8]), (v[7], v[9]),
+                        load_derivatives=[d[k * n:k * n + 4] for k in range(N_DERIVATIVE_ORDERS)],
+                        F_cyl_derivatives=[d[k * n + 4:k * n + 6] for k in range(N_DERIVATIVE_ORDERS)])
 
     def do_step(self, current_time, step_size):
         return glue.guarded_step(self, self._advance, current_time, step_size)
@@ -125,7 +144,8 @@ class CoalShearer(Fmi2Slave):
         return _STATE_SCHEMA
 
     def _get_fmu_state(self):
-        return {"values": glue.values_state(self), "init_error": self._init_error,
+        return {"values": glue.values_state(self), "input_derivatives": glue.derivatives_state(self),
+                "init_error": self._init_error,
                 "start_time": self._start_time,
                 "stepper": None if self._stepper is None else self._stepper.get_state(),
                 "port": None if self._port is None else list(self._port.reference)}
@@ -134,6 +154,7 @@ class CoalShearer(Fmi2Slave):
         try:   # build everything first: a state that cannot be applied changes nothing
             glue.check_state(self, state)
             values, start_time = glue.checked_values_state(self, state["values"]), state["start_time"]
+            derivatives = list(state["input_derivatives"])
             init_error, stepper, port = state["init_error"], None, None
             if state["stepper"] is not None:   # the parameters travel with the state: any instance takes it
                 named = _TABLE.values(*values[:2])
@@ -144,6 +165,7 @@ class CoalShearer(Fmi2Slave):
             glue.state_refused(self, error)
             return
         glue.restore_values(self, *values)
+        glue.restore_derivatives(self, derivatives)
         self._start_time = start_time
         if stepper is None:
             self._stepper, self._advance, self._port, self._init_error = None, None, None, init_error
@@ -210,8 +232,10 @@ _INPUTS = slice(0, len(interface.INPUTS))
 _OUTPUTS = slice(_INPUTS.stop, _INPUTS.stop + len(interface.OUTPUTS))
 assert tuple(v.name for v in interface.INPUTS) == dostep.INPUTS, "interface inputs are not the doStep's"
 _N_OUTPUTS = _OUTPUTS.stop - _OUTPUTS.start
+_N_INPUTS = _INPUTS.stop - _INPUTS.start
 # what _get_fmu_state gives, and all that fmi2DeSerializeFMUstate accepts
-_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "init_error": Optional(TEXT), "start_time": FLOAT,
+_STATE_SCHEMA = Record({"values": glue.values_schema(_TABLE), "input_derivatives": Floats(dostep.N_DERIVATIVES),
+                        "init_error": Optional(TEXT), "start_time": FLOAT,
                         "stepper": Optional(HeldInputStepper.STATE_SCHEMA),
                         "port": Optional(PortReference.STATE_SCHEMA)})
 glue.one_class_per_instance(globals(), locals(), "CoalShearer")

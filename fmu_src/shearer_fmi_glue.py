@@ -180,6 +180,7 @@ def attach(slave, table: Table):
     slave._table, slave._fixed, slave._stale = table, False, True
     slave._reals = table.typed["Real"]
     slave._read_ok = slave._write_ok = slave._read_span = None
+    slave._rated = {}   # {vr: slot} of the inputs with derivatives set (attach_derivatives)
     instances = type(slave).__dict__.get("_instances")
     if instances is not None:   # a class of its own (one_class_per_instance)
         instances.add(slave)
@@ -254,6 +255,8 @@ def set_real(self, vrs, values):
         real = self._real
         for vr, value in zip(vrs, values):
             real[vr] = value
+        if self._rated:   # a new value without a new derivative: its derivatives are zero
+            reset_derivatives(self, vrs)
         if not self._fixed:
             self._stale = True
     except Exception as error:
@@ -317,6 +320,8 @@ def _write_checked(self, vrs, values, kind):
             if vr in allowed:
                 if kind == "Real":
                     self._real[vr] = float(value)
+                    if vr in self._rated:
+                        reset_derivatives(self, (vr,))
                 else:
                     self._other[vr] = _CONVERT[kind](value)
                 self._stale = self._stale or not self._fixed
@@ -330,6 +335,73 @@ def _write_checked(self, vrs, values, kind):
                          Fmi2Status.error)
     except Exception as error:
         self.log(f"set{kind} failed: {error!r}", Fmi2Status.error)
+
+
+# -- input derivatives (fmi2SetRealInputDerivatives, through the shim) ----------------------
+# FMI 2.0, 4.2.1: "Inputs and their derivatives are set with respect to the beginning of a
+# communication time step." A value set anew is a new beginning: the derivatives given for
+# the old one no longer describe it, so an input set by fmi2SetReal has zero derivatives
+# until fmi2SetRealInputDerivatives gives new ones. Otherwise they stay as set, like the
+# values ("Restrictions on using the function are the same as for the fmi2SetReal
+# function"): a doStep changes neither, and the FMU state holds both.
+
+def attach_derivatives(slave, orders: int):
+    """Give the slave a buffer of input derivatives: `orders` rows (order 1, 2, ...) of one
+    double per input, the inputs in value-reference order (zeros: held inputs)."""
+    inputs = [vr for vr, v in enumerate(slave._table.variables) if v.causality == "input"]
+    slave._input_slots = {vr: slot for slot, vr in enumerate(inputs)}
+    slave._derivative_orders = orders
+    slave._derivatives = (ctypes.c_double * (orders * len(inputs)))()
+
+
+def set_input_derivatives(slave, vrs, orders, values):
+    """fmi_set_input_derivatives of the shim's contract: every (vr, order, value) is
+    checked first, then all are stored (a refused call changes nothing). ValueError
+    naming the variable for a vr that is no input, an order other than 1..orders, or a
+    value that is no number; non-finite and absurd values are refused by the doStep, as
+    the inputs' own values are."""
+    table, slots, n_orders = slave._table, slave._input_slots, slave._derivative_orders
+    if not len(vrs) == len(orders) == len(values):
+        raise ValueError(f"fmi2SetRealInputDerivatives: {len(vrs)} value references, {len(orders)} orders and "
+                         f"{len(values)} values")
+    checked = []
+    for vr, order, value in zip(vrs, orders, values):
+        if vr not in slots:
+            raise ValueError(f"fmi2SetRealInputDerivatives: {table.describe(vr)} is not an input; nothing set")
+        name = table.variables[vr].name
+        if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= n_orders:
+            raise ValueError(f"fmi2SetRealInputDerivatives: derivative order {order!r} of input {name} refused: "
+                             f"orders 1 to {n_orders} are taken; nothing set")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"fmi2SetRealInputDerivatives: der({name}, {order}) = {value!r} is not a number; "
+                             "nothing set")
+        checked.append((vr, (order - 1) * len(slots) + slots[vr], float(value)))
+    for vr, index, value in checked:
+        slave._derivatives[index] = value
+        slave._rated[vr] = slots[vr]
+
+
+def reset_derivatives(slave, vrs):
+    """Zero the derivatives of each input in vrs (a value was set: the rule above)."""
+    rated, buffer, row = slave._rated, slave._derivatives, len(slave._input_slots)
+    for vr in vrs:
+        slot = rated.pop(vr, None)
+        if slot is not None:
+            for order in range(slave._derivative_orders):
+                buffer[order * row + slot] = 0.0
+
+
+def derivatives_state(slave) -> list:
+    """The input derivatives for an FMU state (a copy)."""
+    return list(slave._derivatives)
+
+
+def restore_derivatives(slave, values):
+    """Apply a derivatives_state (checked with the whole state): the buffer and which inputs are rated."""
+    slave._derivatives[:] = values
+    row = len(slave._input_slots)
+    slave._rated = {vr: slot for vr, slot in slave._input_slots.items()
+                    if any(values[order * row + slot] != 0.0 for order in range(slave._derivative_orders))}
 
 
 # -- life cycle ----------------------------------------------------------------------------
