@@ -305,7 +305,7 @@ def _base_model_description(token: str) -> Element:
         "author": interface.AUTHOR})
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": MODEL, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true"})
     files = SubElement(cs, "SourceFiles")

@@ -347,9 +347,9 @@ static fmi2Status not_provided(Instance *m, const char *function, const char *wh
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                    const fmi2Integer order[], const fmi2Real value[])
 {
-    (void)vr, (void)nvr, (void)order, (void)value;
     ENTER(fmi2SetRealInputDerivatives);
-    return not_provided(m, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false (inputs are held)");
+    return (fmi2Status)instance_set_input_derivatives(m, vr, nvr, order, value,
+                                                      "fmi2SetRealInputDerivatives");
 }
 
 FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,

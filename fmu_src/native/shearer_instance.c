@@ -25,7 +25,7 @@
 
 #define STATE_MAGIC 0x53544154u      /* marks an FMU state made by instance_get_state */
 #define BLOB_MAGIC "SHEARFMU"        /* 8 bytes at the head of a serialized FMU state */
-#define BLOB_VERSION 1u
+#define BLOB_VERSION 2u               /* 2: the Snapshot holds the input derivatives */
 #define TOKEN_BYTES 64
 
 static const char *const TYPE_NAMES[] = {"Real", "Boolean", "Integer", "String"};
@@ -33,6 +33,9 @@ static const char *const TYPE_NAMES[] = {"Real", "Boolean", "Integer", "String"}
 /* The generated doStep's own words for its refusals (_dostep.h). */
 static const char *const STATE_CHECKS[] = SHEARER_STATE_CHECKS;
 static const char *const KERNEL_INPUTS[] = SHEARER_INPUT_NAMES;
+static const char *const DERIVATIVE_NAMES[] = SHEARER_DERIVATIVE_NAMES;
+static const char *const DERIVATIVE_UNITS[] = SHEARER_DERIVATIVE_UNITS;
+static const double MAX_INPUT_DERIVATIVE[SHEARER_N_DERIVATIVE_ORDERS] = SHEARER_MAX_INPUT_DERIVATIVE;
 #define N_STATE_CHECKS ((long)(sizeof STATE_CHECKS / sizeof STATE_CHECKS[0]))
 
 /* -- the FMU's own floating-point environment ----------------------------------------------
@@ -347,6 +350,9 @@ static InstanceStatus set_value(Instance *m, unsigned int vr, double value, int 
         return INSTANCE_ERROR;
     }
     m->s.values[vr] = value;
+    if (v->causality == C_INPUT)   /* a new value without a new derivative: its derivatives are zero */
+        for (int k = 0; k < SHEARER_N_DERIVATIVE_ORDERS; k++)
+            m->s.input_derivatives[k * SHEARER_N_INPUTS + INPUT_SLOTS[vr - VR_INPUTS]] = 0.0;
     return INSTANCE_OK;
 }
 
@@ -470,6 +476,30 @@ InstanceStatus instance_set_start_time(Instance *m, double start_time, const cha
     return status;
 }
 
+InstanceStatus instance_set_input_derivatives(Instance *m, const unsigned int vr[], size_t nvr, const int order[],
+                                              const double value[], const char *function)
+{
+    if (!instance_arrays_given(m, vr, nvr, value, function) || !instance_arrays_given(m, vr, nvr, order, function))
+        return INSTANCE_ERROR;
+    for (size_t i = 0; i < nvr; i++) {
+        if (!instance_known_vr(m, vr[i], T_REAL, function)) return INSTANCE_ERROR;
+        if (VARIABLES[vr[i]].causality != C_INPUT) {
+            instance_log(m, INSTANCE_ERROR, "%s: %s (value reference %u) is not an input; nothing set", function,
+                         VARIABLES[vr[i]].name, vr[i]);
+            return INSTANCE_ERROR;
+        }
+        if (order[i] < 1 || order[i] > SHEARER_N_DERIVATIVE_ORDERS) {
+            instance_log(m, INSTANCE_ERROR, "%s: derivative order %d of input %s refused: orders 1 to %d are "
+                         "taken; nothing set", function, (int)order[i], VARIABLES[vr[i]].name,
+                         SHEARER_N_DERIVATIVE_ORDERS);
+            return INSTANCE_ERROR;
+        }
+    }
+    for (size_t i = 0; i < nvr; i++)
+        m->s.input_derivatives[(order[i] - 1) * SHEARER_N_INPUTS + INPUT_SLOTS[vr[i] - VR_INPUTS]] = value[i];
+    return INSTANCE_OK;
+}
+
 /* CoalShearer has no Integer or String variable: any value reference is refused. */
 InstanceStatus instance_no_variable_of_type(Instance *m, const unsigned int vr[], size_t nvr,
                                       const void *value, int type, const char *function)
@@ -516,7 +546,7 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
     kernel_inputs(values, inputs);
     shearer_port_strokes(values + VR_OUTPUTS, strokes);
     shearer_refer_port(inputs, strokes, m->s.port_ref);
-    int status = shearer_do_step(m->s.x, H, n, inputs, NULL, values + VR_PARAMS,
+    int status = shearer_do_step(m->s.x, H, n, inputs, m->s.input_derivatives, values + VR_PARAMS,
                                  values[VR_EXTERNAL_HYDRAULICS] != 0.0, values + VR_OUTPUTS, m->work, &where);
     if (status == SHEARER_OK) {
         m->s.time = t + H;
@@ -534,6 +564,16 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
         else
             FILL(text, sizeof text, INPUT_TOO_LARGE_MESSAGE, {"name", name}, {"value", value}, {"unit", unit},
                  {"limit:g", g_text(SHEARER_MAX_INPUT, b)});
+        instance_log(m, INSTANCE_DISCARD, "%s", text);
+    } else if ((status == SHEARER_DERIVATIVE_NOT_FINITE || status == SHEARER_DERIVATIVE_TOO_LARGE) && where >= 0 &&
+               where < SHEARER_N_DERIVATIVES) {   /* as stepper._refusal: the inputs' words, named der(u) */
+        const char *name = DERIVATIVE_NAMES[where], *value = real_text(m->s.input_derivatives[where], a);
+        if (status == SHEARER_DERIVATIVE_NOT_FINITE)
+            FILL(text, sizeof text, INPUT_NOT_FINITE_MESSAGE, {"name", name}, {"value", value});
+        else
+            FILL(text, sizeof text, INPUT_TOO_LARGE_MESSAGE, {"name", name}, {"value", value},
+                 {"unit", DERIVATIVE_UNITS[where]},
+                 {"limit:g", g_text(MAX_INPUT_DERIVATIVE[where / SHEARER_N_INPUTS], b)});
         instance_log(m, INSTANCE_DISCARD, "%s", text);
     } else if (status == SHEARER_STATE_REFUSED && where >= 0 && where < N_STATE_CHECKS) {
         char state[400], problem[500];

@@ -46,6 +46,9 @@ typedef struct {
     double x[SHEARER_N_STATES];     /* q then qd */
     double port_ref[4];             /* s_ref1, s_dot_ref1, s_ref2, s_dot_ref2: where the cylinders evaluated */
     char init_error[640];           /* why initialization failed ("" if it did not) */
+    /* the inputs' time derivatives (orders 1, 2), as shearer_do_step takes them: a row of
+       SHEARER_N_INPUTS per order; an input's are zeroed when its value is set */
+    double input_derivatives[SHEARER_N_DERIVATIVES];
 } Snapshot;
 
 typedef struct {
@@ -83,6 +86,11 @@ InstanceStatus instance_set_reals(Instance *m, const unsigned int vr[], size_t n
 /* One Boolean: *value 0 or 1. */
 InstanceStatus instance_get_boolean(Instance *m, unsigned int vr, int *value, const char *function);
 InstanceStatus instance_set_boolean(Instance *m, unsigned int vr, int value, const char *function);
+/* FMI 2.0's fmi2SetRealInputDerivatives: derivative order[i] (1 or 2) of input vr[i] := value[i],
+   every one checked first (a refused call sets nothing); non-finite or absurd values are the
+   doStep's to refuse, as the inputs' own. A value set later by instance_set_reals zeroes them. */
+InstanceStatus instance_set_input_derivatives(Instance *m, const unsigned int vr[], size_t nvr, const int order[],
+                                              const double value[], const char *function);
 /* A type no variable has: any value reference is refused (nvr = 0 is OK). */
 InstanceStatus instance_no_variable_of_type(Instance *m, const unsigned int vr[], size_t nvr, const void *value,
                                             int type, const char *function);
