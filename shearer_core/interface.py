@@ -116,7 +116,8 @@ def _parameters():
         params.append(Variable(name, "parameter", unit, f"initial value of {coordinate}", 0.0))
     params.append(Variable("rk4_max_step", "parameter", "s",
                            "largest RK4 substep; a doStep of length H runs ceil(H / rk4_max_step) "
-                           "equal substeps with the inputs held", 1e-3, 0.0))
+                           "equal substeps with the inputs held, or extrapolated from their derivatives",
+                           1e-3, 0.0))
     params.append(Variable("external_hydraulics", "parameter", "",
                            "true: the cylinders' k3, c3, k4, c4 are replaced by the inputs F_cyl1, F_cyl2 "
                            "(with K_cyl1, C_cyl1, K_cyl2, C_cyl2, the impedance port)",

@@ -146,16 +146,20 @@ class Harness:
         """Which of these modules the host process has imported (FMUs share sys.modules)."""
         return {"loaded": [name for name in names if name in sys.modules]}
 
-    def op_run(self, id, t, steps, record, inputs_per_step=None, record_every=1):
+    def op_run(self, id, t, steps, record, inputs_per_step=None, record_every=1, derivatives_per_step=None):
         """Many steps at once: steps = list of h; inputs_per_step = list of {name: value}
-        set before each step; returns the recorded outputs after every record_every-th
-        step and after the last."""
+        set before each step, then derivatives_per_step = list of [names, orders, values]
+        (fmi2SetRealInputDerivatives); returns the recorded outputs after every
+        record_every-th step and after the last."""
         fmu, rows = self.instances[id], []
         vrs = [self.vr[n] for n in record]
         for i, h in enumerate(steps):
             if inputs_per_step:
                 inputs = inputs_per_step[i]
                 fmu.setReal([self.vr[n] for n in inputs], list(inputs.values()))
+            if derivatives_per_step:
+                names, orders, values = derivatives_per_step[i]
+                fmu.setRealInputDerivatives([self.vr[n] for n in names], orders, values)
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             t += h
             if (i + 1) % record_every == 0 or i + 1 == len(steps):

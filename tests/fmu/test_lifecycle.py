@@ -71,13 +71,13 @@ def standard() -> dict:
     return table
 
 
-# What an allowed call answers (valid arguments, lifecycle_host.py): these FMUs provide no
-# derivatives (fmi2Error, "not provided"), cannot tell a pending step's status (fmi2Discard,
+# What an allowed call answers (valid arguments, lifecycle_host.py): these FMUs take input
+# derivatives (fmi2OK, the default) but provide no others (fmi2Error, "not provided"), cannot
+# tell a pending step's status (fmi2Discard,
 # as FMI 2.0 says for a status they cannot give), and FreeInstance is void: its result here is
 # a doStep on the freed instance, which must be refused.
 ANSWER = {"fmi2GetTypesPlatform": "default", "fmi2GetVersion": "2.0", "fmi2FreeInstance": ERROR,
-          "fmi2GetDirectionalDerivative": ERROR, "fmi2SetRealInputDerivatives": ERROR,
-          "fmi2GetRealOutputDerivatives": ERROR, "fmi2GetStatus": DISCARD, "fmi2GetIntegerStatus": DISCARD,
+          "fmi2GetDirectionalDerivative": ERROR, "fmi2GetRealOutputDerivatives": ERROR, "fmi2GetStatus": DISCARD, "fmi2GetIntegerStatus": DISCARD,
           "fmi2GetStringStatus": DISCARD}
 # how lifecycle_host.py reaches each state: the statuses on the way
 REACHED = {"instantiated": [], "initializationMode": [OK, OK], "stepComplete": [OK, OK, OK],
