@@ -502,7 +502,7 @@ def set_input_derivatives(slave, vrs, orders, values):
     table, slots, n_orders = slave._table, slave._input_slots, slave._derivative_orders
     if not len(vrs) == len(orders) == len(values):
         raise ValueError(f"fmi2SetRealInputDerivatives: {len(vrs)} value references, {len(orders)} orders and "
-                         f"{len(values)} values")
+                         f"{len(values)} values; nothing set")
     checked = []
     for vr, order, value in zip(vrs, orders, values):
         if vr not in slots:
