@@ -65,20 +65,41 @@ def test_every_engine_gives_the_same_bits_with_derivatives(c_engine, orders):
 
 def test_zero_derivatives_are_the_held_step_bit_for_bit(c_engine):
     """Zero derivatives given, and none (C: NULL), are today's held step."""
-    for name, engine in engines(c_engine).items():
-        held = HeldInputStepper(ShearerParams.guided(), None, 5e-4, backend=engine)
-        zero = HeldInputStepper(ShearerParams.guided(), None, 5e-4, backend=engine)
+    for name, engine in engines(c_engine).items():   # the port on: its impedance acts about the strokes
+        held = HeldInputStepper(PORT_PARAMS, None, 5e-4, external_hydraulics=True, backend=engine)
+        zero = HeldInputStepper(PORT_PARAMS, None, 5e-4, external_hydraulics=True, backend=engine)
         for k in range(50):
-            loads = HarmonicLoads()(k * 1e-3)
-            held.step(k * 1e-3, 1e-3, loads)
-            zero.step(k * 1e-3, 1e-3, loads, load_derivatives=[(0.0,) * 4, (0.0,) * 4])
-        assert zero.x == held.x, name
+            loads, F, K, C = HarmonicLoads()(k * 1e-3), (3e3, -2e3), (-2e6, -1e6), (-1e3, -2e3)
+            held.step(k * 1e-3, 1e-3, loads, F, K, C)
+            zero.step(k * 1e-3, 1e-3, loads, F, K, C, load_derivatives=[(0.0,) * 4, (0.0,) * 4],
+                      F_cyl_derivatives=[(0.0, 0.0), (0.0, 0.0)])
+        assert zero.x == held.x == reference_run(), name
     x, out, where = c_engine.vector([0.0] * 10), c_engine.zeros(dostep.N_OUTPUTS), c_engine.index()
     inputs, p = c_engine.vector(list(HarmonicLoads()(0.0)) + [0.0] * 6), c_engine.params(ShearerParams().as_tuple())
     assert c_engine.do_step(x, 1e-3, 2, inputs, None, p, False, out, c_engine.work(), where) == dostep.OK
     stepper = HeldInputStepper(ShearerParams(), None, 5e-4, backend=c_engine)
     stepper.step(0.0, 1e-3, HarmonicLoads()(0.0))
     assert x[:] == stepper.x
+
+
+def reference_run():
+    """The run of test_zero_derivatives_are_the_held_step_bit_for_bit on integrator.rk4_step
+    itself, the port held at the strokes of each step's start: what the held step was before
+    derivatives existed."""
+    from shearer_core import _kernel, integrator
+    p = list(PORT_PARAMS.as_tuple())
+    for name in ("k3", "k4", "c3", "c4"):   # the cylinders are the port's
+        p[_kernel.PARAMETERS.index(name)] = 0.0
+    x, x_new, work = [0.0] * 10, [0.0] * 10, [[0.0] * 10 for _ in range(6)]
+    for k in range(50):
+        loads = list(HarmonicLoads()(k * 1e-3))
+        port = [3e3, -2e3, -2e6, -1e3, -1e6, -2e3, 0.0, 0.0, 0.0, 0.0]
+        _kernel.port_strokes_into(x[0:5], x[5:10], p, work[4])
+        port[6:10] = work[4][0:4]
+        for _ in range(2):
+            integrator.rk4_step(x, 5e-4, loads, loads, loads, port, port, port, p, x_new, work)
+            x[:] = x_new
+    return x
 
 
 def rk4_by_hand(params, x, h, n, stage_loads):
