@@ -352,7 +352,7 @@ def _base_model_description(token: str) -> Element:
         SubElement(files, "File", name=name)
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": MODEL, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
         "providesDirectionalDerivative": "true"})
