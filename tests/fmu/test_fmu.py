@@ -13,6 +13,7 @@ from fmu_tools import DISCARD, ERROR, held_input_reference, reference_observable
 from shearer_core.stepper import substep_count
 from shearer_core import OBSERVABLES, ShearerParams
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, PARAMETERS
+from shearer_host import native
 
 STATE_NAMES = ["u", "w", "theta", "phi1", "phi2",
                "u_dot", "w_dot", "theta_dot", "phi1_dot", "phi2_dot"]
@@ -54,7 +55,9 @@ def test_model_description_declares_units_capabilities_and_structure(shearer):
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert cs.canHandleVariableCommunicationStepSize
     by_name = {v.name: v for v in md.modelVariables}
-    assert set(by_name) == {v.name for v in INPUTS + OUTPUTS + PARAMETERS}
+    # the native FMU is also Model Exchange: the states' derivatives der(u) .. follow (test_native_me.py)
+    derivatives = {v.name for v in native.derivative_variables()} if shearer.kind == "native" else set()
+    assert set(by_name) == {v.name for v in INPUTS + OUTPUTS + PARAMETERS} | derivatives
     for v in md.modelVariables:
         if v.type == "Real":
             assert v.unit, f"{v.name} has no unit"
@@ -67,7 +70,7 @@ def test_model_description_declares_units_capabilities_and_structure(shearer):
     assert [d.name for d in units["rad"].displayUnits] == ["deg"]
     outputs = {u.variable.name for u in md.outputs}
     assert outputs == set(OUTPUT_NAMES)
-    assert {u.variable.name for u in md.initialUnknowns} == outputs
+    assert {u.variable.name for u in md.initialUnknowns} == outputs | derivatives
     ex = md.defaultExperiment
     assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 30.0, 1e-3)
 
