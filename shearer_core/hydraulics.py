@@ -32,6 +32,17 @@ K_cyl = dF_cyl/ds (N/m) and C_cyl = dF_cyl/ds_dot (N.s/m) of the law at that
 same state and point (the shearer's impedance port, docs/cosimulation.md).
 A step that fails leaves the state as it was.
 
+With them it publishes F_cyl's time derivatives at the same point, orders 1
+and 2 (`rates`, N/s and N/s^2; fmi2GetRealOutputDerivatives): the rate at
+fixed strokes, d^k F_cyl / dt^k with s and s_dot held where they are, which
+is what the cylinder's own state adds over the next step. It is the
+companion of K_cyl and C_cyl: the port applies F_cyl + F_cyl' tau (+ F_cyl''
+tau^2 / 2) + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref), so the strokes'
+motion is carried by the impedance, not counted twice (a receiver that
+ignores K and C would add K_cyl s_dot to order 1: the derivative along the
+stroke's own rate). Exactly: 0 for the spring-damper, which has no state;
+A dz/dt and A (dz'/dz) dz/dt = -A beta_e G / V dz/dt for the chamber.
+
 `PortReference` is the shearer's side: it applies each cylinder's F_cyl,
 K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
 """
@@ -96,6 +107,10 @@ class SpringDamper:
     def impedance(self, state, s) -> tuple:
         """(dF_cyl/ds, dF_cyl/ds_dot) = (-k, -c), exactly: the law is linear."""
         return -self.k, -self.c
+
+    def rates(self, state, s) -> tuple:
+        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes: (0, 0), the law has no state."""
+        return 0.0, 0.0
 
     def problem(self, state, s):
         return None
@@ -177,6 +192,12 @@ class Chamber:
         A dp/ds = -beta_e A^2 / V(s) (p = z - beta_e ln(V / V0) at a given z) and -c_v."""
         return -self.beta_e * self.A ** 2 / self.volume(s), -self.c_v
 
+    def rates(self, state, s) -> tuple:
+        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes (N/s, N/s^2): F_cyl moves with p = z - ...,
+        so A dz/dt, and, dz/dt depending on z alone at a fixed s, A (-beta_e G / V) dz/dt."""
+        z_dot = self.z_dot(state[0], s)
+        return self.A * z_dot, -self.A * self.beta_e * self.G / self.volume(s) * z_dot
+
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
         if not self.volume(s) > 0:
@@ -193,8 +214,11 @@ class CylinderStepper:
     law: SpringDamper or Chamber; max_step (s): largest RK4 substep;
     s, s_dot: the inputs at the start time, for the initial output.
     Attributes after each step: F_cyl (N), its impedance K_cyl (N/m) and C_cyl
-    (N.s/m) at the same state and stroke, p (Pa, Chamber only, else nan), time (s).
+    (N.s/m) and its time derivatives at fixed strokes F_cyl_rates (N/s, N/s^2) at
+    the same state and stroke, p (Pa, Chamber only, else nan), time (s).
     """
+
+    MAX_RATE_ORDER = 2   # F_cyl_rates' orders: 1, 2
 
     def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
         self.law, self.max_step = law, checked_max_step(max_step)
@@ -230,15 +254,16 @@ class CylinderStepper:
         """The outputs for the current state at stroke s, rate s_dot (the point the port refers to)."""
         self.F_cyl = self.law.force(self.state, s, s_dot)
         self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
+        self.F_cyl_rates = tuple(self.law.rates(self.state, s))
         self.p = self.law.pressure(self.state, s)
 
     # what get_state gives (shearer_core.state_bytes.check); the law fixes the state's length
     STATE_SCHEMA = Record({"state": Floats(None, finite=True), "time": FLOAT, "F_cyl": FLOAT, "p": FLOAT,
-                           "K_cyl": FLOAT, "C_cyl": FLOAT})
+                           "K_cyl": FLOAT, "C_cyl": FLOAT, "F_cyl_rates": Floats(2)})
 
     def get_state(self) -> dict:
         return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
-                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl}
+                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl, "F_cyl_rates": tuple(self.F_cyl_rates)}
 
     def set_state(self, saved: dict) -> None:
         """Continue from get_state's dict; ValueError (nothing changed) if it is another law's."""
@@ -248,6 +273,7 @@ class CylinderStepper:
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
         self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
+        self.F_cyl_rates = tuple(saved["F_cyl_rates"])
 
 
 # -- the shearer's side of the port: where the cylinders' numbers refer to --------------------

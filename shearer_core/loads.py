@@ -3,6 +3,11 @@
 f1, f2 act on the left drum (world x, y), f3, f4 on the right drum. Both
 sources accept an array of times too and then return shape (N, 4), which the
 integrator uses to evaluate all stage times in one call.
+
+Both also give their time derivatives, `loads.derivative(t, order)` (N/s^order,
+same shapes): what a load FMU answers to fmi2GetRealOutputDerivatives and a
+master hands on with fmi2SetRealInputDerivatives, so that the receiver
+extrapolates f + f' tau (+ f'' tau^2 / 2) over a step instead of holding f.
 """
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import trace_csv
+from .dostep import TIME_TOLERANCE
 from .trace_csv import LOAD_COLUMNS
 
 
@@ -46,12 +52,36 @@ class HarmonicLoads:
         F0, F, omega, beta = (np.array(getattr(self, n)) for n in ("F0", "F", "omega", "beta"))
         return F0 + F * np.sin(np.multiply.outer(t, omega) + beta)
 
+    def derivative(self, t, order=1):
+        """d^order f / dt^order at t, exactly (N/s^order): F omega^order times sin, cos,
+        -sin, -cos of (omega t + beta) for order = 0, 1, 2, 3 mod 4 (order 0: f itself)."""
+        order = _order(order)
+        if order == 0:
+            return self(t)
+        t = np.asarray(t, dtype=float)
+        F, omega, beta = (np.array(getattr(self, n)) for n in ("F", "omega", "beta"))
+        phase = np.multiply.outer(t, omega) + beta
+        wave = np.sin(phase) if order % 2 == 0 else np.cos(phase)
+        sign = -1.0 if order % 4 >= 2 else 1.0
+        return sign * F * omega ** order * wave
+
 
 class TraceLoads:
-    """A recorded load trace, linearly interpolated in time.
+    """A recorded load trace, linearly interpolated in time (np.interp: the
+    piecewise-linear interpolant through the samples).
 
     Outside the recorded time range it raises ValueError, unless `hold=True`,
     which holds the first and last samples.
+
+    Its derivatives (`derivative`) are the interpolant's: order 1 the slope of
+    the segment ahead of t, order 2 and higher zero. At a knot, where the
+    interpolant has a kink, the slope is the right-hand one, the segment that
+    starts there: a step from a communication point on a knot extrapolates
+    along the segment it runs over. A t within dostep.TIME_TOLERANCE (relative,
+    absolute below 1 s) of a knot counts as on it, so a communication point
+    k H that rounds just below a recorded time still takes the segment ahead.
+    Before the first sample and from the last on, the held value's slope (0);
+    without `hold`, the last sample ends the last segment, which gives its slope.
     """
 
     def __init__(self, time, loads, *, hold=False, source="trace"):
@@ -86,6 +116,34 @@ class TraceLoads:
                                  f"[{first!r}, {last!r}] s (use hold=True to hold the ends)")
         columns = [np.interp(t_arr, self.time, self.loads[:, j]) for j in range(4)]
         return np.stack(columns, axis=-1)
+
+    def derivative(self, t, order=1):
+        """d^order f / dt^order of the interpolant at t (N/s^order; see the class
+        docstring): order 0 is f itself, 1 the slope of the segment ahead, 2+ zero."""
+        order = _order(order)
+        if order == 0:
+            return self(t)
+        t_arr = np.asarray(t, dtype=float)
+        self(t_arr)   # the same range check as the values
+        if order > 1:
+            return np.zeros(t_arr.shape + (4,))
+        time = self.time
+        slopes = np.diff(self.loads, axis=0) / np.diff(time)[:, None]          # (n - 1, 4)
+        if not self.hold:
+            slopes = np.vstack([slopes, slopes[-1:]])   # the last sample ends the last segment
+        # segment i runs from time[i]: the last knot at or just above t (within tolerance)
+        ahead = t_arr + TIME_TOLERANCE * np.maximum(1.0, np.abs(t_arr))
+        segment = np.searchsorted(time, ahead, side="right") - 1
+        inside = (segment >= 0) & (segment < slopes.shape[0])
+        out = np.zeros(t_arr.shape + (4,))
+        out[inside] = slopes[segment[inside]]
+        return out
+
+
+def _order(order) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+        raise ValueError(f"derivative order {order!r} must be an integer >= 0")
+    return int(order)
 
 
 # Writes fmpy's CSV input format (header time,f1,f2,f3,f4, full precision).

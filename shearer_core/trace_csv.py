@@ -13,6 +13,14 @@ ValueError naming the file, line, column and what was expected.
 Unit conversion scales the decimal text itself (`1.234` kN is read as
 `1234`, `1500` ms as `1.5`), so a trace in kN or ms gives exactly the floats
 of the same trace written in N and s.
+
+What a trace means between its samples is `loads.TraceLoads`'s: the
+piecewise-linear interpolant (np.interp, fmpy's input interpolation too).
+Its time derivative is the slope of the segment ahead of t, the right-hand
+one at a knot (the segment starting there), 0 before the first and from the
+last sample on where the ends are held; higher orders are 0. That is what
+the CuttingLoad FMU answers to fmi2GetRealOutputDerivatives for a trace, and
+what `shearer_host.run` passes with an input table.
 """
 from __future__ import annotations
 

@@ -222,3 +222,55 @@ def test_impedance_coupled_chamber_error_is_first_order_in_the_supply_rate():
     assert 0.9 < math.log2(supplied[0] / supplied[1]) < 1.2, supplied
     assert 1.8 < math.log2(closed[0] / closed[1]) < 2.3, closed
     assert closed[1] < 1e-2 * supplied[1] and supplied[1] < 5e-3
+
+
+# -- F_cyl's time derivatives (fmi2GetRealOutputDerivatives of HydraulicCylinder) ---------------
+
+def _forces(law, s, s_dot, times, max_step=1e-5):
+    """F_cyl and F_cyl_rates published after stepping to each of `times` (from 0, with s, s_dot
+    held as inputs), and K_cyl at the last: the cylinder's own output over time."""
+    stepper = CylinderStepper(law, max_step=max_step, s=s, s_dot=s_dot)
+    out, t = [], 0.0
+    for target in times:
+        stepper.step(t, target - t, s + t * s_dot, s_dot)
+        t = target
+        out.append((stepper.F_cyl, stepper.F_cyl_rates))
+    return out, stepper.K_cyl
+
+
+@pytest.mark.parametrize("lambda_s", [0.1, 5.0, 50.0])
+def test_chamber_force_rates_at_fixed_strokes_are_the_forces_own_differences(lambda_s):
+    """At a fixed stroke (s_dot = 0) F_cyl moves with the supply flow alone: its central
+    differences over time equal the published orders 1 and 2 (truncation (lambda h)^2 / 6, / 12)."""
+    law, h, t = Chamber(lambda_s=lambda_s), 1e-3 / lambda_s, 0.02
+    (before, _), (at, (rate, rate2)), (after, _) = _forces(law, 3e-3, 0.0, (t - h, t, t + h))[0]
+    assert abs(rate) > 1e-3 * lambda_s and rate2 != 0.0     # the flow moves F_cyl
+    assert (after - before) / (2 * h) == pytest.approx(rate, rel=1e-6)
+    assert (after - 2 * at + before) / h ** 2 == pytest.approx(rate2, rel=1e-5)
+
+
+@pytest.mark.parametrize("law", [SpringDamper(), Chamber(lambda_s=5.0), Chamber(lambda_s=0.0)])
+def test_force_rate_along_a_moving_stroke_adds_the_impedance_share(law):
+    """Along s = s0 + v t (the rate the cylinder is handed, held), dF_cyl/dt is the rate at
+    fixed strokes plus K_cyl v: the impedance carries the stroke's share, the rate the rest."""
+    v, h, t = 2e-3, 1e-5, 0.01
+    (before, _), (_, (rate, _)), (after, _) = _forces(law, 1e-3, v, (t - h, t, t + h))[0]
+    K = _forces(law, 1e-3, v, (t,))[1]
+    assert (after - before) / (2 * h) == pytest.approx(rate + K * v, rel=1e-6)
+
+
+def test_spring_damper_and_closed_chamber_rates_are_zero():
+    for law in (SpringDamper(), Chamber(lambda_s=0.0)):
+        stepper = CylinderStepper(law, s=2e-3, s_dot=0.1)
+        stepper.step(0.0, 1e-3, 2e-3, 0.1)
+        assert stepper.F_cyl_rates == (0.0, 0.0)
+
+
+def test_force_rates_are_part_of_the_cylinder_state():
+    stepper = CylinderStepper(Chamber(lambda_s=5.0), s=2e-3)
+    stepper.step(0.0, 1e-3, 2e-3, 0.0)
+    saved, rates = stepper.get_state(), stepper.F_cyl_rates
+    stepper.step(1e-3, 1e-3, 2e-3, 0.0)
+    assert stepper.F_cyl_rates != rates
+    stepper.set_state(saved)
+    assert stepper.F_cyl_rates == rates and CylinderStepper.STATE_SCHEMA.problem(saved) is None

@@ -103,3 +103,89 @@ def test_trace_refuses_times_outside_its_range_unless_holding(tmp_path):
     held = TraceLoads.from_csv(path, hold=True)
     assert held(np.array([0.0, 1.0, 9.0])) == pytest.approx(
         np.array([[1, 2, 3, 4], [3, 4, 5, 6], [5, 6, 7, 8]]))
+
+
+# -- time derivatives (fmi2GetRealOutputDerivatives of CuttingLoad) -----------------------------
+
+def _central(f, t, h, order):
+    """Central finite difference of f over time, orders 1 and 2."""
+    if order == 1:
+        return (np.asarray(f(t + h)) - np.asarray(f(t - h))) / (2 * h)
+    return (np.asarray(f(t + h)) - 2 * np.asarray(f(t)) + np.asarray(f(t - h))) / h ** 2
+
+
+@pytest.mark.parametrize("order, h, rel", [(1, 1e-4, 1e-7), (2, 1e-3, 1e-5)])
+def test_harmonic_derivatives_are_those_of_eq8(order, h, rel):
+    """Exact derivatives against central differences of the loads themselves; the
+    tolerances are the differences' own truncation ((omega h)^2 / 6 and / 12, and round-off)."""
+    custom = HarmonicLoads(F0=(1, -2, 3, 0), F=(10, 20, 0, 40), omega=(1, 2, 3, 4), beta=(0, 1, 2, 3))
+    for loads in (HarmonicLoads(), custom):
+        peak = np.max(np.abs(np.asarray(loads.F) * np.asarray(loads.omega) ** order))
+        for t in (0.0, 0.2618, 1.0, 7.3):
+            exact = loads.derivative(t, order)
+            assert np.max(np.abs(exact - _central(loads, t, h, order))) <= rel * peak
+
+
+def test_harmonic_derivatives_are_the_closed_forms():
+    loads, t = HarmonicLoads(), np.array([0.0, 0.5, 3.1])
+    phase = np.multiply.outer(t, (6.0,) * 4) + np.array(loads.beta)
+    assert np.allclose(loads.derivative(t, 1), 500 * 6 * np.cos(phase), rtol=1e-15, atol=1e-12)
+    assert np.allclose(loads.derivative(t, 2), -500 * 36 * np.sin(phase), rtol=1e-15, atol=1e-11)
+    assert np.allclose(loads.derivative(t, 3), -500 * 216 * np.cos(phase), rtol=1e-15, atol=1e-10)
+    assert np.array_equal(loads.derivative(t, 0), loads(t))
+    assert loads.derivative(t, 1).shape == (3, 4) and loads.derivative(0.5, 2).shape == (4,)
+
+
+@pytest.mark.parametrize("order", [-1, 1.5, True, "1"])
+def test_a_derivative_order_that_is_not_a_whole_number_is_refused(order):
+    for loads in (HarmonicLoads(), TraceLoads([0.0, 1.0], np.zeros((2, 4)))):
+        with pytest.raises(ValueError, match="derivative order"):
+            loads.derivative(0.5, order)
+
+
+TRACE_T = np.array([0.0, 0.001, 0.003, 0.0035, 0.006])
+TRACE_F = np.array([[0.0, 5.0, -1.0, 2.0], [1.0, 4.0, 0.0, 2.0], [3.0, 0.0, 2.5, 2.0],
+                    [2.0, 1.0, 2.0, 7.0], [0.0, 0.0, 0.0, 0.0]])
+
+
+def test_trace_derivative_is_the_slope_of_the_segment_ahead():
+    trace = TraceLoads(TRACE_T, TRACE_F, hold=True)
+    slopes = np.diff(TRACE_F, axis=0) / np.diff(TRACE_T)[:, None]
+    for i in range(len(TRACE_T) - 1):
+        a, b = TRACE_T[i], TRACE_T[i + 1]
+        for t in (a, a + 0.3 * (b - a), b - 1e-7):        # a knot takes the segment starting there
+            assert np.allclose(trace.derivative(t), slopes[i], rtol=1e-12, atol=1e-9)
+            h = 0.2 * (b - t)                              # a one-sided difference inside the segment
+            assert np.allclose(trace.derivative(t), (trace(t + h) - trace(t)) / h, rtol=1e-8, atol=1e-6)
+        assert np.array_equal(trace.derivative(a, 2), np.zeros(4))
+
+
+def test_trace_derivative_on_a_knot_that_a_communication_point_rounds_past():
+    """3 * 0.001 is 0.0030000000000000005 > 0.003: still on the knot, the segment ahead."""
+    trace = TraceLoads(TRACE_T, TRACE_F, hold=True)
+    ahead = (TRACE_F[3] - TRACE_F[2]) / (TRACE_T[3] - TRACE_T[2])
+    for t in (3 * 0.001, np.nextafter(0.003, 0.0)):
+        assert np.allclose(trace.derivative(t), ahead, rtol=1e-12)
+
+
+def test_extrapolating_from_a_knot_with_the_slope_gives_the_interpolant():
+    """The held-then-extrapolated input f(t_k) + f'(t_k) tau is the interpolant over a step
+    between knots: what `shearer run --fmu` hands the FMU with a table."""
+    trace = TraceLoads(TRACE_T, TRACE_F, hold=True)
+    for a, b in zip(TRACE_T[:-1], TRACE_T[1:]):
+        tau = np.linspace(0.0, b - a, 5)
+        assert np.allclose(trace(a) + np.multiply.outer(tau, trace.derivative(a)), trace(a + tau),
+                           rtol=1e-13, atol=1e-12)
+
+
+def test_trace_derivative_at_the_ends():
+    held = TraceLoads(TRACE_T, TRACE_F, hold=True)
+    for t in (-1.0, 0.006, 0.006 * (1 - 1e-12), 9.0):       # the held ends are flat
+        assert np.array_equal(held.derivative(t), np.zeros(4))
+    ended = TraceLoads(TRACE_T, TRACE_F)                     # the last sample ends the last segment
+    assert np.allclose(ended.derivative(0.006), (TRACE_F[-1] - TRACE_F[-2]) / 0.0025, rtol=1e-12)
+    with pytest.raises(ValueError, match="outside the recorded range"):
+        ended.derivative(0.0061)
+    times = np.array([0.0, 0.0005, 0.0031, 0.01])
+    assert held.derivative(times).shape == (4, 4)
+    assert np.allclose(held.derivative(times)[1], held.derivative(0.0005))
