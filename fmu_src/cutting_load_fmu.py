@@ -6,7 +6,11 @@ when the String parameter trace_file names a CSV, that recorded trace
 the recorded range, with a warning; other column names through the String
 parameter trace_columns). The output at communication point t is f(t): a
 fixed-step master hands it to the shearer, which holds it over
-[t, t + H], exactly as fmpy holds an input table's sample at t. Nothing raises
+[t, t + H], exactly as fmpy holds an input table's sample at t, unless the
+master also hands on f's time derivatives at t (maxOutputDerivativeOrder = 2,
+fmi2GetRealOutputDerivatives: `fmi_get_output_derivatives`, answered through
+the linux64 shim): exact for Eq. 8, the interpolant's for a trace (the slope of
+the segment ahead, order 2 zero: `TraceLoads.derivative`). Nothing raises
 out of a slave method; a bad trace file is logged at initialization and every
 doStep is refused.
 """
@@ -28,6 +32,7 @@ class CuttingLoad(Fmi2Slave):
     author = "shearer-fmu"
     description = "drum cutting loads f1..f4: the paper's Eq. 8 or a recorded trace"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+    FMI_CAPABILITIES = {"maxOutputDerivativeOrder": "2"}   # the build copies it into CoSimulation
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -84,6 +89,16 @@ class CuttingLoad(Fmi2Slave):
         checked_step(current_time, step_size, self._time, what="load source")
         self._update(current_time + step_size)
         self._time = current_time + step_size
+
+    def fmi_get_output_derivatives(self, vrs, orders):
+        """d^order f_i / dt^order at the current communication point (N/s^order): what a
+        master hands the shearer's fmi2SetRealInputDerivatives. ValueError naming the
+        variable for a request this FMU cannot answer (the shim: fmi2Error)."""
+        if self._source is None:
+            raise ValueError("fmi2GetRealOutputDerivatives before a successful exitInitializationMode: "
+                             "the loads are not defined yet" + (f" ({self._init_error})" if self._init_error else ""))
+        return glue.output_derivatives(self, vrs, orders,
+                                       lambda vr, order: self._source.derivative(self._time, order)[vr])
 
     # -- FMU state: plain data; a trace travels with its samples (the file may be gone) -----
     @staticmethod

@@ -7,7 +7,12 @@ F_cyl (connect to shearer.F_cyl1 or F_cyl2) and its impedance K_cyl, C_cyl
 false) is the spring-damper -(k s + c s_dot); mode 2 an oil chamber with a
 supply orifice. Outputs change only at initialization and in doStep (at the
 end of the step, s extrapolated with the held s_dot), so none depends
-directly on an input. Nothing raises out of a slave method.
+directly on an input. Their time derivatives at that point, orders 1 and 2
+(maxOutputDerivativeOrder = 2, fmi2GetRealOutputDerivatives through the linux64
+shim: `fmi_get_output_derivatives`), are taken at fixed strokes: what the
+cylinder's own state adds (the supply flow; 0 for the spring-damper and for
+K_cyl, C_cyl), the strokes' motion being K_cyl's and C_cyl's to carry
+(shearer_core.hydraulics). Nothing raises out of a slave method.
 """
 import math
 from dataclasses import fields
@@ -26,6 +31,7 @@ class HydraulicCylinder(Fmi2Slave):
     author = "shearer-fmu"
     description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+    FMI_CAPABILITIES = {"maxOutputDerivativeOrder": "2"}   # the build copies it into CoSimulation
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -78,6 +84,18 @@ class HydraulicCylinder(Fmi2Slave):
     def _advance(self, current_time, step_size):
         self._stepper.step(current_time, step_size, self._real[_S], self._real[_S_DOT])
         self._publish(self._stepper)
+
+    def fmi_get_output_derivatives(self, vrs, orders):
+        """d^order y / dt^order at fixed strokes of the outputs F_cyl (N/s^order), p
+        (Pa/s^order), K_cyl and C_cyl (0) at the current communication point.
+        ValueError naming the variable for a request this FMU cannot answer."""
+        stepper = self._stepper
+        if stepper is None:
+            raise ValueError("fmi2GetRealOutputDerivatives before a successful exitInitializationMode: "
+                             "the cylinder has no state yet" + (f" ({self._init_error})" if self._init_error else ""))
+        rates = {_F_CYL: stepper.F_cyl_rates, _P: stepper.p_rates}
+        return glue.output_derivatives(self, vrs, orders,
+                                       lambda vr, order: rates[vr][order - 1] if vr in rates else 0.0)
 
     # -- FMU state ----------------------------------------------------------------------
     @staticmethod

@@ -400,6 +400,27 @@ def guarded_step(slave, advance, current_time, step_size) -> bool:
     return False
 
 
+def output_derivatives(slave, vrs, orders, rate) -> list:
+    """fmi2GetRealOutputDerivatives for a slave's fmi_get_output_derivatives (the shim
+    calls it): rate(vr, order) for each pair, after checking that vrs and orders pair
+    up, that each vr is one of the table's Real outputs and each order a whole number
+    from 1 to the class's FMI_CAPABILITIES["maxOutputDerivativeOrder"]. A refusal
+    raises ValueError naming the variable (the shim logs it and answers fmi2Error)."""
+    table = slave._table
+    top = int(type(slave).FMI_CAPABILITIES["maxOutputDerivativeOrder"])
+    if len(vrs) != len(orders):
+        raise ValueError(f"fmi2GetRealOutputDerivatives: {len(vrs)} value references but {len(orders)} orders")
+    out = []
+    for vr, order in zip(vrs, orders):
+        if vr not in table.outputs or vr not in table.typed["Real"]:
+            raise ValueError(f"fmi2GetRealOutputDerivatives: {table.describe(vr)} is not a Real output")
+        if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= top:
+            raise ValueError(f"fmi2GetRealOutputDerivatives: order {order!r} for {table.describe(vr)}: "
+                             f"{table.fmu_name} gives orders 1 to {top} (maxOutputDerivativeOrder)")
+        out.append(float(rate(vr, order)))
+    return out
+
+
 # -- serialized states: shearer_core.state_bytes, stamped with the build ---------------------
 class RefusedState:
     """What fmi2DeSerializeFMUstate hands back for bytes it refused (pythonfmu needs

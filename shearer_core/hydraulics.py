@@ -41,7 +41,9 @@ tau^2 / 2) + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref), so the strokes'
 motion is carried by the impedance, not counted twice (a receiver that
 ignores K and C would add K_cyl s_dot to order 1: the derivative along the
 stroke's own rate). Exactly: 0 for the spring-damper, which has no state;
-A dz/dt and A (dz'/dz) dz/dt = -A beta_e G / V dz/dt for the chamber.
+A dz/dt and A (dz'/dz) dz/dt = -A beta_e G / V dz/dt for the chamber. The
+other outputs' rates at fixed strokes: p's are F_cyl's over A (`p_rates`),
+K_cyl and C_cyl depend on the strokes alone (0).
 
 `PortReference` is the shearer's side: it applies each cylinder's F_cyl,
 K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
@@ -111,6 +113,9 @@ class SpringDamper:
     def rates(self, state, s) -> tuple:
         """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes: (0, 0), the law has no state."""
         return 0.0, 0.0
+
+    def pressure_rates(self, state, s) -> tuple:
+        return 0.0, 0.0            # no chamber: p is reported as a constant
 
     def problem(self, state, s):
         return None
@@ -192,11 +197,15 @@ class Chamber:
         A dp/ds = -beta_e A^2 / V(s) (p = z - beta_e ln(V / V0) at a given z) and -c_v."""
         return -self.beta_e * self.A ** 2 / self.volume(s), -self.c_v
 
-    def rates(self, state, s) -> tuple:
-        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes (N/s, N/s^2): F_cyl moves with p = z - ...,
-        so A dz/dt, and, dz/dt depending on z alone at a fixed s, A (-beta_e G / V) dz/dt."""
+    def pressure_rates(self, state, s) -> tuple:
+        """(dp/dt, d2p/dt2) at fixed strokes (Pa/s, Pa/s^2): p = z - beta_e ln(V / V0) moves
+        with z alone, dz/dt; and dz/dt depends on z alone at a fixed s: (-beta_e G / V) dz/dt."""
         z_dot = self.z_dot(state[0], s)
-        return self.A * z_dot, -self.A * self.beta_e * self.G / self.volume(s) * z_dot
+        return z_dot, -self.beta_e * self.G / self.volume(s) * z_dot
+
+    def rates(self, state, s) -> tuple:
+        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes (N/s, N/s^2): A times pressure_rates."""
+        return tuple(self.A * rate for rate in self.pressure_rates(state, s))
 
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
@@ -215,7 +224,8 @@ class CylinderStepper:
     s, s_dot: the inputs at the start time, for the initial output.
     Attributes after each step: F_cyl (N), its impedance K_cyl (N/m) and C_cyl
     (N.s/m) and its time derivatives at fixed strokes F_cyl_rates (N/s, N/s^2) at
-    the same state and stroke, p (Pa, Chamber only, else nan), time (s).
+    the same state and stroke, p (Pa, Chamber only, else nan) and p_rates (Pa/s,
+    Pa/s^2, likewise), time (s).
     """
 
     MAX_RATE_ORDER = 2   # F_cyl_rates' orders: 1, 2
@@ -256,14 +266,16 @@ class CylinderStepper:
         self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
         self.F_cyl_rates = tuple(self.law.rates(self.state, s))
         self.p = self.law.pressure(self.state, s)
+        self.p_rates = tuple(self.law.pressure_rates(self.state, s))
 
     # what get_state gives (shearer_core.state_bytes.check); the law fixes the state's length
     STATE_SCHEMA = Record({"state": Floats(None, finite=True), "time": FLOAT, "F_cyl": FLOAT, "p": FLOAT,
-                           "K_cyl": FLOAT, "C_cyl": FLOAT, "F_cyl_rates": Floats(2)})
+                           "K_cyl": FLOAT, "C_cyl": FLOAT, "F_cyl_rates": Floats(2), "p_rates": Floats(2)})
 
     def get_state(self) -> dict:
         return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
-                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl, "F_cyl_rates": tuple(self.F_cyl_rates)}
+                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl, "F_cyl_rates": tuple(self.F_cyl_rates),
+                "p_rates": tuple(self.p_rates)}
 
     def set_state(self, saved: dict) -> None:
         """Continue from get_state's dict; ValueError (nothing changed) if it is another law's."""
@@ -273,7 +285,7 @@ class CylinderStepper:
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
         self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
-        self.F_cyl_rates = tuple(saved["F_cyl_rates"])
+        self.F_cyl_rates, self.p_rates = tuple(saved["F_cyl_rates"]), tuple(saved["p_rates"])
 
 
 # -- the shearer's side of the port: where the cylinders' numbers refer to --------------------

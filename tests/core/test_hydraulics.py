@@ -247,6 +247,9 @@ def test_chamber_force_rates_at_fixed_strokes_are_the_forces_own_differences(lam
     assert abs(rate) > 1e-3 * lambda_s and rate2 != 0.0     # the flow moves F_cyl
     assert (after - before) / (2 * h) == pytest.approx(rate, rel=1e-6)
     assert (after - 2 * at + before) / h ** 2 == pytest.approx(rate2, rel=1e-5)
+    stepper = CylinderStepper(law, max_step=1e-5, s=3e-3)
+    stepper.step(0.0, t, 3e-3, 0.0)
+    assert stepper.p_rates == pytest.approx((rate / law.A, rate2 / law.A), rel=1e-14)
 
 
 @pytest.mark.parametrize("law", [SpringDamper(), Chamber(lambda_s=5.0), Chamber(lambda_s=0.0)])
@@ -263,7 +266,7 @@ def test_spring_damper_and_closed_chamber_rates_are_zero():
     for law in (SpringDamper(), Chamber(lambda_s=0.0)):
         stepper = CylinderStepper(law, s=2e-3, s_dot=0.1)
         stepper.step(0.0, 1e-3, 2e-3, 0.1)
-        assert stepper.F_cyl_rates == (0.0, 0.0)
+        assert stepper.F_cyl_rates == stepper.p_rates == (0.0, 0.0)
 
 
 def test_force_rates_are_part_of_the_cylinder_state():
