@@ -347,12 +347,14 @@ class PortReference:
         dostep.refer_port(inputs, strokes, self.reference)   # the native FMU's C runs the same rule
         return tuple(inputs[slot] for slot in dostep.PORT_SLOTS[0])
 
-    def step(self, stepper, current_time, H, loads, F_cyl, K_cyl, C_cyl) -> None:
+    def step(self, stepper, current_time, H, loads, F_cyl, K_cyl, C_cyl, **derivatives) -> None:
         """stepper.step with the port referred to the start; on success the reference moves on
-        to where the cylinders, stepping with the strokes at the start, will evaluate."""
+        to where the cylinders, stepping with the strokes at the start, will evaluate.
+        derivatives: stepper.step's load_derivatives, F_cyl_derivatives (the latter at fixed
+        strokes, as CylinderStepper.F_cyl_rates: they need no referring)."""
         strokes = strokes_of(stepper.outputs)
         stepper.step(current_time, H, loads, self.forces_at_start(F_cyl, K_cyl, C_cyl, strokes),
-                     K_cyl, C_cyl)
+                     K_cyl, C_cyl, **derivatives)
         dostep.next_reference(strokes, H, self.reference)
 
 

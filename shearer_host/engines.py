@@ -12,6 +12,11 @@ except `fmpy_ssp`, which has no initial row (k = 1..n).
   outputs computed at initialization to the first step). It can also give a
   foreign cylinder FMU that has no K and C outputs the impedance port, by
   finite differences through its state save/restore (`FOREIGN_CYLINDERS`).
+  It hands on output derivatives (`derivative_plan`): after the values, each
+  connection whose source declares maxOutputDerivativeOrder >= 1 and whose
+  receiver canInterpolateInputs gets fmi2GetRealOutputDerivatives ->
+  fmi2SetRealInputDerivatives, orders 1 up to the source's maximum (capped by
+  `input_derivatives`; 0 holds the inputs, for comparison).
 - fmpy_ssp: fmpy.ssp.simulate_ssp. It differs by design: its first step gets
   0 on every connected input (not the initial outputs), it ignores parameter
   bindings (we pass them in by hand) and labels each row with the start time
@@ -83,6 +88,9 @@ class _Instance:
         self.variables = {v.name: v for v in md.modelVariables}
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        # what it declares for derivatives between communication points (FMI 2.0, 4.3.1)
+        self.max_output_order = int(md.coSimulation.maxOutputDerivativeOrder or 0)
+        self.interpolates = bool(md.coSimulation.canInterpolateInputs)
 
     def set(self, name, value):
         v = self.variables[name]
@@ -124,7 +132,7 @@ DIFFERENCES = {"ds": 1e-6, "dv": 1e-4, "probe": 1e-6}
 
 
 def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=False,
-                impedance_by_differences=None, differences=None):
+                impedance_by_differences=None, differences=None, input_derivatives=2):
     """Fixed-step Jacobi master: every component steps [t_k, t_k + dt] with the inputs
     it was given at t_k, then all outputs are passed on together. parameters:
     'component.variable' -> value, applied after the SSD's bindings. zero_first_step:
@@ -133,7 +141,8 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
     K target, C target]} (e.g. FOREIGN_CYLINDERS; targets 'component.variable'): at
     every communication point estimate that component's K = dF/ds and C = dF/ds_dot
     by central differences through fmi2GetFMUstate / fmi2SetFMUstate (`_impedance`)
-    and set them on the targets; differences: overrides of DIFFERENCES."""
+    and set them on the targets; differences: overrides of DIFFERENCES. input_derivatives:
+    the highest order of output derivatives handed on (`derivative_plan`); 0: inputs held."""
     from fmpy.ssp.ssd import read_ssd
 
     n = _steps(t_end, dt)
@@ -150,8 +159,9 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
         values.update(parameters or {})
         steps = dict(DIFFERENCES, **(differences or {}))
         foreign = {name: spec for name, spec in (impedance_by_differences or {}).items()}
+        plan = derivative_plan(inst, links, input_derivatives)
         return _jacobi(inst, links, values, n, dt, record, zero_first_step,
-                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps))
+                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps), plan)
     finally:
         for c in inst.values():
             shutil.rmtree(c.unzipdir, ignore_errors=True)
@@ -191,11 +201,48 @@ def _estimate_impedances(inst, foreign, t, dt, steps):
             inst[component].set(variable, value)
 
 
-def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=None):
-    def exchange(zero=False):
+def derivative_plan(inst, links, highest=2) -> list:
+    """The connections whose output derivatives a master hands on, with the order:
+    (source, output, receiver, input, order) for each Real link whose source declares
+    maxOutputDerivativeOrder >= 1 and whose receiver canInterpolateInputs; order =
+    min(the source's maximum, highest). FMI 2.0 gives a receiver no order of its own:
+    `highest` is the master's cap (2: what our CoalShearer takes; 0: none, inputs held).
+    inst: name -> object with max_output_order, interpolates, variables (name -> .type)."""
+    plan = []
+    for a, ao, b, bi in links:
+        order = min(inst[a].max_output_order, int(highest))
+        if order >= 1 and inst[b].interpolates and inst[a].variables[ao].type == "Real" \
+                and inst[b].variables[bi].type == "Real":
+            plan.append((a, ao, b, bi, order))
+    return plan
+
+
+def hand_on_derivatives(inst, plan):
+    """One exchange of output derivatives along `plan` (after the values, which reset
+    them): per source one fmi2GetRealOutputDerivatives for all its orders, per receiver
+    one fmi2SetRealInputDerivatives."""
+    asked, received = {}, {}
+    for a, ao, b, bi, order in plan:
+        vr, into = inst[a].variables[ao].valueReference, inst[b].variables[bi].valueReference
+        for k in range(1, order + 1):
+            asked.setdefault(a, []).append((vr, k))
+            received.setdefault(b, []).append((into, k, (a, vr, k)))
+    got = {}
+    for a, pairs in asked.items():
+        vrs, orders = [vr for vr, _ in pairs], [k for _, k in pairs]
+        got.update(((a, vr, k), x) for vr, k, x in zip(vrs, orders, inst[a].fmu.getRealOutputDerivatives(vrs, orders)))
+    for b, triples in received.items():
+        inst[b].fmu.setRealInputDerivatives([t[0] for t in triples], [t[1] for t in triples],
+                                            [got[t[2]] for t in triples])
+
+
+def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=None, plan=()):
+    def exchange(zero=False, derivatives=True):
         outputs = [0.0 if zero else inst[a].get_real(ao) for a, ao, _, _ in links]
         for (_, _, b, bi), x in zip(links, outputs):
             inst[b].set(bi, x)
+        if plan and derivatives and not zero:   # fmpy.ssp's zeroed first step has none either
+            hand_on_derivatives(inst, plan)
 
     for c in inst.values():
         c.fmu.instantiate()
@@ -206,7 +253,7 @@ def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=Non
     for c in inst.values():
         c.fmu.enterInitializationMode()
     if not zero_first_step:
-        exchange()                     # the outputs known in initialization mode
+        exchange(derivatives=False)    # the outputs known in initialization mode (derivatives: not yet)
     for c in inst.values():
         c.fmu.exitInitializationMode()
     exchange(zero=zero_first_step)     # outputs may change on leaving initialization
