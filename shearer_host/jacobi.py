@@ -82,6 +82,13 @@ def coupling_error(coupled, reference) -> np.ndarray:
     return np.max(np.abs(coupled - reference), axis=0) / np.max(np.abs(reference), axis=0)
 
 
+def range_error(coupled, reference) -> np.ndarray:
+    """Largest deviation of each coordinate over the rows, relative to its range (max - min)
+    in reference: issue 20's measure (held loads at 1 ms: 2.3e-3 on the guided preset)."""
+    coupled, reference = np.asarray(coupled), np.asarray(reference)
+    return np.max(np.abs(coupled - reference), axis=0) / np.ptp(reference, axis=0)
+
+
 def observed_orders(steps, errors) -> list:
     """log(e_i / e_{i+1}) / log(H_i / H_{i+1}) between successive step sizes."""
     return [math.log(a / b) / math.log(h / g) for (h, a), (g, b) in zip(zip(steps, errors),

@@ -4,6 +4,16 @@
 loads are sampled at the communication points and given to fmpy as an input
 table (the FMU holds each sample over its step), and the result is a dict of
 columns named like `SimulationResult.columns()`, 'time' first.
+
+With `input_derivatives=True` (an FMU that canInterpolateInputs) the table's own
+derivatives go along: at each t_k, after the values, fmi2SetRealInputDerivatives
+gives f1..f4 the slope of the table's piecewise-linear interpolant over the step
+ahead, (f(t_k+1) - f(t_k)) / H (`TraceLoads.derivative` on the table, order 1;
+its order 2 is 0). The FMU's f(t_k) + slope tau is then the interpolant itself
+over [t_k, t_k+1]. fmpy.simulate_fmu's own set_input_derivatives cannot serve:
+fmpy 0.3.32 takes, at a table time, the slope of the segment behind it (and 0 at
+the first), and sizes its derivative buffer for 9 inputs. So that run is our
+loop over fmpy's FMU2Slave, the same calls fmpy makes plus the derivatives.
 """
 from __future__ import annotations
 
@@ -12,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from shearer_core.interface import INITIAL_STATE, OUTPUTS
-from shearer_core.loads import LOAD_COLUMNS
+from shearer_core.loads import LOAD_COLUMNS, TraceLoads
 from shearer_core.params import ShearerParams
 from shearer_core.simulation import sample_loads, stage_times
 
@@ -45,11 +55,20 @@ def start_values(params: ShearerParams, x0=None, **extra) -> dict:
     return values
 
 
+def table_derivatives(table) -> np.ndarray:
+    """d/dt of f1..f4 at each of the table's times: the slope of its piecewise-linear
+    interpolant over the step ahead (0 at the last time), shape (rows, 4)."""
+    loads = np.stack([table[name] for name in LOAD_COLUMNS], axis=-1)
+    return TraceLoads(table["time"], loads, hold=True, source="input table").derivative(table["time"], 1)
+
+
 def simulate_fmu(params: ShearerParams, loads, t_end, dt, *, x0=None, fmu=DEFAULT_FMU,
-                 rk4_max_step=None, **fmpy_options) -> dict:
+                 rk4_max_step=None, input_derivatives=False, **fmpy_options) -> dict:
     """Run the FMU from 0 to t_end with communication step dt; returns name -> array.
 
     rk4_max_step defaults to dt (one RK4 step per communication step, as the core).
+    input_derivatives: hand the FMU the table's derivatives (see the module docstring);
+    the FMU must declare canInterpolateInputs.
     """
     import fmpy
 
@@ -57,8 +76,56 @@ def simulate_fmu(params: ShearerParams, loads, t_end, dt, *, x0=None, fmu=DEFAUL
     if not fmu.exists():
         raise FileNotFoundError(f"{fmu} not found: build it with `make fmu`")
     outputs = [v.name for v in OUTPUTS] + list(LOAD_COLUMNS)
+    values, table = start_values(params, x0, rk4_max_step=rk4_max_step or dt), input_table(loads, t_end, dt)
+    if input_derivatives:
+        return simulate_with_derivatives(fmu, values, table, t_end, outputs)
     result = fmpy.simulate_fmu(
         str(fmu), start_time=0.0, stop_time=t_end, output_interval=dt,
-        start_values=start_values(params, x0, rk4_max_step=rk4_max_step or dt),
-        input=input_table(loads, t_end, dt), output=outputs, **fmpy_options)
+        start_values=values, input=table, output=outputs, **fmpy_options)
     return {name: np.asarray(result[name]) for name in result.dtype.names}
+
+
+def simulate_with_derivatives(fmu, values, table, t_end, outputs, order=1) -> dict:
+    """fmpy.simulate_fmu's co-simulation calls on FMU2Slave (the same steps t_k+1 - t_k
+    between the table's times), with fmi2SetRealInputDerivatives of f1..f4
+    (table_derivatives) after the table's values at each t_k; order 0: none, fmpy's run."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
+
+    md = read_model_description(str(fmu))
+    if order and not md.coSimulation.canInterpolateInputs:
+        raise ValueError(f"{fmu}: input derivatives asked for, but it does not declare canInterpolateInputs")
+    variables = {v.name: v for v in md.modelVariables}
+    names = [name for name in table.dtype.names[1:] if name in variables]
+    vrs = [variables[name].valueReference for name in names]
+    rated = [variables[name].valueReference for name in LOAD_COLUMNS]
+    slopes, read = table_derivatives(table), [variables[name].valueReference for name in outputs]
+    unzipped = extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="shearer")
+    try:
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0, stopTime=t_end)
+        pending = apply_start_values(slave, md, values, settable=settable_in_instantiated)
+        slave.enterInitializationMode()
+        apply_start_values(slave, md, pending, settable=settable_in_initialization_mode)
+        slave.setReal(vrs, [float(table[name][0]) for name in names])
+        slave.exitInitializationMode()
+        rows = [slave.getReal(read)]
+        times = [float(t) for t in table["time"]]
+        for k in range(table.size - 1):
+            slave.setReal(vrs, [float(table[name][k]) for name in names])   # resets the derivatives
+            if order:
+                slave.setRealInputDerivatives(rated, [1] * len(rated), [float(v) for v in slopes[k]])
+            slave.doStep(currentCommunicationPoint=times[k], communicationStepSize=times[k + 1] - times[k])
+            rows.append(slave.getReal(read))
+        slave.terminate()
+        slave.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+    columns = np.asarray(rows, dtype=float)
+    return {"time": np.asarray(table["time"], dtype=float),
+            **{name: columns[:, j] for j, name in enumerate(outputs)}}

@@ -1,6 +1,12 @@
-"""`shearer run`: the paper's Figure 6 case with shearer_core directly (no FMU).
+"""`shearer run`: the paper's Figure 6 case with shearer_core directly, or through an FMU.
 
 --preset guided runs the same loads on the machine held by its traction element.
+--fmu [FILE] runs the CoalShearer FMU instead (default build/CoalShearer.fmu) with
+fmpy's FMU2Slave, the loads (Eq. 8, or --input-file's trace) as an input table
+at the communication points plus the table's own derivatives, the slope of its
+piecewise-linear interpolant over the step ahead (shearer_host.run): the FMU
+then sees the interpolant itself within each step. --hold-inputs leaves the
+derivatives out (fmpy.simulate_fmu: each sample held over its step).
 """
 from __future__ import annotations
 
@@ -15,28 +21,64 @@ def add_arguments(parser):
     parser.add_argument("--t-end", type=float, default=30.0, help="end time, s (default 30)")
     parser.add_argument("--dt", type=float, default=1e-3, help="RK4 step, s (default 1e-3)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    parser.add_argument("--fmu", nargs="?", const="", default=None, metavar="FILE",
+                        help="run the CoalShearer FMU (default build/CoalShearer.fmu) instead of the core")
+    parser.add_argument("--input-file", default=None, metavar="TRACE",
+                        help="loads from a trace CSV (shearer trace's formats) instead of Eq. 8")
+    parser.add_argument("--hold-inputs", action="store_true",
+                        help="with --fmu: hold each load over its step (no input derivatives)")
     parameters.add_arguments(parser)
 
 
 def run(args) -> int:
-    from shearer_core.loads import HarmonicLoads
+    from shearer_core.loads import HarmonicLoads, TraceLoads
     from shearer_core.simulation import simulate
     from .summary import print_summary
 
     try:
         params = parameters.params_from(args)
-    except ValueError as error:
+        loads = HarmonicLoads() if args.input_file is None else TraceLoads.from_csv(args.input_file, hold=True)
+        if args.hold_inputs and args.fmu is None:
+            raise ValueError("--hold-inputs needs --fmu (the core evaluates the loads at every RK4 stage)")
+    except (OSError, ValueError) as error:
         print(f"shearer run: {error}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = "core_case" if args.preset == "paper" else f"core_case_{args.preset}"
-    result = simulate(params, HarmonicLoads(), args.t_end, args.dt)
-    result.to_csv(out / f"{stem}.csv")
+    kind = "core" if args.fmu is None else "fmu"
+    stem = f"{kind}_case" if args.preset == "paper" else f"{kind}_case_{args.preset}"
+    source = "paper Figure 6 loads" if args.input_file is None else Path(args.input_file).name
+    if args.fmu is None:
+        columns = simulate(params, loads, args.t_end, args.dt)
+        columns.to_csv(out / f"{stem}.csv")
+        columns, title = columns.columns(), f"shearer_core: {source}, {args.preset} preset"
+    else:
+        try:
+            columns = _run_fmu(args, params, loads)
+        except (OSError, ValueError) as error:
+            print(f"shearer run: {error}", file=sys.stderr)
+            return 1
+        _write_columns(columns, out / f"{stem}.csv")
+        how = "held inputs" if args.hold_inputs else "the table's derivatives"
+        title = f"CoalShearer FMU, {how}: {source}, {args.preset} preset"
     print(f"wrote {out / f'{stem}.csv'}")
     if not args.no_plot:
         from shearer_studies.plots import plot_coordinates
-        title = f"shearer_core: paper Figure 6 loads, {args.preset} preset"
-        print(f"wrote {plot_coordinates(result.columns(), out / f'{stem}.png', title)}")
-    print_summary(result.columns())
+        print(f"wrote {plot_coordinates(columns, out / f'{stem}.png', title)}")
+    print_summary(columns)
     return 0
+
+
+def _run_fmu(args, params, loads) -> dict:
+    from shearer_host.run import DEFAULT_FMU, simulate_fmu
+
+    fmu = Path(args.fmu) if args.fmu else DEFAULT_FMU
+    print(f"running {fmu}: {'held inputs' if args.hold_inputs else 'input table with its derivatives'}")
+    return simulate_fmu(params, loads, args.t_end, args.dt, fmu=fmu, input_derivatives=not args.hold_inputs)
+
+
+def _write_columns(columns, path):
+    from fmpy.util import write_csv   # as `shearer demo` writes its FMU runs
+
+    from .demo import _structured
+    write_csv(str(path), _structured(columns))
