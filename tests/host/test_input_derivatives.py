@@ -85,9 +85,9 @@ def _interpolates(fmu) -> bool:
 
 
 def test_shearer_run_fmu_with_the_tables_derivatives_is_the_core_with_them(coal_shearer_fmu, reference):
-    """The FMU handed the table's slopes equals the core stepper handed the same slopes, and
-    is within the bound of the continuous-load solution (the table's interpolant is O(H^2)
-    off Eq. 8); held, it is 2.3e-3 off."""
+    """The FMU handed the table's slopes equals the core stepper handed the same slopes (the
+    same steps t_k+1 - t_k, bit for bit), and is within the bound of the continuous-load
+    solution (the table's interpolant is O(H^2) off Eq. 8)."""
     if not _interpolates(coal_shearer_fmu):
         pytest.skip("this build's CoalShearer does not declare canInterpolateInputs yet (issue 20 item 1)")
     H = 1e-3
@@ -96,11 +96,13 @@ def test_shearer_run_fmu_with_the_tables_derivatives_is_the_core_with_them(coal_
     q = np.stack([fmu[name] for name in COORDINATES], axis=-1)
     table = input_table(HarmonicLoads(), T, H)
     slopes = table_derivatives(table)
-    stepper, core = HeldInputStepper(GUIDED, None, 1e-3), [HeldInputStepper(GUIDED, None, 1e-3).x[:5]]
+    stepper, times = HeldInputStepper(GUIDED, None, 1e-3), table["time"]
+    core = [stepper.x[:5]]
     for k in range(table.size - 1):
-        stepper.step(k * H, H, [table[f"f{i}"][k] for i in range(1, 5)], load_derivatives=[slopes[k]])
+        stepper.step(times[k], times[k + 1] - times[k], [table[f"f{i}"][k] for i in range(1, 5)],
+                     load_derivatives=[slopes[k]])
         core.append(stepper.x[:5])
-    assert np.max(np.abs(q - np.array(core))) <= 1e-12 * np.max(np.abs(q))
+    assert np.array_equal(q, np.array(core))
     error = range_error(q, reference[::round(H / FINE)])
     print(f"FMU with the table's derivatives, 10 s at 1 ms: error / range {error}")
     assert np.all(error <= BOUND), error
@@ -146,5 +148,6 @@ def test_the_guided_ssp_system_with_derivatives_is_second_order_and_within_the_b
     assert min(observed_orders(STEPS, [max(errors[H]) for H in STEPS])) >= MIN_ORDER
     # held, the system is the held core coupling (2.3e-3); with derivatives the core's to round-off
     assert max(range_error(runs[1e-3, 0], reference[::20])) == pytest.approx(HELD, rel=0.05)
-    core = jacobi_run(1e-3, T, derivatives=2, params=GUIDED, backend=None)
-    assert np.max(np.abs(runs[1e-3, 1] - core)) <= 1e-12 * np.max(np.abs(core))
+    core = jacobi_run(1e-3, T, derivatives=1, params=GUIDED, backend=None)
+    print("SSP vs core:", np.max(np.abs(runs[1e-3, 1] - core)) / np.max(np.abs(core)))
+    assert np.max(np.abs(runs[1e-3, 1] - core)) <= 1e-13 * np.max(np.abs(core))   # measured 4.1e-15
