@@ -12,6 +12,12 @@ FMU systems equal it to 1e-13), over 1 s, with the numba backend.
    loads are held on one 2 ms grid in every run (`load_period`), so the runs differ
    by the coupling alone, not by how finely the loads are sampled.
 3. Mode 2 at 1 ms against H / 16 for several supply rates lambda_s.
+4. Loads between communication points (issue 20): the guided preset over 10 s, the
+   loads held over each step or extrapolated with their first or second time
+   derivatives (what fmi2GetRealOutputDerivatives -> fmi2SetRealInputDerivatives
+   hands over), against the continuous-load solution (shearer_core.simulate at
+   REF_DT, Eq. 8 at every RK4 stage); max |difference| / range (max - min) of each
+   coordinate. `--skip-derivatives` leaves it out, `--only-derivatives` prints it alone.
 """
 from __future__ import annotations
 
@@ -22,13 +28,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from shearer_core import ShearerParams  # noqa: E402
 from shearer_core.hydraulics import Chamber, SpringDamper  # noqa: E402
-from shearer_host.jacobi import coupling_error, jacobi_run, observed_orders  # noqa: E402
+from shearer_host.jacobi import continuous_reference, coupling_error, jacobi_run, observed_orders  # noqa: E402
+from shearer_host.jacobi import range_error  # noqa: E402
 
 T = 1.0
 STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
 H_REF = 1e-3 / 64
 LOAD_PERIOD = 2e-3
 NAMES = ("u", "w", "theta", "phi1", "phi2")
+DERIVATIVE_T = 10.0
+DERIVATIVE_STEPS = (4e-3, 2e-3, 1e-3, 5e-4)
+REF_DT = 5e-5
 
 
 
@@ -90,17 +100,38 @@ def supply_rates(rates=(0.0, 0.1, 1.0, 5.0, 10.0), H=1e-3):
     return "\n".join(lines)
 
 
+def input_derivatives():
+    """Table 4: guided, held vs first- vs second-order input derivatives, against continuous loads."""
+    params = ShearerParams.guided()
+    reference = continuous_reference(DERIVATIVE_T, REF_DT, params, backend="numba")
+    runs = {label: [] for label in ("held", "1st-order derivatives", "2nd-order derivatives")}
+    for H in DERIVATIVE_STEPS:
+        for order, label in enumerate(runs):
+            coupled = jacobi_run(H, DERIVATIVE_T, derivatives=order, params=params, backend="numba")
+            runs[label].append(range_error(coupled, reference[::round(H / REF_DT)]))
+    return _table(f"Loads between communication points: guided preset, {DERIVATIVE_T:g} s, loads held or "
+                  f"extrapolated from their derivatives, against the continuous-load solution (RK4 at "
+                  f"{REF_DT:g} s), max |difference| / range of each coordinate:", DERIVATIVE_STEPS, runs)
+
+
 def main(argv=None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.parse_args(argv)
-    print(spring_cylinders())
-    print()
-    print(chamber())
-    print()
-    print(supply_rates())
+    parser.add_argument("--skip-derivatives", action="store_true", help="leave out table 4 (about a minute)")
+    parser.add_argument("--only-derivatives", action="store_true", help="print table 4 alone")
+    args = parser.parse_args(argv)
+    if not args.only_derivatives:
+        print(spring_cylinders())
+        print()
+        print(chamber())
+        print()
+        print(supply_rates())
+    if not args.skip_derivatives:
+        if not args.only_derivatives:
+            print()
+        print(input_derivatives())
     return 0
 
 
