@@ -131,3 +131,82 @@ def test_derivatives_before_initialization_are_refused(cls):
     slave = cls(instance_name="early")
     with pytest.raises(ValueError, match="before a successful exitInitializationMode"):
         slave.fmi_get_output_derivatives([slave._table.outputs and min(slave._table.outputs)], [1])
+
+
+# -- through FMI: the built FMUs in fmpy, the shim answering fmi2GetRealOutputDerivatives --------
+
+_FMPY_SCRIPT = r"""
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+path, vrs, bad, reals, flags = sys.argv[1], *(json.loads(a) for a in sys.argv[2:6])
+md = read_model_description(path)
+messages = []
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName="x", fmiCallLogger=None)
+fmu.instantiate(loggingOn=True, callbacks=None)
+fmu.setupExperiment(startTime=0.0)
+if reals: fmu.setReal([int(k) for k in reals], list(reals.values()))
+if flags: fmu.setBoolean([int(k) for k in flags], list(flags.values()))
+fmu.enterInitializationMode(); fmu.exitInitializationMode()
+rows = []
+for k in range(3):
+    rows.append([fmu.getReal(vrs), fmu.getRealOutputDerivatives(vrs * 2, [1] * len(vrs) + [2] * len(vrs))])
+    fmu.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+try:
+    fmu.getRealOutputDerivatives(bad[0], bad[1])
+    refused = None
+except Exception as error:
+    refused = str(error)
+print(json.dumps({"max_order": md.coSimulation.maxOutputDerivativeOrder, "rows": rows, "refused": refused}))
+"""
+
+
+def _through_fmpy(fmu, vrs, bad, reals=None, flags=None):
+    import json
+    import subprocess
+    args = [json.dumps(a) for a in (vrs, bad, reals or {}, flags or {})]
+    done = subprocess.run([sys.executable, "-c", _FMPY_SCRIPT, str(fmu), *args],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1]), done.stdout + done.stderr
+
+
+@pytest.fixture(scope="module")
+def source_fmus(tmp_path_factory):
+    from shearer_host.build import build
+    folder = tmp_path_factory.mktemp("sources")
+    return {name: build(name, folder) for name in ("CuttingLoad", "HydraulicCylinder")}
+
+
+def test_cutting_load_fmu_answers_fmpys_output_derivatives(source_fmus):
+    """Through the shim: fmpy's getRealOutputDerivatives gives Eq. 8's exact derivatives at
+    each communication point; an order beyond 2 is fmi2Error, the reason in the log."""
+    from shearer_core.loads import HarmonicLoads
+    result, log = _through_fmpy(source_fmus["CuttingLoad"], LOADS, [[LOAD_VR["f3"]], [3]])
+    assert result["max_order"] == 2
+    for k, (values, derivatives) in enumerate(result["rows"]):
+        t = k * 1e-3
+        assert values == pytest.approx(list(HarmonicLoads()(t)), rel=1e-15)
+        expected = list(HarmonicLoads().derivative(t, 1)) + list(HarmonicLoads().derivative(t, 2))
+        assert derivatives == pytest.approx(expected, rel=1e-15, abs=1e-9)
+    assert result["refused"] is not None and "order 3 for output f3" in log
+
+
+def test_hydraulic_cylinder_fmu_answers_fmpys_output_derivatives(source_fmus):
+    """Mode 2 at a fixed stroke through the shim: the rates of CylinderStepper with the same
+    law and steps, bit for bit (F_cyl, p; K_cyl, C_cyl 0); an input's derivative is refused."""
+    from shearer_core.hydraulics import Chamber, CylinderStepper
+    names = ("F_cyl", "p", "K_cyl", "C_cyl")
+    reals = {CYL_VR["s"]: 4e-3, CYL_VR["lambda_s"]: 2.0, CYL_VR["rk4_max_step"]: 1e-4}
+    result, log = _through_fmpy(source_fmus["HydraulicCylinder"], [CYL_VR[n] for n in names],
+                                [[CYL_VR["s_dot"]], [1]], reals, {CYL_VR["pressure_dynamics"]: True})
+    assert result["max_order"] == 2
+    stepper = CylinderStepper(Chamber(lambda_s=2.0), max_step=1e-4, s=4e-3)
+    for k, (_, derivatives) in enumerate(result["rows"]):
+        if k:
+            stepper.step((k - 1) * 1e-3, 1e-3, 4e-3, 0.0)
+        rates = stepper.F_cyl_rates, stepper.p_rates
+        assert derivatives == [rates[0][0], rates[1][0], 0.0, 0.0, rates[0][1], rates[1][1], 0.0, 0.0]
+        assert abs(rates[0][0]) > 1.0
+    assert result["refused"] is not None and "input s_dot" in log

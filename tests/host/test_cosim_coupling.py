@@ -36,6 +36,11 @@ def runs(tmp_path_factory):
     jobs["mode2 force-only", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER), {})
     jobs["mode2 differences", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
                                     {"impedance_by_differences": FOREIGN_CYLINDERS})
+    jobs = {key: (runner, args, {"input_derivatives": 0, **options})   # held: jacobi_run's default
+            for key, (runner, args, options) in jobs.items()}
+    for mode, system in (("mode1", "ShearerWithSpringCylinders"), ("mode2", "ShearerWithHydraulics"),
+                         ("mode2 force-only", "ShearerWithHydraulicsForceOnly")):
+        jobs[mode + " derivatives", H] = ("fmpy_master", (paths[system], T, H, SHEARER), {})   # orders 1, 2
     return {key: np.column_stack([run[n] for n in SHEARER]) for key, run in run_parallel(jobs).items()}
 
 
@@ -49,6 +54,20 @@ def test_cosimulation_is_the_core_jacobi_coupling(runs, mode, law, impedance):
     outputs at t_k on the port, referred to where they were evaluated."""
     # round-off: measured 5e-15 to 1.8e-14 (mode 1 with the impedance port)
     assert coupling_error(runs[mode, H], jacobi_run(H, T, law, impedance=impedance)) < 1e-13
+
+
+@pytest.mark.parametrize("mode, law, impedance", [
+    ("mode1", SpringDamper(ShearerParams().k3, ShearerParams().c3), True),
+    ("mode2", Chamber(), True), ("mode2 force-only", Chamber(), False)])
+def test_cosimulation_with_derivatives_is_the_core_coupling_with_them(runs, mode, law, impedance):
+    """With the master's default hand-on of output derivatives (orders 1 and 2: the loads'
+    from CuttingLoad, F_cyl's at fixed strokes from HydraulicCylinder, through the shim) the
+    FMUs equal jacobi_run(derivatives=2), and differ from the held run."""
+    core = jacobi_run(H, T, law, impedance=impedance, derivatives=2)
+    error = coupling_error(runs[mode + " derivatives", H], core)
+    print(f"{mode} with derivatives against the core: {error:.2g}")
+    assert error < 1e-13
+    assert coupling_error(runs[mode, H], core) > 1e-4
 
 
 def test_force_only_cosimulation_converges_to_the_internal_model_with_first_order(runs):
