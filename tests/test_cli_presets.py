@@ -47,3 +47,23 @@ def test_run_with_the_guided_preset_writes_its_own_files(tmp_path):
     for name in ("u", "w", "theta", "phi1", "phi2"):
         assert peak_relative_error(table[name], paper[name], name) > 1e-2     # the preset took effect
     assert not np.any(paper["F_trac1"]) and np.max(np.abs(table["F_trac1"])) > 1.0   # the traction is guided's
+
+
+def test_run_fmu_hands_the_fmu_the_input_tables_derivatives(coal_shearer_fmu, tmp_path, capsys):
+    """`shearer run --fmu`: the FMU with the table and its slopes (shearer_host.run's
+    input_derivatives), which differs from --hold-inputs (fmpy's held run) by the loads' hold."""
+    from shearer_host.run import simulate_fmu
+    common = ["--preset", "guided", "--t-end", "0.2", "--no-plot", "--fmu", str(coal_shearer_fmu)]
+    assert main(["run", *common, "--out", str(tmp_path / "rates")]) == 0
+    assert main(["run", *common, "--hold-inputs", "--out", str(tmp_path / "held")]) == 0
+    runs = {kind: np.genfromtxt(tmp_path / kind / "fmu_case_guided.csv", delimiter=",", names=True)
+            for kind in ("rates", "held")}
+    for kind, derivatives in (("rates", True), ("held", False)):
+        expected = simulate_fmu(ShearerParams.guided(), HarmonicLoads(), 0.2, 1e-3, fmu=coal_shearer_fmu,
+                                input_derivatives=derivatives)
+        for name in ("u", "theta", "phi1"):
+            assert peak_relative_error(runs[kind][name], expected[name], name) < 1e-12, (kind, name)
+    assert peak_relative_error(runs["rates"]["theta"], runs["held"]["theta"], "theta") > 1e-4
+    assert "input table with its derivatives" in capsys.readouterr().out
+    assert main(["run", "--hold-inputs", "--out", str(tmp_path), "--no-plot"]) == 2
+    assert "--hold-inputs needs --fmu" in capsys.readouterr().err
