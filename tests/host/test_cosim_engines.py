@@ -72,7 +72,7 @@ def runs(paths):
     jobs["guided", "fmpy_fmu"] = ("fmpy_fmu", (paths["CoalShearer"], T, DT, [n[8:] for n in guided]),
                                   {"start_values": four, "inputs": single["inputs"]})
     # our master holds the inputs here, as libcosim, ecos and fmpy do: none of them hands on
-    # output derivatives (docs/cosimulation.md; tests/host/test_input_derivatives.py runs them)
+    # output derivatives (docs/cosimulation.md; tests/host/test_loads_between_steps.py runs them)
     jobs = {key: (runner, args, {"input_derivatives": 0, **options}) if runner == "fmpy_master"
             else (runner, args, options) for key, (runner, args, options) in jobs.items()}
     return run_parallel(jobs)

@@ -54,7 +54,8 @@ def test_core_coupling_with_first_order_derivatives_is_within_the_bound(core_err
 def test_core_coupling_with_derivatives_converges_with_second_order(core_errors):
     worst = [max(core_errors[1][H]) for H in STEPS]
     orders = observed_orders(STEPS, worst)
-    print(f"H = {STEPS}: worst {worst}, orders {orders}")      # measured 3.98, 3.73, 2.02
+    print(f"H = {STEPS}: worst {[f'{e:.3g}' for e in worst]}, orders {[f'{p:.3f}' for p in orders]}")
+    # measured: worst 4.3e-05, 1.1e-05, 2.7e-06, 6.7e-07; orders 2.00, 1.98, 2.02
     assert min(orders) >= MIN_ORDER, orders
     held = observed_orders(STEPS, [max(core_errors[0][H]) for H in STEPS])
     assert max(held) < 1.1                                     # held loads: first order
