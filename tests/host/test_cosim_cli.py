@@ -59,7 +59,9 @@ def test_ecos_cli_with_those_settings_matches_the_python_engines(ssp_path, tmp_p
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     cli = read_ecos_csv(tmp_path / "ShearerWithHydraulics.csv", RECORD)
-    python = run_parallel({e: (e, (ssp_path, T, DT, RECORD), {}) for e in ("fmpy_master", "libcosim_ssp")})
+    # our master holds the inputs as ecos does (it hands on no output derivatives)
+    held = {"fmpy_master": {"input_derivatives": 0}, "libcosim_ssp": {}}
+    python = run_parallel({e: (e, (ssp_path, T, DT, RECORD), held[e]) for e in held})
     n = round(T / DT)
     assert cli["time"] == pytest.approx([k * DT for k in range(n + 1)], abs=1e-9)
     for engine, run in python.items():
