@@ -15,6 +15,12 @@ state and inputs, from the law (`CylinderStepper.partials`): dF_cyl/ds, dF_cyl/d
 the K, C a master gives the shearer's impedance port for a cylinder whose K_cyl, C_cyl it
 does not connect (docs/cosimulation.md). They are what a doStep of zero length would give:
 F_cyl itself changes only in doStep (the declared dependencies stay empty).
+
+fmi2GetRealOutputDerivatives (`fmi_get_output_derivatives`, maxOutputDerivativeOrder = 2):
+the outputs' time derivatives at the communication point, orders 1 and 2, taken at fixed
+strokes: what the cylinder's own state adds (the supply flow; 0 for the spring-damper and
+for K_cyl, C_cyl), the strokes' motion being K_cyl's and C_cyl's to carry
+(shearer_core.hydraulics).
 """
 import math
 from dataclasses import fields
@@ -33,7 +39,8 @@ class HydraulicCylinder(Fmi2Slave):
     author = "shearer-fmu"
     description = "shearer rocker cylinder: spring-damper (mode 1) or oil chamber with supply (mode 2)"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
-    FMI_CAPABILITIES = {"providesDirectionalDerivative": "true"}
+    FMI_CAPABILITIES = {"providesDirectionalDerivative": "true",   # the build copies it into CoSimulation
+                        "maxOutputDerivativeOrder": "2"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -111,6 +118,18 @@ class HydraulicCylinder(Fmi2Slave):
         except Exception as error:   # StepError for a non-finite or too large s
             raise ValueError(str(error)) from None
         return [sum(partials[_UNKNOWNS[u]][_KNOWNS[k]] * float(v) for k, v in zip(knowns, seed)) for u in unknowns]
+
+    def fmi_get_output_derivatives(self, vrs, orders):
+        """d^order y / dt^order at fixed strokes of the outputs F_cyl (N/s^order), p
+        (Pa/s^order), K_cyl and C_cyl (0) at the current communication point.
+        ValueError naming the variable for a request this FMU cannot answer."""
+        stepper = self._stepper
+        if stepper is None:
+            raise ValueError("fmi2GetRealOutputDerivatives before a successful exitInitializationMode: "
+                             "the cylinder has no state yet" + (f" ({self._init_error})" if self._init_error else ""))
+        rates = {_F_CYL: stepper.F_cyl_rates, _P: stepper.p_rates}
+        return glue.output_derivatives(self, vrs, orders,
+                                       lambda vr, order: rates[vr][order - 1] if vr in rates else 0.0)
 
     # -- FMU state ----------------------------------------------------------------------
     @staticmethod
