@@ -49,7 +49,8 @@ def run(host: Path, fmu: Path, mode: str, t_end: float, threads: int = 1, h: flo
         folder = Path(tmp)
         with zipfile.ZipFile(fmu) as archive:
             archive.extractall(folder)
-        binary = next((folder / "binaries" / "linux64").glob("*.so"))
+        # the FMU's own binary (the pythonfmu FMU's linux64 folder also holds pythonfmu's library)
+        binary = folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
         (folder / "loads.bin").write_bytes(np.ascontiguousarray(loads, dtype="<f8").tobytes())
         inputs = ",".join(str(vr[f"f{i}"]) for i in range(1, 5))
         done = subprocess.run([str(host), mode, str(binary), (folder / "resources").as_uri(), md.guid,
