@@ -5,7 +5,7 @@
    Instantiates the DerivativeProbe FMU, initializes it, sets f1 = 1 and f2 = 2 and f1's first
    and second derivatives 3 and 4, steps 0.5 s, then reads u, u's derivatives (orders 2, 1), the
    directional derivative of (u, s1) for the seed (1, 10) on (f1, f2), and one refused call
-   (s1's output derivative). Prints one JSON line per call ({"call", "status", "values"}) and
+   (s1's output derivative), then calls with NULL arrays. Prints one JSON line per call ({"call", "status", "values"}) and
    per log message ({"status", "log"}). Run with the `shearer host-env` settings. */
 #include <dlfcn.h>
 #include <stdio.h>
@@ -102,6 +102,11 @@ int main(int argc, char **argv)
     status = directional(c, outputs, 2, inputs, 2, seed, read);
     report("directional", status, read, 2);
     report("refused", get_derivatives(c, &s1, 1, orders, read), NULL, 0);
+    /* NULL arrays with variables to go with them: refused, never read */
+    report("null_get_real", get_real(c, NULL, 1, read), NULL, 0);
+    report("null_set_input_derivatives", set_derivatives(c, rated, 1, NULL, rates), NULL, 0);
+    report("null_get_output_derivatives", get_derivatives(c, twice, 1, orders, NULL), NULL, 0);
+    report("null_directional", directional(c, outputs, 1, NULL, 1, seed, read), NULL, 0);
     failed |= terminate(c) > fmi2Warning;
     free_instance(c);
     return failed;

@@ -203,3 +203,9 @@ def test_the_channel_in_a_c_host(probe_fmu, tmp_path):
     assert calls["refused"]["status"] == ERROR
     assert any(log["status"] == ERROR and "fmi2GetRealOutputDerivatives: output s1" in log["log"] for log in logs)
     assert any("input derivatives set" in log["log"] for log in logs)
+    for call, words in [("null_get_real", "fmi2GetReal: refused, vr is NULL with nvr = 1"),
+                        ("null_set_input_derivatives", "fmi2SetRealInputDerivatives: refused, order is NULL"),
+                        ("null_get_output_derivatives", "fmi2GetRealOutputDerivatives: refused, value is NULL"),
+                        ("null_directional", "fmi2GetDirectionalDerivative: refused, vKnown_ref is NULL")]:
+        assert calls[call]["status"] == ERROR
+        assert any(log["status"] == ERROR and words in log["log"] for log in logs), call
