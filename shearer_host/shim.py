@@ -29,9 +29,9 @@ PLATFORM_DIR = "binaries/linux64/"
 INNER_SUFFIX = "_pythonfmu"
 
 
-def inner_name(model: str) -> str:
-    """pythonfmu's library of FMU `model`, beside the shim."""
-    return f"{model}{INNER_SUFFIX}.so"
+def inner_name(model: str, extension: str = ".so") -> str:
+    """pythonfmu's library of FMU `model`, beside the shim (".dll" on win64)."""
+    return f"{model}{INNER_SUFFIX}{extension}"
 
 
 def config_header(model: str) -> str:
@@ -39,7 +39,11 @@ def config_header(model: str) -> str:
              "#ifndef SHIM_CONFIG_H",
              "#define SHIM_CONFIG_H",
              f"#define MODEL_IDENTIFIER {json.dumps(model)}",
+             "#ifdef _WIN32",
+             f"#define INNER_LIBRARY {json.dumps(inner_name(model, '.dll'))}",
+             "#else",
              f"#define INNER_LIBRARY {json.dumps(inner_name(model))}",
+             "#endif",
              "",
              *lifecycle_c.header_lines(),
              "",
@@ -48,18 +52,18 @@ def config_header(model: str) -> str:
     return "\n".join(lines)
 
 
-def compile_shim(sources: Path, library: Path) -> None:
-    """The one compiler call: linux64 through shearer_host.toolchain, the native layer's
-    warnings (any warning is an error here), libdl for dlopen."""
-    warnings = toolchain.compile_library("x86_64-linux", [sources / SHIM.name], library, include=[sources],
+def compile_shim(sources: Path, library: Path, target: str = "x86_64-linux") -> None:
+    """The one compiler call, through shearer_host.toolchain: the native layer's warnings
+    (any warning is an error here), libdl for dlopen on Linux."""
+    warnings = toolchain.compile_library(target, [sources / SHIM.name], library, include=[sources],
                                          source_flags={SHIM.name: native.WARNINGS[native.LAYER.name]},
-                                         libraries=("dl",))
+                                         libraries=("dl",) if target.endswith("linux") else ())
     if warnings.strip():
         raise RuntimeError(f"the shim compiles with warnings:\n{warnings[-4000:]}")
 
 
-def build_shim(model: str, library: Path) -> Path:
-    """Compile the shim for FMU `model` into `library`."""
+def build_shim(model: str, library: Path, target: str = "x86_64-linux") -> Path:
+    """Compile the shim for FMU `model` into `library` (toolchain target: x86_64-linux, x86_64-windows)."""
     with tempfile.TemporaryDirectory(prefix="shearer_shim_") as tmp:
         sources = Path(tmp)
         for path in (SHIM, *SHARED_HEADERS):
@@ -68,7 +72,7 @@ def build_shim(model: str, library: Path) -> Path:
             shutil.copyfile(native.fmi_headers_dir() / name, sources / name)
         (sources / CONFIG).write_text(config_header(model))
         library.parent.mkdir(parents=True, exist_ok=True)
-        compile_shim(sources, library)
+        compile_shim(sources, library, target)
     return library
 
 

@@ -38,10 +38,16 @@
      fmi_set_input_derivatives, fmi_get_output_derivatives and
      fmi_get_directional_derivative (ctypes callbacks, which take the GIL), or are
      refused when the slave class defines none.
-   C99 plus POSIX dlopen/dladdr and a thread-local (Linux: Py* symbols resolve from
-   the process, as for pythonfmu's library alone). */
+   C99 plus a thread-local and, to find and load pythonfmu's library, POSIX
+   dlopen/dladdr (Linux: Py* symbols resolve from the process, as for pythonfmu's
+   library alone) or Windows' LoadLibrary/GetModuleFileName (library_* below). */
 #define _GNU_SOURCE
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN   /* no winsock: its send() */
+#include <windows.h>
+#else
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -134,8 +140,10 @@ FMI2_Export int shearer_shim_attach(const ShimSlave *slave)
    with `shearer host-env`'s LD_PRELOAD). So does this one: without them the FMU fails to load
    at once ("undefined symbol: _Py_NoneStruct"), as pythonfmu's library alone does, rather
    than loading and then refusing every instance (a host such as ecos runs on without them). */
+#ifndef _WIN32   /* a DLL names the DLLs it imports: pythonfmu's does, this one needs none */
 extern char _Py_NoneStruct;
 char *const shim_needs_python = &_Py_NoneStruct;
+#endif
 
 static void send(Shim *m, fmi2Status status, const char *category, const char *text)
 {
@@ -173,30 +181,67 @@ static void slave_logger(fmi2ComponentEnvironment environment, fmi2String instan
     send(m, status, category, message);
 }
 
+/* -- the platform's library loader: this library's own file, open another, look a name up -- */
+#ifdef _WIN32
+static int library_own_path(char *path, size_t size)
+{
+    HMODULE self = NULL;
+    DWORD n = 0;
+    if (GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                           (LPCSTR)&anchor, &self))
+        n = GetModuleFileNameA(self, path, (DWORD)size);
+    return n > 0 && n < size;
+}
+static void *library_open(const char *path) { return (void *)LoadLibraryA(path); }
+static void *library_symbol(void *library, const char *name)
+{
+    return (void *)GetProcAddress((HMODULE)library, name);
+}
+static const char *library_error(char *text, size_t size)
+{
+    snprintf(text, size, "LoadLibrary error %lu", (unsigned long)GetLastError());
+    return text;
+}
+#else
+static int library_own_path(char *path, size_t size)
+{
+    Dl_info self;
+    return dladdr((const void *)&anchor, &self) && self.dli_fname &&
+           snprintf(path, size, "%s", self.dli_fname) < (int)size;
+}
+static void *library_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *library_symbol(void *library, const char *name) { return dlsym(library, name); }
+static const char *library_error(char *text, size_t size)
+{
+    snprintf(text, size, "%s", dlerror());
+    return text;
+}
+#endif
+
 /* Load pythonfmu's library from the folder this one was loaded from (once per process). */
 static int load_inner(void)
 {
-    Dl_info self;
-    char path[4096];
+    char self[4096], path[4096], why[600];
     while (__sync_lock_test_and_set(&loading, 1)) {}
     if (loaded == 0) {
         void *library = NULL;
         const char *slash = NULL;
-        /* the last '/', by hand: newer glibc headers make strrchr a C11 _Generic macro (not C99) */
-        if (dladdr((const void *)&anchor, &self) && self.dli_fname)
-            for (const char *p = self.dli_fname; *p; p++)
-                if (*p == '/') slash = p;
+        /* the last separator, by hand: newer glibc headers make strrchr a C11 _Generic macro (not C99) */
+        if (library_own_path(self, sizeof self))
+            for (const char *p = self; *p; p++)
+                if (*p == '/' || *p == '\\') slash = p;
         if (!slash) {
-            snprintf(load_error, sizeof load_error, "cannot tell where %s.so was loaded from", MODEL_IDENTIFIER);
-        } else if (snprintf(path, sizeof path, "%.*s/%s", (int)(slash - self.dli_fname), self.dli_fname,
-                            INNER_LIBRARY) >= (int)sizeof path) {
+            snprintf(load_error, sizeof load_error, "cannot tell where %s was loaded from", MODEL_IDENTIFIER);
+        } else if (snprintf(path, sizeof path, "%.*s%c%s", (int)(slash - self), self, *slash, INNER_LIBRARY)
+                   >= (int)sizeof path) {
             snprintf(load_error, sizeof load_error, "the FMU's path is too long");
-        } else if (!(library = dlopen(path, RTLD_NOW | RTLD_LOCAL))) {
-            snprintf(load_error, sizeof load_error, "cannot load pythonfmu's library %s: %s", path, dlerror());
+        } else if (!(library = library_open(path))) {
+            snprintf(load_error, sizeof load_error, "cannot load pythonfmu's library %s: %s", path,
+                     library_error(why, sizeof why));
         }
         loaded = library ? 1 : -1;
 #define LOOKUP(F) \
-        if (loaded == 1 && !(*(void **)&inner.F = dlsym(library, "fmi2" #F))) { \
+        if (loaded == 1 && !(*(void **)&inner.F = library_symbol(library, "fmi2" #F))) { \
             snprintf(load_error, sizeof load_error, "%s has no fmi2" #F, path); \
             loaded = -1; \
         }
