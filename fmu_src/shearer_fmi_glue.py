@@ -11,7 +11,7 @@ method is fmi2Fatal and kills the instance). On linux64 `attach_shim` hands that
 buffer, and the slave's fmi_* derivative methods, to the C shim in front of
 pythonfmu (fmu_src/shim/fmi2_shim.c), which then answers fmi2GetReal without
 Python and gives hosts what pythonfmu 0.7 lacks: input, output and directional
-derivatives.
+derivatives (on win64 the same code, not run here: Wine has no Windows Python).
 """
 from __future__ import annotations
 
@@ -134,9 +134,10 @@ def keep_thread_state():
 #   fmi_get_directional_derivative(self, unknowns, knowns, seed) -> list of floats
 # A ValueError they raise is a refusal: the call returns fmi2Error and its message is
 # logged; anything else escaping is fmi2Error too, logged with its type. The shim is the
-# FMU's binaries/linux64/<model>.so, already loaded by the host: dlopen of that path
-# with RTLD_NOLOAD is the same library, and opens nothing where there is none (win64,
-# or a host that loaded pythonfmu's library itself): the slave then answers all reads.
+# FMU's binaries/linux64/<model>.so (win64: <model>.dll), already loaded by the host:
+# dlopen of that path with RTLD_NOLOAD (Windows: GetModuleHandle, then LoadLibrary) is the
+# same library, and opens nothing where there is none (a host that loaded pythonfmu's
+# library itself): the slave then answers all reads.
 FAST_READS_VARIABLE = "SHEARER_FMU_FAST_READS"   # "0": every fmi2GetReal through pythonfmu
 _READ_NO, _READ_ALWAYS, _READ_FRESH = 0, 1, 2    # fmi2_shim.c READ_*
 _SHIM_SLAVE_VERSION, _LOG_QUEUED, _OK, _ERROR = 1, 0x10, 0, 3
@@ -191,14 +192,23 @@ def attach_shim(slave, table: Table) -> bool:
 
 
 def _shim_library(slave):
-    """The shim in front of this slave's pythonfmu library, if this process loaded it."""
-    if not sys.platform.startswith("linux") or sys.maxsize <= 2 ** 32 or not slave.resources:
+    """The shim in front of this slave's pythonfmu library, if this process loaded it
+    (never loading anything itself): binaries/linux64/<model>.so or binaries/win64/<model>.dll."""
+    if sys.maxsize <= 2 ** 32 or not slave.resources:
         return None
-    path = Path(slave.resources).parent / "binaries" / "linux64" / f"{type(slave).__name__}.so"
+    binaries, model = Path(slave.resources).parent / "binaries", type(slave).__name__
     try:
-        return ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW | os.RTLD_LOCAL)
+        if sys.platform.startswith("linux"):
+            return ctypes.CDLL(str(binaries / "linux64" / f"{model}.so"),
+                               mode=os.RTLD_NOLOAD | os.RTLD_NOW | os.RTLD_LOCAL)
+        if sys.platform == "win32":   # LoadLibrary of a loaded module's path is that module
+            path = str(binaries / "win64" / f"{model}.dll")
+            kernel32 = ctypes.WinDLL("kernel32")
+            kernel32.GetModuleHandleW.restype, kernel32.GetModuleHandleW.argtypes = ctypes.c_void_p, [ctypes.c_wchar_p]
+            return ctypes.CDLL(path) if kernel32.GetModuleHandleW(path) else None
     except OSError:
-        return None
+        pass
+    return None
 
 
 def _callback(owner, call):

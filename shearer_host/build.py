@@ -20,9 +20,9 @@ modules of the plain names (the project itself, or anything else so named),
 or another build of the same FMU, then never lends the FMU its code
 (docs/fmu.md, "Every FMU runs its own code").
 
-The linux64 binary is a C shim that enforces FMI 2.0's life cycle in front of
-pythonfmu's library, which it renames to binaries/linux64/<model>_pythonfmu.so
-(shearer_host/shim.py). Through it the slave's fmi_* methods answer input, output
+The linux64 and win64 binaries are a C shim that enforces FMI 2.0's life cycle
+in front of pythonfmu's library, which it renames to
+binaries/<platform>/<model>_pythonfmu.so|.dll (shearer_host/shim.py). Through it the slave's fmi_* methods answer input, output
 and directional derivatives (shearer_fmi_glue); the slave class declares them in
 FMI_CAPABILITIES, which the build copies into the CoSimulation element
 (`slave_capabilities`).

@@ -1,15 +1,15 @@
-"""The pythonfmu FMUs' linux64 binary: a C shim that enforces FMI 2.0's life cycle.
+"""The pythonfmu FMUs' binaries: a C shim that enforces FMI 2.0's life cycle.
 
 `shearer_host.build` runs `install_shim` on every pythonfmu FMU it builds,
-after `binary_patch.patch_fmu`. In binaries/linux64/ it then holds:
+after `binary_patch.patch_fmu`. In binaries/linux64/ and binaries/win64/ it
+then holds:
 
-- `<model>.so`: the shim, compiled here from fmu_src/shim/fmi2_shim.c with the
-  generated shim_config.h (the life-cycle masks of shearer_core/lifecycle.py)
-  and the headers it shares with the native layer (fmu_src/native/fmi2_*.h);
-- `<model>_pythonfmu.so`: pythonfmu's library (patched), renamed; the shim
-  loads it from its own folder and forwards every call to it.
-
-binaries/win64/ keeps pythonfmu's DLL alone (no shim there: docs/fmu.md).
+- `<model>.so` / `<model>.dll`: the shim, compiled here (zig, for x86_64-linux
+  and x86_64-windows) from fmu_src/shim/fmi2_shim.c with the generated
+  shim_config.h (the life-cycle masks of shearer_core/lifecycle.py) and the
+  headers it shares with the native layer (fmu_src/native/fmi2_*.h);
+- `<model>_pythonfmu.so` / `.dll`: pythonfmu's library (patched on Linux),
+  renamed; the shim loads it from its own folder and forwards every call to it.
 """
 from __future__ import annotations
 
@@ -25,8 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SHIM = ROOT / "fmu_src" / "shim" / "fmi2_shim.c"
 SHARED_HEADERS = native.SHARED_HEADERS
 CONFIG = "shim_config.h"
-PLATFORM_DIR = "binaries/linux64/"
 INNER_SUFFIX = "_pythonfmu"
+# FMI 2.0 platform folder -> (toolchain target, library extension): where pythonfmu ships a binary
+PLATFORMS = {"linux64": ("x86_64-linux", ".so"), "win64": ("x86_64-windows", ".dll")}
 
 
 def inner_name(model: str, extension: str = ".so") -> str:
@@ -77,20 +78,25 @@ def build_shim(model: str, library: Path, target: str = "x86_64-linux") -> Path:
 
 
 def install_shim(fmu: Path, model: str) -> None:
-    """Put the shim in front of pythonfmu's linux64 library inside a built FMU (rewrites the zip)."""
+    """Put the shim in front of pythonfmu's linux64 and win64 libraries inside a built FMU
+    (rewrites the zip)."""
     fmu = Path(fmu)
-    outer, renamed = f"{PLATFORM_DIR}{model}.so", f"{PLATFORM_DIR}{inner_name(model)}"
     with zipfile.ZipFile(fmu) as source:
         entries = [(info, source.read(info)) for info in source.infolist()]
     names = [info.filename for info, _ in entries]
-    if outer not in names or renamed in names:
-        raise ValueError(f"{fmu}: expected pythonfmu's {outer} and no {renamed}, found {names}")
+    shims = {}   # pythonfmu's binary -> (its new name, the shim's bytes)
     with tempfile.TemporaryDirectory(prefix="shearer_shim_") as tmp:
-        shim = build_shim(model, Path(tmp) / f"{model}.so").read_bytes()
+        for folder, (target, extension) in PLATFORMS.items():
+            outer, renamed = f"binaries/{folder}/{model}{extension}", f"binaries/{folder}/{inner_name(model, extension)}"
+            if outer not in names or renamed in names:
+                raise ValueError(f"{fmu}: expected pythonfmu's {outer} and no {renamed}, found {names}")
+            shim = build_shim(model, Path(tmp) / folder / f"{model}{extension}", target)
+            shims[outer] = renamed, shim.read_bytes()
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as target:
         for info, data in entries:
-            if info.filename == outer:
+            if info.filename in shims:
+                renamed, shim = shims[info.filename]
                 target.writestr(renamed, data)
-                target.writestr(outer, shim)
+                target.writestr(info.filename, shim)
             else:
                 target.writestr(info, data)

@@ -107,3 +107,15 @@ def test_the_shim_enforces_the_life_cycle_in_front_of_a_library_that_has_none(ru
 
 def test_both_builds_answer_alike(runs):
     assert runs["windows"] == runs["linux"]
+
+
+def test_the_pythonfmu_fmu_ships_the_shim_in_front_of_pythonfmu_on_both_platforms(coal_shearer_fmu):
+    """binaries/<platform>/CoalShearer is the shim (it names its inner library and exports
+    shearer_shim_attach); CoalShearer_pythonfmu is pythonfmu's (it imports libpython's API)."""
+    import zipfile
+    with zipfile.ZipFile(coal_shearer_fmu) as fmu:
+        for folder, extension in (("linux64", ".so"), ("win64", ".dll")):
+            shim = fmu.read(f"binaries/{folder}/CoalShearer{extension}")
+            inner = fmu.read(f"binaries/{folder}/{inner_name('CoalShearer', extension)}")
+            assert inner_name("CoalShearer", extension).encode() in shim and b"shearer_shim_attach" in shim
+            assert b"PyGILState_Ensure" in inner and b"PyGILState_Ensure" not in shim
