@@ -192,7 +192,12 @@ static int library_own_path(char *path, size_t size)
         n = GetModuleFileNameA(self, path, (DWORD)size);
     return n > 0 && n < size;
 }
-static void *library_open(const char *path) { return (void *)LoadLibraryA(path); }
+/* its dependencies (Python's DLL) searched from its own folder first, as a host that loaded
+   pythonfmu's DLL from the FMU's binaries folder would have them */
+static void *library_open(const char *path)
+{
+    return (void *)LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+}
 static void *library_symbol(void *library, const char *name)
 {
     return (void *)GetProcAddress((HMODULE)library, name);
