@@ -76,13 +76,13 @@ def _decoys(folder, kind):
     shutil.copytree(ROOT / "shearer_core", core, ignore=shutil.ignore_patterns("__pycache__"))
     if kind == "raises":
         stepper = core / "stepper.py"
-        text, count = re.subn(r"(\n    def step(?:_inputs)?\(self[^\n]*\n)", r"\1        raise RuntimeError('decoy stepper')\n",
-                              stepper.read_text())
+        text, count = re.subn(r"(\n    def step(?:_inputs)?\(self.*?\)(?: -> [^\n]*)?:\n)",
+                              r"\1        raise RuntimeError('decoy stepper')\n", stepper.read_text(), flags=re.S)
         assert count == 2      # step and step_inputs
         stepper.write_text(text)
     else:
-        _replace(core / "compiled.py", "            return raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)\n",
-                 "            status = raw(x, last[1], last[3], inputs, p, flag, outputs, work, where)\n"
+        _replace(core / "compiled.py", "            return raw(x, last[1], last[3], inputs, derivatives, p, flag, outputs, work, where)\n",
+                 "            status = raw(x, last[1], last[3], inputs, derivatives, p, flag, outputs, work, where)\n"
                  "            outputs[0] = 2.0 * outputs[0]\n            return status\n")
         _replace(core / "_kernel.py", "\n    out[0] = x0\n", "\n    out[0] = 2.0*x0\n")
     glue = (FMU_SRC / "shearer_fmi_glue.py").read_text()

@@ -38,9 +38,8 @@ def runs(tmp_path_factory):
     jobs["mode2 force-only", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER), {})
     jobs["mode2 differences", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
                                     {"foreign_impedance": FOREIGN_CYLINDERS, "estimate": "differences"})
-    if cylinder_declares_directional_derivatives(paths["HydraulicCylinder"]):
-        jobs["mode2 directional", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
-                                        {"foreign_impedance": FOREIGN_CYLINDERS, "estimate": "directional"})
+    jobs["mode2 directional", H] = ("fmpy_master", (paths["ShearerWithHydraulicsForceOnly"], T, H, SHEARER),
+                                    {"foreign_impedance": FOREIGN_CYLINDERS, "estimate": "directional"})
     jobs = {key: (runner, args, {"input_derivatives": 0, **options})   # held: jacobi_run's default
             for key, (runner, args, options) in jobs.items()}
     for mode, system in (("mode1", "ShearerWithSpringCylinders"), ("mode2", "ShearerWithHydraulics"),
@@ -48,14 +47,6 @@ def runs(tmp_path_factory):
         jobs[mode + " derivatives", H] = ("fmpy_master", (paths[system], T, H, SHEARER), {})   # orders 1, 2
     results = {key: np.column_stack([run[n] for n in SHEARER]) for key, run in run_parallel(jobs).items()}
     return {**results, "paths": paths}
-
-
-def cylinder_declares_directional_derivatives(fmu) -> bool:
-    """The built HydraulicCylinder declares providesDirectionalDerivative: its build copies the
-    slave's FMI_CAPABILITIES and the shim answers fmi2GetDirectionalDerivative (engineer
-    `shimfast`'s channel; before it is merged, the FMU declares neither)."""
-    from fmpy import read_model_description
-    return bool(read_model_description(str(fmu)).coSimulation.providesDirectionalDerivative)
 
 
 @pytest.mark.parametrize("mode, law, impedance", [
@@ -121,12 +112,6 @@ def test_fmpy_master_gives_a_foreign_cylinder_the_port_by_its_directional_deriva
     """The same foreign cylinder, K and C from its fmi2GetDirectionalDerivative (exact, at its
     state and inputs): the run equals the one by differences within DIRECTIONAL_AGREE (their
     accuracy) and the one with K, C connected within DIFFERENCES_AGREE."""
-    if ("mode2 directional", H) not in runs:
-        with pytest.raises(RuntimeError, match="does not declare providesDirectionalDerivative"):
-            engines.run_isolated("fmpy_master", runs["paths"]["ShearerWithHydraulicsForceOnly"], T, H, SHEARER,
-                                 foreign_impedance=FOREIGN_CYLINDERS, estimate="directional")
-        pytest.skip("the built HydraulicCylinder does not declare providesDirectionalDerivative (the shim's "
-                    "channel and the build's FMI_CAPABILITIES, engineer `shimfast`, are not merged)")
     directional = runs["mode2 directional", H]
     by_differences = jacobi.coupling_error(directional, runs["mode2 differences", H])
     connected = jacobi.coupling_error(directional, runs["mode2", H])
