@@ -34,6 +34,19 @@ A step that fails leaves the state as it was. `partials(s)`: the outputs' exact 
 derivatives by s and s_dot at the current state (the HydraulicCylinder FMU's
 fmi2GetDirectionalDerivative).
 
+With them it publishes F_cyl's time derivatives at the same point, orders 1
+and 2 (`rates`, N/s and N/s^2; fmi2GetRealOutputDerivatives): the rate at
+fixed strokes, d^k F_cyl / dt^k with s and s_dot held where they are, which
+is what the cylinder's own state adds over the next step. It is the
+companion of K_cyl and C_cyl: the port applies F_cyl + F_cyl' tau (+ F_cyl''
+tau^2 / 2) + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref), so the strokes'
+motion is carried by the impedance, not counted twice (a receiver that
+ignores K and C would add K_cyl s_dot to order 1: the derivative along the
+stroke's own rate). Exactly: 0 for the spring-damper, which has no state;
+A dz/dt and A (dz'/dz) dz/dt = -A beta_e G / V dz/dt for the chamber. The
+other outputs' rates at fixed strokes: p's are F_cyl's over A (`p_rates`),
+K_cyl and C_cyl depend on the strokes alone (0).
+
 `PortReference` is the shearer's side: it applies each cylinder's F_cyl,
 K_cyl, C_cyl about the point the cylinder evaluated them (see its section).
 """
@@ -103,6 +116,13 @@ class SpringDamper:
         """{output: (d/ds, d/ds_dot)} of F_cyl, p, K_cyl, C_cyl at the state and stroke s:
         the impedance, and 0 for the rest (p is p_s, K and C constants)."""
         return {"F_cyl": self.impedance(state, s), "p": (0.0, 0.0), "K_cyl": (0.0, 0.0), "C_cyl": (0.0, 0.0)}
+
+    def rates(self, state, s) -> tuple:
+        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes: (0, 0), the law has no state."""
+        return 0.0, 0.0
+
+    def pressure_rates(self, state, s) -> tuple:
+        return 0.0, 0.0            # no chamber: p is reported as a constant
 
     def problem(self, state, s):
         return None
@@ -192,6 +212,16 @@ class Chamber:
         return {"F_cyl": self.impedance(state, s), "p": (-self.beta_e * self.A / V, 0.0),
                 "K_cyl": (self.beta_e * self.A ** 3 / V ** 2, 0.0), "C_cyl": (0.0, 0.0)}
 
+    def pressure_rates(self, state, s) -> tuple:
+        """(dp/dt, d2p/dt2) at fixed strokes (Pa/s, Pa/s^2): p = z - beta_e ln(V / V0) moves
+        with z alone, dz/dt; and dz/dt depends on z alone at a fixed s: (-beta_e G / V) dz/dt."""
+        z_dot = self.z_dot(state[0], s)
+        return z_dot, -self.beta_e * self.G / self.volume(s) * z_dot
+
+    def rates(self, state, s) -> tuple:
+        """(dF_cyl/dt, d2F_cyl/dt2) at fixed strokes (N/s, N/s^2): A times pressure_rates."""
+        return tuple(self.A * rate for rate in self.pressure_rates(state, s))
+
     def problem(self, state, s) -> str | None:
         """Why a state is outside the model (empty chamber, cavitation), or None."""
         if not self.volume(s) > 0:
@@ -208,8 +238,12 @@ class CylinderStepper:
     law: SpringDamper or Chamber; max_step (s): largest RK4 substep;
     s, s_dot: the inputs at the start time, for the initial output.
     Attributes after each step: F_cyl (N), its impedance K_cyl (N/m) and C_cyl
-    (N.s/m) at the same state and stroke, p (Pa, Chamber only, else nan), time (s).
+    (N.s/m) and its time derivatives at fixed strokes F_cyl_rates (N/s, N/s^2) at
+    the same state and stroke, p (Pa, Chamber only, else nan) and p_rates (Pa/s,
+    Pa/s^2, likewise), time (s).
     """
+
+    MAX_RATE_ORDER = 2   # F_cyl_rates' orders: 1, 2
 
     def __init__(self, law, *, max_step=1e-3, start_time=0.0, s=0.0, s_dot=0.0):
         self.law, self.max_step = law, checked_max_step(max_step)
@@ -245,7 +279,9 @@ class CylinderStepper:
         """The outputs for the current state at stroke s, rate s_dot (the point the port refers to)."""
         self.F_cyl = self.law.force(self.state, s, s_dot)
         self.K_cyl, self.C_cyl = self.law.impedance(self.state, s)
+        self.F_cyl_rates = tuple(self.law.rates(self.state, s))
         self.p = self.law.pressure(self.state, s)
+        self.p_rates = tuple(self.law.pressure_rates(self.state, s))
 
     def partials(self, s) -> dict:
         """The outputs' partial derivatives by the inputs s, s_dot for the current state at
@@ -259,11 +295,12 @@ class CylinderStepper:
 
     # what get_state gives (shearer_core.state_bytes.check); the law fixes the state's length
     STATE_SCHEMA = Record({"state": Floats(None, finite=True), "time": FLOAT, "F_cyl": FLOAT, "p": FLOAT,
-                           "K_cyl": FLOAT, "C_cyl": FLOAT})
+                           "K_cyl": FLOAT, "C_cyl": FLOAT, "F_cyl_rates": Floats(2), "p_rates": Floats(2)})
 
     def get_state(self) -> dict:
         return {"state": tuple(self.state), "time": self.time, "F_cyl": self.F_cyl, "p": self.p,
-                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl}
+                "K_cyl": self.K_cyl, "C_cyl": self.C_cyl, "F_cyl_rates": tuple(self.F_cyl_rates),
+                "p_rates": tuple(self.p_rates)}
 
     def set_state(self, saved: dict) -> None:
         """Continue from get_state's dict; ValueError (nothing changed) if it is another law's."""
@@ -273,6 +310,7 @@ class CylinderStepper:
         self.state, self.time = tuple(saved["state"]), saved["time"]
         self.F_cyl, self.p = saved["F_cyl"], saved["p"]
         self.K_cyl, self.C_cyl = saved["K_cyl"], saved["C_cyl"]
+        self.F_cyl_rates, self.p_rates = tuple(saved["F_cyl_rates"]), tuple(saved["p_rates"])
 
 
 # -- the shearer's side of the port: where the cylinders' numbers refer to --------------------

@@ -14,6 +14,11 @@ except `fmpy_ssp`, which has no initial row (k = 1..n).
   (`FOREIGN_CYLINDERS`): by fmi2GetDirectionalDerivative when the FMU declares
   providesDirectionalDerivative, else by finite differences through its state
   save/restore.
+  It hands on output derivatives (`derivative_plan`): after the values, each
+  connection whose source declares maxOutputDerivativeOrder >= 1 and whose
+  receiver canInterpolateInputs gets fmi2GetRealOutputDerivatives ->
+  fmi2SetRealInputDerivatives, orders 1 up to the source's maximum (capped by
+  `input_derivatives`; 0 holds the inputs, for comparison).
 - fmpy_ssp: fmpy.ssp.simulate_ssp. It differs by design: its first step gets
   0 on every connected input (not the initial outputs), it ignores parameter
   bindings (we pass them in by hand) and labels each row with the start time
@@ -86,6 +91,9 @@ class _Instance:
         self.provides_directional_derivative = bool(md.coSimulation.providesDirectionalDerivative)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        # what it declares for derivatives between communication points (FMI 2.0, 4.3.1)
+        self.max_output_order = int(md.coSimulation.maxOutputDerivativeOrder or 0)
+        self.interpolates = bool(md.coSimulation.canInterpolateInputs)
 
     def set(self, name, value):
         v = self.variables[name]
@@ -128,7 +136,7 @@ ESTIMATES = ("auto", "directional", "differences")
 
 
 def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=False,
-                foreign_impedance=None, estimate="auto", differences=None):
+                foreign_impedance=None, estimate="auto", differences=None, input_derivatives=2):
     """Fixed-step Jacobi master: every component steps [t_k, t_k + dt] with the inputs
     it was given at t_k, then all outputs are passed on together. parameters:
     'component.variable' -> value, applied after the SSD's bindings. zero_first_step:
@@ -139,7 +147,8 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
     and inputs and set them on the targets (`_impedance`). estimate: "directional"
     (fmi2GetDirectionalDerivative), "differences" (central differences through
     fmi2GetFMUstate / fmi2SetFMUstate) or "auto" (directional when the component declares
-    providesDirectionalDerivative); differences: overrides of DIFFERENCES."""
+    providesDirectionalDerivative); differences: overrides of DIFFERENCES. input_derivatives:
+    the highest order of output derivatives handed on (`derivative_plan`); 0: inputs held."""
     from fmpy.ssp.ssd import read_ssd
 
     if estimate not in ESTIMATES:
@@ -161,8 +170,9 @@ def fmpy_master(ssp, t_end, dt, record, *, parameters=None, zero_first_step=Fals
         for name in foreign:
             if estimate == "directional" and not inst[name].provides_directional_derivative:
                 raise ValueError(f"{name} does not declare providesDirectionalDerivative")
+        plan = derivative_plan(inst, links, input_derivatives)
         return _jacobi(inst, links, values, n, dt, record, zero_first_step,
-                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps, estimate))
+                       lambda k: _estimate_impedances(inst, foreign, k * dt, dt, steps, estimate), plan)
     finally:
         for c in inst.values():
             shutil.rmtree(c.unzipdir, ignore_errors=True)
@@ -215,11 +225,48 @@ def _estimate_impedances(inst, foreign, t, dt, steps, estimate="auto"):
             inst[component].set(variable, value)
 
 
-def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=None):
-    def exchange(zero=False):
+def derivative_plan(inst, links, highest=2) -> list:
+    """The connections whose output derivatives a master hands on, with the order:
+    (source, output, receiver, input, order) for each Real link whose source declares
+    maxOutputDerivativeOrder >= 1 and whose receiver canInterpolateInputs; order =
+    min(the source's maximum, highest). FMI 2.0 gives a receiver no order of its own:
+    `highest` is the master's cap (2: what our CoalShearer takes; 0: none, inputs held).
+    inst: name -> object with max_output_order, interpolates, variables (name -> .type)."""
+    plan = []
+    for a, ao, b, bi in links:
+        order = min(inst[a].max_output_order, int(highest))
+        if order >= 1 and inst[b].interpolates and inst[a].variables[ao].type == "Real" \
+                and inst[b].variables[bi].type == "Real":
+            plan.append((a, ao, b, bi, order))
+    return plan
+
+
+def hand_on_derivatives(inst, plan):
+    """One exchange of output derivatives along `plan` (after the values, which reset
+    them): per source one fmi2GetRealOutputDerivatives for all its orders, per receiver
+    one fmi2SetRealInputDerivatives."""
+    asked, received = {}, {}
+    for a, ao, b, bi, order in plan:
+        vr, into = inst[a].variables[ao].valueReference, inst[b].variables[bi].valueReference
+        for k in range(1, order + 1):
+            asked.setdefault(a, []).append((vr, k))
+            received.setdefault(b, []).append((into, k, (a, vr, k)))
+    got = {}
+    for a, pairs in asked.items():
+        vrs, orders = [vr for vr, _ in pairs], [k for _, k in pairs]
+        got.update(((a, vr, k), x) for vr, k, x in zip(vrs, orders, inst[a].fmu.getRealOutputDerivatives(vrs, orders)))
+    for b, triples in received.items():
+        inst[b].fmu.setRealInputDerivatives([t[0] for t in triples], [t[1] for t in triples],
+                                            [got[t[2]] for t in triples])
+
+
+def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=None, plan=()):
+    def exchange(zero=False, derivatives=True):
         outputs = [0.0 if zero else inst[a].get_real(ao) for a, ao, _, _ in links]
         for (_, _, b, bi), x in zip(links, outputs):
             inst[b].set(bi, x)
+        if plan and derivatives and not zero:   # fmpy.ssp's zeroed first step has none either
+            hand_on_derivatives(inst, plan)
 
     for c in inst.values():
         c.fmu.instantiate()
@@ -230,7 +277,7 @@ def _jacobi(inst, links, values, n, dt, record, zero_first_step, before_step=Non
     for c in inst.values():
         c.fmu.enterInitializationMode()
     if not zero_first_step:
-        exchange()                     # the outputs known in initialization mode
+        exchange(derivatives=False)    # the outputs known in initialization mode (derivatives: not yet)
     for c in inst.values():
         c.fmu.exitInitializationMode()
     exchange(zero=zero_first_step)     # outputs may change on leaving initialization
