@@ -63,7 +63,7 @@ def _slave(module, **values):
 
 
 def test_slave_declares_directional_derivatives(slave_class):
-    assert slave_class.HydraulicCylinder.FMI_CAPABILITIES == {"providesDirectionalDerivative": "true"}
+    assert slave_class.HydraulicCylinder.FMI_CAPABILITIES.get("providesDirectionalDerivative") == "true"
 
 
 @pytest.mark.parametrize("mode2", [False, True])

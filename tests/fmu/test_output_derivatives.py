@@ -54,7 +54,7 @@ def _central(values, H):
 
 def test_both_declare_second_order_output_derivatives():
     for cls in (cutting_load_fmu.CuttingLoad, hydraulic_cylinder_fmu.HydraulicCylinder):
-        assert cls.FMI_CAPABILITIES == {"maxOutputDerivativeOrder": "2"}
+        assert cls.FMI_CAPABILITIES.get("maxOutputDerivativeOrder") == "2"
 
 
 def test_cutting_load_derivatives_of_eq8_are_its_outputs_differences():
