@@ -426,7 +426,13 @@ def fmi_headers_dir() -> Path:
 def token_of(sources: dict) -> str:
     """The GUID: a digest of the variable table and every source file, so a changed
     build is a different FMU (and refuses the other's serialized states)."""
-    digest = hashlib.sha256(model_description("").rstrip())
+    return sources_digest(model_description("").rstrip(), sources)
+
+
+def sources_digest(description: bytes, sources: dict) -> str:
+    """A UUID (version 5 layout) digesting a model description and every source file by
+    name: the native FMUs' token (FMI 2.0 guid, FMI 3.0 instantiationToken)."""
+    digest = hashlib.sha256(description)
     for name in sorted(sources):
         digest.update(name.encode() + b"\0" + sources[name])
     return str(uuid.UUID(bytes=digest.digest()[:16], version=5))
@@ -478,13 +484,18 @@ def build(dest: Path = BUILD, targets=toolchain.FMI2_TARGETS) -> Path:
         (tree / "modelDescription.xml").write_bytes(model_description(token))
         for target in map(toolchain.target, targets):
             compile_binary(tree / "sources", tree / target.binary(MODEL), target)
-        fmu = dest / f"{MODEL}.fmu"
-        partial = fmu.with_suffix(".fmu.part")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(tree.rglob("*")):
-                if path.is_file():
-                    archive.write(path, path.relative_to(tree).as_posix())
-        partial.replace(fmu)
+        return zip_fmu(tree, dest / f"{MODEL}.fmu")
+
+
+def zip_fmu(tree: Path, fmu: Path) -> Path:
+    """Zip the FMU's folder tree into fmu, written beside it first and then moved into place
+    (a failed build leaves no half FMU); returns fmu."""
+    partial = fmu.with_suffix(".fmu.part")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(tree.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(tree).as_posix())
+    partial.replace(fmu)
     return fmu
 
 

@@ -31,11 +31,8 @@ CoSimulation element declares neither (docs/fmu.md).
 """
 from __future__ import annotations
 
-import hashlib
 import sys
 import tempfile
-import uuid
-import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -196,10 +193,7 @@ def front_config() -> str:
 def token_of(sources: dict) -> str:
     """The instantiationToken: a digest of the model description and every source file (so a
     changed build is a different FMU and refuses the other's serialized states)."""
-    digest = hashlib.sha256(model_description("").rstrip())
-    for name in sorted(sources):
-        digest.update(name.encode() + b"\0" + sources[name])
-    return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
+    return "{" + native.sources_digest(model_description("").rstrip(), sources) + "}"
 
 
 def write_sources(directory: Path) -> str:
@@ -237,14 +231,7 @@ def build(dest: Path = BUILD, targets=TARGETS) -> Path:
         (tree / "modelDescription.xml").write_bytes(model_description(token))
         for target in map(toolchain.target, targets):
             compile_binary(tree / "sources", tree / target.binary(MODEL, fmi_version=3), target)
-        fmu = dest / f"{MODEL}.fmu"
-        partial = fmu.with_suffix(".fmu.part")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(tree.rglob("*")):
-                if path.is_file():
-                    archive.write(path, path.relative_to(tree).as_posix())
-        partial.replace(fmu)
-    return fmu
+        return native.zip_fmu(tree, dest / f"{MODEL}.fmu")
 
 
 def main(argv=None) -> int:
