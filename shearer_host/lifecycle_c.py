@@ -19,6 +19,16 @@ import re
 
 from shearer_core import lifecycle, lifecycle_fmi3
 
+# Both versions' headers: a state bit's name, for messages.
+_STATE_NAME_FUNCTION = (
+    "static inline const char *lifecycle_state_name(int state)",
+    "{",
+    "    for (int i = 0; i < N_LIFECYCLE_STATES; i++)",
+    "        if (state == 1 << i) return LIFECYCLE_STATE_NAMES[i];",
+    "    return \"(no state)\";",
+    "}",
+)
+
 
 def state_macro(state: str) -> str:
     """"stepComplete" -> "ST_STEP_COMPLETE"."""
@@ -77,12 +87,7 @@ def header_lines(model_exchange: bool = False) -> list:
                                      "FMI 2.0 for Model Exchange")
     lines += [
         "",
-        "static inline const char *lifecycle_state_name(int state)",
-        "{",
-        "    for (int i = 0; i < N_LIFECYCLE_STATES; i++)",
-        "        if (state == 1 << i) return LIFECYCLE_STATE_NAMES[i];",
-        "    return \"(no state)\";",
-        "}",
+        *_STATE_NAME_FUNCTION,
         "",
         "/* The state a call allowed in `state` leaves after returning `status`: fmi2Fatal is fatal",
         "   (lifecycle.after); restored is the caller's to apply. */",
@@ -145,12 +150,7 @@ def fmi3_header_lines() -> list:
                   f"#define IFACE_{function} {iface.get(table.INTERFACE.get(function), '(IF_ME | IF_CS)')}"]
     lines += [
         "",
-        "static inline const char *lifecycle_state_name(int state)",
-        "{",
-        "    for (int i = 0; i < N_LIFECYCLE_STATES; i++)",
-        "        if (state == 1 << i) return LIFECYCLE_STATE_NAMES[i];",
-        "    return \"(no state)\";",
-        "}",
+        *_STATE_NAME_FUNCTION,
         "",
         "/* The state a call allowed in `state` leaves after returning `status`: fmi3Fatal is fatal",
         "   (lifecycle_fmi3.after); restored and initialized are the caller's to apply. */",
