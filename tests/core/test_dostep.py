@@ -13,23 +13,11 @@ import pytest
 from shearer_core import HarmonicLoads, ShearerParams, backend, compiled, dostep
 from shearer_core.stepper import HeldInputStepper, StepError
 
+from dostep_engines import engines
+
 needs_numba = pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="numba is not installed")
 GUIDED = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5)
 X0 = (0.004, -0.003, 0.002, 0.05, -0.04, 0.1, -0.05, 0.02, 0.3, -0.2)
-
-
-@pytest.fixture(scope="module")
-def c_engine(tmp_path_factory):
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler (cc, gcc or clang, or $CC): the compiled doStep is not tested")
-    return compiled.load(compiled.build(tmp_path_factory.mktemp("dostep")))
-
-
-def engines(c_engine):
-    found = {"python": backend.get("python"), "c": c_engine}
-    if importlib.util.find_spec("numba"):
-        found["numba"] = backend.get("numba")
-    return found
 
 
 def held_paper_loads(k, H=1e-3):

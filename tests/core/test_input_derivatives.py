@@ -3,29 +3,16 @@ derivative is checked like an input, zero is the held step, and extrapolated loa
 converge to the continuous-load solution with order two in H."""
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from shearer_core import HarmonicLoads, ShearerParams, accelerations, backend, compiled, dostep
+from shearer_core import HarmonicLoads, ShearerParams, accelerations, dostep
 from shearer_core.stepper import HeldInputStepper, StepError
 
-
-@pytest.fixture(scope="module")
-def c_engine(tmp_path_factory):
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler (cc, gcc or clang, or $CC): the compiled doStep is not tested")
-    return compiled.load(compiled.build(tmp_path_factory.mktemp("dostep")))
-
-
-def engines(c_engine):
-    found = {"python": backend.get("python"), "c": c_engine}
-    if importlib.util.find_spec("numba"):
-        found["numba"] = backend.get("numba")
-    return found
+from dostep_engines import engines
 
 
 def load_rates(loads: HarmonicLoads, t, order=1):

@@ -8,18 +8,11 @@ import math
 
 import pytest
 
-from shearer_core import ShearerParams, backend, compiled, dostep
+from shearer_core import ShearerParams, backend, dostep
 from shearer_core.stepper import HeldInputStepper
 
 N_IN, N_OUT = dostep.N_INPUTS, dostep.N_OUTPUTS
 PARAMS = ShearerParams().replace(k5=1e8, k6=1e8, c5=2e5, c6=2e5)
-
-
-@pytest.fixture(scope="module")
-def c_engine(tmp_path_factory):
-    if compiled.compiler() is None:
-        pytest.skip("no C compiler")
-    return compiled.load(compiled.build(tmp_path_factory.mktemp("dostep")))
 
 
 def _engine(name, c_engine):
