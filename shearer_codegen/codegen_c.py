@@ -85,11 +85,9 @@ static void rk4_step(const double *x, double dt, const double *f_start, const do
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }}
 
-/* As integrator.advance_held: port[6..9] = the strokes at x, then n substeps of h with
-   the loads and the port at each stage in rows stages..stages + 5: held (n_rated = 0), or
-   the first n_rated inputs extrapolated, u + tau (u' + 0.5 tau u''), tau = (j + c) h. */
-static void advance_held(double *x, double h, long n, const double *f, const double *rates, int n_rated,
-                         double *port, const double *p, double *x_new, double *work, int stages)
+/* As integrator.held_rows: port[6..9] = the strokes at x; rows stages..stages + 5 = the
+   loads, then the port, held at a substep's start, middle and end. */
+static void held_rows(const double *x, const double *f, double *port, const double *p, double *work, int stages)
 {{
     double *strokes = ROW(4);
     port_strokes_into(x, x + 5, p, strokes);
@@ -99,6 +97,15 @@ static void advance_held(double *x, double h, long n, const double *f, const dou
         for (int i = 0; i < {n_loads}; i++) loads[i] = f[i];
         for (int i = 0; i < 10; i++) at[i] = port[i];
     }}
+}}
+
+/* As integrator.advance_held: held_rows, then n substeps of h with the loads and the port
+   at each stage in rows stages..stages + 5: held (n_rated = 0), or the first n_rated
+   inputs extrapolated, u + tau (u' + 0.5 tau u''), tau = (j + c) h. */
+static void advance_held(double *x, double h, long n, const double *f, const double *rates, int n_rated,
+                         double *port, const double *p, double *x_new, double *work, int stages)
+{{
+    held_rows(x, f, port, p, work, stages);
     for (long j = 0; j < n; j++) {{
         for (int k = 0; k < (n_rated > 0 ? 3 : 0); k++) {{
             const double tau = (j + 0.5 * k) * h;
@@ -212,32 +219,38 @@ static int derivatives_in_use(const double *derivatives, int external_hydraulics
     return moving ? n_used : 0;
 }}
 
-int shearer_do_step(double *x, double H, long n, const double *inputs, const double *input_derivatives,
-                    const double *p, int external_hydraulics, double *outputs, double *work, long *where)
+/* dostep._input_code */
+static int input_code(double value)
+{{
+    if (!isfinite(value)) return SHEARER_INPUT_NOT_FINITE;
+    if (fabs(value) > SHEARER_MAX_INPUT) return SHEARER_INPUT_TOO_LARGE;
+    return SHEARER_OK;
+}}
+
+/* dostep._start */
+static int start(const double *x, const double *inputs, const double *p, int external_hydraulics, double *work,
+                 long *where)
 {{
     const int n_used = external_hydraulics ? {n_inputs} : {n_loads};
     for (int i = 0; i < n_used; i++) {{
-        const double value = inputs[i];
-        if (!isfinite(value)) {{
+        const int status = input_code(inputs[i]);
+        if (status != SHEARER_OK) {{
             *where = i;
-            return SHEARER_INPUT_NOT_FINITE;
-        }}
-        if (fabs(value) > SHEARER_MAX_INPUT) {{
-            *where = i;
-            return SHEARER_INPUT_TOO_LARGE;
+            return status;
         }}
     }}
-    const int n_rated = derivatives_in_use(input_derivatives, external_hydraulics, where);
-    if (n_rated < 0) return -n_rated;
-    double *q = ROW({row_params});
-    effective_params(p, external_hydraulics, q);
+    effective_params(p, external_hydraulics, ROW({row_params}));
     double *port = ROW({row_port});
     for (int i = 0; i < {n_port_inputs}; i++) port[i] = external_hydraulics ? inputs[{n_loads} + i] : 0.0;
     double *trial = ROW({row_trial});
     for (int i = 0; i < 10; i++) trial[i] = x[i];
-    advance_held(trial, H / n, n, inputs, input_derivatives, n_rated, port, q, ROW({row_new}), work,
-                 {row_stages});
-    double *obs = ROW({row_obs});
+    return SHEARER_OK;
+}}
+
+/* dostep._finish */
+static int finish(double *x, int external_hydraulics, double *outputs, double *work, long *where)
+{{
+    double *trial = ROW({row_trial}), *q = ROW({row_params}), *obs = ROW({row_obs});
     const long code = state_code(trial, q, obs);
     if (code >= 0) {{
         *where = code;
@@ -250,11 +263,63 @@ int shearer_do_step(double *x, double H, long n, const double *inputs, const dou
     for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
     if (external_hydraulics) {{
         double *end = ROW({row_end});
-        port_forces_into(trial, trial + 5, port, q, end);
+        port_forces_into(trial, trial + 5, ROW({row_port}), q, end);
         outputs[{f_hyd}] = -end[0];
         outputs[{f_hyd} + 1] = -end[1];
     }}
     return SHEARER_OK;
+}}
+
+int shearer_do_step(double *x, double H, long n, const double *inputs, const double *input_derivatives,
+                    const double *p, int external_hydraulics, double *outputs, double *work, long *where)
+{{
+    const int status = start(x, inputs, p, external_hydraulics, work, where);
+    if (status != SHEARER_OK) return status;
+    const int n_rated = derivatives_in_use(input_derivatives, external_hydraulics, where);
+    if (n_rated < 0) return -n_rated;
+    advance_held(ROW({row_trial}), H / n, n, inputs, input_derivatives, n_rated, ROW({row_port}), ROW({row_params}),
+                 ROW({row_new}), work, {row_stages});
+    return finish(x, external_hydraulics, outputs, work, where);
+}}
+
+/* dostep.do_step_sourced */
+int shearer_do_step_sourced(double *x, double H, long n, const double *inputs, shearer_stage_source source,
+                            void *env, const double *p, int external_hydraulics, double *outputs, double *work,
+                            long *where)
+{{
+    int status = start(x, inputs, p, external_hydraulics, work, where);
+    if (status != SHEARER_OK) return status;
+    const int n_used = external_hydraulics ? {n_rated} : {n_loads};
+    double stage[{n_rated}] = {{0.0}};
+    double *trial = ROW({row_trial}), *port = ROW({row_port}), *q = ROW({row_params});
+    const double h = H / n;
+    held_rows(trial, inputs, port, q, work, {row_stages});
+    for (long j = 0; j < n; j++) {{
+        if (j > 0) {{
+            for (int i = 0; i < {n_loads}; i++) ROW({row_stages})[i] = ROW({row_stages} + 2)[i];
+            for (int i = 0; i < {n_port_inputs}; i++) ROW({row_stages} + 3)[i] = ROW({row_stages} + 5)[i];
+        }}
+        for (int k = 1; k <= 2; k++) {{
+            const double tau = (j + 0.5 * k) * h;
+            status = source(env, tau, stage, where);
+            if (status != SHEARER_OK) return status;
+            for (int i = 0; i < n_used; i++) {{
+                status = input_code(stage[i]);
+                if (status != SHEARER_OK) {{
+                    *where = i;
+                    return status;
+                }}
+                if (i < {n_loads})
+                    ROW({row_stages} + k)[i] = stage[i];
+                else
+                    ROW({row_stages} + 3 + k)[i - {n_loads}] = stage[i];
+            }}
+        }}
+        rk4_step(trial, h, ROW({row_stages}), ROW({row_stages} + 1), ROW({row_stages} + 2), ROW({row_stages} + 3),
+                 ROW({row_stages} + 4), ROW({row_stages} + 5), q, ROW({row_new}), work);
+        for (int i = 0; i < 10; i++) trial[i] = ROW({row_new})[i];
+    }}
+    return finish(x, external_hydraulics, outputs, work, where);
 }}
 
 void shearer_outputs(const double *x, const double *inputs, const double *p, int external_hydraulics,
@@ -471,6 +536,7 @@ def generate_dostep_h() -> str:
         f"#define SHEARER_STATE_REFUSED    {dostep.STATE_REFUSED}  /* *where = index in SHEARER_STATE_CHECKS */",
         f"#define SHEARER_DERIVATIVE_NOT_FINITE {dostep.DERIVATIVE_NOT_FINITE}  /* *where = index in the derivatives */",
         f"#define SHEARER_DERIVATIVE_TOO_LARGE  {dostep.DERIVATIVE_TOO_LARGE}  /* *where = index in the derivatives */",
+        f"#define SHEARER_SOURCE_ENDED {dostep.SOURCE_ENDED}  /* shearer_do_step_sourced: the source ended the step */",
         "",
         "/* Names for messages, in index order. */",
         f"#define SHEARER_INPUT_NAMES {_c_strings(dostep.INPUTS)}",
@@ -482,7 +548,8 @@ def generate_dostep_h() -> str:
         f"#define SHEARER_STATE_CHECKS {_c_strings(dostep.STATE_CHECKS)}",
         "",
         "/* SHEARER_DOSTEP_EXPORT: built as a library of its own (the pythonfmu FMU's resources/dostep/,",
-        "   compiled with hidden visibility): shearer_do_step and shearer_outputs are its API, the rest",
+        "   compiled with hidden visibility): shearer_do_step, shearer_do_step_sourced and shearer_outputs are its",
+        "   API, the rest",
         "   stays hidden (Windows: the linker's .def list decides). */",
         "#if defined(SHEARER_DOSTEP_EXPORT) && !defined(_WIN32)",
         "#define SHEARER_DOSTEP_API __attribute__((visibility(\"default\")))",
@@ -499,6 +566,16 @@ def generate_dostep_h() -> str:
         "   On SHEARER_OK, x (10) and outputs are updated; otherwise neither is touched. */",
         "SHEARER_DOSTEP_API int shearer_do_step(double *x, double H, long n, const double *inputs,",
         "                    const double *input_derivatives, const double *p, int external_hydraulics,",
+        "                    double *outputs, double *work, long *where);",
+        "/* The inputs at t_k + tau inside a step (FMI 3.0's intermediate update): write the",
+        "   SHEARER_N_RATED inputs' values in use (f1..f4, then F_cyl1, F_cyl2 with external hydraulics) into",
+        "   stage and return SHEARER_OK, or a status that ends the step (*where: the source's). */",
+        "typedef int (*shearer_stage_source)(void *env, double tau, double *stage, long *where);",
+        "/* shearer_do_step with the inputs inside the step from source(env, tau, ...) (dostep.do_step_sourced):",
+        "   the step starts from inputs; at tau = (j + 1/2) h and (j + 1) h of each substep j, in time order,",
+        "   source gives the rated inputs there, each checked as an input (*where: its index). */",
+        "SHEARER_DOSTEP_API int shearer_do_step_sourced(double *x, double H, long n, const double *inputs,",
+        "                    shearer_stage_source source, void *env, const double *p, int external_hydraulics,",
         "                    double *outputs, double *work, long *where);",
         "/* outputs of state x (initialization, state restore); F_hyd1/2 = -applied cylinder force when",
         "   external (for a step starting at x: -F_cyl). */",

@@ -135,15 +135,19 @@ class NumbaBackend(PythonBackend):
         self.observables_into = obs
         self.port_strokes_into = strokes
         self.port_forces_into = _rebound(jit, _kernel.port_forces_into, **libm)
-        self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4, port_strokes_into=strokes)
+        held_rows = _rebound(inline, integrator.held_rows, port_strokes_into=strokes)
+        self.advance_held = _rebound(jit, integrator.advance_held, rk4_step=rk4, held_rows=held_rows)
         self.integrate_into = _rebound(jit, integrator.integrate_into, rk4_step=rk4)
         self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
         forces = self.port_forces_into
         effective = inline(dostep._effective_params)
         state_code = _rebound(inline, dostep.state_code, observables_into=obs)
         rated = _rebound(inline, dostep.derivatives_in_use)
-        self.do_step = _rebound(jit, dostep.do_step, advance_held=self.advance_held, state_code=state_code,
-                                port_forces_into=forces, _effective_params=effective, derivatives_in_use=rated)
+        input_code = inline(dostep._input_code)
+        start = _rebound(inline, dostep._start, _input_code=input_code, _effective_params=effective)
+        finish = _rebound(inline, dostep._finish, state_code=state_code, port_forces_into=forces)
+        self.do_step = _rebound(jit, dostep.do_step, advance_held=self.advance_held, _start=start, _finish=finish,
+                                derivatives_in_use=rated)
         self.outputs = _rebound(jit, dostep.outputs, observables_into=obs, port_strokes_into=strokes,
                                 port_forces_into=forces, _effective_params=effective)
 

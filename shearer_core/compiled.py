@@ -47,7 +47,8 @@ from .integrator import N_STATES
 
 SOURCE = Path(__file__).with_name("_dostep.c")
 HEADER = Path(__file__).with_name("_dostep.h")
-API = ("shearer_do_step", "shearer_outputs")   # _dostep.h's functions: all that a library of it exports
+API = ("shearer_do_step", "shearer_do_step_sourced", "shearer_outputs")   # _dostep.h's functions: all that a
+# library of it exports
 IEEE_FLAGS = ("-O2", "-ffp-contract=off")
 CFLAGS = (*IEEE_FLAGS, "-fPIC", "-shared")
 
@@ -112,6 +113,24 @@ class CompiledDoStep:
 
     def do_step(self, x, H, n, inputs, derivatives, p, external, outputs, work, where) -> int:
         return self._do_step(x, H, n, inputs, derivatives, p, 1 if external else 0, outputs, work, where)
+
+    # shearer_stage_source: int (*)(void *env, double tau, double *stage, long *where)
+    STAGE_SOURCE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double,
+                                    ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long))
+
+    def do_step_sourced(self, x, H, n, inputs, source, p, external, outputs, work, where) -> int:
+        """shearer_do_step_sourced with a Python source(tau, stage, where) -> status (as
+        dostep.do_step_sourced's); its exceptions end the step with SOURCE_ENDED."""
+        def call(env, tau, stage, where_):
+            try:
+                return int(source(tau, stage, where_))
+            except Exception:   # an exception cannot cross the C frames
+                return dostep.SOURCE_ENDED
+        callback = self.STAGE_SOURCE(call)
+        function = self._lib.shearer_do_step_sourced
+        function.restype = ctypes.c_int
+        return function(x, ctypes.c_double(H), ctypes.c_long(n), inputs, callback, None, p,
+                        ctypes.c_int(1 if external else 0), outputs, work, where)
 
     def outputs(self, x, inputs, p, external, out, work=None) -> None:
         self._outputs(x, inputs, p, 1 if external else 0, out)

@@ -57,7 +57,7 @@ import math
 
 from ._kernel import OBSERVABLES, PARAMETERS, observables_into, port_forces_into, port_strokes_into
 from . import integrator
-from .integrator import N_RATED, N_STATES, STAGE_ROWS, advance_held
+from .integrator import N_RATED, N_STATES, STAGE_ROWS, advance_held, held_rows, rk4_step
 from .model import CYLINDER_MIN, RATE_LIMITS, ROCKER_LIMIT, THETA_LIMIT, WALKING_RANGE
 
 INPUTS = ("f1", "f2", "f3", "f4", "F_cyl1", "F_cyl2", "K_cyl1", "C_cyl1", "K_cyl2", "C_cyl2")
@@ -87,6 +87,7 @@ SUBSTEP_ROUNDING = 1.0 - 1e-12   # so that 1e-3 / 1e-4 (10.000000000000002) is 1
 
 OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED = 0, 1, 2, 3
 DERIVATIVE_NOT_FINITE, DERIVATIVE_TOO_LARGE = 4, 5
+SOURCE_ENDED = 6   # do_step_sourced: the stage source ended the step (where: the source's)
 # What `where` means after STATE_REFUSED (model.state_problem's checks, in its order).
 STATE_CHECKS = (tuple(f"state x[{i}] is not finite" for i in range(N_STATES))
                 + ("|theta| >= 45 deg", "rocker 1 passes the vertical", "rocker 2 passes the vertical",
@@ -116,29 +117,95 @@ PORT_SLOTS = tuple(tuple(INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)) for kin
 
 def do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where):
     """One doStep (see the module docstring); returns OK or a refusal status."""
-    n_used = N_INPUTS if external else N_LOADS
-    for i in range(n_used):
-        value = inputs[i]
-        if not math.isfinite(value):
-            where[0] = i
-            return INPUT_NOT_FINITE
-        if abs(value) > MAX_INPUT:
-            where[0] = i
-            return INPUT_TOO_LARGE
+    status = _start(x, inputs, p, external, work, where)
+    if status != OK:
+        return status
     n_rated = derivatives_in_use(derivatives, external, where)
     if n_rated < 0:
         return -n_rated
-    q = work[ROW_PARAMS]
-    _effective_params(p, external, q)
+    # The loads are inputs[0:4]: the kernel reads f[0..3] only.
+    advance_held(work[ROW_TRIAL], H / n, n, inputs, derivatives, n_rated, work[ROW_PORT], work[ROW_PARAMS],
+                 work[ROW_NEW], work, ROW_STAGES)
+    return _finish(x, external, outputs, work, where)
+
+
+def do_step_sourced(x, H, n, inputs, source, p, external, outputs, work, where):
+    """do_step with the inputs inside the step from `source` (FMI 3.0's intermediate update)
+    instead of held or extrapolated: the step starts from inputs (checked as do_step checks
+    them), and at each other stage time, in time order, t_k + tau with tau = (j + 1/2) h and
+    (j + 1) h in substep j, `source(tau, stage, where)` writes the RATED inputs in use there
+    into stage[0:4] (f1..f4) or stage[0:6] (with F_cyl1, F_cyl2, external) and returns OK,
+    or a status that ends the step (its where). Each value is checked as an input (INPUT_NOT_FINITE,
+    INPUT_TOO_LARGE: where = its index). A source giving u + tau (u' + 0.5 tau u'') gives
+    do_step's bits with those derivatives. Pure Python (not compiled): the generated C's
+    shearer_do_step_sourced is the one the FMU runs, operation for operation."""
+    status = _start(x, inputs, p, external, work, where)
+    if status != OK:
+        return status
+    n_used = N_RATED if external else N_LOADS
+    stage = [0.0] * N_RATED
+    trial, port, q, h = work[ROW_TRIAL], work[ROW_PORT], work[ROW_PARAMS], H / n
+    held_rows(trial, inputs, port, q, work, ROW_STAGES)
+    for j in range(n):
+        if j > 0:   # the last substep's end is this one's start
+            for i in range(N_LOADS):
+                work[ROW_STAGES][i] = work[ROW_STAGES + 2][i]
+            for i in range(_N_PORT_INPUTS):
+                work[ROW_STAGES + 3][i] = work[ROW_STAGES + 5][i]
+        for k in (1, 2):
+            tau = (j + 0.5 * k) * h
+            status = source(tau, stage, where)
+            if status != OK:
+                return status
+            for i in range(n_used):
+                status = _input_code(stage[i])
+                if status != OK:
+                    where[0] = i
+                    return status
+                if i < N_LOADS:
+                    work[ROW_STAGES + k][i] = stage[i]
+                else:
+                    work[ROW_STAGES + 3 + k][i - N_LOADS] = stage[i]
+        rk4_step(trial, h, work[ROW_STAGES], work[ROW_STAGES + 1], work[ROW_STAGES + 2], work[ROW_STAGES + 3],
+                 work[ROW_STAGES + 4], work[ROW_STAGES + 5], q, work[ROW_NEW], work)
+        for i in range(N_STATES):
+            trial[i] = work[ROW_NEW][i]
+    return _finish(x, external, outputs, work, where)
+
+
+def _input_code(value):
+    """OK, or why an input value cannot drive a step: INPUT_NOT_FINITE, INPUT_TOO_LARGE."""
+    if not math.isfinite(value):
+        return INPUT_NOT_FINITE
+    if abs(value) > MAX_INPUT:
+        return INPUT_TOO_LARGE
+    return OK
+
+
+def _start(x, inputs, p, external, work, where):
+    """A step's beginning: the inputs in use checked (where = the first refused), the
+    effective parameters into work[ROW_PARAMS], the port held at the inputs' (zero unless
+    external) into work[ROW_PORT], x copied into work[ROW_TRIAL]."""
+    n_used = N_INPUTS if external else N_LOADS
+    for i in range(n_used):
+        status = _input_code(inputs[i])
+        if status != OK:
+            where[0] = i
+            return status
+    _effective_params(p, external, work[ROW_PARAMS])
     port = work[ROW_PORT]
     for i in range(_N_PORT_INPUTS):
         port[i] = inputs[N_LOADS + i] if external else 0.0
     trial = work[ROW_TRIAL]
     for i in range(N_STATES):
         trial[i] = x[i]
-    # The loads are inputs[0:4]: the kernel reads f[0..3] only.
-    advance_held(trial, H / n, n, inputs, derivatives, n_rated, port, q, work[ROW_NEW], work, ROW_STAGES)
-    obs = work[ROW_OBS]
+    return OK
+
+
+def _finish(x, external, outputs, work, where):
+    """A step's end: the state reached (work[ROW_TRIAL]) checked; if it passes, it becomes x
+    and the outputs are written (with external, F_hyd is minus the port's force at the end)."""
+    trial, q, obs = work[ROW_TRIAL], work[ROW_PARAMS], work[ROW_OBS]
     code = state_code(trial, q, obs)
     if code >= 0:
         where[0] = code
@@ -150,7 +217,7 @@ def do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where):
         outputs[N_STATES + i] = obs[i]
     if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end
         end = work[ROW_END]
-        port_forces_into(trial[0:5], trial[5:10], port, q, end)
+        port_forces_into(trial[0:5], trial[5:10], work[ROW_PORT], q, end)
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK

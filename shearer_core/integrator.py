@@ -74,16 +74,7 @@ def advance_held(x, h, n, f, rates, n_rated, port, p, x_new, work, stages):
     port[6:10] (s_k1, s_dot_k1, s_k2, s_dot_k2) is overwritten with the strokes
     at x, the start of the step, about which the port's impedance acts.
     work: rk4_step's 6 rows; stages: the first of STAGE_ROWS more rows of work."""
-    strokes = work[4]
-    port_strokes_into(x[0:5], x[5:10], p, strokes)
-    for i in range(4):
-        port[6 + i] = strokes[i]
-    for k in range(3):   # rows stages..+2: the loads at c = 0, 1/2, 1; +3..+5: the port
-        loads, at = work[stages + k], work[stages + 3 + k]
-        for i in range(N_LOADS):
-            loads[i] = f[i]
-        for i in range(10):
-            at[i] = port[i]
+    held_rows(x, f, port, p, work, stages)
     for j in range(n):
         for k in range(3 if n_rated > 0 else 0):   # none rated: the rows keep the held values
             tau = (j + 0.5 * k) * h
@@ -98,6 +89,22 @@ def advance_held(x, h, n, f, rates, n_rated, port, p, x_new, work, stages):
                  work[stages + 3], work[stages + 4], work[stages + 5], p, x_new, work)
         for i in range(N_STATES):
             x[i] = x_new[i]
+
+
+def held_rows(x, f, port, p, work, stages):
+    """advance_held's start (and dostep.do_step_sourced's): port[6:10] = the strokes at x,
+    and the stage rows stages..stages + 5 = the loads f[0..3] (c = 0, 1/2, 1), then the port,
+    held."""
+    strokes = work[4]
+    port_strokes_into(x[0:5], x[5:10], p, strokes)
+    for i in range(4):
+        port[6 + i] = strokes[i]
+    for k in range(3):   # rows stages..+2: the loads at c = 0, 1/2, 1; +3..+5: the port
+        loads, at = work[stages + k], work[stages + 3 + k]
+        for i in range(N_LOADS):
+            loads[i] = f[i]
+        for i in range(10):
+            at[i] = port[i]
 
 
 def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work):

@@ -19,18 +19,24 @@ FMI 3.0 differs from FMI 2.0 in ways the table carries:
   mode): the pseudo-state INITIALIZED, which the front resolves by interface type;
 - a function of one interface type only (INTERFACE) is refused for the other.
 
-This FMU has no clocks, no structural parameters, no event mode in CS
-(hasEventMode="false": fmi3InstantiateCoSimulation refuses eventModeUsed) and no
-intermediate update, so configurationMode, reconfigurationMode and
-intermediateUpdateMode are never entered (NEVER_ENTERED); the clock functions refuse
-every value reference. fatal is not a state of the standard: after fmi3Fatal "the
-importer must not call any other function", which the table says by allowing none.
+This FMU has no clocks, no structural parameters and no event mode in CS
+(hasEventMode="false": fmi3InstantiateCoSimulation refuses eventModeUsed), so
+configurationMode and reconfigurationMode are never entered (NEVER_ENTERED); the clock
+functions refuse every value reference. fatal is not a state of the standard: after
+fmi3Fatal "the importer must not call any other function", which the table says by
+allowing none.
+
+intermediateUpdateMode is entered only by the FMU, through the importer's
+intermediateUpdate callback inside fmi3DoStep (4.2.3). The standard's super states would
+allow there what they allow everywhere; this FMU refuses in it the calls that would end,
+reset, free or restore the instance whose fmi3DoStep is running (INSIDE_DO_STEP_REFUSED):
+the step would continue on it when the callback returns.
 """
 from __future__ import annotations
 
 STATES = ("instantiated", "configurationMode", "initializationMode", "eventMode", "continuousTimeMode",
           "stepMode", "intermediateUpdateMode", "reconfigurationMode", "terminated", "fatal")
-NEVER_ENTERED = frozenset({"configurationMode", "reconfigurationMode", "intermediateUpdateMode"})
+NEVER_ENTERED = frozenset({"configurationMode", "reconfigurationMode"})
 START_END = "startEnd"
 FMI_VERSION = 3
 STATUS_TYPE = "fmi3Status"               # the C status type of the functions (lifecycle_c)
@@ -97,6 +103,12 @@ ALLOWED = {
     "fmi3DoStep": _ONLY("stepMode"),
     "fmi3ActivateModelPartition": frozenset(),   # Scheduled Execution's clockActivationMode only
 }
+
+# Refused in intermediateUpdateMode: the instance's fmi3DoStep is on the stack below the callback.
+INSIDE_DO_STEP_REFUSED = frozenset({"fmi3FreeInstance", "fmi3Terminate", "fmi3Reset", "fmi3GetFMUState",
+                                    "fmi3SetFMUState"})
+ALLOWED = {f: states - {"intermediateUpdateMode"} if f in INSIDE_DO_STEP_REFUSED else states
+           for f, states in ALLOWED.items()}
 
 # The functions that take no instance (no state to check).
 INSTANCE_FREE = frozenset({"fmi3GetVersion", "fmi3InstantiateModelExchange", "fmi3InstantiateCoSimulation",

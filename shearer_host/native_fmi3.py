@@ -25,9 +25,12 @@ The FMI 3.0 headers are the standard's v3.0.1 headers as fmpy ships them (fmpy/c
 BSD-2-Clause, their license in each file's head; byte-identical to modelica/fmi-standard
 at tag v3.0.1), found as the FMI 2.0 ones are.
 
-Inputs are held over a doStep: FMI 3.0 has no fmi3SetInputDerivatives (its replacement is
-intermediate update, providesIntermediateUpdate, which this FMU does not provide), so the
-CoSimulation element declares neither (docs/fmu.md).
+Loads between communication points: FMI 3.0 has no fmi3SetInputDerivatives; its
+replacement is intermediate update (the importer evaluates its extrapolation and sets the
+inputs inside the step). The CoSimulation element declares providesIntermediateUpdate, and
+the inputs the doStep reads at its RK4 stages (dostep.RATED: f1..f4, F_cyl1, F_cyl2) are
+intermediateUpdate="true"; without an intermediateUpdate callback and
+requiredIntermediateVariables the inputs are held, as before (docs/fmu.md).
 """
 from __future__ import annotations
 
@@ -36,7 +39,7 @@ import tempfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
-from shearer_core import interface
+from shearer_core import dostep, interface
 
 from . import lifecycle_c, native, native_structure, toolchain
 from .model_description import DISPLAY_UNITS, UNITS, start_literal, to_bytes
@@ -117,7 +120,7 @@ def model_description(token: str) -> bytes:
         "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
         "canBeInstantiatedOnlyOncePerProcess": "false", "hasEventMode": "false",
         "providesDirectionalDerivatives": "true",
-        "providesIntermediateUpdate": "false"})
+        "providesIntermediateUpdate": "true"})
     variables_ = native.variables()
     root.append(_unit_definitions(variables_))
     categories = SubElement(root, "LogCategories")
@@ -140,6 +143,8 @@ def model_description(token: str) -> bytes:
                       "causality": v.causality, "variability": interface.VARIABILITY.get(v.causality, "continuous")}
         if v.type == "Real":
             attributes.update(_float_attributes(v))
+        if v.causality == "input" and v.name in dostep.RATED:   # set inside a step (intermediate update)
+            attributes["intermediateUpdate"] = "true"
         if v.name in nominals:
             attributes["nominal"] = repr(nominals[v.name])
         if v.name in state_of:

@@ -14,6 +14,12 @@ over [t_k, t_k+1]. fmpy.simulate_fmu's own set_input_derivatives cannot serve:
 fmpy 0.3.32 takes, at a table time, the slope of the segment behind it (and 0 at
 the first), and sizes its derivative buffer for 9 inputs. So that run is our
 loop over fmpy's FMU2Slave, the same calls fmpy makes plus the derivatives.
+
+An FMI 3.0 FMU has no input derivatives; one that providesIntermediateUpdate gets the
+same interpolant through intermediate update instead (`simulate_with_intermediate_update`):
+f1..f4 are its required intermediate variables, and at each intermediate update inside the
+step from t_k the callback sets them to f(t_k) + slope (time - t_k), what the FMI 2.0
+FMU computes from the derivatives (to round-off in time - t_k).
 """
 from __future__ import annotations
 
@@ -78,6 +84,9 @@ def simulate_fmu(params: ShearerParams, loads, t_end, dt, *, x0=None, fmu=DEFAUL
     outputs = [v.name for v in OUTPUTS] + list(LOAD_COLUMNS)
     values, table = start_values(params, x0, rk4_max_step=rk4_max_step or dt), input_table(loads, t_end, dt)
     if input_derivatives:
+        from fmpy import read_model_description
+        if read_model_description(str(fmu)).fmiVersion.startswith("3."):
+            return simulate_with_intermediate_update(fmu, values, table, t_end, outputs)
         return simulate_with_derivatives(fmu, values, table, t_end, outputs)
     result = fmpy.simulate_fmu(
         str(fmu), start_time=0.0, stop_time=t_end, output_interval=dt,
@@ -122,6 +131,64 @@ def simulate_with_derivatives(fmu, values, table, t_end, outputs, order=1) -> di
                 slave.setRealInputDerivatives(rated, [1] * len(rated), [float(v) for v in slopes[k]])
             slave.doStep(currentCommunicationPoint=times[k], communicationStepSize=times[k + 1] - times[k])
             rows.append(slave.getReal(read))
+        slave.terminate()
+        slave.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+    columns = np.asarray(rows, dtype=float)
+    return {"time": np.asarray(table["time"], dtype=float),
+            **{name: columns[:, j] for j, name in enumerate(outputs)}}
+
+
+def simulate_with_intermediate_update(fmu, values, table, t_end, outputs) -> dict:
+    """simulate_with_derivatives for an FMI 3.0 FMU that providesIntermediateUpdate: on fmpy's
+    FMU3Slave, f1..f4 required intermediate variables, set at each intermediate update inside
+    the step from t_k to the table's interpolant there, f(t_k) + slope (time - t_k)
+    (table_derivatives' slope over the step ahead)."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi3 import FMU3Slave
+    from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
+
+    md = read_model_description(str(fmu))
+    if not md.coSimulation.providesIntermediateUpdate:
+        raise ValueError(f"{fmu}: the table's interpolant asked for, but this FMI 3.0 FMU does not declare "
+                         "providesIntermediateUpdate (run it with --hold-inputs)")
+    variables = {v.name: v for v in md.modelVariables}
+    names = [name for name in table.dtype.names[1:] if name in variables]
+    vrs = [variables[name].valueReference for name in names]
+    rated = [variables[name].valueReference for name in LOAD_COLUMNS]
+    slopes, read = table_derivatives(table), [variables[name].valueReference for name in outputs]
+    step = {"t": 0.0, "base": [0.0] * len(rated), "slope": [0.0] * len(rated), "failed": None}
+
+    def intermediate_update(env, time, set_requested, get_allowed, finished, can_return_early, early, early_time):
+        try:   # nothing may cross the FMU's C frames
+            tau = time - step["t"]
+            slave.setFloat64(rated, [u + tau * v for u, v in zip(step["base"], step["slope"])])
+        except Exception as error:
+            step["failed"] = error
+
+    unzipped = extract(str(fmu))
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="shearer")
+    try:
+        slave.instantiate(intermediateUpdate=intermediate_update, requiredIntermediateVariables=rated)
+        pending = apply_start_values(slave, md, values, settable=settable_in_instantiated)
+        slave.enterInitializationMode(startTime=0.0, stopTime=t_end)
+        apply_start_values(slave, md, pending, settable=settable_in_initialization_mode)
+        slave.setFloat64(vrs, [float(table[name][0]) for name in names])
+        slave.exitInitializationMode()
+        rows = [slave.getFloat64(read)]
+        times = [float(t) for t in table["time"]]
+        for k in range(table.size - 1):
+            slave.setFloat64(vrs, [float(table[name][k]) for name in names])
+            step.update(t=times[k], base=[float(table[name][k]) for name in LOAD_COLUMNS],
+                        slope=[float(v) for v in slopes[k]])
+            slave.doStep(currentCommunicationPoint=times[k], communicationStepSize=times[k + 1] - times[k])
+            if step["failed"] is not None:
+                raise RuntimeError(f"intermediate update at t = {times[k]} s failed: {step['failed']}")
+            rows.append(slave.getFloat64(read))
         slave.terminate()
         slave.freeInstance()
     finally:

@@ -15,7 +15,12 @@
    - fmi3EnterInitializationMode carries the start and stop times: a step past the stop
      time is fmi3Error;
    - no event mode in co-simulation (hasEventMode = false), no clocks, no structural
-     parameters, no intermediate update: those functions refuse, saying why.
+     parameters: those functions refuse, saying why;
+   - intermediate update (providesIntermediateUpdate): with an intermediateUpdate callback and
+     requiredIntermediateVariables (of the inputs the doStep reads at its stages: f1..f4,
+     F_cyl1, F_cyl2), fmi3DoStep calls it at every RK4 stage time after the step's start in
+     intermediateUpdateMode, where the importer sets those inputs; it gets no intermediate
+     outputs (intermediateVariableGetAllowed = false) and no early return.
    Portable C99. */
 #include <math.h>
 #include <stdio.h>
@@ -62,6 +67,9 @@ typedef struct {
     unsigned categories;            /* bit i: LOG_CATEGORIES[i] enabled */
     int stop_defined;
     double stop_time;
+    fmi3IntermediateUpdateCallback intermediate_update;   /* NULL, or the importer's (CS) */
+    unsigned char intermediate[N_VARIABLES];   /* 1: a requiredIntermediateVariable */
+    size_t n_intermediate;
 } Component;
 
 /* The states an FMU state of each interface type can be in (ST_SAVABLE less the other's modes). */
@@ -179,6 +187,36 @@ static fmi3Instance instantiate(int interface, fmi3String instanceName, fmi3Stri
     return k;
 }
 
+/* 1 if vr is an input the doStep reads at its stages (intermediateUpdate="true" in the model
+   description): f1..f4, F_cyl1, F_cyl2. */
+static int intermediate_input(fmi3ValueReference vr)
+{
+    return vr >= VR_INPUTS && vr < VR_INPUTS + N_FMU_INPUTS && INPUT_SLOTS[vr - VR_INPUTS] < SHEARER_N_RATED;
+}
+
+/* 0 if the requiredIntermediateVariables are usable, else 1 and why. */
+static int intermediate_variables_problem(const fmi3ValueReference vr[], size_t nvr,
+                                          fmi3IntermediateUpdateCallback callback, char *why, size_t size)
+{
+    if (nvr == 0) return 0;
+    if (!vr || !callback) {
+        snprintf(why, size, "nRequiredIntermediateVariables = %lu, but %s is NULL", (unsigned long)nvr,
+                 vr ? "intermediateUpdate" : "requiredIntermediateVariables");
+        return 1;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (intermediate_input(vr[i])) continue;
+        if (vr[i] < N_VARIABLES)
+            snprintf(why, size, "%s (value reference %u) has no intermediateUpdate: only the inputs f1..f4, F_cyl1, "
+                     "F_cyl2 can be required intermediate variables", VARIABLES[vr[i]].name, (unsigned)vr[i]);
+        else
+            snprintf(why, size, "value reference %u in requiredIntermediateVariables is no variable of %s",
+                     (unsigned)vr[i], MODEL_IDENTIFIER);
+        return 1;
+    }
+    return 0;
+}
+
 FMI3_Export fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                                       fmi3String resourcePath, fmi3Boolean visible,
                                                       fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
@@ -199,19 +237,34 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fm
                                                      fmi3LogMessageCallback logMessage,
                                                      fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    (void)resourcePath, (void)visible, (void)earlyReturnAllowed, (void)intermediateUpdate;   /* never returns early */
-    if (eventModeUsed || nRequiredIntermediateVariables > 0) {
+    (void)resourcePath, (void)visible, (void)earlyReturnAllowed;   /* never returns early */
+    const char *function = "fmi3InstantiateCoSimulation";
+    if (eventModeUsed) {
         if (logMessage)
             logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                       eventModeUsed ? "fmi3InstantiateCoSimulation: " MODEL_IDENTIFIER " has no event mode "
-                                       "(hasEventMode=\"false\"): eventModeUsed must be false"
-                                     : "fmi3InstantiateCoSimulation: " MODEL_IDENTIFIER " provides no intermediate "
-                                       "update (providesIntermediateUpdate=\"false\"): no intermediate variables");
+                       "fmi3InstantiateCoSimulation: " MODEL_IDENTIFIER " has no event mode "
+                       "(hasEventMode=\"false\"): eventModeUsed must be false");
         return NULL;
     }
-    (void)requiredIntermediateVariables;
-    return instantiate(IF_CS, instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage,
-                       "fmi3InstantiateCoSimulation");
+    char why[300];
+    if (!intermediate_variables_problem(requiredIntermediateVariables, nRequiredIntermediateVariables,
+                                        intermediateUpdate, why, sizeof why)) {
+        Component *k = (Component *)instantiate(IF_CS, instanceName, instantiationToken, loggingOn,
+                                                instanceEnvironment, logMessage, function);
+        if (k && nRequiredIntermediateVariables > 0) {
+            k->intermediate_update = intermediateUpdate;
+            k->n_intermediate = nRequiredIntermediateVariables;
+            for (size_t i = 0; i < nRequiredIntermediateVariables; i++)
+                k->intermediate[requiredIntermediateVariables[i]] = 1;
+        }
+        return k;
+    }
+    if (logMessage) {
+        char text[400];
+        snprintf(text, sizeof text, "%s: %s", function, why);
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError", text);
+    }
+    return NULL;
 }
 
 FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -234,7 +287,12 @@ FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceNa
 FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
 {
     Component *k = component_of(instance);   /* NULL, a second free, or a pointer never ours: ignored */
-    if (!k || !(k->core.s.mode & MASK_fmi3FreeInstance)) return;
+    if (!k) return;
+    if (k->core.s.mode == ST_INTERMEDIATE_UPDATE_MODE) {   /* its fmi3DoStep runs on below the callback */
+        allowed(k, MASK_fmi3FreeInstance, IFACE_fmi3FreeInstance, "fmi3FreeInstance", ALLOWED_TEXT_fmi3FreeInstance);
+        return;
+    }
+    if (!(k->core.s.mode & MASK_fmi3FreeInstance)) return;
     if (!registry_remove(&live_components, k)) return;
     k->magic = 0;
     free(k);
@@ -301,6 +359,28 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
 
 /* -- variables -------------------------------------------------------------------------------- */
 
+/* Outside intermediateUpdateMode 1; in it, 1 only for a requiredIntermediateVariable (else logged). */
+static int settable_in_intermediate_update(Component *k, fmi3ValueReference vr, const char *function)
+{
+    if (k->core.s.mode != ST_INTERMEDIATE_UPDATE_MODE || (vr < N_VARIABLES && k->intermediate[vr])) return 1;
+    if (vr < N_VARIABLES)
+        instance_log(&k->core, INSTANCE_ERROR, "%s: %s is not among the requiredIntermediateVariables: only those "
+                     "are set in intermediateUpdateMode", function, VARIABLES[vr].name);
+    else
+        instance_log(&k->core, INSTANCE_ERROR, "%s: value reference %u is no variable of %s", function, (unsigned)vr,
+                     MODEL_IDENTIFIER);
+    return 0;
+}
+
+/* In intermediateUpdateMode 0 (logged): this FMU calls it with intermediateVariableGetAllowed = false. */
+static int readable_now(Component *k, const char *function)
+{
+    if (k->core.s.mode != ST_INTERMEDIATE_UPDATE_MODE) return 1;
+    instance_log(&k->core, INSTANCE_ERROR, "%s: no intermediate outputs (intermediateVariableGetAllowed = false): "
+                 "the outputs are read at communication points", function);
+    return 0;
+}
+
 /* Every variable is a scalar: nValues must equal nValueReferences. */
 static int scalars(Instance *m, size_t nvr, size_t nValues, const char *function)
 {
@@ -335,6 +415,7 @@ FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueRefe
                                       size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
     ENTER(fmi3GetFloat64);
+    if (!readable_now(k, "fmi3GetFloat64")) LEAVE(fmi3GetFloat64, fmi3Error);
     LEAVE(fmi3GetFloat64, get_float64(m, valueReferences, nValueReferences, values, nValues));
 }
 
@@ -353,6 +434,7 @@ static fmi3Status set_float64(Component *k, const fmi3ValueReference vr[], size_
                          "continuousTimeMode", function, VARIABLES[vr[i]].name);
             return fmi3Error;
         }
+        if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
     }
     return (fmi3Status)instance_set_reals(m, vr, nvr, values, function);
 }
@@ -382,16 +464,20 @@ FMI3_Export fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueRefe
                                       size_t nValueReferences, fmi3Boolean values[], size_t nValues)
 {
     ENTER(fmi3GetBoolean);
+    if (!readable_now(k, "fmi3GetBoolean")) LEAVE(fmi3GetBoolean, fmi3Error);
     LEAVE(fmi3GetBoolean, get_booleans(m, valueReferences, nValueReferences, values, nValues));
 }
 
-static fmi3Status set_booleans(Instance *m, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
+static fmi3Status set_booleans(Component *k, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
                                size_t nValues)
 {
+    Instance *m = &k->core;
     const char *function = "fmi3SetBoolean";
     fmi3Status status = fmi3OK;
     if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
         return fmi3Error;
+    for (size_t i = 0; i < nvr; i++)
+        if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++)   /* every value is tried, as the FMI 2.0 FMUs do */
         if (instance_set_boolean(m, vr[i], values[i] != fmi3False, function) != INSTANCE_OK) status = fmi3Error;
     return status;
@@ -401,7 +487,7 @@ FMI3_Export fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueRefe
                                       size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
 {
     ENTER(fmi3SetBoolean);
-    LEAVE(fmi3SetBoolean, set_booleans(m, valueReferences, nValueReferences, values, nValues));
+    LEAVE(fmi3SetBoolean, set_booleans(k, valueReferences, nValueReferences, values, nValues));
 }
 
 /* CoalShearer has Float64 and Boolean variables only: a value reference of any other type is
@@ -769,6 +855,21 @@ static int past_stop(const Component *k, double t, double H)
     return isgreater(end - stop, 1e-9 * fmax(1.0, fabs(stop)));
 }
 
+/* The instance's InstanceIntermediate: the importer's callback in intermediateUpdateMode, which
+   it may set the requiredIntermediateVariables in (no outputs, no early return). A call refused
+   there terminates the instance (FMI 3.0), and that ends the step. */
+static InstanceStatus intermediate_update(void *context, double time)
+{
+    Component *k = (Component *)context;
+    fmi3Boolean early = fmi3False;
+    fmi3Float64 early_time = time;
+    k->core.s.mode = ST_INTERMEDIATE_UPDATE_MODE;
+    k->intermediate_update(k->environment, time, fmi3True, fmi3False, fmi3False, fmi3False, &early, &early_time);
+    if (k->core.s.mode != ST_INTERMEDIATE_UPDATE_MODE) return INSTANCE_ERROR;
+    k->core.s.mode = ST_STEP_MODE;
+    return INSTANCE_OK;
+}
+
 static fmi3Status do_step(Component *k, double t, double H, fmi3Boolean *eventHandlingNeeded,
                           fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
@@ -781,7 +882,9 @@ static fmi3Status do_step(Component *k, double t, double H, fmi3Boolean *eventHa
                      "%.17g s given to fmi3EnterInitializationMode", t, H, k->stop_time);
         return fmi3Error;
     }
-    const fmi3Status status = (fmi3Status)instance_do_step(m, t, H);
+    const fmi3Status status = (fmi3Status)(k->n_intermediate > 0
+                                               ? instance_do_step_intermediate(m, t, H, intermediate_update, k)
+                                               : instance_do_step(m, t, H));
     *eventHandlingNeeded = fmi3False;   /* no events */
     *terminateSimulation = fmi3False;   /* the FMU never asks the importer to stop */
     *earlyReturn = fmi3False;           /* the whole step, or none (fmi3Discard: the state kept) */

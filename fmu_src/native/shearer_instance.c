@@ -566,11 +566,49 @@ InstanceStatus instance_no_variable_of_type(Instance *m, const unsigned int vr[]
 
 /* -- the step ------------------------------------------------------------------------ */
 
+/* A step's intermediate update (instance_do_step_intermediate): shearer_do_step_sourced's
+   source, which hands control to the front at each stage time and reads the inputs then. */
+typedef struct {
+    Instance *m;
+    InstanceIntermediate intermediate;
+    void *context;
+    FpEnvironment *host;             /* the host's floating-point environment, its own in the callback */
+    double t;                        /* s: the step's start */
+    double offset[2];                /* N: F_cyl1, F_cyl2 referred to the step's strokes less as set */
+    int asked;                       /* the number of intermediate updates so far */
+    double time;                     /* s: the last one's time */
+    double raw[SHEARER_N_RATED];     /* the inputs as the host left them then */
+    InstanceStatus ended;            /* the front's status when it ended the step */
+} Intermediate;
+
+static int intermediate_inputs(void *env, double tau, double *stage, long *where)
+{
+    Intermediate *u = (Intermediate *)env;
+    double inputs[SHEARER_N_INPUTS];
+    u->asked++;
+    u->time = u->t + tau;
+    fp_leave(*u->host);              /* the host runs in its own environment, ours comes back after */
+    const InstanceStatus status = u->intermediate(u->context, u->time);
+    *u->host = fp_enter();
+    if (status > INSTANCE_WARNING) {
+        u->ended = status;
+        *where = -1;
+        return SHEARER_SOURCE_ENDED;
+    }
+    kernel_inputs(u->m->s.values, inputs);
+    for (int i = 0; i < SHEARER_N_RATED; i++) {   /* F_cyl: the step's referral kept (dostep.refer_port) */
+        u->raw[i] = inputs[i];
+        stage[i] = i < 4 ? inputs[i] : inputs[i] + u->offset[i - 4];
+    }
+    return SHEARER_OK;
+}
+
 /* As stepper.checked_step and HeldInputStepper.step: the step size, then the
    time, then the substep count; the inputs and the resulting state are checked
    by shearer_do_step, which changes nothing when it refuses (INSTANCE_DISCARD: FMI 2.0's
-   front then keeps the instance stepFailed until fmi2SetFMUstate or fmi2Reset). */
-static InstanceStatus do_step(Instance *m, const double t, const double H)
+   front then keeps the instance stepFailed until fmi2SetFMUstate or fmi2Reset). With
+   u->intermediate, shearer_do_step_sourced reads the inputs afresh at every stage. */
+static InstanceStatus do_step(Instance *m, const double t, const double H, Intermediate *u)
 {
     char a[32], b[32], d[32], text[1200];
     if (!(isfinite(H) && isgreater(H, 0.0))) {
@@ -599,9 +637,20 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
     double strokes[4];
     kernel_inputs(values, inputs);
     shearer_port_strokes(values + VR_OUTPUTS, strokes);
+    const double F_set[2] = {inputs[4], inputs[5]};
     shearer_refer_port(inputs, strokes, m->s.port_ref);
-    int status = shearer_do_step(m->s.x, H, n, inputs, m->s.input_derivatives, values + VR_PARAMS,
-                                 values[VR_EXTERNAL_HYDRAULICS] != 0.0, values + VR_OUTPUTS, m->work, &where);
+    const int external = values[VR_EXTERNAL_HYDRAULICS] != 0.0;
+    int status;
+    if (u->intermediate) {
+        u->t = t;
+        u->offset[0] = inputs[4] - F_set[0];
+        u->offset[1] = inputs[5] - F_set[1];
+        status = shearer_do_step_sourced(m->s.x, H, n, inputs, intermediate_inputs, u, values + VR_PARAMS, external,
+                                         values + VR_OUTPUTS, m->work, &where);
+    } else {
+        status = shearer_do_step(m->s.x, H, n, inputs, m->s.input_derivatives, values + VR_PARAMS, external,
+                                 values + VR_OUTPUTS, m->work, &where);
+    }
     if (status == SHEARER_OK) {
         m->s.time = t + H;
         shearer_next_reference(strokes, H, m->s.port_ref);
@@ -613,6 +662,13 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
         for (int i = 0; i < N_FMU_INPUTS; i++)
             if (INPUT_SLOTS[i] == where) name = VARIABLES[VR_INPUTS + i].name, unit = VARIABLES[VR_INPUTS + i].unit;
         const char *value = real_text(inputs[where], a);
+        char stage_name[120];
+        if (u->asked && where < SHEARER_N_RATED) {   /* a value the host gave in an intermediate update */
+            snprintf(stage_name, sizeof stage_name, "%s (set in the intermediate update at t = %s s)", name,
+                     real_text(u->time, d));
+            name = stage_name;
+            value = real_text(u->raw[where], a);
+        }
         if (status == SHEARER_INPUT_NOT_FINITE)
             FILL(text, sizeof text, INPUT_NOT_FINITE_MESSAGE, {"name", name}, {"value", value});
         else
@@ -636,6 +692,10 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
         FILL(text, sizeof text, STEP_REFUSED_MESSAGE, {"t", real_text(t, a)}, {"H", real_text(H, b)},
              {"problem", problem});
         instance_log(m, INSTANCE_DISCARD, "%s", text);
+    } else if (status == SHEARER_SOURCE_ENDED && u->ended > INSTANCE_WARNING) {   /* the front logged why */
+        instance_log(m, u->ended, "doStep from t = %s s ended by the intermediate update at t = %s s; state kept "
+                     "at the start of the step", real_text(t, d), real_text(u->time, a));
+        return u->ended;
     } else {
         instance_log(m, INSTANCE_DISCARD, "doStep at t = %s s: the generated doStep returned status %d (code %ld); "
                     "state unchanged", real_text(t, d), status, where);
@@ -645,8 +705,17 @@ static InstanceStatus do_step(Instance *m, const double t, const double H)
 
 InstanceStatus instance_do_step(Instance *m, double t, double H)
 {
-    const FpEnvironment host = fp_enter();
-    const InstanceStatus status = do_step(m, t, H);
+    return instance_do_step_intermediate(m, t, H, NULL, NULL);
+}
+
+InstanceStatus instance_do_step_intermediate(Instance *m, double t, double H, InstanceIntermediate intermediate,
+                                             void *context)
+{
+    FpEnvironment host = fp_enter();
+    Intermediate u;
+    memset(&u, 0, sizeof u);
+    u.m = m, u.intermediate = intermediate, u.context = context, u.host = &host;
+    const InstanceStatus status = do_step(m, t, H, &u);
     fp_leave(host);
     return status;
 }

@@ -106,6 +106,16 @@ InstanceStatus instance_exit_initialization(Instance *m);
 /* One communication step from t of H: INSTANCE_OK, or INSTANCE_DISCARD (logged) with the
    state unchanged. */
 InstanceStatus instance_do_step(Instance *m, double t, double H);
+/* FMI 3.0's intermediate update: intermediate(context, time) is called at each stage time after
+   t, in time order (t < time <= t + H: the middle and end of every substep), and may set inputs;
+   the doStep then reads the ones it uses (f1..f4; F_cyl1, F_cyl2 with external hydraulics, the
+   step's referral kept), checked as inputs. A status above INSTANCE_WARNING ends the step with
+   it (the state kept), logged. */
+typedef InstanceStatus (*InstanceIntermediate)(void *context, double time);
+/* instance_do_step with the inputs between communication points from intermediate (NULL: held,
+   or extrapolated from the input derivatives, as instance_do_step). */
+InstanceStatus instance_do_step_intermediate(Instance *m, double t, double H, InstanceIntermediate intermediate,
+                                             void *context);
 
 /* -- Model Exchange: the continuous states are the outputs u .. phi2_dot (x of the doStep), their
    derivatives der(u) .. der(phi2_dot) are VR_DERIVATIVES .. + 9; nx must be SHEARER_N_STATES.

@@ -152,3 +152,26 @@ def test_the_guided_ssp_system_with_derivatives_is_second_order_and_within_the_b
     core = jacobi_run(1e-3, T, derivatives=1, params=GUIDED, backend=None)
     print("SSP vs core:", np.max(np.abs(runs[1e-3, 1] - core)) / np.max(np.abs(core)))
     assert np.max(np.abs(runs[1e-3, 1] - core)) <= 1e-13 * np.max(np.abs(core))   # measured 4.1e-15
+
+
+# -- the FMI 3.0 FMU: the same interpolant through intermediate update ------------------------------
+
+def test_shearer_run_gives_an_fmi3_fmu_the_interpolant_through_intermediate_update(native_fmi3_fmu,
+                                                                                  native_shearer_fmu, reference):
+    """FMI 3.0 has no input derivatives: shearer_host.run sets f1..f4 to the table's interpolant
+    at each intermediate update instead. The FMI 3.0 FMU then gives the FMI 2.0 FMU's run with
+    the table's derivatives to round-off (time - t_k against the FMU's own tau), within the
+    bound of the continuous-load solution; held, it is not."""
+    H = 1e-3
+    runs = {name: simulate_fmu(GUIDED, HarmonicLoads(), T, H, fmu=fmu, rk4_max_step=1e-3, input_derivatives=d)
+            for name, fmu, d in (("fmi3", native_fmi3_fmu, True), ("fmi2", native_shearer_fmu, True),
+                                 ("fmi3 held", native_fmi3_fmu, False))}
+    q = {name: np.stack([run[name_] for name_ in COORDINATES], axis=-1) for name, run in runs.items()}
+    scale = np.ptp(q["fmi2"], axis=0)
+    twin = np.max(np.abs(q["fmi3"] - q["fmi2"]) / scale)
+    assert twin <= 1e-12, twin
+    error = range_error(q["fmi3"], reference[::round(H / FINE)])
+    held = range_error(q["fmi3 held"], reference[::round(H / FINE)])
+    print(f"FMI 3.0 FMU, the table's interpolant by intermediate update, 10 s at 1 ms: error / range "
+          f"{np.max(error):.3g} (held {np.max(held):.3g}), from the FMI 2.0 FMU with the derivatives {twin:.3g}")
+    assert np.all(error <= BOUND) and np.max(held) >= HELD / 2, (error, held)
