@@ -15,7 +15,9 @@ FMU systems equal it to 1e-13), over 1 s, with the numba backend.
 4. Loads between communication points (issue 20): the guided preset over 10 s, the
    loads held over each step or extrapolated with their first or second time
    derivatives (what fmi2GetRealOutputDerivatives -> fmi2SetRealInputDerivatives
-   hands over), against the continuous-load solution (shearer_core.simulate at
+   hands over), or set at every RK4 stage (FMI 3.0's intermediate update with the
+   exact loads: shearer_core.simulate at the same RK4 substeps, the RK4's own error,
+   which no handing-over can beat), against the continuous-load solution (shearer_core.simulate at
    REF_DT, Eq. 8 at every RK4 stage); max |difference| / range (max - min) of each
    coordinate. `--skip-derivatives` leaves it out, `--only-derivatives` prints it alone.
 """
@@ -39,6 +41,8 @@ NAMES = ("u", "w", "theta", "phi1", "phi2")
 DERIVATIVE_T = 10.0
 DERIVATIVE_STEPS = (4e-3, 2e-3, 1e-3, 5e-4)
 REF_DT = 5e-5
+STAGES = "exact at every stage (FMI 3.0 intermediate update)"
+MAX_STEP = 1e-3   # jacobi_run's RK4 substep
 
 
 
@@ -104,11 +108,15 @@ def input_derivatives():
     """Table 4: guided, held vs first- vs second-order input derivatives, against continuous loads."""
     params = ShearerParams.guided()
     reference = continuous_reference(DERIVATIVE_T, REF_DT, params, backend="numba")
-    runs = {label: [] for label in ("held", "1st-order derivatives", "2nd-order derivatives")}
+    orders = ("held", "1st-order derivatives", "2nd-order derivatives")
+    runs = {label: [] for label in orders + (STAGES,)}
     for H in DERIVATIVE_STEPS:
-        for order, label in enumerate(runs):
+        for order, label in enumerate(orders):
             coupled = jacobi_run(H, DERIVATIVE_T, derivatives=order, params=params, backend="numba")
             runs[label].append(range_error(coupled, reference[::round(H / REF_DT)]))
+        substeps = max(1, round(H / MAX_STEP))   # jacobi_run's: ceil(H / max_step)
+        staged = continuous_reference(DERIVATIVE_T, H / substeps, params, every=substeps, backend="numba")
+        runs[STAGES].append(range_error(staged, reference[::round(H / REF_DT)]))
     return _table(f"Loads between communication points: guided preset, {DERIVATIVE_T:g} s, loads held or "
                   f"extrapolated from their derivatives, against the continuous-load solution (RK4 at "
                   f"{REF_DT:g} s), max |difference| / range of each coordinate:", DERIVATIVE_STEPS, runs)

@@ -5,8 +5,10 @@
 fmpy's FMU2Slave, the loads (Eq. 8, or --input-file's trace) as an input table
 at the communication points plus the table's own derivatives, the slope of its
 piecewise-linear interpolant over the step ahead (shearer_host.run): the FMU
-then sees the interpolant itself within each step. --hold-inputs leaves the
-derivatives out (fmpy.simulate_fmu: each sample held over its step).
+then sees the interpolant itself within each step. An FMI 3.0 FMU (no input
+derivatives in FMI 3.0) gets the same interpolant through intermediate update,
+set at every RK4 stage (fmpy's FMU3Slave). --hold-inputs leaves the derivatives
+out (fmpy.simulate_fmu: each sample held over its step).
 """
 from __future__ import annotations
 

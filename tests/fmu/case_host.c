@@ -1,10 +1,16 @@
 /* A compact C host that runs one case and writes every output of every step as raw
    doubles, so that two builds (linux64 .so, win64 .dll under Wine) can be compared bit
    for bit (tests/fmu/test_wine.py). Portable C99: dlopen or LoadLibrary. The host does
-   no arithmetic of its own beyond t_k = k * H: the loads come sampled in the case file.
+   no arithmetic of its own beyond t_k = k * H (and fmi3iu's interpolant): the loads come sampled
+   in the case file.
 
        case_host fmu LIBRARY GUID CASE OUT      an FMI 2.0 co-simulation FMU's binary
        case_host fmi3 LIBRARY TOKEN CASE OUT    an FMI 3.0 co-simulation FMU's binary (same case)
+       case_host fmi3iu LIBRARY TOKEN CASE OUT  the same with intermediate update: the inputs are the
+                                                requiredIntermediateVariables, and at each update the
+                                                callback sets them to the case's piecewise-linear
+                                                interpolant, row_k + (time - t_k) / H (row_k+1 - row_k)
+                                                (the last row held)
        case_host fmi3me LIBRARY TOKEN CASE OUT  the same through FMI 3.0 Model Exchange: classical RK4
                                                 of step H over fmi3GetContinuousStateDerivatives, the
                                                 inputs held over each step (what the doStep does)
@@ -195,9 +201,35 @@ static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String c
 
 #define OK3(call) do { fmi3Status s_ = (call); if (s_ != fmi3OK) fail(3, #call, (long)s_); } while (0)
 
+/* fmi3iu's intermediate update: the inputs between rows k and k + 1 of the case. */
+typedef struct {
+    fmi3SetFloat64TYPE *set_float;
+    fmi3Instance instance;
+    const fmi3ValueReference *vr;
+    const double *row, *next_row;
+    long n;
+    double t, H;
+    double *values;
+    int failed;
+} Interpolant;
+
+static void interpolate(fmi3InstanceEnvironment env, fmi3Float64 time, fmi3Boolean set_requested,
+                        fmi3Boolean get_allowed, fmi3Boolean step_finished, fmi3Boolean can_return_early,
+                        fmi3Boolean *early_return_requested, fmi3Float64 *early_return_time)
+{
+    Interpolant *u = (Interpolant *)env;
+    (void)get_allowed, (void)step_finished, (void)can_return_early, (void)early_return_time;
+    *early_return_requested = fmi3False;
+    if (!set_requested) return;
+    const double s = (time - u->t) / u->H;
+    for (long i = 0; i < u->n; i++) u->values[i] = u->row[i] + s * (u->next_row[i] - u->row[i]);
+    if (u->set_float(u->instance, u->vr, (size_t)u->n, u->values, (size_t)u->n) != fmi3OK) u->failed = 1;
+}
+
 /* The FMI 2.0 case through FMI 3.0 co-simulation: parameters set in instantiated, the first
-   inputs in initialization mode, then set, fmi3DoStep, get per step. */
-static int run_fmi3(void *library, const char *token, FILE *out)
+   inputs in initialization mode, then set, fmi3DoStep, get per step; with intermediate, the
+   inputs also at each intermediate update (interpolate). */
+static int run_fmi3(void *library, const char *token, FILE *out, int intermediate)
 {
     fmi3InstantiateCoSimulationTYPE *instantiate =
         (fmi3InstantiateCoSimulationTYPE *)needed(library, "fmi3InstantiateCoSimulation");
@@ -230,9 +262,13 @@ static int run_fmi3(void *library, const char *token, FILE *out)
     const double *inputs = case_data + case_at;
     double *row = malloc(sizeof *row * (size_t)(n_out + 1));
 
-    fmi3Instance c = instantiate("case", token, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0, NULL,
-                                 logger3, NULL);
+    Interpolant u = {set_float, NULL, in_vr, inputs, inputs, n_in, 0.0, H, malloc(sizeof(double) * (size_t)(n_in + 1)),
+                     0};
+    fmi3Instance c = instantiate("case", token, NULL, fmi3False, fmi3False, fmi3False, fmi3False,
+                                 intermediate ? in_vr : NULL, intermediate ? (size_t)n_in : 0, &u, logger3,
+                                 intermediate ? interpolate : NULL);
     if (!c) fail(3, "fmi3InstantiateCoSimulation returned NULL", 0);
+    u.instance = c;
     if (n_set) OK3(set_float(c, set_vr, (size_t)n_set, set_value, (size_t)n_set));
     OK3(enter(c, fmi3False, 0.0, 0.0, fmi3True, (double)n_steps * H));
     if (n_in && n_steps) OK3(set_float(c, in_vr, (size_t)n_in, inputs, (size_t)n_in));
@@ -243,14 +279,18 @@ static int run_fmi3(void *library, const char *token, FILE *out)
         fmi3Boolean event = fmi3True, stop = fmi3True, early = fmi3True;
         double reached = -1.0;
         if (n_in) OK3(set_float(c, in_vr, (size_t)n_in, inputs + k * n_in, (size_t)n_in));
+        u.t = (double)k * H;
+        u.row = inputs + k * n_in;
+        u.next_row = k + 1 < n_steps ? u.row + n_in : u.row;
         OK3(do_step(c, (double)k * H, H, fmi3True, &event, &stop, &early, &reached));
         if (event || stop || early || reached != (double)k * H + H) fail(3, "fmi3DoStep did not reach t + H", k);
+        if (u.failed) fail(3, "fmi3SetFloat64 in intermediate update", k);
         OK3(get_float(c, out_vr, (size_t)n_out, row, (size_t)n_out));
         if (fwrite(row, sizeof *row, (size_t)n_out, out) != (size_t)n_out) fail(2, "cannot write", k);
     }
     OK3(terminate(c));
     free_instance(c);
-    free(set_vr), free(set_value), free(in_vr), free(out_vr), free(row);
+    free(set_vr), free(set_value), free(in_vr), free(out_vr), free(row), free(u.values);
     return (int)n_steps;
 }
 
@@ -345,10 +385,12 @@ static int run_fmi3_me(void *library, const char *token, FILE *out)
 int main(int argc, char **argv)
 {
     int fmi3 = argc == 6 && strcmp(argv[1], "fmi3") == 0, fmi3me = argc == 6 && strcmp(argv[1], "fmi3me") == 0;
-    int fmu = fmi3 || fmi3me || (argc == 6 && strcmp(argv[1], "fmu") == 0);
+    int fmi3iu = argc == 6 && strcmp(argv[1], "fmi3iu") == 0;
+    int fmu = fmi3 || fmi3me || fmi3iu || (argc == 6 && strcmp(argv[1], "fmu") == 0);
     int dostep = argc == 5 && strcmp(argv[1], "dostep") == 0;
     if (!fmu && !dostep) {
-        fprintf(stderr, "usage: case_host fmu|fmi3|fmi3me LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE OUT\n");
+        fprintf(stderr, "usage: case_host fmu|fmi3|fmi3me|fmi3iu LIBRARY GUID CASE OUT | case_host dostep LIBRARY CASE "
+                "OUT\n");
         return 2;
     }
     void *library = open_library(argv[2]);
@@ -356,7 +398,7 @@ int main(int argc, char **argv)
     read_case(argv[fmu ? 4 : 3]);
     FILE *out = fopen(argv[fmu ? 5 : 4], "wb");
     if (!out) fail(2, "cannot open the output file", 0);
-    int steps = fmi3me ? run_fmi3_me(library, argv[3], out) : fmi3 ? run_fmi3(library, argv[3], out)
+    int steps = fmi3me ? run_fmi3_me(library, argv[3], out) : fmi3 || fmi3iu ? run_fmi3(library, argv[3], out, fmi3iu)
                 : fmu ? run_fmu(library, argv[3], out) : run_dostep(library, out);
     if (fclose(out) != 0) fail(2, "cannot close the output file", 0);
     printf("ok %d\n", steps);

@@ -34,7 +34,7 @@ from shearer_core.interface import OUTPUTS, VARIABLES
 from shearer_core.stepper import HeldInputStepper
 from shearer_host import native, native_fmi3
 
-from test_native_fmi3 import Logged, _extract, _token
+from test_native_fmi3 import LINUX, Logged, _extract, _token, c_host  # noqa: F401 (a fixture)
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy.fmi3 import FMU3Slave   # noqa: E402
@@ -339,3 +339,41 @@ def test_a_nan_set_in_intermediate_update_is_refused_by_name_and_time(fmi3_dir):
                          "step refused, state unchanged"], host.log.lines
     assert host.state() == before
     assert host.fmu.getFloat64([native_fmi3.TIME_VR])[0] == 0.0   # not advanced: the step can be retried
+
+
+# -- a C host without Python ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("preset", ["paper", "guided"])
+def test_a_c_host_gets_the_python_hosts_bits(c_host, fmi3_dir, preset, tmp_path):
+    """case_host's fmi3iu mode (the 30 s case, its callback setting f1..f4 to the case's
+    interpolant in C) against this module's Host doing the same calls and arithmetic."""
+    from test_wine import N_STEPS, fmu_case, run_host
+    from shearer_core.params import PRESETS
+    from test_wine import _loads
+
+    ours = run_host(c_host, ["fmi3iu", fmi3_dir / LINUX.binary(native.MODEL, 3), _token(fmi3_dir)],
+                    fmu_case(preset), tmp_path / "c")
+    loads = _loads()
+    at = {"k": 0}
+
+    def interpolant(time):
+        k = at["k"]
+        row, after = loads[k], loads[k + 1] if k + 1 < N_STEPS else loads[k]
+        s = (time - k * H) / H
+        return [float(row[i] + s * (after[i] - row[i])) for i in range(4)]
+
+    host = Host(fmi3_dir, required=LOADS, values=interpolant, name="python")
+    changes = PRESETS[preset]
+    if changes:
+        host.fmu.setFloat64([VR[n] for n in changes], list(changes.values()))
+    host.fmu.enterInitializationMode(startTime=0.0, stopTime=N_STEPS * H)
+    host.fmu.setFloat64([VR[n] for n in LOADS], [float(v) for v in loads[0]])
+    host.fmu.exitInitializationMode()
+    vrs = [VR[v.name] for v in OUTPUTS]
+    rows = [host.fmu.getFloat64(vrs)]
+    for k in range(N_STEPS):
+        at["k"] = k
+        host.fmu.setFloat64([VR[n] for n in LOADS], [float(v) for v in loads[k]])
+        assert host.step(k * H) == OK, host.log.errors()
+        rows.append(host.fmu.getFloat64(vrs))
+    assert ours.tobytes() == np.asarray(rows).tobytes()

@@ -6,7 +6,8 @@ every communication point as shearer_host.run.input_table samples them; all outp
 every step) on:
 - the native FMU's binaries/linux64 .so, and its win64 .dll under Wine;
 - the native FMI 3.0 FMU's binaries/x86_64-linux .so and x86_64-windows .dll (case_host's
-  fmi3 mode: FMI 3.0 co-simulation);
+  fmi3 mode: FMI 3.0 co-simulation; fmi3iu: the same with the loads set at every
+  intermediate update, the case's interpolant);
 - the pythonfmu FMU's compiled doStep, resources/dostep/linux64 and win64.
 The outputs must be equal bit for bit. The loads are computed here, once, so that the
 hosts' own libm plays no part.
@@ -163,7 +164,8 @@ def native_runs(wine, native_shearer_fmu, hosts, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def fmi3_runs(wine, native_fmi3_fmu, hosts, tmp_path_factory):
-    """{(preset, target): outputs} of the native FMI 3.0 FMU's x86_64-linux and x86_64-windows binaries."""
+    """{(preset, target) or (preset, target, "fmi3iu"): outputs} of the native FMI 3.0 FMU's x86_64-linux
+    and x86_64-windows binaries, held and with intermediate update."""
     folder = tmp_path_factory.mktemp("fmi3_runs")
     with zipfile.ZipFile(native_fmi3_fmu) as archive:
         archive.extractall(folder / "fmu")
@@ -175,6 +177,8 @@ def fmi3_runs(wine, native_fmi3_fmu, hosts, tmp_path_factory):
             binary = folder / "fmu" / target.binary(native.MODEL, fmi_version=3)
             runs[preset, target] = run_host(hosts[target], ["fmi3", binary, token], fmu_case(preset),
                                             folder / f"{preset}-{target.name}", env=wine)
+            runs[preset, target, "fmi3iu"] = run_host(hosts[target], ["fmi3iu", binary, token], fmu_case(preset),
+                                                      folder / f"{preset}-{target.name}-iu", env=wine)
     return runs
 
 
@@ -202,6 +206,12 @@ def test_the_native_win64_dll_gives_the_linux64_bits(native_runs, preset):
 def test_the_native_fmi3_win64_dll_gives_the_linux64_bits_and_the_fmi2_ones(fmi3_runs, native_runs, preset):
     assert_same_bits(fmi3_runs[preset, WINDOWS], fmi3_runs[preset, LINUX])
     assert fmi3_runs[preset, LINUX].tobytes() == native_runs[preset, LINUX].tobytes()
+
+
+@pytest.mark.parametrize("preset", PRESET_NAMES)
+def test_intermediate_update_in_the_fmi3_win64_dll_gives_the_linux64_bits(fmi3_runs, preset):
+    assert_same_bits(fmi3_runs[preset, WINDOWS, "fmi3iu"], fmi3_runs[preset, LINUX, "fmi3iu"])
+    assert fmi3_runs[preset, LINUX, "fmi3iu"].tobytes() != fmi3_runs[preset, LINUX].tobytes()   # the loads moved
 
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)
