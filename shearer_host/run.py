@@ -98,46 +98,23 @@ def simulate_with_derivatives(fmu, values, table, t_end, outputs, order=1) -> di
     """fmpy.simulate_fmu's co-simulation calls on FMU2Slave (the same steps t_k+1 - t_k
     between the table's times), with fmi2SetRealInputDerivatives of f1..f4
     (table_derivatives) after the table's values at each t_k; order 0: none, fmpy's run."""
-    import shutil
-
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
-    from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
 
     md = read_model_description(str(fmu))
     if order and not md.coSimulation.canInterpolateInputs:
         raise ValueError(f"{fmu}: input derivatives asked for, but it does not declare canInterpolateInputs")
-    variables = {v.name: v for v in md.modelVariables}
-    names = [name for name in table.dtype.names[1:] if name in variables]
-    vrs = [variables[name].valueReference for name in names]
-    rated = [variables[name].valueReference for name in LOAD_COLUMNS]
-    slopes, read = table_derivatives(table), [variables[name].valueReference for name in outputs]
-    unzipped = extract(str(fmu))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="shearer")
-    try:
+
+    def start(slave, rated):
         slave.instantiate()
         slave.setupExperiment(startTime=0.0, stopTime=t_end)
-        pending = apply_start_values(slave, md, values, settable=settable_in_instantiated)
-        slave.enterInitializationMode()
-        apply_start_values(slave, md, pending, settable=settable_in_initialization_mode)
-        slave.setReal(vrs, [float(table[name][0]) for name in names])
-        slave.exitInitializationMode()
-        rows = [slave.getReal(read)]
-        times = [float(t) for t in table["time"]]
-        for k in range(table.size - 1):
-            slave.setReal(vrs, [float(table[name][k]) for name in names])   # resets the derivatives
-            if order:
-                slave.setRealInputDerivatives(rated, [1] * len(rated), [float(v) for v in slopes[k]])
-            slave.doStep(currentCommunicationPoint=times[k], communicationStepSize=times[k + 1] - times[k])
-            rows.append(slave.getReal(read))
-        slave.terminate()
-        slave.freeInstance()
-    finally:
-        shutil.rmtree(unzipped, ignore_errors=True)
-    columns = np.asarray(rows, dtype=float)
-    return {"time": np.asarray(table["time"], dtype=float),
-            **{name: columns[:, j] for j, name in enumerate(outputs)}}
+
+    def before_step(slave, rated, k, slopes):   # after the values, which reset the derivatives
+        if order:
+            slave.setRealInputDerivatives(rated, [1] * len(rated), [float(v) for v in slopes[k]])
+
+    return _table_run(md, fmu, FMU2Slave, values, table, outputs, start, lambda slave: slave.enterInitializationMode(),
+                      before_step)
 
 
 def simulate_with_intermediate_update(fmu, values, table, t_end, outputs) -> dict:
@@ -145,50 +122,77 @@ def simulate_with_intermediate_update(fmu, values, table, t_end, outputs) -> dic
     FMU3Slave, f1..f4 required intermediate variables, set at each intermediate update inside
     the step from t_k to the table's interpolant there, f(t_k) + slope (time - t_k)
     (table_derivatives' slope over the step ahead)."""
-    import shutil
-
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi3 import FMU3Slave
-    from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
 
     md = read_model_description(str(fmu))
     if not md.coSimulation.providesIntermediateUpdate:
         raise ValueError(f"{fmu}: the table's interpolant asked for, but this FMI 3.0 FMU does not declare "
                          "providesIntermediateUpdate (run it with --hold-inputs)")
+    step = {"slave": None, "rated": [], "t": 0.0, "base": [], "slope": [], "failed": None}
+
+    def intermediate_update(env, time, set_requested, get_allowed, finished, can_return_early, early, early_time):
+        try:   # nothing may cross the FMU's C frames
+            tau = time - step["t"]
+            step["slave"].setFloat64(step["rated"], [u + tau * v for u, v in zip(step["base"], step["slope"])])
+        except Exception as error:
+            step["failed"] = error
+
+    def start(slave, rated):
+        step.update(slave=slave, rated=rated)
+        slave.instantiate(intermediateUpdate=intermediate_update, requiredIntermediateVariables=rated)
+
+    def before_step(slave, rated, k, slopes):
+        step.update(t=float(table["time"][k]), base=[float(table[name][k]) for name in LOAD_COLUMNS],
+                    slope=[float(v) for v in slopes[k]])
+
+    def after_step(k):
+        if step["failed"] is not None:
+            raise RuntimeError(f"intermediate update in the step from t = {float(table['time'][k])} s failed: "
+                               f"{step['failed']}")
+
+    return _table_run(md, fmu, FMU3Slave, values, table, outputs, start,
+                      lambda slave: slave.enterInitializationMode(startTime=0.0, stopTime=t_end),
+                      before_step, after_step)
+
+
+def _table_run(md, fmu, slave_class, values, table, outputs, start, enter_initialization, before_step,
+               after_step=None) -> dict:
+    """fmpy.simulate_fmu's co-simulation calls on an FMU2Slave or FMU3Slave: start(slave, rated
+    value references) instantiates, the start values, the table's first row in initialization
+    mode, then at each t_k the row, before_step(slave, rated, k, table_derivatives), doStep to
+    t_k+1, after_step(k), the outputs. Returns name -> array, 'time' first."""
+    import shutil
+
+    from fmpy import extract
+    from fmpy.simulation import apply_start_values, settable_in_initialization_mode, settable_in_instantiated
+
     variables = {v.name: v for v in md.modelVariables}
     names = [name for name in table.dtype.names[1:] if name in variables]
     vrs = [variables[name].valueReference for name in names]
     rated = [variables[name].valueReference for name in LOAD_COLUMNS]
     slopes, read = table_derivatives(table), [variables[name].valueReference for name in outputs]
-    step = {"t": 0.0, "base": [0.0] * len(rated), "slope": [0.0] * len(rated), "failed": None}
-
-    def intermediate_update(env, time, set_requested, get_allowed, finished, can_return_early, early, early_time):
-        try:   # nothing may cross the FMU's C frames
-            tau = time - step["t"]
-            slave.setFloat64(rated, [u + tau * v for u, v in zip(step["base"], step["slope"])])
-        except Exception as error:
-            step["failed"] = error
-
     unzipped = extract(str(fmu))
-    slave = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="shearer")
+    slave = slave_class(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName="shearer")
+    fmi3 = md.fmiVersion.startswith("3.")
+    set_reals, get_reals = (slave.setFloat64, slave.getFloat64) if fmi3 else (slave.setReal, slave.getReal)
     try:
-        slave.instantiate(intermediateUpdate=intermediate_update, requiredIntermediateVariables=rated)
+        start(slave, rated)
         pending = apply_start_values(slave, md, values, settable=settable_in_instantiated)
-        slave.enterInitializationMode(startTime=0.0, stopTime=t_end)
+        enter_initialization(slave)
         apply_start_values(slave, md, pending, settable=settable_in_initialization_mode)
-        slave.setFloat64(vrs, [float(table[name][0]) for name in names])
+        set_reals(vrs, [float(table[name][0]) for name in names])
         slave.exitInitializationMode()
-        rows = [slave.getFloat64(read)]
+        rows = [get_reals(read)]
         times = [float(t) for t in table["time"]]
         for k in range(table.size - 1):
-            slave.setFloat64(vrs, [float(table[name][k]) for name in names])
-            step.update(t=times[k], base=[float(table[name][k]) for name in LOAD_COLUMNS],
-                        slope=[float(v) for v in slopes[k]])
+            set_reals(vrs, [float(table[name][k]) for name in names])
+            before_step(slave, rated, k, slopes)
             slave.doStep(currentCommunicationPoint=times[k], communicationStepSize=times[k + 1] - times[k])
-            if step["failed"] is not None:
-                raise RuntimeError(f"intermediate update at t = {times[k]} s failed: {step['failed']}")
-            rows.append(slave.getFloat64(read))
+            if after_step:
+                after_step(k)
+            rows.append(get_reals(read))
         slave.terminate()
         slave.freeInstance()
     finally:
