@@ -176,7 +176,10 @@ class HeldInputStepper:
         """Advance from current_time by H with the inputs (dostep.INPUTS order) already
         in the input buffer: the FMU's hot path, after `use_buffers`. The outputs are
         in `output_buffer` (the `outputs` list is left as it was). Raises StepError as `step`."""
-        if H == self._memo[0] and current_time == self.time:   # the usual step: checked before
+        # The usual step: H checked before, and the host's t_k the model time (a host's k * dt is
+        # often an ulp off the sum of its steps: time_matches, as checked_step would decide).
+        if H == self._memo[0] and (current_time == self.time or (
+                isinstance(current_time, float) and dostep.time_matches(current_time, self.time))):
             n = self._memo[1]
         else:
             n = checked_step(current_time, H, self.time, self.max_step)
