@@ -84,3 +84,20 @@ def test_the_compiled_engine_refuses_buffers_it_would_overrun(c_engine):
         c_engine.bind(x, c_engine.zeros(N_IN), c_engine.zeros(2 * N_IN - 1), p, False, out, work, where)
     step = c_engine.bind(x, c_engine.zeros(N_IN), c_engine.zeros(2 * N_IN), p, False, out, work, where)
     assert step(1e-3, 1) == dostep.OK
+
+
+def test_the_memoized_step_takes_a_time_an_ulp_off_and_refuses_one_beyond_the_tolerance():
+    """step_inputs skips checked_step when H is the last one's and t_k matches the model time
+    (dostep.time_matches): an ulp off is the same step, 1e-6 s off is refused as checked_step does."""
+    from shearer_core.stepper import StepError
+    stepper = HeldInputStepper(ShearerParams(), None, 5e-4, backend="python")
+    fresh = HeldInputStepper(ShearerParams(), None, 5e-4, backend="python")
+    stepper.step(0.0, 1e-3, _inputs(0)[:4])
+    fresh.step(0.0, 1e-3, _inputs(0)[:4])
+    t = math.nextafter(stepper.time, 1.0)          # what a host's k * dt gives
+    fresh._memo = (None, None)                       # the unmemoized path: checked_step decides
+    stepper.step(t, 1e-3, _inputs(1)[:4])
+    fresh.step(t, 1e-3, _inputs(1)[:4])
+    assert stepper.x == fresh.x and stepper.last_substeps == 2
+    with pytest.raises(StepError, match="but the model is at t = 0.002 s"):
+        stepper.step(stepper.time + 1e-6, 1e-3, _inputs(2)[:4])
