@@ -220,7 +220,7 @@ static int derivatives_in_use(const double *derivatives, int external_hydraulics
 }}
 
 /* dostep._input_code */
-static int input_code(double value)
+int shearer_input_code(double value)
 {{
     if (!isfinite(value)) return SHEARER_INPUT_NOT_FINITE;
     if (fabs(value) > SHEARER_MAX_INPUT) return SHEARER_INPUT_TOO_LARGE;
@@ -233,7 +233,7 @@ static int start(const double *x, const double *inputs, const double *p, int ext
 {{
     const int n_used = external_hydraulics ? {n_inputs} : {n_loads};
     for (int i = 0; i < n_used; i++) {{
-        const int status = input_code(inputs[i]);
+        const int status = shearer_input_code(inputs[i]);
         if (status != SHEARER_OK) {{
             *where = i;
             return status;
@@ -304,7 +304,7 @@ int shearer_do_step_sourced(double *x, double H, long n, const double *inputs, s
             status = source(env, tau, stage, where);
             if (status != SHEARER_OK) return status;
             for (int i = 0; i < n_used; i++) {{
-                status = input_code(stage[i]);
+                status = shearer_input_code(stage[i]);
                 if (status != SHEARER_OK) {{
                     *where = i;
                     return status;
@@ -588,6 +588,9 @@ def generate_dostep_h() -> str:
         f"/* dostep.substep_count: ceil(H / max_step) robust to round-off, >= 1; 0 if more than "
         f"{dostep.MAX_SUBSTEPS} */",
         "long shearer_substep_count(double H, double max_step);",
+        "/* dostep._input_code: SHEARER_OK, or why an input value cannot drive a step (not finite, beyond",
+        "   SHEARER_MAX_INPUT): the check of every input the doStep uses */",
+        "int shearer_input_code(double value);",
         "/* dostep.time_matches: whether a doStep at t starts at model_time */",
         "int shearer_time_matches(double t, double model_time);",
         f"#define SHEARER_MAX_SUBSTEPS {dostep.MAX_SUBSTEPS}L",

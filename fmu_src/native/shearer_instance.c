@@ -752,16 +752,17 @@ static int state_admissible(Instance *m, const double *x, const char *function)
     return 0;
 }
 
-/* 1 if the inputs the derivatives use are finite and within the doStep's SHEARER_MAX_INPUT:
+/* 1 if the inputs the derivatives use pass the doStep's input check (shearer_input_code):
    the loads f1..f4 (inputs 0..3) and, with external hydraulics, F_cyl1, F_cyl2 (4, 5); about
    x itself the port's K_cyl, C_cyl do not act. Else logged, naming the input. */
 static int inputs_usable(Instance *m, const double *inputs, const char *function)
 {
     char a[32], b[32];
-    const int used = m->s.values[VR_EXTERNAL_HYDRAULICS] != 0.0 ? 6 : 4;
+    const int used = m->s.values[VR_EXTERNAL_HYDRAULICS] != 0.0 ? SHEARER_N_RATED : 4;
     for (int i = 0; i < used; i++) {
-        if (isfinite(inputs[i]) && islessequal(fabs(inputs[i]), SHEARER_MAX_INPUT)) continue;
-        if (isfinite(inputs[i]))
+        const int code = shearer_input_code(inputs[i]);
+        if (code == SHEARER_OK) continue;
+        if (code == SHEARER_INPUT_TOO_LARGE)
             instance_log(m, INSTANCE_ERROR, "%s: input %s = %s is beyond any physical value (|%s| <= %s)", function,
                          KERNEL_INPUTS[i], real_text(inputs[i], a), KERNEL_INPUTS[i], g_text(SHEARER_MAX_INPUT, b));
         else
