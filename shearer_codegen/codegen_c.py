@@ -263,7 +263,7 @@ static int finish(double *x, int external_hydraulics, double *outputs, double *w
     for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
     if (external_hydraulics) {{
         double *end = ROW({row_end});
-        port_forces_into(trial, trial + 5, ROW({row_port}), q, end);
+        port_forces_into(trial, trial + 5, ROW({row_stages} + 5), q, end);   /* the last stage's port */
         outputs[{f_hyd}] = -end[0];
         outputs[{f_hyd} + 1] = -end[1];
     }}

@@ -204,7 +204,8 @@ def _start(x, inputs, p, external, work, where):
 
 def _finish(x, external, outputs, work, where):
     """A step's end: the state reached (work[ROW_TRIAL]) checked; if it passes, it becomes x
-    and the outputs are written (with external, F_hyd is minus the port's force at the end)."""
+    and the outputs are written (with external, F_hyd is minus the port's force at the end,
+    with the port of the last RK4 stage: work row ROW_STAGES + 5)."""
     trial, q, obs = work[ROW_TRIAL], work[ROW_PARAMS], work[ROW_OBS]
     code = state_code(trial, q, obs)
     if code >= 0:
@@ -215,9 +216,9 @@ def _finish(x, external, outputs, work, where):
         outputs[i] = trial[i]
     for i in range(N_OBSERVABLES):
         outputs[N_STATES + i] = obs[i]
-    if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end
-        end = work[ROW_END]
-        port_forces_into(trial[0:5], trial[5:10], work[ROW_PORT], q, end)
+    if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end,
+        end = work[ROW_END]   # F_cyl as its last stage saw it (held, extrapolated or set in an update)
+        port_forces_into(trial[0:5], trial[5:10], work[ROW_STAGES + STAGE_ROWS - 1], q, end)
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK

@@ -27,10 +27,15 @@ fmi3Fatal "the importer must not call any other function", which the table says 
 allowing none.
 
 intermediateUpdateMode is entered only by the FMU, through the importer's
-intermediateUpdate callback inside fmi3DoStep (4.2.3). The standard's super states would
-allow there what they allow everywhere; this FMU refuses in it the calls that would end,
+intermediateUpdate callback inside fmi3DoStep (4.2.3). Its own list of allowed calls is
+fmi3Get{VariableType}, fmi3GetOutputDerivatives and fmi3Set{VariableType}; read literally,
+the super states around it (FMU State Settable, Initialized) add what they allow
+everywhere. This table keeps the super states' calls but refuses the ones that would end,
 reset, free or restore the instance whose fmi3DoStep is running (INSIDE_DO_STEP_REFUSED):
-the step would continue on it when the callback returns.
+the step would continue on it when the callback returns. The front refuses more there
+itself: reads (it offers no intermediate outputs), and sets of a variable that is not a
+required intermediate one. A call refused in the callback terminates the instance when the
+callback returns (until then it stays in intermediateUpdateMode), and the step ends.
 """
 from __future__ import annotations
 

@@ -68,6 +68,8 @@ typedef struct {
     int stop_defined;
     double stop_time;
     fmi3IntermediateUpdateCallback intermediate_update;   /* NULL, or the importer's (CS) */
+    int in_callback;                /* 1 while intermediate_update runs (inside fmi3DoStep) */
+    int after_callback;             /* 0, or the state (terminated, fatal) a call in it asked for */
     unsigned char intermediate[N_VARIABLES];   /* 1: a requiredIntermediateVariable */
     size_t n_intermediate;
 } Component;
@@ -96,6 +98,16 @@ static const char *interface_name(int interface)
     return interface == IF_ME ? "Model Exchange" : "Co-Simulation";
 }
 
+/* The instance is terminated (or fatal). Inside the intermediate update callback it stays in
+   intermediateUpdateMode until the callback returns (its fmi3DoStep is running below: nothing
+   allowed only in terminated, fmi3FreeInstance, fmi3Reset, fmi3SetFMUState, may run under it),
+   and the step then ends in that state. */
+static void ended(Component *k, int to)
+{
+    if (!k->in_callback) k->core.s.mode = to;
+    else if (k->after_callback != ST_FATAL) k->after_callback = to;
+}
+
 /* 1 if the instance's state and interface type allow `function`; else logged, and the
    instance is terminated (FMI 3.0: a call not allowed is fmi3Error, and fmi3Error terminates). */
 static int allowed(Component *k, int mask, int interfaces, const char *function, const char *states)
@@ -108,14 +120,15 @@ static int allowed(Component *k, int mask, int interfaces, const char *function,
     else
         instance_log(m, INSTANCE_ERROR, "%s is not allowed in state %s (FMI 3.0 allows it in: %s)%s%s", function,
                      lifecycle_state_name(m->s.mode), states, m->s.init_error[0] ? "; " : "", m->s.init_error);
-    if (m->s.mode != ST_FATAL) m->s.mode = ST_TERMINATED;
+    if (m->s.mode != ST_FATAL) ended(k, ST_TERMINATED);
     return 0;
 }
 
 static fmi3Status moved(Component *k, int to, fmi3Status status)
 {
     if (to == ST_INITIALIZED) to = k->interface == IF_ME ? ST_EVENT_MODE : ST_STEP_MODE;
-    if (to != ST_RESTORED) k->core.s.mode = to;
+    if (k->in_callback && (to == ST_TERMINATED || to == ST_FATAL)) ended(k, to);
+    else if (to != ST_RESTORED) k->core.s.mode = to;
     return status;
 }
 
@@ -288,7 +301,7 @@ FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
 {
     Component *k = component_of(instance);   /* NULL, a second free, or a pointer never ours: ignored */
     if (!k) return;
-    if (k->core.s.mode == ST_INTERMEDIATE_UPDATE_MODE) {   /* its fmi3DoStep runs on below the callback */
+    if (k->in_callback) {   /* its fmi3DoStep runs on below the callback */
         allowed(k, MASK_fmi3FreeInstance, IFACE_fmi3FreeInstance, "fmi3FreeInstance", ALLOWED_TEXT_fmi3FreeInstance);
         return;
     }
@@ -857,15 +870,21 @@ static int past_stop(const Component *k, double t, double H)
 
 /* The instance's InstanceIntermediate: the importer's callback in intermediateUpdateMode, which
    it may set the requiredIntermediateVariables in (no outputs, no early return). A call refused
-   there terminates the instance (FMI 3.0), and that ends the step. */
+   there terminates the instance (FMI 3.0) when the callback returns, and that ends the step. */
 static InstanceStatus intermediate_update(void *context, double time)
 {
     Component *k = (Component *)context;
     fmi3Boolean early = fmi3False;
     fmi3Float64 early_time = time;
     k->core.s.mode = ST_INTERMEDIATE_UPDATE_MODE;
+    k->in_callback = 1;
+    k->after_callback = 0;
     k->intermediate_update(k->environment, time, fmi3True, fmi3False, fmi3False, fmi3False, &early, &early_time);
-    if (k->core.s.mode != ST_INTERMEDIATE_UPDATE_MODE) return INSTANCE_ERROR;
+    k->in_callback = 0;
+    if (k->after_callback) {   /* a call refused in it: the step ends, the instance terminated (or fatal) */
+        k->core.s.mode = k->after_callback;
+        return k->after_callback == ST_FATAL ? INSTANCE_FATAL : INSTANCE_ERROR;
+    }
     k->core.s.mode = ST_STEP_MODE;
     return INSTANCE_OK;
 }

@@ -573,11 +573,12 @@ typedef struct {
     InstanceIntermediate intermediate;
     void *context;
     FpEnvironment *host;             /* the host's floating-point environment, its own in the callback */
-    double t;                        /* s: the step's start */
+    double t, t_end;                 /* s: the step's start and end (t + H) */
     double offset[2];                /* N: F_cyl1, F_cyl2 referred to the step's strokes less as set */
     int asked;                       /* the number of intermediate updates so far */
     double time;                     /* s: the last one's time */
     double raw[SHEARER_N_RATED];     /* the inputs as the host left them then */
+    double used[SHEARER_N_RATED];    /* and as the stage takes them (F_cyl referred) */
     InstanceStatus ended;            /* the front's status when it ended the step */
 } Intermediate;
 
@@ -586,7 +587,7 @@ static int intermediate_inputs(void *env, double tau, double *stage, long *where
     Intermediate *u = (Intermediate *)env;
     double inputs[SHEARER_N_INPUTS];
     u->asked++;
-    u->time = u->t + tau;
+    u->time = fmin(u->t + tau, u->t_end);   /* (n - 1 + 1) H / n may round past H: never after the step */
     fp_leave(*u->host);              /* the host runs in its own environment, ours comes back after */
     const InstanceStatus status = u->intermediate(u->context, u->time);
     *u->host = fp_enter();
@@ -598,7 +599,7 @@ static int intermediate_inputs(void *env, double tau, double *stage, long *where
     kernel_inputs(u->m->s.values, inputs);
     for (int i = 0; i < SHEARER_N_RATED; i++) {   /* F_cyl: the step's referral kept (dostep.refer_port) */
         u->raw[i] = inputs[i];
-        stage[i] = i < 4 ? inputs[i] : inputs[i] + u->offset[i - 4];
+        stage[i] = u->used[i] = i < 4 ? inputs[i] : inputs[i] + u->offset[i - 4];
     }
     return SHEARER_OK;
 }
@@ -643,6 +644,7 @@ static InstanceStatus do_step(Instance *m, const double t, const double H, Inter
     int status;
     if (u->intermediate) {
         u->t = t;
+        u->t_end = t + H;
         u->offset[0] = inputs[4] - F_set[0];
         u->offset[1] = inputs[5] - F_set[1];
         status = shearer_do_step_sourced(m->s.x, H, n, inputs, intermediate_inputs, u, values + VR_PARAMS, external,
@@ -662,10 +664,16 @@ static InstanceStatus do_step(Instance *m, const double t, const double H, Inter
         for (int i = 0; i < N_FMU_INPUTS; i++)
             if (INPUT_SLOTS[i] == where) name = VARIABLES[VR_INPUTS + i].name, unit = VARIABLES[VR_INPUTS + i].unit;
         const char *value = real_text(inputs[where], a);
-        char stage_name[120];
+        char stage_name[200];
         if (u->asked && where < SHEARER_N_RATED) {   /* a value the host gave in an intermediate update */
-            snprintf(stage_name, sizeof stage_name, "%s (set in the intermediate update at t = %s s)", name,
-                     real_text(u->time, d));
+            char used[32];
+            if (u->used[where] == u->raw[where] || !isfinite(u->raw[where]))
+                snprintf(stage_name, sizeof stage_name, "%s (set in the intermediate update at t = %s s)", name,
+                         real_text(u->time, d));
+            else   /* F_cyl, checked as referred to the step's strokes */
+                snprintf(stage_name, sizeof stage_name, "%s (set in the intermediate update at t = %s s; %s %s "
+                         "referred to the step's strokes)", name, real_text(u->time, d),
+                         real_text(u->used[where], used), unit);
             name = stage_name;
             value = real_text(u->raw[where], a);
         }

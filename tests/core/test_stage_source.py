@@ -138,3 +138,39 @@ def test_a_python_exception_in_the_c_engines_source_ends_the_step(c_engine):
 
     got = _run("c", c_engine, 1e-3, 1, False, raising)
     assert got[0] == dostep.SOURCE_ENDED and got[1] == X0
+
+
+@pytest.mark.parametrize("sourced", [False, True], ids=["derivatives", "source"])
+def test_F_hyd_is_minus_the_port_force_the_last_stage_saw(c_engine, sourced):
+    """A force-only port (K = C = 0): F_hyd1, F_hyd2 after the step are minus F_cyl at the
+    step's end as the last RK4 stage took it, extrapolated or from the source, not as at t_k."""
+    H, n = 3e-3, 3
+    tau = ((n - 1) + 0.5 * 2) * (H / n)
+    base = _inputs(True)[:6] + [0.0] * 4
+    rates = [0.0] * dostep.N_DERIVATIVES
+    rates[4], rates[5], rates[dostep.N_INPUTS + 4] = 4e5, -3e5, 2e7
+
+    def polynomial(t, stage, where):
+        for i in range(dostep.N_RATED):
+            stage[i] = base[i] + t * (rates[i] + 0.5 * t * rates[dostep.N_INPUTS + i])
+        return dostep.OK
+
+    p = [getattr(PARAMS, name) for name in field_names()]
+    f_hyd = dostep.N_STATES + list(dostep.OBSERVABLES).index("F_hyd1")
+    for name, engine in (("python", None), ("c", c_engine)):
+        if name == "c":
+            x, outputs = engine.vector(X0), engine.zeros(dostep.N_OUTPUTS)
+            work, where, inputs = engine.zeros(dostep.WORK_SIZE), (ctypes.c_long * 1)(-1), engine.vector(base)
+            params = engine.vector(p)
+            status = (engine.do_step_sourced(x, H, n, inputs, polynomial, params, True, outputs, work, where)
+                      if sourced else
+                      engine.do_step(x, H, n, inputs, engine.vector(rates), params, True, outputs, work, where))
+        else:
+            x, outputs, where = list(X0), [0.0] * dostep.N_OUTPUTS, [-1]
+            work = [[0.0] * dostep.WORK_COLS for _ in range(dostep.WORK_ROWS)]
+            status = (dostep.do_step_sourced(x, H, n, base, polynomial, p, True, outputs, work, where) if sourced
+                      else dostep.do_step(x, H, n, base, rates, p, True, outputs, work, where))
+        assert status == dostep.OK
+        for i in (0, 1):
+            end = base[4 + i] + tau * (rates[4 + i] + 0.5 * tau * rates[dostep.N_INPUTS + 4 + i])
+            assert outputs[f_hyd + i] == -end != -base[4 + i], (name, i)

@@ -110,10 +110,10 @@ class Host:
         self.fmu.exitInitializationMode()
         return self
 
-    def step(self, t):
+    def step(self, t, size=H):
         flags = [ctypes.c_bool() for _ in range(3)]
         reached = ctypes.c_double()
-        return self.raw("fmi3DoStep", ctypes.c_double(t), ctypes.c_double(H), ctypes.c_bool(True),
+        return self.raw("fmi3DoStep", ctypes.c_double(t), ctypes.c_double(size), ctypes.c_bool(True),
                         *map(ctypes.byref, flags), ctypes.byref(reached))
 
     def state(self):
@@ -327,6 +327,60 @@ def test_calls_that_would_pull_the_instance_from_under_its_step_are_refused(fmi3
     assert f"{function} is not allowed in state intermediateUpdateMode" in host.log.errors()
     assert len(host.calls) == 1 and host.state() == before   # the step ended at its first update
     host.fmu.freeInstance()   # and the instance is still there to free
+
+
+@pytest.mark.parametrize("function", ["fmi3FreeInstance", "fmi3Reset", "fmi3SetFMUState", "fmi3GetFloat64"])
+def test_after_a_refusal_in_the_callback_nothing_terminated_allows_runs_under_the_step(fmi3_dir, function):
+    """FMI 3.0: an fmi3Error terminates the instance, and terminated allows fmi3FreeInstance,
+    fmi3Reset, fmi3SetFMUState and reads. Inside the callback the instance stays in
+    intermediateUpdateMode until it returns: they are refused there, and the step then ends
+    with fmi3Error, the instance terminated (and freed later without harm)."""
+    saved = {}
+
+    def refused_then(h, t):
+        first = h.set([VR["f3"]], [1e4])   # not required: fmi3Error
+        arguments = {"fmi3SetFMUState": (saved["state"],),
+                     "fmi3GetFloat64": ((ctypes.c_uint32 * 1)(VR["theta"]), ctypes.c_size_t(1),
+                                        ctypes.byref(ctypes.c_double()), ctypes.c_size_t(1))}.get(function, ())
+        return first, h.raw(function, *arguments)
+
+    host = Host(fmi3_dir, required=("f1", "f2"), name="after-refusal").start()
+    state = ctypes.c_void_p()
+    assert host.raw("fmi3GetFMUState", ctypes.byref(state)) == OK
+    saved["state"] = state
+    host.inside = refused_then
+    before = host.state()
+    status = host.step(0.0)
+    assert status == ERROR and len(host.calls) == 1
+    if function != "fmi3FreeInstance":
+        assert host.statuses[0] == (ERROR, ERROR), host.statuses
+    words = (f"{function}: no intermediate outputs" if function == "fmi3GetFloat64"
+             else f"{function} is not allowed in state intermediateUpdateMode")
+    assert words in host.log.errors(), host.log.errors()
+    assert _in_terminated(host) == ERROR and "not allowed in state terminated" in host.log.errors()
+    assert host.state() == before
+    assert host.raw("fmi3Reset") == OK   # now, after the step: terminated allows it
+    host.fmu.freeInstance()
+
+
+def test_the_updates_never_pass_the_steps_end(fmi3_dir):
+    """n (H / n) can round past H (7e-3 in 3 substeps): the last update is at t_k + H itself."""
+    host = Host(fmi3_dir, required=LOADS, values=lambda t: HarmonicLoads()(t))
+    host.fmu.setFloat64([VR["rk4_max_step"]], [7e-3 / 3])
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.fmu.exitInitializationMode()
+    ends = []
+    for k in range(5):
+        t = k * 7e-3
+        host.step_start = t
+        assert host.step(t, 7e-3) == OK, host.log.errors()
+        ends.append(t + 7e-3)
+    times = [call[0] for call in host.calls]
+    assert len(times) == 5 * 6 and all(a < b for a, b in zip(times, times[1:]))
+    for k, end in enumerate(ends):
+        step = times[6 * k:6 * k + 6]
+        assert k * 7e-3 < step[0] and step[-1] == end and max(step) <= end, (k, step, end)
+    assert (2 + 0.5 * 2) * (7e-3 / 3) > 7e-3   # the case this test is for: the last stage's tau rounds past H
 
 
 def test_a_nan_set_in_intermediate_update_is_refused_by_name_and_time(fmi3_dir):
