@@ -16,13 +16,19 @@ ctypes host calling the FMU's C functions and taking its callback):
 - a callback but no required variables, or none at all: the held inputs, bit for bit;
 - the refusals: a variable that cannot be intermediate at instantiation, a set of a variable
   not required, a read, the calls that would end, reset, free or restore the stepping
-  instance inside the callback, and a NaN set there, each named in the log.
+  instance inside the callback (also after a refused call there), and a NaN set there, each
+  named in the log;
+- a C host (tests/fmu/iu_host.c) doing all of that in its callback gets the refusals, and
+  under valgrind touches no freed memory and leaks nothing;
+- a C host without Python (case_host's fmi3iu) gets the Python host's bits.
 """
 from __future__ import annotations
 
 import ctypes
 import math
+import subprocess
 import zipfile
+from pathlib import Path
 from xml.etree import ElementTree
 
 import numpy as np
@@ -33,6 +39,7 @@ from shearer_core.hydraulics import PortReference, strokes_of
 from shearer_core.interface import OUTPUTS, VARIABLES
 from shearer_core.stepper import HeldInputStepper
 from shearer_host import native, native_fmi3
+from system_tools import require_tool
 
 from test_native_fmi3 import LINUX, Logged, _extract, _token, c_host  # noqa: F401 (a fixture)
 
@@ -431,3 +438,34 @@ def test_a_c_host_gets_the_python_hosts_bits(c_host, fmi3_dir, preset, tmp_path)
         assert host.step(k * H) == OK, host.log.errors()
         rows.append(host.fmu.getFloat64(vrs))
     assert ours.tobytes() == np.asarray(rows).tobytes()
+
+
+# -- a C host against the rules, and valgrind -------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def iu_host(fmi3_dir, tmp_path_factory):
+    """tests/fmu/iu_host.c compiled against the FMU's sources/ (its FMI 3.0 headers)."""
+    from shearer_host import toolchain
+    host = tmp_path_factory.mktemp("iu_host") / "iu_host"
+    subprocess.run([*toolchain.compiler(LINUX), "-O1", "-g", "-std=c99", "-Wall", "-Wextra", "-Werror",
+                    f"-I{fmi3_dir / 'sources'}", str(Path(__file__).with_name("iu_host.c")), "-o", str(host),
+                    "-ldl", "-lm"], check=True)
+    return host, fmi3_dir / LINUX.binary(native.MODEL, 3), _token(fmi3_dir)
+
+
+def test_a_c_host_breaking_the_rules_in_the_callback_gets_the_refusals(iu_host):
+    host, binary, token = iu_host
+    done = subprocess.run([str(host), str(binary), token], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith("ok "), done.stdout + done.stderr
+
+
+@pytest.mark.valgrind
+def test_valgrind_memcheck_is_clean_when_the_callback_breaks_the_rules(iu_host):
+    """The same host under valgrind: a free, reset, restore or terminate inside the callback
+    (after a refused call) touches no freed memory, and nothing leaks."""
+    require_tool("valgrind", "the intermediate update's memory is checked by the host's own run only")
+    host, binary, token = iu_host
+    done = subprocess.run(["valgrind", "-q", "--error-exitcode=99", "--leak-check=full",
+                           "--errors-for-leak-kinds=definite,indirect", str(host), str(binary), token],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0 and done.stdout.startswith("ok "), done.stdout[-2000:] + done.stderr[-4000:]
