@@ -4,8 +4,11 @@ has passed and runs those tests again with SHEARER_REQUIRE_TOOLS naming it: then
 tool fails instead, so a CI run whose memory tests only skipped cannot pass."""
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import subprocess
+import tempfile
 
 import pytest
 
@@ -20,3 +23,17 @@ def require_tool(name: str, why: str) -> str:
             pytest.fail(f"{name} is not installed, and SHEARER_REQUIRE_TOOLS requires it: {why}")
         pytest.skip(f"{name} is not installed (apt-get install -y {name}): {why}")
     return path
+
+
+@contextlib.contextmanager
+def wine_environment(why: str):
+    """Environment for wine (require_tool's skip or failure without it): a temporary prefix
+    of its own (made on the first run, about 30 s; never the user's ~/.wine), no debug output,
+    no display, no Mono/Gecko install prompts. The prefix's wineserver is stopped and the
+    prefix removed afterwards."""
+    require_tool("wine", why)
+    with tempfile.TemporaryDirectory(prefix="shearer_wine_") as prefix:
+        env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+        env.update(WINEPREFIX=prefix, WINEDEBUG="-all", WINEDLLOVERRIDES="mscoree,mshtml=")
+        yield env
+        subprocess.run(["wineserver", "-k"], env=env, capture_output=True, timeout=60)

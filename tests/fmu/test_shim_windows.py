@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
-import tempfile
 from pathlib import Path
 
 import pytest
 
+from system_tools import wine_environment
 from shearer_host import native, toolchain
 from shearer_host.shim import build_shim, inner_name
 
@@ -29,18 +28,10 @@ OK, ERROR = 0, 3
 
 @pytest.fixture(scope="module")
 def wine():
-    """A Wine prefix of its own (as tests/fmu/test_wine.py); skip, or fail where
-    SHEARER_REQUIRE_TOOLS names wine, without it."""
-    if shutil.which("wine") is None:
-        why = "wine not installed (apt-get install wine): the win64 shim is not run"
-        if "wine" in [tool.strip() for tool in os.environ.get("SHEARER_REQUIRE_TOOLS", "").split(",")]:
-            pytest.fail(f"SHEARER_REQUIRE_TOOLS requires wine: {why}")
-        pytest.skip(why)
-    with tempfile.TemporaryDirectory(prefix="shearer_wine_") as prefix:
-        env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-        env.update(WINEPREFIX=prefix, WINEDEBUG="-all", WINEDLLOVERRIDES="mscoree,mshtml=")
+    """system_tools.wine_environment: a Wine prefix of its own; without wine skip, or fail
+    where SHEARER_REQUIRE_TOOLS names it (.ci/run)."""
+    with wine_environment("the win64 shim is not run") as env:
         yield env
-        subprocess.run(["wineserver", "-k"], env=env, capture_output=True, timeout=60)
 
 
 def _build(target, folder: Path) -> Path:

@@ -17,10 +17,7 @@ Skips, naming why, without wine (`apt-get install wine`: .ci/run installs it aft
 """
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -31,6 +28,7 @@ from shearer_core import HarmonicLoads, ShearerParams
 from shearer_core.interface import INITIAL_STATE, INPUTS, OUTPUTS, VARIABLES
 from shearer_core.params import PRESETS
 from shearer_core.stepper import substep_count
+from system_tools import wine_environment
 from shearer_host import build, native, toolchain
 from shearer_host.build import DOSTEP_DIR, DOSTEP_NAME
 from shearer_host.run import input_table
@@ -44,20 +42,10 @@ WINDOWS, LINUX = toolchain.TARGETS["x86_64-windows"], toolchain.TARGETS["x86_64-
 
 @pytest.fixture(scope="module")
 def wine():
-    """Environment for wine: a temporary prefix of its own (made on the first run, about
-    30 s; never the user's ~/.wine), no debug output, no display, no Mono/Gecko install
-    prompts. The prefix's wineserver is stopped and the prefix removed afterwards.
-    Without wine: skip, or fail where SHEARER_REQUIRE_TOOLS names it (.ci/run)."""
-    if shutil.which("wine") is None:
-        why = "wine not installed (apt-get install wine): the win64 binaries are not run"
-        if "wine" in [tool.strip() for tool in os.environ.get("SHEARER_REQUIRE_TOOLS", "").split(",")]:
-            pytest.fail(f"SHEARER_REQUIRE_TOOLS requires wine: {why}")
-        pytest.skip(why)
-    with tempfile.TemporaryDirectory(prefix="shearer_wine_") as prefix:
-        env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-        env.update(WINEPREFIX=prefix, WINEDEBUG="-all", WINEDLLOVERRIDES="mscoree,mshtml=")
+    """system_tools.wine_environment: a Wine prefix of its own; without wine skip, or fail
+    where SHEARER_REQUIRE_TOOLS names it (.ci/run)."""
+    with wine_environment("the win64 binaries are not run") as env:
         yield env
-        subprocess.run(["wineserver", "-k"], env=env, capture_output=True, timeout=60)
 
 
 def _windows_path(path: Path) -> str:
