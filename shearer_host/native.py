@@ -499,16 +499,21 @@ def zip_fmu(tree: Path, fmu: Path) -> Path:
     return fmu
 
 
-def main(argv=None) -> int:
+def build_command(argv, build_into, default: Path, module: str) -> int:
+    """`python -m MODULE [--out DIR]`: build_into(DIR, default `default`), print the FMU's path."""
     argv = sys.argv[1:] if argv is None else argv
-    dest = BUILD
+    dest = default
     if argv[:1] == ["--out"] and len(argv) == 2:
         dest = Path(argv[1])
     elif argv:
-        print("usage: python -m shearer_host.native [--out DIR]", file=sys.stderr)
+        print(f"usage: python -m {module} [--out DIR]", file=sys.stderr)
         return 2
-    print(f"built {build(dest)}")
+    print(f"built {build_into(dest)}")
     return 0
+
+
+def main(argv=None) -> int:
+    return build_command(argv, build, BUILD, "shearer_host.native")
 
 
 if __name__ == "__main__":

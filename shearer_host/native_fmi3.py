@@ -34,7 +34,6 @@ requiredIntermediateVariables the inputs are held, as before (docs/fmu.md).
 """
 from __future__ import annotations
 
-import sys
 import tempfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
@@ -240,15 +239,7 @@ def build(dest: Path = BUILD, targets=TARGETS) -> Path:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    dest = BUILD
-    if argv[:1] == ["--out"] and len(argv) == 2:
-        dest = Path(argv[1])
-    elif argv:
-        print("usage: python -m shearer_host.native_fmi3 [--out DIR]", file=sys.stderr)
-        return 2
-    print(f"built {build(dest)}")
-    return 0
+    return native.build_command(argv, build, BUILD, "shearer_host.native_fmi3")
 
 
 if __name__ == "__main__":
