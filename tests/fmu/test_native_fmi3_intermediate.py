@@ -253,14 +253,11 @@ def test_inputs_not_set_in_an_update_keep_their_last_values(fmi3_dir):
 
     host = Host(fmi3_dir, required=["f1"], values=f1_only)
     ours = run(host, harmonic_inputs, steps=60)
+    # the same run with all four required: f1 set as above, f2..f4 to their values at t_k
     both = Host(fmi3_dir, name="f1-and-held", required=LOADS,
-                values=lambda time: [HarmonicLoads()(time)[0], *HarmonicLoads()(host_start(both))[1:]])
+                values=lambda time: [HarmonicLoads()(time)[0], *HarmonicLoads()(both.step_start)[1:]])
     assert ours == run(both, harmonic_inputs, steps=60)
     assert host.fmu.getFloat64([VR["f1"]])[0] == HarmonicLoads()(60 * H)[0]   # the last value set stays
-
-
-def host_start(host):
-    return host.step_start
 
 
 # -- refusals ---------------------------------------------------------------------------------------
