@@ -19,6 +19,7 @@ import numpy as np
 from shearer_codegen import codegen_c
 
 HARNESS = Path(__file__).with_name("fmu_harness.py")
+FMU_SRC = Path(__file__).resolve().parent.parent / "fmu_src"
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 
 
@@ -82,3 +83,14 @@ def reference_observables(state, params, names):
     """{name: value} of the observables at `state`, by the C kernel."""
     values = c_kernel().observe(np.asarray(state, dtype=float), params.as_tuple(), len(names))[0]
     return dict(zip(names, values.tolist()))
+
+
+def fmu_src_module(name: str):
+    """fmu_src/<name>.py, a slave module, imported as `name` (fmu_src on sys.path for the
+    import only): its slave class called directly, without a build."""
+    import importlib
+    sys.path.insert(0, str(FMU_SRC))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(str(FMU_SRC))

@@ -5,14 +5,12 @@ outputs, called directly in Python. Through fmpy: tests/host/test_cylinder_direc
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
+from fmu_tools import fmu_src_module
 from shearer_core.hydraulics import Chamber, CylinderStepper, SpringDamper
 
-FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
 LAWS = [SpringDamper(), SpringDamper(k=3e6, c=500.0), Chamber(), Chamber(lambda_s=0.0, V0=0.004, c_v=300.0)]
 
 
@@ -47,12 +45,7 @@ def test_partials_refuse_a_stroke_outside_the_law():
 
 @pytest.fixture(scope="module")
 def slave_class():
-    sys.path.insert(0, str(FMU_SRC))
-    try:
-        import hydraulic_cylinder_fmu
-    finally:
-        sys.path.remove(str(FMU_SRC))
-    return hydraulic_cylinder_fmu
+    return fmu_src_module("hydraulic_cylinder_fmu")
 
 
 def _slave(module, **values):

@@ -4,19 +4,15 @@ otherwise, and the two agree to the differences' accuracy.
 
 In Python: engines' own functions on the HydraulicCylinder slave behind a small adapter that
 makes the slave's methods look like fmpy's FMU2Slave (what the shim's channel does in C).
-Through fmpy and the built FMU: the same comparison, skipped while the built FMU declares
-no providesDirectionalDerivative (engineer `shimfast`'s channel not merged)."""
+Through fmpy and the built FMUs: tests/host/test_cosim_coupling.py (the port by directional
+derivatives against the port by differences)."""
 from __future__ import annotations
-
-import sys
-from pathlib import Path
 
 import pytest
 
+from fmu_tools import fmu_src_module
 from shearer_host import engines
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU_SRC = ROOT / "fmu_src"
 SPEC = engines.FOREIGN_CYLINDERS["cylinder_left"]
 DT = 1e-3
 # differences against the exact derivatives, relative: the probe step moves C by K x probe
@@ -26,12 +22,7 @@ K_AGREE, C_AGREE = 1e-9, 4e-6   # measured 1.3e-10 (mode 2) and 2.0e-6
 
 @pytest.fixture(scope="module")
 def slave_module():
-    sys.path.insert(0, str(FMU_SRC))
-    try:
-        import hydraulic_cylinder_fmu
-    finally:
-        sys.path.remove(str(FMU_SRC))
-    return hydraulic_cylinder_fmu
+    return fmu_src_module("hydraulic_cylinder_fmu")
 
 
 class _SlaveAsFmu:
