@@ -342,23 +342,18 @@ def _base_model_description(token: str) -> Element:
         "variableNamingConvention": "structured", "description": interface.MODEL_DESCRIPTION,
         "author": interface.AUTHOR, "numberOfEventIndicators": "0"})
     # no events: the loads and the port are continuous inputs, nothing switches
-    me = SubElement(root, "ModelExchange", {
-        "modelIdentifier": MODEL, "needsExecutionTool": "false", "completedIntegratorStepNotNeeded": "true",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
-        "providesDirectionalDerivative": "true"})
-    files = SubElement(me, "SourceFiles")
-    for name in SOURCE_FILES:
-        SubElement(files, "File", name=name)
-    cs = SubElement(root, "CoSimulation", {
-        "modelIdentifier": MODEL, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "true",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
-        "providesDirectionalDerivative": "true"})
-    files = SubElement(cs, "SourceFiles")
-    for name in SOURCE_FILES:
-        SubElement(files, "File", name=name)
+    # what both interface types declare, then each one's own (attribute order as before)
+    common = {"modelIdentifier": MODEL, "needsExecutionTool": "false"}
+    shared = {"canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUstate": "true",
+              "canSerializeFMUstate": "true", "canNotUseMemoryManagementFunctions": "true",
+              "providesDirectionalDerivative": "true"}
+    for kind, own in (("ModelExchange", {"completedIntegratorStepNotNeeded": "true"}),
+                      ("CoSimulation", {"canHandleVariableCommunicationStepSize": "true",
+                                        "canInterpolateInputs": "true"})):
+        element = SubElement(root, kind, {**common, **own, **shared})
+        files = SubElement(element, "SourceFiles")
+        for name in SOURCE_FILES:
+            SubElement(files, "File", name=name)
     categories = SubElement(root, "LogCategories")
     for name, text in (("logStatusWarning", "fmi2Warning"), ("logStatusDiscard", "fmi2Discard"),
                        ("logStatusError", "fmi2Error"), ("logStatusFatal", "fmi2Fatal")):
