@@ -21,7 +21,7 @@ import sympy as sp
 
 from . import derivation, equations, libm
 from .equations import (OBSERVABLES, KernelPrinter, cse, emit_assignments, observables_lines,
-                        port_forces_lines, port_strokes_lines, solve_lines, unpack_lines,
+                        port_forces_lines, port_strokes_lines, share_sincos, solve_lines, unpack_lines,
                         accelerations_equations)
 from shearer_core.params import field_names
 
@@ -123,9 +123,9 @@ def generate(d=None) -> str:
     ]
     point_names, point_lines = _points_source(d, printer)
     header.insert(-2, f"POINTS = {tuple(point_names)!r}")
-    body = (_accelerations_source(d, printer) + ["", ""] + _strokes_source(d, printer)
-            + ["", ""] + _port_forces_source(d, printer)
-            + ["", ""] + _observables_source(d, printer) + ["", ""] + point_lines)
+    functions = (_accelerations_source(d, printer), _strokes_source(d, printer), _port_forces_source(d, printer),
+                 _observables_source(d, printer), point_lines)
+    body = [line for function in functions for line in ["", ""] + share_sincos(function)][2:]
     return "\n".join(header + body) + "\n"
 
 

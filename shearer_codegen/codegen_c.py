@@ -344,9 +344,9 @@ def generate_c() -> str:
         "   The equations of shearer_core/_kernel.py, printed as C, and the RK4 of integrator.py. */",
         "#include <math.h>",
         "",
-        *libm.c_lines(),
     ]
-    return "\n".join(header + _kernel_functions(d)) + translated_c(RK4_FUNCTIONS) + _DRIVERS
+    rest = "\n".join(_kernel_functions(d)) + translated_c(RK4_FUNCTIONS) + _DRIVERS
+    return "\n".join(header + libm.c_lines(libm.called(rest))) + "\n" + rest
 
 
 # What shapes the generated doStep C besides the derivation: its mirrors and their constants.
@@ -510,10 +510,10 @@ def generate_dostep_c() -> str:
         "#include <math.h>",
         '#include "_dostep.h"',
         "",
-        *libm.c_lines(),
     ]
-    return ("\n".join(header + _kernel_functions(d, storage="static "))
+    rest = ("\n".join(_kernel_functions(d, storage="static "))
             + translated_c(DOSTEP_RK4_FUNCTIONS, DOSTEP_FUNCTIONS) + _DOSTEP.format(**names))
+    return "\n".join(header + libm.c_lines(libm.called(rest))) + "\n" + rest
 
 
 def write_dostep() -> list:

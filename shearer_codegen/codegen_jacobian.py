@@ -192,9 +192,10 @@ def jacobian_equations(d) -> dict:
 
 
 def _bodies(items, printer) -> dict:
-    """The bodies as Python lines, printed with printer (the kernel's, or its C variant)."""
-    return {name: [item if isinstance(item, str) else f"    {item[0]} = {printer.doprint(item[1])}"
-                   for item in body] for name, body in items.items()}
+    """The bodies as Python lines, printed with printer (the kernel's, or its C variant), each angle
+    of both a sin and a cos reduced once (equations.share_sincos)."""
+    return {name: equations.share_sincos([item if isinstance(item, str) else f"    {item[0]} = {printer.doprint(item[1])}"
+                                          for item in body]) for name, body in items.items()}
 
 
 def _called(lines) -> list:

@@ -85,6 +85,49 @@ class KernelPrinter(PythonCodePrinter):
 
 
 
+_TRIG_CALL = re.compile(rf"\b({libm.FUNCTIONS['sin']}|{libm.FUNCTIONS['cos']})\((\w+)\)")
+
+
+def share_sincos(lines) -> list:
+    """A function's body lines with each angle (a name) whose sin and cos it both takes reduced
+    once: `s, c = shearer_sincos(a)` before the first line that takes either, and sin(a), cos(a)
+    then read as s, c everywhere (the same bits: sincos gives shearer_sin's and shearer_cos's).
+
+    s and c are the names of lines `s = shearer_sin(a)`, `c = shearer_cos(a)` where the cse made
+    them (those lines go; another group's line of the same call becomes a copy), else sin_a, cos_a.
+    Only the calls' text changes, so no sum or product is reordered."""
+    sin, cos = libm.FUNCTIONS["sin"], libm.FUNCTIONS["cos"]
+    taken = {}
+    for line in lines:
+        for function, angle in _TRIG_CALL.findall(line):
+            taken.setdefault(angle, set()).add(function)
+    both = [angle for angle, functions in taken.items() if functions == {sin, cos}]
+    names = {}
+    for line in lines:     # the cse's own names for the calls, where a line is the call alone
+        match = re.match(rf"^    (\w+) = ({sin}|{cos})\((\w+)\)$", line)
+        if match and match.group(3) in both:
+            names.setdefault((match.group(2), match.group(3)), match.group(1))
+    words = set(re.findall(r"\w+", "\n".join(lines)))
+    for angle in both:
+        for function, prefix in ((sin, "sin"), (cos, "cos")):
+            if (function, angle) not in names:
+                assert f"{prefix}_{angle}" not in words, f"{prefix}_{angle} is taken"
+                names[function, angle] = f"{prefix}_{angle}"
+    out, reduced = [], set()
+    for line in lines:
+        calls = [(function, angle) for function, angle in _TRIG_CALL.findall(line) if angle in both]
+        for angle in dict.fromkeys(angle for _, angle in calls):
+            if angle not in reduced:
+                assert line.startswith("    ") and not line.startswith("     "), line
+                out.append(f"    {names[sin, angle]}, {names[cos, angle]} = {libm.SINCOS}({angle})")
+                reduced.add(angle)
+        if calls and line.split(" = ", 1)[0] == f"    {names[calls[0]]}":
+            continue      # the call's own line: sincos assigned its name
+        out.append(_TRIG_CALL.sub(lambda m: names[m.group(1), m.group(2)] if m.group(2) in both else m.group(0),
+                                  line))
+    return out
+
+
 def emit_assignments(printer, pairs, indent="    "):
     return [f"{indent}{name} = {printer.doprint(expr)}" for name, expr in pairs]
 
@@ -251,7 +294,7 @@ def c_printer():
 
 
 _C_FUNCTIONS = {*libm.FUNCTIONS.values(), "sqrt", "pow"}
-_STATEMENT = re.compile(r"^    (\w+(?:\[\d+\])?) = (.+)$")
+_STATEMENT = re.compile(r"^    (\w+(?:\[\d+\])?|\w+, \w+) = (.+)$")
 
 
 def c_statement(line: str) -> str:
@@ -262,6 +305,10 @@ def c_statement(line: str) -> str:
     if not match:
         raise ValueError(f"not a kernel assignment: {line!r}")
     target, expr = match.groups()
+    sincos = re.fullmatch(rf"{libm.SINCOS}\((\w+)\)", expr)
+    if sincos and re.fullmatch(r"\w+, \w+", target):
+        s, c = target.split(", ")
+        return f"    double {s}, {c};  {libm.SINCOS}({sincos.group(1)}, &{s}, &{c});"
     called = set(re.findall(r"([A-Za-z_]\w*)\s*\(", expr))
     if called - _C_FUNCTIONS or "**" in expr or " if " in expr or "%" in expr:
         raise ValueError(f"no faithful C for {expr!r}")
@@ -272,10 +319,10 @@ def c_function(signature, python_lines):
     """A C function of the kernel's assignment lines, without the names it never reads (the
     unpacked arguments a function does not use: no -Wunused-variable; the same bits)."""
     statements, read = [], set()
-    for line in reversed([c_statement(line) for line in python_lines]):
-        declared = re.match(r"    const double (\w+) = ", line)
-        if declared and declared.group(1) not in read:
+    for line in reversed([c_statement(line) for line in share_sincos(python_lines)]):
+        declared = re.match(r"    const double (\w+) = |    double (\w+), (\w+);  ", line)
+        if declared and not set(declared.groups()) & read:
             continue
-        read |= set(re.findall(r"[A-Za-z_]\w*", line.split(" = ", 1)[1]))
+        read |= set(re.findall(r"[A-Za-z_]\w*", line.split(" = ", 1)[1] if " = " in line else line.split(";  ")[1]))
         statements.append(line)
     return [signature, "{"] + statements[::-1] + ["}", ""]

@@ -4,19 +4,21 @@ kernel and, translated statement for statement, into the C (development only).
 `python_lines()`: the constants and functions of libm_source.py as they are written,
 for shearer_core/_kernel.py, and LIBM_FUNCTIONS (their names in definition order, callees
 first: shearer_core.backend compiles them in that order for numba).
-`c_lines()`: the same as C (shearer_codegen.subset_c, the subset's translator): static const
-tables, static functions.
-`FUNCTIONS`: the names the kernel calls (sympy's sin, cos).
+`c_lines(roots)`: the same as C (shearer_codegen.subset_c, the subset's translator): static const
+tables, static functions (those roots call: `called(text)`, the ones a C text calls).
+`FUNCTIONS`: the names the kernel calls (sympy's sin, cos); `SINCOS`: the one it calls for both.
 """
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 from .subset_c import Signature, translate
 
 SOURCE = Path(__file__).with_name("libm_source.py")
 FUNCTIONS = {"sin": "shearer_sin", "cos": "shearer_cos"}
+SINCOS = "shearer_sincos"   # (sin(x), cos(x)) of one reduction: equations.share_sincos calls it
 
 _NOTICE = """\
 The kernel's own sin and cos (shearer_codegen/libm_source.py, printed by shearer_codegen.libm):
@@ -56,11 +58,28 @@ def python_lines() -> list:
     return lines
 
 
-def c_lines() -> list:
-    """libm_source.py as C: its constants as static const, its functions static."""
+def called(text: str) -> set:
+    """The kernel's libm functions (FUNCTIONS, SINCOS) that C text calls."""
+    return {name for name in (*FUNCTIONS.values(), SINCOS) if re.search(rf"\b{name}\(", text)}
+
+
+def c_lines(roots=None) -> list:
+    """libm_source.py as C: its constants as static const, its functions static; with roots (names),
+    only those and the functions they call (an unused static function is a C warning)."""
     _, tree = _module()
+    body = _body(tree)
+    if roots is not None:
+        calls = {node.name: {c.func.id for c in ast.walk(node) if isinstance(c, ast.Call)
+                             and isinstance(c.func, ast.Name)} for node in body if isinstance(node, ast.FunctionDef)}
+        kept, pending = set(), list(roots)
+        while pending:
+            name = pending.pop()
+            if name in calls and name not in kept:
+                kept.add(name)
+                pending += calls[name]
+        body = [node for node in body if not isinstance(node, ast.FunctionDef) or node.name in kept]
     lines = ["/* " + _NOTICE.replace("\n", "\n   ") + " */"]
-    return lines + translate(_body(tree), {}) + [""]
+    return lines + translate(body, {}) + [""]
 
 
 def module_c_lines(path, externals=None, functions=None, row_width=None, values=None, printed=None) -> list:

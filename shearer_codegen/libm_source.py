@@ -28,10 +28,12 @@ the NaN test comes first and is an equality (C's ordered comparisons signal on N
 
 The subset (checked by shearer_codegen.libm's translator, which refuses anything else):
 module constants (floats, float("nan"), tuples of ints or floats); functions whose
-parameters and return are annotated float or int, and whose locals are annotated where
-first assigned (arrays: `name: list = [0.0] * N` at the top of the body); statements
-=, op=, if/elif/else, while, for over range(), return, break; int() truncates, // and %
-only on non-negative ints, abs() only on floats.
+parameters and return are annotated float or int (or a return tuple[int, float, ...], the
+reduction's n, y_hi, y_lo and sincos' pair), and whose locals are annotated where first
+assigned (arrays: `name: list = [0.0] * N` at the top of the body; the targets of a tuple
+call by a bare `name: float` before it); statements =, op=, if/elif/else, while, for over
+range(), return, break; int() truncates, // and % only on non-negative ints, abs() only on
+floats.
 
  * ====================================================
  * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
@@ -147,9 +149,9 @@ def libm_quadrant(q: int, y_hi: float, y_lo: float) -> float:
     return -libm_kernel_cos(y_hi, y_lo)
 
 
-def libm_large(t: float, shift: int) -> float:
-    """sin(t + shift pi/2) for 2^20 pi/2 <= t < Inf: fdlibm's large-argument
-    __ieee754_rem_pio2 and __kernel_rem_pio2 (prec = 1: jk = jp = 4)."""
+def libm_large(t: float) -> tuple[int, float, float]:
+    """(n, y_hi, y_lo), t = n pi/2 + y_hi + y_lo with |y_hi + y_lo| <= pi/4, for 2^20 pi/2 <= t < Inf:
+    fdlibm's large-argument __ieee754_rem_pio2 and __kernel_rem_pio2 (prec = 1: jk = jp = 4)."""
     x: list = [0.0] * 3
     f: list = [0.0] * 20
     q: list = [0.0] * 20
@@ -296,15 +298,14 @@ def libm_large(t: float, shift: int) -> float:
     for i in range(1, jz + 1):
         fw = fw + fq[i]
     y_lo: float = fw if ih == 0 else -fw
-    return libm_quadrant((n + shift) & 3, y_hi, y_lo)
+    return n, y_hi, y_lo
 
 
-def libm_reduced(t: float, shift: int) -> float:
-    """sin(t + shift pi/2) for pi/4 < t (Inf: NaN), by t = n pi/2 + y_hi + y_lo."""
-    if t > LIBM_DBL_MAX:
-        return LIBM_NAN
+def libm_rem_pio2(t: float) -> tuple[int, float, float]:
+    """(n, y_hi, y_lo), t = n pi/2 + y_hi + y_lo with |y_hi + y_lo| <= pi/4, for pi/4 < t < Inf:
+    the one argument reduction of sin, cos and sincos."""
     if t >= LIBM_MEDIUM_BOUND:
-        return libm_large(t, shift)
+        return libm_large(t)
     n: int = int(t * LIBM_INVPIO2 + 0.5)
     fn: float = float(n)
     r: float = t - fn * LIBM_PIO2_1            # exact (Sterbenz), n pio2_1 exact
@@ -321,6 +322,17 @@ def libm_reduced(t: float, shift: int) -> float:
     lo = lo - fn * LIBM_PIO2_3T
     y_hi: float = hi + lo
     y_lo: float = (hi - y_hi) + lo
+    return n, y_hi, y_lo
+
+
+def libm_reduced(t: float, shift: int) -> float:
+    """sin(t + shift pi/2) for pi/4 < t (Inf: NaN), by t = n pi/2 + y_hi + y_lo."""
+    if t > LIBM_DBL_MAX:
+        return LIBM_NAN
+    n: int
+    y_hi: float
+    y_lo: float
+    n, y_hi, y_lo = libm_rem_pio2(t)
     return libm_quadrant((n + shift) & 3, y_hi, y_lo)
 
 
@@ -347,3 +359,27 @@ def shearer_cos(x: float) -> float:
             return 1.0
         return libm_kernel_cos(x, 0.0)
     return libm_reduced(t, 1)
+
+
+def shearer_sincos(x: float) -> tuple[float, float]:
+    """(sin(x), cos(x)) from one argument reduction.
+
+    The bits of shearer_sin(x) and shearer_cos(x), by their very operations; the kernel calls it
+    where it needs both of one angle."""
+    if x != x:
+        return x, x
+    t: float = abs(x)
+    if t < LIBM_PIO4_BOUND:
+        if t < LIBM_TINY:
+            return x, 1.0
+        return libm_kernel_sin(x, 0.0, 0), libm_kernel_cos(x, 0.0)
+    s: float = LIBM_NAN
+    c: float = LIBM_NAN
+    n: int
+    y_hi: float
+    y_lo: float
+    if t <= LIBM_DBL_MAX:
+        n, y_hi, y_lo = libm_rem_pio2(t)
+        s = libm_quadrant(n & 3, y_hi, y_lo)
+        c = libm_quadrant((n + 1) & 3, y_hi, y_lo)
+    return (-s if x < 0.0 else s), c

@@ -11,8 +11,10 @@ The subset: module constants (int or float literals, float("nan"), tuples of int
 floats; C: static const, printed only where a translated function reads them); functions
 whose parameters and return are annotated (float, int; None: C void; list: an array of
 doubles the caller passes; rows: a 2-D array of doubles, rows of `row_width` (a C
-expression) one after another, `a[r]` its row r as an array); locals annotated where first
-assigned (`name: list = [0.0] * N` at the top of the body: an array of its own; `name: list =`
+expression) one after another, `a[r]` its row r as an array; a return `tuple[float, int, ...]`:
+C void with one pointer per element after the parameters, `return a, b` writes through them, and
+a call of it is a statement `x, y = f(...)` or `return f(...)`); locals annotated where first
+assigned, or declared before by a bare `name: float` (`name: list = [0.0] * N` at the top of the body: an array of its own; `name: list =`
 an array expression: a pointer into the caller's), for-loop variables (int) excepted;
 statements =, op=, if/elif/else, while, for over range(), return, break, a call; array
 expressions are a name, a row `a[r]`, a slice `a[i:j]` (C: a + i, read from i on) and
@@ -80,12 +82,21 @@ def _annotation(node, allowed=_C_TYPES):
     return name
 
 
+def _tuple_elements(node):
+    """The element kinds of a `tuple[float, int, ...]` return annotation, or None for another."""
+    if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == "tuple":
+        elements = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
+        return tuple(_annotation(e, ("float", "int")) for e in elements)
+    return None
+
+
 class Signature:
     """What a caller needs of a function: its C return type and, per parameter, None (a scalar),
-    True (an array it only reads: const) or False (an array it writes)."""
+    True (an array it only reads: const) or False (an array it writes); outputs: the C types of a
+    tuple return's elements (passed as pointers after the parameters; returns is then void)."""
 
-    def __init__(self, returns: str, arrays: tuple):
-        self.returns, self.arrays = returns, arrays
+    def __init__(self, returns: str, arrays: tuple, outputs: tuple = ()):
+        self.returns, self.arrays, self.outputs = returns, arrays, outputs
 
 
 class _Function:
@@ -101,6 +112,8 @@ class _Function:
         self.arrays = {name: ("float", None) for name, kind in kinds.items() if kind in _ARRAY_KINDS}
         self.types = {name: kind for name, kind in kinds.items() if kind not in _ARRAY_KINDS}
         self.aliases = {}    # pointer locals -> the array names they may point into
+        self.outputs = _tuple_elements(node.returns) or ()   # a tuple return's element kinds
+        self.results = [f"result_{i}" for i in range(len(self.outputs))]   # its C pointer parameters
         self._declare(node.body, top=True)
         for loop in ast.walk(node):   # a for loop's variable is an int, unless declared otherwise
             if isinstance(loop, ast.For) and isinstance(loop.target, ast.Name):
@@ -109,9 +122,10 @@ class _Function:
         self.read_constants = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and n.id in constants}
 
     def signature(self) -> Signature:
-        return Signature(_C_TYPES[_annotation(self.node.returns)],
-                         tuple((a.arg not in self.written) if a.arg in self.arrays else None
-                               for a in self.node.args.args))
+        arrays = tuple((a.arg not in self.written) if a.arg in self.arrays else None for a in self.node.args.args)
+        if self.outputs:
+            return Signature("void", arrays, tuple(_C_TYPES[kind] for kind in self.outputs))
+        return Signature(_C_TYPES[_annotation(self.node.returns)], arrays)
 
     def _declare(self, body, top):
         for statement in body:
@@ -119,6 +133,8 @@ class _Function:
                 name = statement.target.id
                 if name in self.types or name in self.arrays:
                     raise ValueError(f"{name} is declared twice")
+                if name in self.results:
+                    raise ValueError(f"{name} is the C name of a tuple return's element")
                 if ast.unparse(statement.annotation) == "list":
                     if self._is_array(statement.value):
                         self.arrays[name] = ("float", None)
@@ -212,9 +228,10 @@ class _Function:
 
     def lines(self) -> list:
         node = self.node
-        params = ", ".join(self._array_declaration(a.arg) if a.arg in self.arrays
-                           else f"{_C_TYPES[self.types[a.arg]]} {a.arg}" for a in node.args.args)
-        returns = _C_TYPES[_annotation(node.returns)]
+        params = ", ".join([self._array_declaration(a.arg) if a.arg in self.arrays
+                            else f"{_C_TYPES[self.types[a.arg]]} {a.arg}" for a in node.args.args]
+                           + [f"{_C_TYPES[kind]} *{name}" for kind, name in zip(self.outputs, self.results)])
+        returns = "void" if self.outputs else _C_TYPES[_annotation(node.returns)]
         out = [f"static {returns} {c_name(node.name)}({params})", "{"]
         parameters = {a.arg for a in node.args.args}
         for name, kind in self.types.items():
@@ -246,15 +263,19 @@ class _Function:
             name = s.target.id
             if name in self.aliases:
                 return [f"{indent}{name} = {self._pointer(s.value)};"]
-            if name in self.arrays:
+            if name in self.arrays or s.value is None:
                 return []
             return [f"{indent}{name} = {self._expr(s.value)};"]
         if isinstance(s, ast.Assign):
             if len(s.targets) != 1:
                 raise ValueError(f"one target per assignment: {ast.unparse(s)!r}")
+            if isinstance(s.targets[0], ast.Tuple):
+                return [f"{indent}{self._tuple_call(s.value, s.targets[0].elts)};"]
             if isinstance(s.targets[0], ast.Name) and s.targets[0].id in self.aliases:
                 return [f"{indent}{s.targets[0].id} = {self._pointer(s.value)};"]
             return [f"{indent}{self._target(s.targets[0])} = {self._expr(s.value)};"]
+        if isinstance(s, ast.Return) and self.outputs:
+            return self._tuple_return(s, indent)
         if isinstance(s, ast.Return):
             return [f"{indent}return;" if s.value is None else f"{indent}return {self._expr(s.value)};"]
         if isinstance(s, ast.Expr) and isinstance(s.value, ast.Call):
@@ -274,6 +295,39 @@ class _Function:
         if isinstance(s, ast.Break):
             return [f"{indent}break;"]
         raise ValueError(f"no C for the statement {ast.unparse(s)!r}")
+
+    def _tuple_return(self, s, indent):
+        """`return a, b` (through the result pointers) or `return f(...)` of a tuple function."""
+        if isinstance(s.value, ast.Tuple) and len(s.value.elts) == len(self.outputs):
+            lines = []
+            for name, kind, element in zip(self.results, self.outputs, s.value.elts):
+                if self._type(element) != kind:
+                    raise ValueError(f"{ast.unparse(element)!r} is not the {kind} the return's annotation says")
+                lines.append(f"{indent}*{name} = {self._expr(element)};")
+            return lines + [f"{indent}return;"]
+        if isinstance(s.value, ast.Call):
+            return [f"{indent}{self._tuple_call(s.value, None)};", f"{indent}return;"]
+        raise ValueError(f"return {len(self.outputs)} values: {ast.unparse(s)!r}")
+
+    def _tuple_call(self, call, targets):
+        """A call of a tuple function into targets (names of its element types), or with targets
+        None into this function's own result pointers (of the same types)."""
+        name = call.func.id if isinstance(call, ast.Call) and isinstance(call.func, ast.Name) else None
+        outputs = self.functions[name].outputs if name in self.functions else ()
+        if not outputs:
+            raise ValueError(f"unpack only the call of a tuple function: {ast.unparse(call)!r}")
+        if targets is None:
+            if outputs != tuple(_C_TYPES[kind] for kind in self.outputs):
+                raise ValueError(f"{name}() returns other types than this function: {ast.unparse(call)!r}")
+            pointers = self.results
+        else:
+            if len(targets) != len(outputs) or not all(isinstance(t, ast.Name) for t in targets):
+                raise ValueError(f"unpack {name}() into {len(outputs)} names: {ast.unparse(call)!r}")
+            for target, kind in zip(targets, outputs):
+                if _C_TYPES.get(self.types.get(target.id)) != kind:
+                    raise ValueError(f"{target.id} is not declared as {name}()'s {kind} (a bare `name: type` first)")
+            pointers = [f"&{target.id}" for target in targets]
+        return self._call(call, pointers)
 
     def _for(self, s, indent):
         call = s.iter
@@ -400,7 +454,8 @@ class _Function:
             return f"isfinite({self._expr(node.args[0])})"
         raise ValueError(f"no C for {ast.unparse(node)!r}")
 
-    def _call(self, node):
+    def _call(self, node, pointers=None):
+        """A call as a C expression; pointers: where a tuple function writes its elements."""
         name, args = node.func.id, node.args
         if name in ("int", "float", "abs") and len(args) != 1:
             raise ValueError(f"{name}() takes one argument here")
@@ -417,8 +472,10 @@ class _Function:
         flags = self.functions[name].arrays
         if len(flags) != len(args):
             raise ValueError(f"{name}() takes {len(flags)} arguments: {ast.unparse(node)!r}")
+        if bool(self.functions[name].outputs) != (pointers is not None):
+            raise ValueError(f"a tuple function's call is `x, y = {name}(...)` or a return: {ast.unparse(node)!r}")
         passed = [self._pointer(a) if flag is not None else self._expr(a) for a, flag in zip(args, flags)]
-        return f"{c_name(name)}({', '.join(passed)})"
+        return f"{c_name(name)}({', '.join(passed + list(pointers or ()))})"
 
 
 def _value_node(value):

@@ -23,9 +23,12 @@ SPECIALS = (0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -1e-310, 7.4505
             0.7853981633974483, 0.7853984832763672, 1647100.0, math.nextafter(1647100.0, 0.0),
             6381956970095103 * 2.0 ** 797)     # the double nearest a multiple of pi/2 (Muller)
 
+# libm_source.py translated whole (_dostep.c holds the functions its kernel calls of it: sincos)
 _HARNESS = r"""
-#include <fenv.h>
-#include "_dostep.c"
+void test_sincos(const double *x, double *s, double *c, long n)
+{
+    for (long i = 0; i < n; i++) shearer_sincos(x[i], s + i, c + i);
+}
 void test_libm(int which, const double *x, double *y, long n)
 {
     for (long i = 0; i < n; i++) y[i] = which ? shearer_cos(x[i]) : shearer_sin(x[i]);
@@ -49,16 +52,19 @@ def c_libm(tmp_path_factory):
     """_dostep.c's shearer_sin/shearer_cos, and the platform's sin/cos, over arrays."""
     cc = c_compiler("the C sin/cos are not tested")
     directory = tmp_path_factory.mktemp("libm")
-    (directory / "harness.c").write_text(_HARNESS)
-    lib = ctypes.CDLL(str(compiled.compile_shared(directory / "harness.c", directory / "harness.so", cc,
-                                                  include=[compiled.SOURCE.parent])))
+    (directory / "harness.c").write_text("\n".join(["#include <fenv.h>", "#include <math.h>", *libm.c_lines(), _HARNESS]))
+    lib = ctypes.CDLL(str(compiled.compile_shared(directory / "harness.c", directory / "harness.so", cc)))
     pointer = ctypes.POINTER(ctypes.c_double)
     for name in ("test_libm", "test_platform", "test_exceptions"):
         getattr(lib, name).argtypes = [ctypes.c_int, pointer, pointer, ctypes.c_long]
+    lib.test_sincos.argtypes = [pointer, pointer, pointer, ctypes.c_long]
 
     def call(name, which, x):
         x = np.ascontiguousarray(x, dtype=float)
         y = np.empty_like(x)
+        if name == "test_sincos":
+            lib.test_sincos(x.ctypes.data_as(pointer), y.ctypes.data_as(pointer), (c := np.empty_like(x)).ctypes.data_as(pointer), x.size)
+            return y, c
         status = getattr(lib, name)(which, x.ctypes.data_as(pointer), y.ctypes.data_as(pointer), x.size)
         return (y, status) if name == "test_exceptions" else y
     return call
@@ -115,7 +121,7 @@ def test_no_platform_transcendental_is_left_in_the_kernels():
     assert not called & libm_calls, called & libm_calls
     python = _kernel.__loader__.get_source(_kernel.__name__)
     assert re.findall(r"^(?:from|import) .*$", python, re.M) == ["from math import sqrt"]
-    assert "shearer_sin(" in c and "shearer_sin(" in python
+    assert "shearer_sincos(" in c and "shearer_sincos(" in python
 
 
 def test_the_translator_refuses_what_it_cannot_translate_faithfully(tmp_path, monkeypatch):
@@ -244,3 +250,75 @@ def test_special_values(c_libm):
     tiny = [0.0, -0.0, 5e-324, -5e-324, -1e-310, 2.2250738585072014e-308]
     assert _bits([_kernel.shearer_sin(v) for v in tiny]).tolist() == _bits(tiny).tolist()
     assert [_kernel.shearer_cos(v) for v in tiny] == [1.0] * len(tiny)
+
+
+def _sincos_arguments():
+    """Every kind of argument: the model's angles, medium and large ones, the reduction's hard cases
+    (near multiples of pi/2, up to DBL_MAX, both signs), +-0, subnormals, tiny, NaN, +-Inf."""
+    return np.concatenate([points(1_000_000, seed=3), hard_arguments(), SPECIALS,
+                           [-x for x in SPECIALS], [math.nextafter(0.7853984832763672, 0.0), -7.45e-09]])
+
+
+def test_sincos_gives_sin_and_cos_bits_from_one_reduction_in_c(c_libm):
+    x = _sincos_arguments()
+    s, c = c_libm("test_sincos", 0, x)
+    assert s.tobytes() == c_libm("test_libm", 0, x).tobytes(), x[_bits(s) != _bits(c_libm("test_libm", 0, x))][:5]
+    assert c.tobytes() == c_libm("test_libm", 1, x).tobytes(), x[_bits(c) != _bits(c_libm("test_libm", 1, x))][:5]
+
+
+def test_sincos_gives_sin_and_cos_bits_in_python_and_numba(c_libm):
+    """Python on every 20th of the arguments (it is ~3 us a call), numba on all of them; each against
+    the C's separate sin and cos."""
+    x = _sincos_arguments()
+    python_x = np.concatenate([x[::20], hard_arguments(), SPECIALS])
+    pairs = np.array([_kernel.shearer_sincos(float(v)) for v in python_x])
+    assert pairs[:, 0].tobytes() == c_libm("test_libm", 0, python_x).tobytes()
+    assert pairs[:, 1].tobytes() == c_libm("test_libm", 1, python_x).tobytes()
+    assert pairs[:, 0].tobytes() == np.array([_kernel.shearer_sin(float(v)) for v in python_x]).tobytes()
+    if importlib.util.find_spec("numba") is None:
+        pytest.skip("numba is not installed")
+    import numba
+
+    def loop(x, s, c):
+        for i in range(x.size):
+            s[i], c[i] = sincos(x[i])
+
+    jitted = backend._rebound(numba.njit, loop, sincos=backend.get("numba").libm["shearer_sincos"])
+    s, c = np.empty_like(x), np.empty_like(x)
+    jitted(x, s, c)
+    assert s.tobytes() == c_libm("test_libm", 0, x).tobytes()
+    assert c.tobytes() == c_libm("test_libm", 1, x).tobytes()
+
+
+def test_the_kernels_reduce_each_angle_once():
+    """Where a kernel function takes the sin and the cos of one angle it calls sincos, once per angle
+    (equations.share_sincos), in the Python and in the C: no function left with both calls of one
+    argument, and none reducing an angle twice."""
+    from shearer_core import _jacobian
+
+    texts = {"_kernel.py": _kernel.__loader__.get_source(_kernel.__name__),
+             "_jacobian.py": _jacobian.__loader__.get_source(_jacobian.__name__),
+             "_dostep.c": compiled.SOURCE.read_text(), "_jacobian.c": (compiled.SOURCE.parent / "_jacobian.c").read_text()}
+    for where, text in texts.items():
+        functions = re.split(r"\n(?=def |static |void )", text)
+        reduced = 0
+        for function in functions:
+            if re.match(r"(def|static \w+) (libm_|shearer_)", function):
+                continue       # the libm itself
+            sines = set(re.findall(r"\bshearer_sin\((\w+)\)", function))
+            cosines = set(re.findall(r"\bshearer_cos\((\w+)\)", function))
+            assert not sines & cosines, (where, sines & cosines)
+            angles = re.findall(r"\bshearer_sincos\((\w+)", function)
+            assert len(angles) == len(set(angles)), (where, angles)
+            reduced += len(angles)
+        assert reduced >= 5, where
+
+
+def test_share_sincos_names_the_pair_after_the_cse_lines_and_keeps_every_other_text():
+    from shearer_codegen.equations import share_sincos
+
+    lines = ["    a = shearer_sin(x)", "    b = a*shearer_cos(x) + c", "    d = shearer_cos(x)",
+             "    e = shearer_sin(y)", "    f = shearer_sin(x)", "    g = shearer_cos(z)*shearer_sin(z)"]
+    assert share_sincos(lines) == [
+        "    a, d = shearer_sincos(x)", "    b = a*d + c", "    e = shearer_sin(y)", "    f = a",
+        "    sin_z, cos_z = shearer_sincos(z)", "    g = cos_z*sin_z"]

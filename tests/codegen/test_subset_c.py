@@ -58,6 +58,46 @@ def test_ordered_comparisons_of_doubles_are_quiet_and_math_isfinite_is_c99s():
     assert "if (isless(a, b) && isgreaterequal(a, (2.0 * b)) && (n > 3)) {" in text
 
 
+def test_a_tuple_return_writes_through_result_pointers_and_its_call_unpacks_into_declared_names():
+    """libm_source.py's reduction returns (n, y_hi, y_lo) and sincos (s, c): C has no tuples, so the
+    elements go out through pointers after the parameters, a call into the unpacked names' addresses."""
+    text = _c('''
+        def split(x: float) -> tuple[int, float]:
+            if x < 0.0:
+                return 0, x
+            return int(x), x - float(int(x))
+
+        def again(x: float) -> tuple[int, float]:
+            return split(x)
+
+        def whole(x: float) -> float:
+            n: int
+            r: float
+            n, r = again(x)
+            return float(n) + r
+        ''')
+    assert "static void split(double x, long long *result_0, double *result_1)" in text
+    assert "        *result_0 = 0;\n        *result_1 = x;\n        return;" in text
+    assert "    split(x, result_0, result_1);\n    return;" in text
+    assert "    long long n;\n    double r;\n    again(x, &n, &r);" in text
+
+
+@pytest.mark.parametrize("source, words", [
+    ("def f(x: float) -> tuple[float, float]:\n    return x\n", "return 2 values"),
+    ("def f(x: float) -> tuple[float, int]:\n    return x, x\n", "not the int"),
+    ("def g(x: float) -> tuple[float, float]:\n    return x, x\n"
+     "def f(x: float) -> float:\n    return g(x)\n", "a tuple function's call"),
+    ("def g(x: float) -> tuple[float, float]:\n    return x, x\n"
+     "def f(x: float) -> float:\n    a: float\n    b: int\n    a, b = g(x)\n    return a\n", "not declared as"),
+    ("def g(x: float) -> tuple[float, int]:\n    return x, 1\n"
+     "def f(x: float) -> tuple[float, float]:\n    return g(x)\n", "other types"),
+    ("def f(x: float) -> float:\n    a: float\n    b: float\n    a, b = x\n    return a\n", "unpack only"),
+])
+def test_a_tuple_the_c_could_not_hold_faithfully_is_refused(source, words):
+    with pytest.raises(ValueError, match=words):
+        _c(source, row_width=None)
+
+
 @pytest.mark.parametrize("source, words", [
     ("def f(x: list) -> None:\n    y: list = x[::2]\n", "slice"),
     ("def f(work: rows) -> None:\n    work[0][0] = 1.0\n", "row_width"),
