@@ -4,16 +4,16 @@
 
 Each pair runs alternated in one process, best of 7 (so the machine's load moves both alike):
 - C doStep: shearer_do_step of the committed _dostep.c against the same file with its calls
-  to shearer_sin/shearer_cos turned into libm's sin/cos; 100 RK4 substeps per call;
-- numba: accelerations_into compiled as shearer_core.backend compiles it, with shearer_sin /
-  shearer_cos bound to the compiled own functions or to math.sin / math.cos;
+  to shearer_sincos (and any shearer_sin/shearer_cos) turned into libm's sin/cos
+  (common.platform_libm); 100 RK4 substeps per call;
+- numba: accelerations_into compiled as shearer_core.backend compiles it, with shearer_sincos,
+  shearer_sin and shearer_cos bound to the compiled own functions or to math.sin / math.cos;
 - python: the same on lists.
 The platform variants exist only here, for the comparison: the kernels never call libm's sin.
 """
 from __future__ import annotations
 
 import math
-import re
 import tempfile
 import time
 import types
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import number, ratio, section_cli, show, table
+from common import number, platform_libm, ratio, section_cli, show, table
 
 SUBSTEPS, CALLS = 100, 300
 
@@ -41,8 +41,7 @@ def _c_runs():
     from shearer_core import HarmonicLoads, ShearerParams, compiled, dostep
 
     source = compiled.SOURCE.read_text()
-    platform = re.sub(r"(?<!double )shearer_(sin|cos)\(", r"\1(", source)
-    assert platform != source
+    platform = platform_libm(source)
     folder = Path(tempfile.mkdtemp(prefix="shearer_libm_"))
     runs = {}
     for name, text in (("own", source), ("platform", platform)):
@@ -55,6 +54,10 @@ def _c_runs():
                            False, out, work, where)
         runs[name] = lambda step=step: [step(1e-3, SUBSTEPS) for _ in range(CALLS)]
     return runs
+
+
+def _platform_sincos(x):
+    return math.sin(x), math.cos(x)
 
 
 def _states(n=2000):
@@ -77,8 +80,10 @@ def _numba_runs():
             accelerations(q[i], qd[i], f, port, p, out)
 
     runs = {}
-    for name, sin, cos in (("own", own["shearer_sin"], own["shearer_cos"]), ("platform", math.sin, math.cos)):
-        accelerations = backend._rebound(jit, _kernel.accelerations_into, shearer_sin=sin, shearer_cos=cos)
+    platform = {"shearer_sin": math.sin, "shearer_cos": math.cos, "shearer_sincos": jit(_platform_sincos)}
+    for name, functions in (("own", own), ("platform", platform)):
+        accelerations = backend._rebound(jit, _kernel.accelerations_into, **{
+            f: functions[f] for f in ("shearer_sin", "shearer_cos", "shearer_sincos")})
         compiled_loop = backend._rebound(jit, loop, accelerations=accelerations)
         compiled_loop(q, qd, f, port, p, out)     # compile
         runs[name] = lambda run=compiled_loop: [run(q, qd, f, port, p, out) for _ in range(20)]
@@ -91,7 +96,8 @@ def _python_runs():
     q, qd = (a.tolist() for a in _states(500))
     f, port, p, out = [800.0] * 4, [0.0] * 10, ShearerParams().as_tuple(), [0.0] * 5
     platform = types.FunctionType(_kernel.accelerations_into.__code__,
-                                  dict(_kernel.__dict__, shearer_sin=math.sin, shearer_cos=math.cos))
+                                  dict(_kernel.__dict__, shearer_sin=math.sin, shearer_cos=math.cos,
+                                       shearer_sincos=_platform_sincos))
     runs = {}
     for name, function in (("own", _kernel.accelerations_into), ("platform", platform)):
         runs[name] = lambda function=function: [function(a, b, f, port, p, out) for a, b in zip(q, qd)]

@@ -74,6 +74,19 @@ def _stale(fmu: Path) -> bool:
     return not fmu.exists() or fmu.stat().st_mtime < max(path.stat().st_mtime for path in _sources())
 
 
+def platform_libm(c_source: str) -> str:
+    """A generated C source with the kernel's own sin, cos and sincos calls turned into the platform's
+    (libm's sin and cos; a compiler may fuse the pair into its sincos): the reference the bench
+    compares our libm with. The kernels themselves never call the platform's."""
+    import re
+
+    text = re.sub(r"\bshearer_sincos\((\w+), &(\w+), &(\w+)\);", r"\2 = sin(\1); \3 = cos(\1);", c_source)
+    text = re.sub(r"(?<!double )\bshearer_(sin|cos)\(", r"\1(", text)
+    if text == c_source:
+        raise ValueError("no call of the kernel's own sin, cos or sincos in this C source")
+    return text
+
+
 def coal_shearer_fmu() -> Path:
     """build/CoalShearer.fmu (what `make fmu` builds); rebuilt here if missing or older than its sources."""
     fmu = BUILD / "CoalShearer.fmu"
