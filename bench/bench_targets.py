@@ -35,7 +35,7 @@ import numpy as np
 from common import (ROOT, coal_shearer_fmu, fresh, median_of, null_fmu, number, platform_libm, ratio, section_cli,
                     show, table, verdict)
 
-T_END, DT, ROUNDS = 30.0, 1e-4, 5
+T_END, DT, ROUNDS = 30.0, 1e-4, 7
 TARGET_CORE = 1.3    # issue 27: core simulate() <= 1.3 x a bare C RK4 (gcc -O3, the platform's sin/cos)
 TARGET_COLD = 2.5    # issue 27: the pythonfmu FMU's cold start <= 2.5 x the no-physics FMU's
 FIXTURE = ROOT / "tests" / "fixtures" / "bits_before_arm_torques.json"
