@@ -41,7 +41,7 @@ from shearer_core import interface
 
 from . import layout, toolchain
 from .binary_patch import patch_fmu
-from .bytecode import add_bytecode
+from .bytecode import add_bytecode, defer_pythonfmu_builder
 from .model_description import capability_attributes, complete_fmu
 from .shim import install_shim
 from .version import tool_version
@@ -242,6 +242,7 @@ def build(name: str, dest: Path = BUILD, script: Path | None = None, core: Path 
         if "made a no-op" not in note:
             print(f"warning: {fmu.name}: {note}", file=sys.stderr)
     install_shim(fmu, fmu.stem)   # FMI 2.0's life cycle in front of pythonfmu (shearer_host/shim.py)
+    defer_pythonfmu_builder(fmu)  # the slave's `import pythonfmu` without the builder's imports
     add_bytecode(fmu)             # last: each bundled module's .pyc, so instantiation compiles none
     return fmu
 

@@ -55,3 +55,16 @@ def test_a_module_whose_source_changed_is_compiled_from_its_source(resources, tm
     read = _imports(copy, glue.stem)
     assert read[str(glue)] == "source"
     assert [kind for path, kind in read.items() if path != str(glue)] == ["pyc"] * (len(read) - 1)
+
+
+def test_the_slave_imports_pythonfmu_without_its_builder(resources):
+    """pythonfmu's FmuBuilder (argparse, xml.dom.minidom, zipfile, ...) is left out of the
+    instantiation's imports, and is still there for whoever asks for it."""
+    slave = (resources / "slavemodule.txt").read_text().strip()
+    probe = (f"import sys; sys.path.insert(0, {str(resources)!r}); import {slave}, pythonfmu; "
+             "assert pythonfmu.__file__.startswith(sys.path[0]), pythonfmu.__file__; "
+             "print(sorted(m for m in ('pythonfmu.builder', 'argparse', 'xml.dom.minidom') if m in sys.modules)); "
+             "print(pythonfmu.FmuBuilder.__name__)")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split("\n")[:2] == ["[]", "FmuBuilder"], done.stdout
