@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 SHEARER := $(PY) -m shearer_cli.cli
 STAMP  := $(VENV)/.installed-$(shell cksum < pyproject.toml | cut -d' ' -f1)
 
-.PHONY: all demo test fmu fmu-native ssp ssp-native paper bench regen clean venv
+.PHONY: all demo test fmu fmu-native ssp ssp-native paper bench bench-targets regen clean venv
 
 all: demo
 
@@ -69,6 +69,10 @@ paper: fmu
 # Figures and ratios measured side by side in one run (bench/README.md); never asserts a time.
 bench: fmu fmu-native
 	$(PY) bench/run_all.py --out out/bench
+
+# Issue 27's targets alone (core / bare C, cold start / no-physics FMU, the bits): 7 rounds, ~2 minutes
+bench-targets: fmu
+	$(PY) bench/run_all.py targets --out out/bench
 
 regen: $(STAMP)
 	$(PY) -m shearer_codegen.codegen

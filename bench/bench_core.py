@@ -29,9 +29,11 @@ def _problem(t_end):
 
 
 def _integrate_with(engine, params, n_steps, table):
+    from shearer_codegen.codegen_c import N_PORT
+
     out = engine.zeros(n_steps + 1, 10)
     engine.integrate_into(engine.vector([0.0] * 10), DT, n_steps, engine.matrix(table),
-                          engine.vector([0.0] * 10), engine.params(params.as_tuple()), 1, out,
+                          engine.vector([0.0] * N_PORT), engine.params(params.as_tuple()), 1, out,
                           engine.zeros(10), engine.zeros(6, 10))
     return np.asarray(out)
 
@@ -47,6 +49,7 @@ def _c_kernel():
 
 
 def main(full=False, quick=False) -> dict:
+    from shearer_codegen.codegen_c import N_PORT
     from shearer_core import HarmonicLoads, backend, simulate
     from shearer_core.model import OBSERVABLES
 
@@ -57,10 +60,10 @@ def main(full=False, quick=False) -> dict:
     c = _c_kernel()
     if c is not None:
         p = np.array(params.as_tuple())
-        figures["c_integrate_ns"] = best_of(lambda: c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p), 5)[0] / n * 1e9
+        figures["c_integrate_ns"] = best_of(lambda: c.integrate(np.zeros(10), DT, n, table, np.zeros(N_PORT), p), 5)[0] / n * 1e9
 
         def c_simulate():
-            _, states = c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p)
+            _, states = c.integrate(np.zeros(10), DT, n, table, np.zeros(N_PORT), p)
             return c.observe(states, p, len(OBSERVABLES))
         figures["c_simulate_ns"] = best_of(c_simulate, 3)[0] / n * 1e9
         rows += [("C (cc -O2): integrate, RK4 loop", figures["c_integrate_ns"], "ns/step"),
@@ -76,7 +79,7 @@ def main(full=False, quick=False) -> dict:
         rows += [("numba: integrate_into, RK4 loop", figures["numba_integrate_ns"], "ns/step"),
                  ("numba: simulate()", figures["numba_simulate_ns"], "ns/step")]
         if c is not None:
-            _, c_states = c.integrate(np.zeros(10), DT, n, table, np.zeros(10), p)
+            _, c_states = c.integrate(np.zeros(10), DT, n, table, np.zeros(N_PORT), p)
             figures["numba_equals_c_bitwise"] = bool(np.array_equal(states, c_states))
             figures["ratio_numba_c_integrate"] = figures["numba_integrate_ns"] / figures["c_integrate_ns"]
             figures["ratio_numba_c_simulate"] = figures["numba_simulate_ns"] / figures["c_simulate_ns"]

@@ -2,8 +2,8 @@
 
     .venv/bin/python bench/run_all.py [--out DIR] [--quick] [SECTION ...]
 
-Sections: core, libm, fmu, c_host, scipy, startup, memory, dask (default:
-all, in that order). Figures are printed as measured and written to DIR/figures.json
+Sections: core, libm, fmu, c_host, scipy, startup, memory, dask, targets
+(default: all, in that order; targets: issue 27's ratios alone, `make bench-targets`). Figures are printed as measured and written to DIR/figures.json
 (default out/bench), with the machine they were measured on; each section's
 tables to DIR/<section>.md, headed by the run (date, load, command), which
 `bench/update_readme.py DIR` pastes into bench/README.md. --quick: fewer
@@ -27,12 +27,13 @@ import bench_libm
 import bench_memory
 import bench_scipy
 import bench_startup
+import bench_targets
 from common import ROOT, header, machine
 
 # name -> module with main(quick=False) -> figures and markdown(figures) -> str; a new
 # section is one more line here (and its markers in bench/README.md).
 SECTIONS = {"core": bench_core, "libm": bench_libm, "fmu": bench_fmu, "c_host": bench_c_host, "scipy": bench_scipy,
-            "startup": bench_startup, "memory": bench_memory, "dask": bench_dask}
+            "startup": bench_startup, "memory": bench_memory, "dask": bench_dask, "targets": bench_targets}
 
 
 def main(argv) -> int:

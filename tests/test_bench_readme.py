@@ -108,7 +108,7 @@ def test_every_section_is_a_pasted_run():
 
 
 @pytest.mark.parametrize("script", ["bench_core", "bench_fmu", "bench_scipy", "bench_startup", "bench_memory",
-                                    "bench_dask", "run_all", "update_readme", "coupling_error", "fmu_probe"])
+                                    "bench_dask", "bench_targets", "run_all", "update_readme", "coupling_error", "fmu_probe"])
 def test_every_bench_script_answers_help_without_running(script):
     import subprocess
     done = subprocess.run([sys.executable, str(ROOT / "bench" / f"{script}.py"), "--help"], capture_output=True,
