@@ -32,8 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import (ROOT, coal_shearer_fmu, fresh, median_of, null_fmu, number, platform_libm, ratio, section_cli,
-                    show, table, verdict)
+from common import ROOT, coal_shearer_fmu, fresh, median_of, null_fmu, number, platform_libm, section_cli, show, table
 
 T_END, DT, ROUNDS = 30.0, 1e-4, 7
 TARGET_CORE = 1.3    # issue 27: core simulate() <= 1.3 x a bare C RK4 (gcc -O3, the platform's sin/cos)
@@ -164,14 +163,18 @@ def markdown(f) -> str:
             "median of the rounds' own ratios (the targets are judged on these).\n\n"
             + table(("pair", "numerator, median", "denominator, median", "ratio within each round"), rows) + "\n"
             f"\nBits against tests/fixtures/bits_before_arm_torques.json (30 s at 1 ms): "
-            + ", ".join(f"{name} {'same' if ok else 'CHANGED'}" for name, ok in f["bits"].items()) + ".\n"
-            f"\nTargets (issue 27): core <= {TARGET_CORE:g} x bare C: **{verdict(f['core_ratio'], TARGET_CORE)}** "
-            f"({median_of(f['core_ratios'])}); cold start <= {TARGET_COLD:g} x NullShearer: "
-            f"**{verdict(f['cold_ratio'], TARGET_COLD)}** ({median_of(f['cold_ratios'])}); bits unchanged: "
-            f"**{'met' if same else 'missed'}**.\n")
-    return text
+            + ", ".join(f"{name} {'same' if ok else 'CHANGED'}" for name, ok in f["bits"].items()) + ".\n")
+    targets = [(f"core <= {TARGET_CORE:g} x bare C", f["core_ratio"] <= TARGET_CORE, f" ({median_of(f['core_ratios'])})"),
+               (f"cold start <= {TARGET_COLD:g} x NullShearer", f["cold_ratio"] <= TARGET_COLD,
+                f" ({median_of(f['cold_ratios'])})"),
+               ("bits unchanged", same, "")]
+    return text + "\nTargets (issue 27): " + "; ".join(
+        f"{what}: **{'met' if met else 'missed'}**{detail}" for what, met, detail in targets) + ".\n"
+
+
+def _options(parser):
+    parser.add_argument("--rounds", type=int, default=ROUNDS, help=f"rounds (at least 3; default {ROUNDS})")
 
 
 if __name__ == "__main__":
-    raise SystemExit(section_cli(__doc__, "targets", main, markdown, extra=lambda parser: parser.add_argument(
-        "--rounds", type=int, default=ROUNDS, help=f"rounds (at least 3; default {ROUNDS})")))
+    raise SystemExit(section_cli(__doc__, "targets", main, markdown, extra=_options))
