@@ -63,20 +63,26 @@ def called(text: str) -> set:
     return {name for name in (*FUNCTIONS.values(), SINCOS) if re.search(rf"\b{name}\(", text)}
 
 
+def reachable(roots) -> set:
+    """The names of libm_source.py's functions among roots and those they call, transitively."""
+    calls = {node.name: {c.func.id for c in ast.walk(node) if isinstance(c, ast.Call) and isinstance(c.func, ast.Name)}
+             for node in _body(_module()[1]) if isinstance(node, ast.FunctionDef)}
+    kept, pending = set(), list(roots)
+    while pending:
+        name = pending.pop()
+        if name in calls and name not in kept:
+            kept.add(name)
+            pending += calls[name]
+    return kept
+
+
 def c_lines(roots=None) -> list:
     """libm_source.py as C: its constants as static const, its functions static; with roots (names),
     only those and the functions they call (an unused static function is a C warning)."""
     _, tree = _module()
     body = _body(tree)
     if roots is not None:
-        calls = {node.name: {c.func.id for c in ast.walk(node) if isinstance(c, ast.Call)
-                             and isinstance(c.func, ast.Name)} for node in body if isinstance(node, ast.FunctionDef)}
-        kept, pending = set(), list(roots)
-        while pending:
-            name = pending.pop()
-            if name in calls and name not in kept:
-                kept.add(name)
-                pending += calls[name]
+        kept = reachable(roots)
         body = [node for node in body if not isinstance(node, ast.FunctionDef) or node.name in kept]
     lines = ["/* " + _NOTICE.replace("\n", "\n   ") + " */"]
     return lines + translate(body, {}) + [""]

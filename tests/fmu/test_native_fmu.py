@@ -103,11 +103,13 @@ def _expanded(path: Path, folders) -> str:
 
 def test_one_generated_translation_unit_holds_the_libm_and_the_kernel_once():
     """Issue 27 item 2: the native FMU compiles the printed sin/cos and the kernel once (_jacobian.c
-    includes _dostep.c), for both FMI versions' lists of translation units."""
+    includes _dostep.c), for both FMI versions' lists of translation units. Of the libm, the kernel's
+    sincos and what it calls (the rest would be unused static functions: a C warning)."""
     from shearer_codegen import libm
 
     folders = [native.NATIVE_SRC, native.KERNEL[0].parent]
-    names = (*libm.function_names(), "accelerations_into", "observables_into", "port_forces_into",
+    assert len(libm.reachable({libm.SINCOS})) >= 6
+    names = (*libm.reachable({libm.SINCOS}), "accelerations_into", "observables_into", "port_forces_into",
              "effective_params")
     for units in (native.source_files(2), native.source_files(3)):
         text = "\n".join(_expanded(next(f / name for f in folders if (f / name).is_file()), folders)
