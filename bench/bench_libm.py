@@ -49,7 +49,7 @@ def _c_runs():
         c_file.write_text(text)
         engine = compiled.load(compiled.compile_shared(c_file, folder / f"{name}.so", include=[compiled.SOURCE.parent]))
         x, out, work, where = engine.vector([0.0] * 10), engine.zeros(dostep.N_OUTPUTS), engine.work(), engine.index()
-        inputs = engine.vector(list(HarmonicLoads()(0.0)) + [0.0] * 6)
+        inputs = engine.vector(list(HarmonicLoads()(0.0)) + [0.0] * (dostep.N_INPUTS - dostep.N_LOADS))
         step = engine.bind(x, inputs, engine.zeros(dostep.N_DERIVATIVES), engine.params(ShearerParams().as_tuple()),
                            False, out, work, where)
         runs[name] = lambda step=step: [step(1e-3, SUBSTEPS) for _ in range(CALLS)]
@@ -73,7 +73,7 @@ def _numba_runs():
     own = backend.get("numba").libm
     jit = numba.njit(nogil=True)
     q, qd = _states()
-    f, port, p, out = np.full(4, 800.0), np.zeros(10), np.array(ShearerParams().as_tuple()), np.zeros(5)
+    f, port, p, out = np.full(4, 800.0), np.zeros(len(_kernel.PORT)), np.array(ShearerParams().as_tuple()), np.zeros(5)
 
     def loop(q, qd, f, port, p, out):
         for i in range(q.shape[0]):
@@ -94,7 +94,7 @@ def _python_runs():
     from shearer_core import ShearerParams, _kernel
 
     q, qd = (a.tolist() for a in _states(500))
-    f, port, p, out = [800.0] * 4, [0.0] * 10, ShearerParams().as_tuple(), [0.0] * 5
+    f, port, p, out = [800.0] * 4, [0.0] * len(_kernel.PORT), ShearerParams().as_tuple(), [0.0] * 5
     platform = types.FunctionType(_kernel.accelerations_into.__code__,
                                   dict(_kernel.__dict__, shearer_sin=math.sin, shearer_cos=math.cos,
                                        shearer_sincos=_platform_sincos))
