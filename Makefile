@@ -70,7 +70,7 @@ paper: fmu
 bench: fmu fmu-native
 	$(PY) bench/run_all.py --out out/bench
 
-# Issue 27's targets alone (core / bare C, cold start / no-physics FMU, the bits): 7 rounds, ~2 minutes
+# Issue 27's targets alone (core / bare C, cold start / no-physics FMU, the bits): 5 rounds, about a minute
 bench-targets: fmu
 	$(PY) bench/run_all.py targets --out out/bench
 

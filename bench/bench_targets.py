@@ -2,11 +2,11 @@
 FMU's cold start against the no-physics FMU, and the bits.
 
     .venv/bin/python bench/bench_targets.py [--rounds N] [--quick] [--out DIR]
-    make bench-targets          # the same through run_all (writes out/bench/targets.md), ~2 minutes
+    make bench-targets          # the same through run_all (writes out/bench/targets.md), about a minute
 
-Each round measures every pair once, the two sides back to back, so both meet the same load; the
-targets are judged on the median over the rounds of the ratio within a round (at least 3 rounds;
-single rounds vary by 50 % on a shared machine).
+Each round runs every side BEST_OF times, the sides taking turns, so both meet the same load, and
+keeps each side's best; the targets are judged on the median over the rounds of the ratio within
+a round (at least 3 rounds; single runs vary by 50 % on a shared machine).
 - core: numba's `simulate()` of the paper's case, 30 s at dt = 1e-4 s (300,000 RK4 steps: loads,
   RK4, observables, result), against the same work in bare C: shearer_codegen.codegen_c's
   benchmark source (the kernel's cse'd equations, integrator.py's RK4, integrate + observe) with
@@ -34,7 +34,8 @@ import numpy as np
 
 from common import ROOT, coal_shearer_fmu, fresh, median_of, null_fmu, number, platform_libm, section_cli, show, table
 
-T_END, DT, ROUNDS = 30.0, 1e-4, 7
+T_END, DT, ROUNDS = 30.0, 1e-4, 5
+BEST_OF = 3          # turns of each side in a round (a lone run on the shared machine varies by 50 %)
 TARGET_CORE = 1.3    # issue 27: core simulate() <= 1.3 x a bare C RK4 (gcc -O3, the platform's sin/cos)
 TARGET_COLD = 2.5    # issue 27: the pythonfmu FMU's cold start <= 2.5 x the no-physics FMU's
 FIXTURE = ROOT / "tests" / "fixtures" / "bits_before_arm_torques.json"
@@ -123,13 +124,17 @@ def main(quick=False, rounds=ROUNDS) -> dict:
     runs, n, compiler = _core_runs(t_end)
     fmus = {"null": null_fmu(), "c": coal_shearer_fmu()}
     times = {name: [] for name in [*runs, "null_cold", "c_cold"]}
-    for _ in range(rounds):
-        for name, run in runs.items():
-            times[name].append(_timed(run) / n * 1e9)
-        for key, fmu in fmus.items():
-            times[f"{key}_cold"].append(_startup(fmu))
+    for _ in range(rounds):    # a round's figure of each side: the best of its BEST_OF turns, the sides alternated
+        best = {name: float("inf") for name in times}
+        for _ in range(BEST_OF):
+            for name, run in runs.items():
+                best[name] = min(best[name], _timed(run) / n * 1e9)
+            for key, fmu in fmus.items():
+                best[f"{key}_cold"] = min(best[f"{key}_cold"], _startup(fmu))
+        for name, value in best.items():
+            times[name].append(value)
     within = lambda a, b: [x / y for x, y in zip(times[a], times[b])]
-    figures = {"rounds": rounds, "t_end": t_end, "dt": DT, "steps": n, "compiler": compiler, "times": times,
+    figures = {"rounds": rounds, "best_of": BEST_OF, "t_end": t_end, "dt": DT, "steps": n, "compiler": compiler, "times": times,
                "core_ratios": within("numba_simulate", "c_simulate"),
                "integrate_ratios": within("numba_integrate", "c_integrate"),
                "cold_ratios": within("c_cold", "null_cold"), "bits": bits()}
@@ -141,7 +146,7 @@ def main(quick=False, rounds=ROUNDS) -> dict:
              ("numba integrate_into / bare C integrate, median", figures["integrate_ratio"], "x"),
              ("cold start: CoalShearer / NullShearer, median", figures["cold_ratio"], "x")]
     rows += [(f"bits of {name} unchanged", same, "") for name, same in figures["bits"].items()]
-    show(f"issue 27's targets: {rounds} round(s), each side back to back", rows)
+    show(f"issue 27's targets: {rounds} round(s), each the best of {BEST_OF} turns a side", rows)
     return figures
 
 
@@ -157,7 +162,7 @@ def markdown(f) -> str:
          f"{number(med(t['null_cold']))} s", median_of(f["cold_ratios"])),
     ]
     same = all(f["bits"].values())
-    text = (f"{f['rounds']} round(s), each pair back to back; the paper's case, {f['t_end']:g} s at dt = {f['dt']:g} s "
+    text = (f"{f['rounds']} round(s), each the best of {f['best_of']} turns of each side, the sides alternated; the paper's case, {f['t_end']:g} s at dt = {f['dt']:g} s "
             f"({f['steps']:,} steps); bare C: the benchmark C with libm's sin/cos, `{f['compiler']} -O3`; cold start: "
             "instantiate to the end of the first doStep, fresh process, empty cache. Medians of each side, and the "
             "median of the rounds' own ratios (the targets are judged on these).\n\n"
