@@ -48,7 +48,7 @@ def cutting_seam_offset(s: float, profile: list, n_profile: int, column: int) ->
 
 def cutting_seam_into(s: float, leading_drum: int, drum1_rest_y: float, drum2_rest_y: float, r_drum1: float,
                       r_drum2: float, roof_clearance: float, floor_clearance: float, profile: list, n_profile: int,
-                      out: list) -> int:
+                      out: list) -> None:
     """(y_floor, y_roof, y_top) into out (world y, m) at face position s: the roof above the leading
     drum's nominal circle, the floor below the trailing drum's, both moved by the profile; y_top the
     leading drum's lowest nominal point (the trailing drum cuts only below it)."""
@@ -64,7 +64,6 @@ def cutting_seam_into(s: float, leading_drum: int, drum1_rest_y: float, drum2_re
     out[0] = y_trail - r_trail - floor_clearance + cutting_seam_offset(s, profile, n_profile, 2)
     out[1] = y_lead + r_lead + roof_clearance + cutting_seam_offset(s, profile, n_profile, 1)
     out[2] = y_lead - r_lead
-    return 0
 
 
 def cutting_strength(y_tip: float, y_floor: float, y_roof: float, band_bottom: float, band_top: float,
@@ -84,7 +83,7 @@ def cutting_drum_into(t: float, dx: float, dy: float, dx_delayed: float, dy_dela
                       e_hx: float, feed: float, drum_speed: float, vanes: int, lines: int, lacing: float,
                       cutting_resistance: float, normal_ratio: float, evans: int, evans_coefficient: float,
                       y_floor: float, y_roof: float, band_bottom: float, band_top: float,
-                      rock_factor: float, band_factor: float, out: list, at: int) -> int:
+                      rock_factor: float, band_factor: float, out: list, at: int) -> None:
     """One drum's reaction f = -sum (F_c t + F_n n) over its cutting picks into out[at], out[at + 1]
     (N, world x, y), and sum F_c into out[at + 2] (N). feed = v_h T (m per pass); e_h = (e_hx, 0);
     capped: the pick must be at or below y_top (the trailing drum).
@@ -180,7 +179,6 @@ def cutting_drum_into(t: float, dx: float, dy: float, dx_delayed: float, dy_dela
         out[at + 6] = fx2
         out[at + 7] = fy2
         out[at + 8] = cutting2
-    return 0
 
 
 def cutting_loads_rates_into(t: float, d: list, d_delayed: list, v_delayed: list, rates: int,
@@ -210,19 +208,19 @@ def cutting_loads_rates_into(t: float, d: list, d_delayed: list, v_delayed: list
     feed: float = haulage_speed * cutting_pass_period(drum_speed, vanes)
     e_hx: float = 1.0 if leading_drum == 2 else -1.0
     seam: list = [0.0] * 3
-    status: int = cutting_seam_into(face_start + haulage_speed * t, leading_drum, drum1_rest_y, drum2_rest_y,
-                                    r_drum1, r_drum2, roof_clearance, floor_clearance, profile, n_profile, seam)
+    cutting_seam_into(face_start + haulage_speed * t, leading_drum, drum1_rest_y, drum2_rest_y,
+                      r_drum1, r_drum2, roof_clearance, floor_clearance, profile, n_profile, seam)
     half: float = 0.5 * tip_angle
     cos_half: float = shearer_cos(half)
     evans_coefficient: float = 8.0 * CUTTING_TWO_PI * tensile_strength * tensile_strength / (
         compressive_strength * cos_half * cos_half)
-    status = cutting_drum_into(t, d[0], d[1], d_delayed[0], d_delayed[1], v_delayed[0], v_delayed[1], rates,
+    cutting_drum_into(t, d[0], d[1], d_delayed[0], d_delayed[1], v_delayed[0], v_delayed[1], rates,
                                drum1_rest_y, r_drum1, sense1,
                                drum_phase1, 1 if leading_drum == 2 else 0, seam[2], e_hx, feed, drum_speed,
                                vanes, lines, lacing, cutting_resistance, normal_ratio, evans,
                                evans_coefficient, seam[0], seam[1], band_bottom, band_top,
                                rock_factor, band_factor, drums, 0)
-    status = cutting_drum_into(t, d[2], d[3], d_delayed[2], d_delayed[3], v_delayed[2], v_delayed[3], rates,
+    cutting_drum_into(t, d[2], d[3], d_delayed[2], d_delayed[3], v_delayed[2], v_delayed[3], rates,
                                drum2_rest_y, r_drum2, sense2,
                                drum_phase2, 1 if leading_drum == 1 else 0, seam[2], e_hx, feed, drum_speed,
                                vanes, lines, lacing, cutting_resistance, normal_ratio, evans,
@@ -239,7 +237,7 @@ def cutting_loads_rates_into(t: float, d: list, d_delayed: list, v_delayed: list
         out[8 * order + 5] = r_drum2 * drums[11 + 3 * order]
         out[8 * order + 6] = -(float(sense1) * out[8 * order + 4])
         out[8 * order + 7] = -(float(sense2) * out[8 * order + 5])
-    return status
+    return 0
 
 
 def cutting_loads_into(t: float, d: list, d_delayed: list,
