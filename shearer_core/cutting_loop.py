@@ -148,30 +148,35 @@ def simulate_cutting(params: ShearerParams, picks: PickLoads, t_end, dt, *, x0=N
                            loads=run.outputs[:, :4], params=params, backend="python",
                            torques=run.outputs[:, 4:], picks=picks)
     if run.refused is not None:
-        raise stopped(result, dt, run, likely_cause(closed_loop_fastest_mode(params, picks, start), dt,
+        raise stopped(result, dt, run, likely_cause(closed_loop_fastest_mode(params, picks, start, arm_torques), dt,
                                                     "the fastest mode of the machine with its picks' stiffness",
                                                     CLOSED_LOOP_CHECK))
     return result
 
 
-def closed_loop_fastest_mode(params: ShearerParams, picks: PickLoads, x) -> float:
+def closed_loop_fastest_mode(params: ShearerParams, picks: PickLoads, x, arm_torques=True) -> float:
     """The largest |eigenvalue| (1/s) of the closed loop linearized at state x and t = 0, the delayed
-    displacement held: the shearer's exact Jacobian (jacobian.jacobians) with the loads' dependence on
-    the drums, df/dd by central differences of the picks (1 um), through the drums' exact dd/dx."""
+    displacement held: the shearer's exact Jacobian (jacobian.jacobians, at the picks' loads and, with
+    arm_torques, their arm torques) with the loads' and the torques' dependence on the drums,
+    d(f, tau_arm)/dd by central differences of the picks (1 um), through the drums' exact dd/dx."""
+    from .dostep import ARM, N_INPUTS, N_LOADS
     from .jacobian import jacobians   # the slow path of a failed run only
 
     values = observables(x[:5], x[5:], params)
     d = [values[name] for name in OBSERVABLES[_DRUM:_DRUM + 4]]
-    f = picks.evaluate(0.0, d, d)
-    _, A, B, C, _ = jacobians(x, f[:4], params)
-    step, df_dd = 1e-6, np.zeros((4, 4))
+    rows = list(range(N_LOADS)) + ([_TAU, _TAU + 1] if arm_torques else [])   # the outputs that act
+    columns = list(range(N_LOADS)) + ([ARM, ARM + 1] if arm_torques else [])  # the inputs they drive
+    inputs = np.zeros(N_INPUTS)
+    inputs[columns] = picks.evaluate(0.0, d, d)[rows]
+    _, A, B, C, _ = jacobians(x, inputs, params)
+    step, gain = 1e-6, np.zeros((len(rows), 4))
     for j in range(4):
         plus, minus = list(d), list(d)
         plus[j] += step
         minus[j] -= step
-        df_dd[:, j] = (picks.evaluate(0.0, plus, d)[:4] - picks.evaluate(0.0, minus, d)[:4]) / (2 * step)
+        gain[:, j] = (picks.evaluate(0.0, plus, d) - picks.evaluate(0.0, minus, d))[rows] / (2 * step)
     dd_dx = C[N_STATES + _DRUM:N_STATES + _DRUM + 4]
-    closed = A + B[:, :4] @ df_dd @ dd_dx
+    closed = A + B[:, columns] @ gain @ dd_dx
     return float(np.max(np.abs(np.linalg.eigvals(closed))))
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import optimize
 
+from shearer_core.dostep import ARM, N_INPUTS, N_LOADS
 from shearer_core.jacobian import jacobians
 from shearer_core.model import COORDINATES, accelerations, points, state_problem
 from shearer_core.params import ShearerParams
@@ -23,19 +24,22 @@ ZERO_FREQUENCY = 1e-2     # rad/s: slower than one cycle per 10 min, a mechanism
 RESIDUAL_TOL = 1e-9       # max |qdd| (m/s^2, rad/s^2) accepted as static equilibrium
 SAME_POINT = 1e-6         # m or rad: two solutions closer than this are the same one
 SINGULAR_RATIO = 1e-8     # smallest / largest singular value of d(qdd)/dq: not isolated
+NO_ARM_TORQUE = (0.0, 0.0)   # tau_arm1, tau_arm2 (N m): the drives' reaction, absent unless given
 UPRIGHT_TILT = math.radians(5.0)   # a walking unit tilted less than this from vertical stands upright
 _CBRT_EPS = np.finfo(float).eps ** (1.0 / 3.0)
 
 
-def state_derivative(x, f, params: ShearerParams) -> np.ndarray:
-    """x' of the 10-state first-order system, x = (u, w, theta, phi1, phi2, rates)."""
+def state_derivative(x, f, params: ShearerParams, tau_arm=NO_ARM_TORQUE) -> np.ndarray:
+    """x' of the 10-state first-order system, x = (u, w, theta, phi1, phi2, rates); tau_arm: the
+    drives' reaction torques on the arms (N m)."""
     x = np.asarray(x, dtype=float)
-    return np.concatenate([x[N_Q:], accelerations(x[:N_Q], x[N_Q:], f, params)])
+    return np.concatenate([x[N_Q:], accelerations(x[:N_Q], x[N_Q:], f, params, tau_arm=tau_arm)])
 
 
-def static_residual(q, f, params: ShearerParams) -> np.ndarray:
-    """qdd at rest (qd = 0): zero exactly at a static equilibrium under loads f (N)."""
-    return accelerations(q, np.zeros(N_Q), f, params)
+def static_residual(q, f, params: ShearerParams, tau_arm=NO_ARM_TORQUE) -> np.ndarray:
+    """qdd at rest (qd = 0): zero exactly at a static equilibrium under loads f (N) and arm
+    torques tau_arm (N m)."""
+    return accelerations(q, np.zeros(N_Q), f, params, tau_arm=tau_arm)
 
 
 # --- static equilibrium ------------------------------------------------------------
@@ -110,12 +114,12 @@ def walking_unit_tilts(q, params: ShearerParams) -> np.ndarray:
     return np.array(tilts)
 
 
-def _solve(f, params, start):
+def _solve(f, params, start, tau_arm=NO_ARM_TORQUE):
     """Root of the static residual from one start; hybr first, Levenberg-Marquardt if it fails."""
     best = None
     for method in ("hybr", "lm"):
-        sol = optimize.root(static_residual, start, args=(f, params), method=method, tol=1e-14)
-        residual = float(np.max(np.abs(static_residual(sol.x, f, params))))
+        sol = optimize.root(static_residual, start, args=(f, params, tau_arm), method=method, tol=1e-14)
+        residual = float(np.max(np.abs(static_residual(sol.x, f, params, tau_arm))))
         if best is None or residual < best[1]:
             best = (sol.x, residual)
         if residual <= RESIDUAL_TOL:
@@ -129,8 +133,9 @@ def is_isolated(lin: "Linearization") -> bool:
     return bool(sv[-1] > SINGULAR_RATIO * sv[0])
 
 
-def find_equilibria(params: ShearerParams, f, starts=None) -> EquilibriumReport:
-    """All static equilibria reachable from `starts` (default: `swing_starts`).
+def find_equilibria(params: ShearerParams, f, starts=None, tau_arm=NO_ARM_TORQUE) -> EquilibriumReport:
+    """All static equilibria reachable from `starts` (default: `swing_starts`) under loads f (N)
+    and arm torques tau_arm (N m; they enter the residual, the linearisations and the stability).
 
     A solution counts when max |qdd| <= RESIDUAL_TOL and `state_problem` finds
     the state meaningful. Not unique when several distinct solutions exist or
@@ -139,14 +144,14 @@ def find_equilibria(params: ShearerParams, f, starts=None) -> EquilibriumReport:
     f = tuple(float(v) for v in np.asarray(f, dtype=float).reshape(4))
     found, rejected = [], []
     for start in (swing_starts(params) if starts is None else starts):
-        q, residual = _solve(f, params, np.asarray(start, dtype=float))
+        q, residual = _solve(f, params, np.asarray(start, dtype=float), tau_arm)
         if residual > RESIDUAL_TOL:
             continue
         problem = state_problem(q, np.zeros(N_Q), params)
         if problem:
             rejected.append(problem)
         elif all(np.max(np.abs(q - other[0])) > SAME_POINT for other in found):
-            lin = linearize(params, q, f)
+            lin = linearize(params, q, f, tau_arm=tau_arm)
             stable = all(mode.stable for mode in modes(lin, params))
             found.append((q, residual, is_isolated(lin), stable))
     found.sort(key=lambda item: (not item[3], float(np.linalg.norm(item[0]))))
@@ -216,34 +221,46 @@ def default_step(x, params: ShearerParams) -> np.ndarray:
     return _CBRT_EPS * np.maximum(np.abs(np.asarray(x, dtype=float)), scale)
 
 
-def _jacobian(x, f, params, step):
+def _jacobian(x, f, params, step, tau_arm):
     A = np.empty((2 * N_Q, 2 * N_Q))
     for j in range(2 * N_Q):
         dx = np.zeros(2 * N_Q)
         dx[j] = step[j]
-        A[:, j] = (state_derivative(x + dx, f, params) - state_derivative(x - dx, f, params)) / (2 * step[j])
+        A[:, j] = (state_derivative(x + dx, f, params, tau_arm)
+                   - state_derivative(x - dx, f, params, tau_arm)) / (2 * step[j])
     return A
 
 
-def linearize(params: ShearerParams, q_eq, f, qd_eq=None, step=None) -> Linearization:
-    """Jacobian of the state equations: exact (`shearer_core.jacobian`), or with a step
-    (e.g. `default_step`) by central differences, the independent cross-check."""
+def _all_inputs(f, tau_arm) -> np.ndarray:
+    """The doStep's INPUTS: the loads f, no hydraulic port, the arm torques."""
+    inputs = np.zeros(N_INPUTS)
+    inputs[:N_LOADS] = np.asarray(f, dtype=float).reshape(N_LOADS)
+    inputs[ARM:] = np.asarray(tau_arm, dtype=float).reshape(N_INPUTS - ARM)
+    return inputs
+
+
+def linearize(params: ShearerParams, q_eq, f, qd_eq=None, step=None, tau_arm=NO_ARM_TORQUE) -> Linearization:
+    """Jacobian of the state equations under loads f (N) and arm torques tau_arm (N m): exact
+    (`shearer_core.jacobian`), or with a step (e.g. `default_step`) by central differences, the
+    independent cross-check."""
     qd = np.zeros(N_Q) if qd_eq is None else np.asarray(qd_eq, dtype=float)
     x = np.concatenate([np.asarray(q_eq, dtype=float), qd])
     f = tuple(float(v) for v in np.asarray(f, dtype=float).reshape(4))
     if step is None:
-        return Linearization(jacobians(x, f, params)[1], x, f, None, 0.0)
+        return Linearization(jacobians(x, _all_inputs(f, tau_arm), params)[1], x, f, None, 0.0)
     step = np.broadcast_to(np.asarray(step, float), x.shape)
-    A = _jacobian(x, f, params, step)
-    error = float(np.max(np.abs(A - _jacobian(x, f, params, 2 * step))) / np.max(np.abs(A)))
+    A = _jacobian(x, f, params, step, tau_arm)
+    error = float(np.max(np.abs(A - _jacobian(x, f, params, 2 * step, tau_arm))) / np.max(np.abs(A)))
     return Linearization(A, x, f, np.array(step), error)
 
 
-def input_matrix(params: ShearerParams, q_eq, f, qd_eq=None) -> np.ndarray:
-    """d x' / d f (10 x 4; 1/(kg) and 1/(kg m) units), exact (`shearer_core.jacobian`)."""
+def input_matrix(params: ShearerParams, q_eq, f, qd_eq=None, tau_arm=NO_ARM_TORQUE, torques=False) -> np.ndarray:
+    """d x' / d f (10 x 4; 1/(kg) and 1/(kg m) units), exact (`shearer_core.jacobian`), at loads f (N)
+    and arm torques tau_arm (N m); torques: also d x' / d(tau_arm1, tau_arm2) (10 x 6, 1/(kg m^2))."""
     qd = np.zeros(N_Q) if qd_eq is None else np.asarray(qd_eq, dtype=float)
     x = np.concatenate([np.asarray(q_eq, dtype=float), qd])
-    return jacobians(x, np.asarray(f, dtype=float).reshape(4), params)[2][:, :4]
+    B = jacobians(x, _all_inputs(f, tau_arm), params)[2]
+    return np.hstack([B[:, :N_LOADS], B[:, ARM:]]) if torques else B[:, :N_LOADS]
 
 
 def harmonic_response(lin: Linearization, B, amplitude, phase, omega) -> np.ndarray:

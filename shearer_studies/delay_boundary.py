@@ -15,7 +15,7 @@ turning lobes' closed form):
 - `spectral_radius`, semi-discretization (Insperger & Stepan, first order: the delayed term linear
   between the steps t - T falls between, the rest integrated exactly): the discrete map over k
   steps of dt = T / k, the largest |multiplier| (< 1: stable). A may be time-periodic with period T
-  (a list of k matrices, one per step); used here as the check of `first_crossing`.
+  (and B: lists of k matrices, one per step); used here as the check of `first_crossing`.
 """
 from __future__ import annotations
 
@@ -94,17 +94,17 @@ def _step_maps(A, Bg, dt):
 
 def monodromy(A, B, C, K_now, K_delayed, g, period, steps) -> np.ndarray:
     """The semi-discretization's map over one period T = steps dt, on z = (x_i, y_(i-1) .. y_(i-steps)),
-    y = C x. A, K_now, K_delayed: one matrix each, or lists of `steps` (time-periodic, per step)."""
-    periodic = any(np.ndim(m) == 3 for m in (A, K_now, K_delayed))
-    A_k, now_k, delayed_k = (list(m) if np.ndim(m) == 3 else [np.asarray(m)] * steps
-                             for m in (A, K_now, K_delayed))
-    n, p = B.shape
+    y = C x. A, B, K_now, K_delayed: one matrix each, or lists of `steps` (time-periodic, per step)."""
+    periodic = any(np.ndim(m) == 3 for m in (A, B, K_now, K_delayed))
+    A_k, B_k, now_k, delayed_k = (list(m) if np.ndim(m) == 3 else [np.asarray(m)] * steps
+                                  for m in (A, B, K_now, K_delayed))
+    n, p = B_k[0].shape
     size = n + p * steps
     Z = np.eye(size)
     maps = None
     for i in range(steps):
         if periodic or maps is None:     # a constant system has one step map
-            maps = _step_maps(A_k[i] + g * B @ now_k[i] @ C, g * B @ delayed_k[i], period / steps)
+            maps = _step_maps(A_k[i] + g * B_k[i] @ now_k[i] @ C, g * B_k[i] @ delayed_k[i], period / steps)
         Phi, R0, R1 = maps
         # delayed input over [t_i, t_i+1]: from y_(i-steps) (the last slot) to y_(i-steps+1) (the one before)
         x_new = Phi @ Z[:n] + R0 @ Z[size - p:] + R1 @ Z[size - 2 * p:size - p]

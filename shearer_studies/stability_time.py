@@ -5,9 +5,9 @@ either side of the critical one, and the growth or decay of a drum's vibration e
 A run that leaves the model's bounds ends with a SimulationError; its kept rows (.partial) are
 the run, and `CutRun.stopped_at` says when it stopped.
 
-The runs leave the drives' reaction torques out of the machine (simulate_cutting's
-arm_torques=False), as the linear system they confirm does (shearer_studies.stability): the
-boundary with the reaction acting is not yet computed (docs/cutting.md).
+The drives' reaction torques act on the arms (simulate_cutting's arm_torques=True), as in the
+linear system they confirm (shearer_studies.stability); arm_torques=False runs the loop without
+them, against that system without them.
 """
 from __future__ import annotations
 
@@ -65,14 +65,15 @@ def growth_rate(centres, sizes, settle=SETTLE) -> float:
 
 
 def cut_run(params: ShearerParams, picks: PickLoads, critical, ratio, t_end, dt=1e-3, every=5,
-            drum="drum1_y", window=WINDOW, settle=SETTLE) -> CutRun:
+            drum="drum1_y", window=WINDOW, settle=SETTLE, arm_torques=True) -> CutRun:
     """The closed loop from rest at cutting_resistance = ratio * critical (N/m), to t_end (s), and the
-    envelope of `drum` (an observable) over windows (s) after settle (s)."""
+    envelope of `drum` (an observable) over windows (s) after settle (s); arm_torques: the drives'
+    reaction on the arms."""
     value = ratio * critical
     stopped_at, message = None, ""
     try:
         result = simulate_cutting(params, picks.replace(cutting_resistance=value), t_end, dt, every=every,
-                                  arm_torques=False)
+                                  arm_torques=arm_torques)
     except SimulationError as error:      # the rows before the refused state are the run
         result, stopped_at, message = error.partial, error.time, str(error)
     y = observe(np.hstack([result.q, result.qd]), params)[drum]

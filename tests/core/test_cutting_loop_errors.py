@@ -111,3 +111,37 @@ def test_the_closed_loop_mode_estimate_is_the_shearers_without_cutting_and_grows
 def test_an_initial_state_past_the_bounds_is_refused_before_the_closed_loop():
     with pytest.raises(ValueError, match="x0: initial body rotation theta"):
         simulate(GUIDED, PickLoads.for_machine(GUIDED), 0.01, 1e-3, x0=(0, 0, 0.8) + (0,) * 7)
+
+
+@pytest.mark.parametrize("arm_torques", [True, False])
+def test_the_closed_loop_mode_estimate_is_that_of_the_loops_own_right_hand_side(arm_torques):
+    """The machine cutting the spec's coal, at a deflected state: against the eigenvalues of a central
+    difference (1e-7) of the loop's right-hand side itself, x -> (qd, accelerations(q, qd, f, tau)) with
+    f, tau = PickLoads.evaluate at the drums' displacements d(x), d(t - T) held at d(x0): the model's
+    public functions, not the Jacobian. The torques' columns count: the two estimates differ."""
+    picks = PickLoads.for_machine(MACHINE)
+    x0 = np.array([2e-3, -1e-3, 1e-4, -4e-3, 3e-3, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+    def drums(x):
+        values = observables(x[:5], x[5:], MACHINE)
+        return [values[name] for name in DRUMS]
+
+    held = drums(x0)
+
+    def rhs(x):
+        out = picks.evaluate(0.0, drums(x), held)
+        tau = out[6:8] if arm_torques else (0.0, 0.0)
+        return np.concatenate([x[5:], accelerations(x[:5], x[5:], out[:4], MACHINE, tau_arm=tau)])
+
+    step, J = 1e-7, np.zeros((10, 10))
+    for j in range(10):
+        e = np.zeros(10)
+        e[j] = step
+        J[:, j] = (rhs(x0 + e) - rhs(x0 - e)) / (2 * step)
+    expected = float(np.max(np.abs(np.linalg.eigvals(J))))
+    estimate = closed_loop_fastest_mode(MACHINE, picks, x0, arm_torques)
+    other = closed_loop_fastest_mode(MACHINE, picks, x0, not arm_torques)
+    print(f"arm_torques={arm_torques}: estimate {estimate:.9g}, difference of the rhs {expected:.9g}, "
+          f"the other {other:.9g} 1/s")
+    assert estimate == pytest.approx(expected, rel=1e-7)
+    assert abs(other - estimate) > 1e-4 * estimate
