@@ -6,8 +6,10 @@ rockers' response and its spectrum, the signature coal-rock recognition looks fo
 The operating point must be stable, or the response is the regeneration's growth, not the rock's:
 with the spec's default coal (A = 200 N/mm) the machine preset's rocker vibration grows (see
 docs/cutting.md), so this study cuts a soft coal, A = 20 N/mm (`SOFT_COAL`), and says so.
-The run starts at the loaded equilibrium (`loaded_equilibrium`): the rocker modes are damped at
-0.8 % of critical, and a start from rest would ring for longer than the study runs.
+The run starts at the loaded equilibrium (`stability.loaded_equilibrium`: the pass-mean loads and
+arm torques, the static equilibrium under them, a fixed point), and the drives' reaction torques act
+on the arms throughout: the rocker modes are damped at 0.8 % of critical, and a start from rest would
+ring for longer than the study runs.
 Units: SI inside; the table and figure say mm, mrad, kN, kN m, Hz (and rad/s).
 """
 from __future__ import annotations
@@ -20,10 +22,9 @@ import numpy as np
 from shearer_core.cutting import PickLoads
 from shearer_core.params import ShearerParams
 from shearer_core.cutting_loop import simulate_cutting
-from shearer_core.simulation import observe
 
-from .analysis import find_equilibria
-from .cutting_speeds import drum_columns, machine_picks, pass_loads, pick_passing_frequency
+from .cutting_speeds import PASS_SAMPLES, drum_columns, machine_picks, pick_passing_frequency
+from .stability import loaded_equilibrium
 
 SOFT_COAL = 2e4            # A (N/m): 20 N/mm, a tenth of the spec's medium-hard 200 N/mm
 ROOF_DIP = 0.05            # m: the roof's drop below the leading drum's top at rest
@@ -36,8 +37,6 @@ T_END = 5.5                # s
 # the sampling's Nyquist fold onto the pick-passing lines instead of a comb between them; and
 # T / dt = 12 x 28 is whole, so t - T falls on a stored step.
 STEPS_PER_PICK = 28
-EQUILIBRIUM_TOL = 1e-9     # m: the drums' rest displacement converged
-DRUM_OUTPUTS = ("drum1_x", "drum1_y", "drum2_x", "drum2_y")
 
 
 def roof_picks(params: ShearerParams = None, dip=ROOF_DIP, **changes) -> PickLoads:
@@ -45,30 +44,6 @@ def roof_picks(params: ShearerParams = None, dip=ROOF_DIP, **changes) -> PickLoa
     DIP_FROM and DIP_TO (held before and after)."""
     profile = ((DIP_FROM, 0.0, 0.0), (DIP_TO, -dip, 0.0))
     return machine_picks(params, **{"cutting_resistance": SOFT_COAL, "seam_profile": profile, **changes})
-
-
-def drum_displacements(q, params: ShearerParams) -> np.ndarray:
-    """(d1x, d1y, d2x, d2y) (m) of the drums at coordinates q, at rest velocity."""
-    obs = observe(np.concatenate([np.asarray(q, dtype=float), np.zeros(5)])[None, :], params)
-    return np.array([float(obs[name][0]) for name in DRUM_OUTPUTS])
-
-
-def loaded_equilibrium(params: ShearerParams, picks: PickLoads, iterations=20) -> np.ndarray:
-    """The coordinates q (5) where the machine holds the pass-mean loads its drums cut there
-    (d(t) = d(t - T): the steady chips), by fixed-point iteration on the drums' displacements
-    (the trailing drum's load depends on its height, the spec's rule 3). The state at t = 0."""
-    d = np.zeros(4)
-    for _ in range(iterations):
-        f = pass_loads(picks, d).mean(axis=0)[:4]
-        report = find_equilibria(params, f)
-        chosen = [q for q, ok in zip(report.solutions, report.admissible) if ok]
-        if not chosen:
-            raise ValueError(f"no admissible equilibrium under the pass-mean loads {f.tolist()} N: {report.message}")
-        d_new = drum_displacements(chosen[0], params)
-        if np.max(np.abs(d_new - d)) < EQUILIBRIUM_TOL:
-            return chosen[0]
-        d = d_new
-    raise ValueError(f"the loaded equilibrium did not settle in {iterations} iterations")
 
 
 def in_window(t, window) -> np.ndarray:
@@ -117,9 +92,8 @@ def roof_run(params: ShearerParams = None, picks: PickLoads = None, t_end=T_END,
     picks = roof_picks(params) if picks is None else picks
     dt = 1.0 / (STEPS_PER_PICK * pick_passing_frequency(picks)) if dt is None else dt
     in_coal = picks.replace(seam_profile=None)
-    q0 = loaded_equilibrium(params, in_coal)
-    # the drives' reaction left out (arm_torques=False): loaded_equilibrium does not hold it yet
-    result = simulate_cutting(params, picks, t_end, dt, x0=np.concatenate([q0, np.zeros(5)]), arm_torques=False)
+    q0 = loaded_equilibrium(params, in_coal, samples=PASS_SAMPLES)[0]     # the arm torques' mean held too
+    result = simulate_cutting(params, picks, t_end, dt, x0=np.concatenate([q0, np.zeros(5)]))
     rows = picks.seam_profile
     times = tuple((row[0] - picks.face_start) / picks.haulage_speed for row in (rows[0], rows[-1])) \
         if rows and picks.haulage_speed > 0 else ()
