@@ -18,6 +18,14 @@ def test_machine_json_is_the_studys_boundary_and_verdict(capsys):
     assert result["param"] == "cutting_resistance" and result["critical"] == point.critical
     assert result["drum_speed"] == pytest.approx(3.141592653589793) and result["operating"] == 2e5
     assert result["ratio"] == 2e5 / point.critical and result["stable"] is bool(2e5 < point.critical) is False
+    assert result["arm_torques"] is True
+
+
+def test_no_arm_torques_is_the_specs_prototype(capsys):
+    """cutting-spec.md's guided prototype without the reaction on the arms: 1.57e3 N/m."""
+    assert main(["stability", "--preset", "guided", "--json", "--no-arm-torques"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["critical"] == pytest.approx(1.57e3, rel=5e-3) and result["arm_torques"] is False
 
 
 def test_the_chart_is_written_with_units(tmp_path, capsys):

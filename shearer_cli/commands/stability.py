@@ -4,7 +4,8 @@ The critical cutting_resistance A (N/m) at the drum speed (shearer_studies.stabi
 of the exact linearization at the loaded equilibrium, with the pass period's delay), and where the
 operating A sits against it. --preset/--param choose the machine, --pick NAME=VALUE the cutting
 (PickLoads fields, SI units; the machine preset takes its MACHINE_DRUM first). --json prints one
-JSON object {"param": ..., "critical": ..., ...}. --speeds LOW,HIGH,N and --out DIR also write the
+JSON object {"param": ..., "critical": ..., ...}. The drives' reaction torques act on the arms, as in
+the closed loop; --no-arm-torques leaves them out (the loop of simulate_cutting(..., arm_torques=False)). --speeds LOW,HIGH,N and --out DIR also write the
 stability chart over drum speed (stability_chart.png and .csv).
 """
 from __future__ import annotations
@@ -20,6 +21,8 @@ def add_arguments(parser):
     parser.add_argument("--pick", action="append", default=[], metavar="NAME=VALUE",
                         help="change a PickLoads field (e.g. drum_speed=2.5, lines=8), SI units; repeatable")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--no-arm-torques", dest="arm_torques", action="store_false",
+                        help="leave the drives' reaction torques out of the loop (the cutting spec's prototype)")
     parser.add_argument("--speeds", default=None, metavar="LOW,HIGH,N",
                         help="with --out: the chart's N drum speeds from LOW to HIGH (rad/s)")
     parser.add_argument("--out", default=None, help="folder for the stability chart (with --speeds)")
@@ -61,7 +64,7 @@ def run(args) -> int:
             raise ValueError("--speeds and --out go together (the chart's drum speeds and its folder)")
     except (TypeError, ValueError) as error:
         raise checks.Refused(error) from error
-    result = stability.verdict(params, picks)
+    result = stability.verdict(params, picks, arm_torques=args.arm_torques)
     if args.json:
         print(json.dumps(result))
     else:
@@ -72,7 +75,7 @@ def run(args) -> int:
         from shearer_studies.stability_plots import plot_chart, write_chart
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        points = stability.stability_chart(params, picks, np.linspace(*speeds))
+        points = stability.stability_chart(params, picks, np.linspace(*speeds), arm_torques=args.arm_torques)
         print(f"wrote {write_chart(points, out / 'stability_chart.csv')}")
         title = f"Regenerative stability boundary, {args.preset} preset"
         operating = (picks.drum_speed, picks.cutting_resistance)
