@@ -57,9 +57,9 @@ PARAMETER_SET = "initialValues"
 NATIVE = {"CoalShearer": NATIVE_BUILD / "CoalShearer.fmu"}   # `make fmu-native`
 SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
            "ShearerWithSpringCylinders", "ShearerWithDrumCutting")
-# N/m per pick: the soft coal of shearer_studies.cutting_roof (SOFT_COAL), 0.6 of the machine's
-# regenerative boundary A = 3.36e4 N/m at 30 rpm (`shearer stability --preset machine`, docs/cutting.md);
-# the default 2e5 is 6 times past it and the loop chatters
+# N/m per pick: the soft coal of shearer_studies.cutting_roof (SOFT_COAL), 0.32 of the machine's
+# regenerative boundary A = 6.34e4 N/m at 30 rpm, the arm torques acting (`shearer stability --preset
+# machine`, docs/cutting.md); the default 2e5 is 3.15 times past it and the loop chatters
 DRUM_CUTTING_COAL = 2e4
 
 
