@@ -62,6 +62,28 @@ def test_the_gain_is_a_finite_difference_of_the_pass_averaged_loads(d):
     assert np.abs(H[5, 2:]).max() > 0.1 * np.abs(H[4, :2]).max()       # and its torque answers
 
 
+def test_the_leading_drums_gain_in_d_is_minus_its_gain_in_the_delayed_d():
+    """The linear system takes d(f, tau)/dd = -d(f, tau)/dd(t - T) = H (regeneration). For the leading
+    drum fully in coal no pick crosses a cap or the seam's edge as the drum moves, so central differences
+    in d at d(t - T) held and in d(t - T) at d held, averaged over the pass as directional_matrix is,
+    are H and -H, loads and torques."""
+    picks = PickLoads.for_machine(GUIDED, roof_clearance=1.0)
+    H = stability.directional_matrix(picks, np.zeros(4))
+    times, args, step = stability.pass_times(picks, 97), picks.kernel_arguments(), 1e-7
+    rows, d = [0, 1, 6], np.zeros(4)              # drum 1's f1, f2 and tau_arm1
+    now, delayed = np.zeros((3, 2)), np.zeros((3, 2))
+    for j in range(2):
+        e = np.zeros(4)
+        e[j] = step
+        now[:, j] = np.mean([picks.evaluate(t, d + e, d, args)[rows] - picks.evaluate(t, d - e, d, args)[rows]
+                             for t in times], axis=0) / (2 * step)
+        delayed[:, j] = np.mean([picks.evaluate(t, d, d + e, args)[rows] - picks.evaluate(t, d, d - e, args)[rows]
+                                 for t in times], axis=0) / (2 * step)
+    tolerance = 1e-6 * np.abs(H[:2, :2]).max()
+    np.testing.assert_allclose(now, -delayed, rtol=0, atol=tolerance)
+    np.testing.assert_allclose(now, H[[0, 1, 4], :2], rtol=0, atol=tolerance)
+
+
 @pytest.fixture(scope="module")
 def guided_verdict():
     return stability.verdict(GUIDED, PickLoads.for_machine(GUIDED, cutting_resistance=1000.0))
