@@ -5,8 +5,9 @@ of the exact linearization at the loaded equilibrium, with the pass period's del
 operating A sits against it. --preset/--param choose the machine, --pick NAME=VALUE the cutting
 (PickLoads fields, SI units; the machine preset takes its MACHINE_DRUM first). --json prints one
 JSON object {"param": ..., "critical": ..., ...}. The drives' reaction torques act on the arms, as in
-the closed loop; --no-arm-torques leaves them out (the loop of simulate_cutting(..., arm_torques=False)). --speeds LOW,HIGH,N and --out DIR also write the
-stability chart over drum speed (stability_chart.png and .csv).
+the closed loop; --no-arm-torques leaves them out (the loop of simulate_cutting(..., arm_torques=False)).
+--speeds LOW,HIGH,N and --out DIR also write the stability chart over drum speed (stability_chart.png
+and .csv).
 """
 from __future__ import annotations
 
