@@ -64,7 +64,6 @@ SD_STEPS = 144              # semi-discretization steps per T (4.6 ms at T = 2/3
 _DRUM_ROWS = [N_STATES + OBSERVABLES.index(name) for name in DRUMS]
 GAIN_OUTPUTS = ("f1", "f2", "f3", "f4", "tau_arm1", "tau_arm2")   # H's rows, B's columns
 _GAIN_ROWS = [PICK_OUTPUTS.index(name) for name in GAIN_OUTPUTS]
-_TAU_ROWS = _GAIN_ROWS[4:]
 
 
 @dataclass(frozen=True)
@@ -91,8 +90,8 @@ class StabilityPoint:
 @dataclass(frozen=True)
 class DelaySystem:
     """The linear delayed system of one PickLoads at its loaded equilibrium (q_eq, f, tau): A, B
-(10 x 6, the tau columns 0 without arm_torques), C and the averaged gain per unit
-cutting_resistance H1 (6 x 4: by GAIN_OUTPUTS, per N/m of A), T (s)."""
+    (10 x 6, the tau columns 0 without arm_torques), C and the averaged gain per unit
+    cutting_resistance H1 (6 x 4: by GAIN_OUTPUTS, per N/m of A), T (s)."""
 
     A: np.ndarray
     B: np.ndarray
