@@ -13,7 +13,7 @@ or Python without it).
 
 pythonfmu imports an FMU's Python by name into the host's own sys.modules, so
 every bundled module is renamed for its build: `shearer_core` becomes
-`shearer_core_<digest>`, the glue `shearer_fmi_glue_<digest>`, the slave
+`shearer_core_<digest>`, the glue package `shearer_fmi_glue_<digest>`, the slave
 `coal_shearer_fmu_<digest>`, with <digest> a hash of the bundled sources and
 the import statements of the copies rewritten to match. A host that imported
 modules of the plain names (the project itself, or anything else so named),
@@ -55,7 +55,7 @@ FMUS = {
     "CuttingLoad": "cutting_load_fmu.py",
     "HydraulicCylinder": "hydraulic_cylinder_fmu.py",
 }
-_GLUE = "shearer_fmi_glue.py"
+_GLUE = "shearer_fmi_glue"   # a package: one module a concern (its __init__ says which)
 # a module each bundle gets, written here: the project's version, baked in for the glue's first log line
 BUILD_INFO = "shearer_build_info"
 # What each FMU bundles of shearer_core: exactly the modules its slave imports
@@ -89,10 +89,15 @@ def bundle_sources(script: Path, modules, core: Path = CORE) -> dict:
     modules (names without .py) of the shearer_core package folder `core`."""
     return {
         script.stem: {script.name: script.read_text()},
-        Path(_GLUE).stem: {_GLUE: (FMU_SRC / _GLUE).read_text()},
+        _GLUE: {f"{_GLUE}/{p.name}": p.read_text() for p in glue_files()},
         BUILD_INFO: {f"{BUILD_INFO}.py": build_info_source()},
         core.name: {f"{core.name}/{m}.py": (core / f"{m}.py").read_text() for m in modules},
     }
+
+
+def glue_files() -> list:
+    """The glue package's modules (fmu_src/shearer_fmi_glue/*.py), in name order."""
+    return sorted((FMU_SRC / _GLUE).glob("*.py"))
 
 
 def build_info_source() -> str:

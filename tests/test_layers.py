@@ -51,8 +51,11 @@ def test_fmu_sources_import_only_the_runtime_and_pythonfmu():
     from shearer_host.build import BUILD_INFO   # the module the build writes into every bundle
 
     allowed = {"shearer_core", "pythonfmu", "shearer_fmi_glue", BUILD_INFO}
-    found = [f"{path.name} imports {name}" for path in sorted((ROOT / "fmu_src").glob("*.py"))
-             for name in imported_modules(path, "")
+    glue = sorted((ROOT / "fmu_src" / "shearer_fmi_glue").glob("*.py"))
+    assert len(glue) > 1   # the glue package is read too, its relative imports resolved in it
+    sources = [(path, "") for path in sorted((ROOT / "fmu_src").glob("*.py"))] + [(p, "shearer_fmi_glue") for p in glue]
+    found = [f"{path.name} imports {name}" for path, package in sources
+             for name in imported_modules(path, package)
              if _top(name) not in allowed and _top(name) not in sys.stdlib_module_names]
     assert found == []
 

@@ -5,25 +5,23 @@ shim_slave.h) and prints, as JSON, what the reader read (tests/fmu/test_shim_han
     python shim_handover_probe.py READER.so|- FIELD...     # "-": the glue's constants only
 """
 import ctypes
-import importlib.util
 import json
 import sys
 from pathlib import Path
 
 from shearer_core import shim_handover
 
-GLUE = Path(__file__).resolve().parents[2] / "fmu_src" / "shearer_fmi_glue.py"
+FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"   # the glue package's parent
 
 
 def main(library, names):
-    spec = importlib.util.spec_from_file_location("shearer_fmi_glue_handover_probe", GLUE)
-    glue = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(glue)
+    sys.path.insert(0, str(FMU_SRC))
+    from shearer_fmi_glue import shim as glue, table
     by_name = {field[0]: field for field in shim_handover.FIELDS}
     fields = tuple(by_name[name] for name in names)
     structure, prototypes, version = glue.handover_structure(fields)
     if library == "-":
-        return {"read": [glue._READ_NO, glue._READ_ALWAYS, glue._READ_FRESH], "log_queued": glue._LOG_QUEUED,
+        return {"read": [table._READ_NO, table._READ_ALWAYS, table._READ_FRESH], "log_queued": glue._LOG_QUEUED,
                 "version": glue._SHIM_SLAVE_VERSION}
     real = (ctypes.c_double * 3)(1.5, 2.5, 3.5)
     readable = ctypes.create_string_buffer(bytes([0, 2, 1]) + bytes(13))   # 16 bytes: a swapped read stays inside

@@ -85,9 +85,10 @@ def _decoys(folder, kind):
                  "            status = raw(x, last[1], last[3], inputs, derivatives, p, flag, outputs, work, where)\n"
                  "            outputs[0] = 2.0 * outputs[0]\n            return status\n")
         _replace(core / "_kernel.py", "\n    out[0] = x0\n", "\n    out[0] = 2.0*x0\n")
-    glue = (FMU_SRC / "shearer_fmi_glue.py").read_text()
-    (folder / "shearer_fmi_glue.py").write_text(
-        glue + "\n\ndef guarded_step(slave, initialized, advance, current_time):\n    return True\n")
+    glue = folder / "shearer_fmi_glue"
+    shutil.copytree(FMU_SRC / "shearer_fmi_glue", glue, ignore=shutil.ignore_patterns("__pycache__"))
+    (glue / "__init__.py").write_text((glue / "__init__.py").read_text()
+                                      + "\n\ndef guarded_step(slave, initialized, advance, current_time):\n    return True\n")
     (folder / "coal_shearer_fmu.py").write_text("class CoalShearer:\n    'a decoy, no Fmi2Slave'\n")
     return ["shearer_core", "shearer_core.stepper", "shearer_core._kernel", "shearer_core.backend",
             "shearer_core.compiled", "shearer_core.dostep", "shearer_core.interface", "shearer_core.params",

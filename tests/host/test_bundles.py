@@ -6,7 +6,7 @@ import zipfile
 import pytest
 
 from layering import ROOT, core_closure
-from shearer_host.build import (FMU_SRC, FMUS, RUNTIME_MODULES, _GLUE, build, build_digest, bundle_sources,
+from shearer_host.build import (FMU_SRC, FMUS, RUNTIME_MODULES, _GLUE, build, build_digest, bundle_sources, glue_files,
                                 rename_imports)
 
 SLAVES = dict(FMUS, NullShearer=ROOT / "bench" / "null_fmu" / "null_shearer_fmu.py")
@@ -15,7 +15,7 @@ SLAVES = dict(FMUS, NullShearer=ROOT / "bench" / "null_fmu" / "null_shearer_fmu.
 @pytest.mark.parametrize("name", sorted(SLAVES))
 def test_the_bundle_list_is_the_import_closure_of_the_slave_and_the_glue(name):
     slave = FMU_SRC / SLAVES[name] if name in FMUS else SLAVES[name]
-    assert set(RUNTIME_MODULES[name]) == core_closure([slave, FMU_SRC / _GLUE])
+    assert set(RUNTIME_MODULES[name]) == core_closure([slave, *glue_files()])
 
 
 def test_nothing_above_the_runtime_is_bundled():
@@ -42,7 +42,9 @@ def test_the_built_fmu_holds_exactly_the_listed_modules_under_names_of_its_own(b
     others = sorted(p for p in python if not p.startswith((package, "pythonfmu/")))
     assert core == sorted(RUNTIME_MODULES[name])
     stem = FMUS[name][:-3]
-    assert others == sorted([f"{stem}_{digest}.py", f"shearer_fmi_glue_{digest}.py", f"shearer_build_info_{digest}.py"])
+    glue = sorted(f"shearer_fmi_glue_{digest}/{p.name}" for p in glue_files())
+    assert len(glue) > 1 and f"shearer_fmi_glue_{digest}/__init__.py" in glue
+    assert others == sorted([f"{stem}_{digest}.py", *glue, f"shearer_build_info_{digest}.py"])
     assert slave_module == f"{stem}_{digest}"
 
 
