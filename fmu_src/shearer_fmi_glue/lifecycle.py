@@ -6,6 +6,8 @@ from pythonfmu.enums import Fmi2Status
 from shearer_core.params import noting
 from shearer_core.stepper import StepError
 
+from .threads import keep_thread_state
+
 
 def remember_start_time(slave, start_time, stop_time=None, tolerance=None):
     """setup_experiment of a slave whose steppers start at _start_time (s)."""
