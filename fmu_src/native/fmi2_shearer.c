@@ -207,17 +207,11 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 /* -- variables -------------------------------------------------------------------------------- */
 
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
-{
-    ENTER(fmi2GetReal);
-    LEAVE(fmi2GetReal, instance_get_reals(m, vr, nvr, value, "fmi2GetReal"));
-}
+FORWARD_TO_INSTANCE(fmi2GetReal, instance_get_reals, vr, nvr, value)
 
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                    const fmi2Real value[])
-{
-    ENTER(fmi2SetReal);
-    LEAVE(fmi2SetReal, instance_set_reals(m, vr, nvr, value, "fmi2SetReal"));
-}
+FORWARD_TO_INSTANCE(fmi2SetReal, instance_set_reals, vr, nvr, value)
 
 FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       fmi2Boolean value[])
@@ -248,31 +242,19 @@ FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference 
 /* CoalShearer has no Integer or String variable: any value reference is refused. */
 FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       fmi2Integer value[])
-{
-    ENTER(fmi2GetInteger);
-    LEAVE(fmi2GetInteger, instance_no_variable_of_type(m, vr, nvr, value, T_INTEGER, "fmi2GetInteger"));
-}
+FORWARD_TO_INSTANCE(fmi2GetInteger, instance_no_variable_of_type, vr, nvr, value, T_INTEGER)
 
 FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                       const fmi2Integer value[])
-{
-    ENTER(fmi2SetInteger);
-    LEAVE(fmi2SetInteger, instance_no_variable_of_type(m, vr, nvr, value, T_INTEGER, "fmi2SetInteger"));
-}
+FORWARD_TO_INSTANCE(fmi2SetInteger, instance_no_variable_of_type, vr, nvr, value, T_INTEGER)
 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                      fmi2String value[])
-{
-    ENTER(fmi2GetString);
-    LEAVE(fmi2GetString, instance_no_variable_of_type(m, vr, nvr, value, T_STRING, "fmi2GetString"));
-}
+FORWARD_TO_INSTANCE(fmi2GetString, instance_no_variable_of_type, vr, nvr, value, T_STRING)
 
 FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                      const fmi2String value[])
-{
-    ENTER(fmi2SetString);
-    LEAVE(fmi2SetString, instance_no_variable_of_type(m, vr, nvr, value, T_STRING, "fmi2SetString"));
-}
+FORWARD_TO_INSTANCE(fmi2SetString, instance_no_variable_of_type, vr, nvr, value, T_STRING)
 
 /* -- the step --------------------------------------------------------------------------------- */
 
@@ -303,35 +285,10 @@ static fmi2Status status_answer(Instance *m, StatusQuery query, fmi2StatusKind s
     return status;
 }
 
-FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    ENTER(fmi2GetStatus);
-    LEAVE(fmi2GetStatus, status_answer(m, QUERY_STATUS, s, value));
-}
-
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    ENTER(fmi2GetIntegerStatus);
-    LEAVE(fmi2GetIntegerStatus, status_answer(m, QUERY_INTEGER, s, value));
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    ENTER(fmi2GetStringStatus);
-    LEAVE(fmi2GetStringStatus, status_answer(m, QUERY_STRING, s, value));
-}
-
-FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    ENTER(fmi2GetRealStatus);
-    LEAVE(fmi2GetRealStatus, status_answer(m, QUERY_REAL, s, value));
-}
-
-FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    ENTER(fmi2GetBooleanStatus);
-    LEAVE(fmi2GetBooleanStatus, status_answer(m, QUERY_BOOLEAN, s, value));
-}
+/* fmi2GetStatus, fmi2GetRealStatus, ...: the shim's too; a refusal moves as the table says */
+#define STATUS_LEAVE(F, call) LEAVE(F, call)
+#define FMI2_STATUS_FUNCTIONS
+#include "fmi2_status_queries.h"
 
 static fmi2Status not_provided(Instance *m, const char *function, const char *why)
 {
@@ -341,11 +298,7 @@ static fmi2Status not_provided(Instance *m, const char *function, const char *wh
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                    const fmi2Integer order[], const fmi2Real value[])
-{
-    ENTER(fmi2SetRealInputDerivatives);
-    LEAVE(fmi2SetRealInputDerivatives, instance_set_input_derivatives(m, vr, nvr, order, value,
-                                                      "fmi2SetRealInputDerivatives"));
-}
+FORWARD_TO_INSTANCE(fmi2SetRealInputDerivatives, instance_set_input_derivatives, vr, nvr, order, value)
 
 FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                     const fmi2Integer order[], fmi2Real value[])
@@ -361,19 +314,13 @@ FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2V
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
                                                     size_t nUnknown, const fmi2ValueReference vKnown_ref[],
                                                     size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    ENTER(fmi2GetDirectionalDerivative);
-    LEAVE(fmi2GetDirectionalDerivative, instance_get_directional_derivative(m, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown,
-                                                           dvUnknown, "fmi2GetDirectionalDerivative"));
-}
+FORWARD_TO_INSTANCE(fmi2GetDirectionalDerivative, instance_get_directional_derivative,
+                    vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)
 
 /* -- FMU state -------------------------------------------------------------------------------- */
 
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    ENTER(fmi2GetFMUstate);
-    LEAVE(fmi2GetFMUstate, instance_get_state(m, FMUstate, "fmi2GetFMUstate"));
-}
+FORWARD_TO_INSTANCE(fmi2GetFMUstate, instance_get_state, FMUstate)
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
@@ -382,33 +329,20 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    ENTER(fmi2FreeFMUstate);
-    LEAVE(fmi2FreeFMUstate, instance_free_state(m, FMUstate, "fmi2FreeFMUstate"));
-}
+FORWARD_TO_INSTANCE(fmi2FreeFMUstate, instance_free_state, FMUstate)
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-{
-    ENTER(fmi2SerializedFMUstateSize);
-    LEAVE(fmi2SerializedFMUstateSize, instance_serialized_size(m, FMUstate, size, "fmi2SerializedFMUstateSize"));
-}
+FORWARD_TO_INSTANCE(fmi2SerializedFMUstateSize, instance_serialized_size, FMUstate, size)
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                              size_t size)
-{
-    ENTER(fmi2SerializeFMUstate);
-    LEAVE(fmi2SerializeFMUstate, instance_serialize(m, FMUstate, serializedState, size, "fmi2SerializeFMUstate"));
-}
+FORWARD_TO_INSTANCE(fmi2SerializeFMUstate, instance_serialize, FMUstate, serializedState, size)
 
 /* Only states an FMU state can hold in the instance's FMI 2.0 life cycle are accepted. */
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                                fmi2FMUstate *FMUstate)
-{
-    ENTER(fmi2DeSerializeFMUstate);
-    LEAVE(fmi2DeSerializeFMUstate, instance_deserialize(m, serializedState, size, FMUstate,
-                                            m->s.model_exchange ? ME_ST_SAVABLE : ST_SAVABLE,
-                                            "fmi2DeSerializeFMUstate"));
-}
+FORWARD_TO_INSTANCE(fmi2DeSerializeFMUstate, instance_deserialize,
+                    serializedState, size, FMUstate, m->s.model_exchange ? ME_ST_SAVABLE : ST_SAVABLE)
 
 /* -- Model Exchange ------------------------------------------------------------------------------
    No events: the loads and the port are continuous inputs and nothing in the model switches, so
@@ -470,31 +404,16 @@ FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 }
 
 FMI2_Export fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
-{
-    ENTER(fmi2SetContinuousStates);
-    LEAVE(fmi2SetContinuousStates, instance_set_continuous_states(m, x, nx, "fmi2SetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi2SetContinuousStates, instance_set_continuous_states, x, nx)
 
 FMI2_Export fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
-{
-    ENTER(fmi2GetContinuousStates);
-    LEAVE(fmi2GetContinuousStates, instance_get_continuous_states(m, x, nx, "fmi2GetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi2GetContinuousStates, instance_get_continuous_states, x, nx)
 
 FMI2_Export fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
-{
-    ENTER(fmi2GetDerivatives);
-    LEAVE(fmi2GetDerivatives, instance_get_derivatives(m, derivatives, nx, "fmi2GetDerivatives"));
-}
+FORWARD_TO_INSTANCE(fmi2GetDerivatives, instance_get_derivatives, derivatives, nx)
 
 FMI2_Export fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
-{
-    ENTER(fmi2GetNominalsOfContinuousStates);
-    LEAVE(fmi2GetNominalsOfContinuousStates, instance_get_nominals(m, x_nominal, nx, "fmi2GetNominalsOfContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi2GetNominalsOfContinuousStates, instance_get_nominals, x_nominal, nx)
 
 FMI2_Export fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
-{
-    ENTER(fmi2GetEventIndicators);
-    LEAVE(fmi2GetEventIndicators, instance_get_event_indicators(m, eventIndicators, ni, "fmi2GetEventIndicators"));
-}
+FORWARD_TO_INSTANCE(fmi2GetEventIndicators, instance_get_event_indicators, eventIndicators, ni)

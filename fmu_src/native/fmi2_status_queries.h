@@ -13,7 +13,13 @@
      any): after fmi2Discard, the refused step's start, where the state was kept.
    - no step is ever pending (no fmi2Pending), so fmi2DoStepStatus and
      fmi2PendingStatus, and every other pair, are fmi2Discard ("not able to return
-     the required status information", FMI 2.0.5 section 2.1.3), with why. */
+     the required status information", FMI 2.0.5 section 2.1.3), with why.
+
+   With FMI2_STATUS_FUNCTIONS defined before it is included again, the five exported
+   functions, written once for both fronts. The front then defines first ENTER(F) (binds the
+   instance `m` or refuses the call), STATUS_LEAVE(F, status) (returns the status, moved or
+   not as the front's life cycle says) and status_answer(m, query, s, value) (status_query
+   with the front's time, its refusal logged). */
 #ifndef FMI2_STATUS_QUERIES_H
 #define FMI2_STATUS_QUERIES_H
 
@@ -65,4 +71,21 @@ static fmi2Status status_query(StatusQuery query, fmi2StatusKind s, void *value,
     return fmi2Discard;
 }
 
+#endif
+
+#ifdef FMI2_STATUS_FUNCTIONS
+#undef FMI2_STATUS_FUNCTIONS
+
+#define FMI2_STATUS_FUNCTION(F, Value, query) \
+    FMI2_Export fmi2Status F(fmi2Component c, const fmi2StatusKind s, Value *value) \
+    { \
+        ENTER(F); \
+        STATUS_LEAVE(F, status_answer(m, query, s, value)); \
+    }
+FMI2_STATUS_FUNCTION(fmi2GetStatus, fmi2Status, QUERY_STATUS)
+FMI2_STATUS_FUNCTION(fmi2GetRealStatus, fmi2Real, QUERY_REAL)
+FMI2_STATUS_FUNCTION(fmi2GetIntegerStatus, fmi2Integer, QUERY_INTEGER)
+FMI2_STATUS_FUNCTION(fmi2GetBooleanStatus, fmi2Boolean, QUERY_BOOLEAN)
+FMI2_STATUS_FUNCTION(fmi2GetStringStatus, fmi2String, QUERY_STRING)
+#undef FMI2_STATUS_FUNCTION
 #endif

@@ -629,10 +629,7 @@ FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3Va
 /* -- FMU state (the instance's: the same bytes layout as FMI 2.0, this build's token) ----------- */
 
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    ENTER(fmi3GetFMUState);
-    LEAVE(fmi3GetFMUState, instance_get_state(m, FMUState, "fmi3GetFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3GetFMUState, instance_get_state, FMUState)
 
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
@@ -642,32 +639,19 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    ENTER(fmi3FreeFMUState);
-    LEAVE(fmi3FreeFMUState, instance_free_state(m, FMUState, "fmi3FreeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3FreeFMUState, instance_free_state, FMUState)
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
-{
-    ENTER(fmi3SerializedFMUStateSize);
-    LEAVE(fmi3SerializedFMUStateSize, instance_serialized_size(m, FMUState, size, "fmi3SerializedFMUStateSize"));
-}
+FORWARD_TO_INSTANCE(fmi3SerializedFMUStateSize, instance_serialized_size, FMUState, size)
 
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
                                              fmi3Byte serializedState[], size_t size)
-{
-    ENTER(fmi3SerializeFMUState);
-    LEAVE(fmi3SerializeFMUState, instance_serialize(m, FMUState, serializedState, size, "fmi3SerializeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3SerializeFMUState, instance_serialize, FMUState, serializedState, size)
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *FMUState)
-{
-    ENTER(fmi3DeserializeFMUState);
-    LEAVE(fmi3DeserializeFMUState,
-          instance_deserialize(m, serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE,
-                               "fmi3DeserializeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3DeserializeFMUState, instance_deserialize,
+                    serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE)
 
 /* -- partial derivatives -------------------------------------------------------------------- */
 
@@ -789,50 +773,30 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 }
 
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
-{
-    ENTER(fmi3SetTime);
-    LEAVE(fmi3SetTime, instance_set_time(m, time, "fmi3SetTime"));
-}
+FORWARD_TO_INSTANCE(fmi3SetTime, instance_set_time, time)
 
 FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
-{
-    ENTER(fmi3SetContinuousStates);
-    LEAVE(fmi3SetContinuousStates,
-          instance_set_continuous_states(m, continuousStates, nContinuousStates, "fmi3SetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3SetContinuousStates, instance_set_continuous_states,
+                    continuousStates, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                                          size_t nContinuousStates)
-{
-    ENTER(fmi3GetContinuousStateDerivatives);
-    LEAVE(fmi3GetContinuousStateDerivatives,
-          instance_get_derivatives(m, derivatives, nContinuousStates, "fmi3GetContinuousStateDerivatives"));
-}
+FORWARD_TO_INSTANCE(fmi3GetContinuousStateDerivatives, instance_get_derivatives,
+                    derivatives, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
                                               size_t nEventIndicators)
-{
-    ENTER(fmi3GetEventIndicators);
-    LEAVE(fmi3GetEventIndicators,
-          instance_get_event_indicators(m, eventIndicators, nEventIndicators, "fmi3GetEventIndicators"));
-}
+FORWARD_TO_INSTANCE(fmi3GetEventIndicators, instance_get_event_indicators, eventIndicators, nEventIndicators)
 
 FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
-{
-    ENTER(fmi3GetContinuousStates);
-    LEAVE(fmi3GetContinuousStates,
-          instance_get_continuous_states(m, continuousStates, nContinuousStates, "fmi3GetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3GetContinuousStates, instance_get_continuous_states,
+                    continuousStates, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                                          size_t nContinuousStates)
-{
-    ENTER(fmi3GetNominalsOfContinuousStates);
-    LEAVE(fmi3GetNominalsOfContinuousStates,
-          instance_get_nominals(m, nominals, nContinuousStates, "fmi3GetNominalsOfContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3GetNominalsOfContinuousStates, instance_get_nominals, nominals, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {

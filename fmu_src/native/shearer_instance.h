@@ -32,6 +32,15 @@ typedef enum {
 /* Where messages go: set by the front (which applies the host's log settings). */
 typedef void (*InstanceLogger)(void *context, InstanceStatus status, const char *message);
 
+/* The body of a front's function that only forwards to the instance: the front's ENTER(F)
+   (binds m), the instance's call with F's name last (for its messages), the front's
+   LEAVE(F, status). Each front defines ENTER and LEAVE; its signature stays written out. */
+#define FORWARD_TO_INSTANCE(F, call, ...) \
+    { \
+        ENTER(F); \
+        LEAVE(F, call(m, __VA_ARGS__, #F)); \
+    }
+
 /* Beside the config's T_REAL, T_BOOLEAN: types no variable has (for the refusals' words). */
 enum { T_INTEGER = 2, T_STRING = 3 };
 

@@ -14,7 +14,7 @@
    - forwards the call and returns the worse of pythonfmu's status and the
      worst status the slave logged during it: a slave that logs with
      Fmi2Status.error makes the call return fmi2Error (the glue's contract,
-     fmu_src/shearer_fmi_glue.py);
+     fmu_src/shearer_fmi_glue/);
    - moves the instance to the state the table says.
 
    pythonfmu is instantiated with logging always on and this library's logger,
@@ -522,35 +522,10 @@ static fmi2Status status_answer(Shim *m, StatusQuery query, fmi2StatusKind s, vo
     return status;
 }
 
-FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    ENTER(fmi2GetStatus);
-    return status_answer(m, QUERY_STATUS, s, value);
-}
-
-FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    ENTER(fmi2GetRealStatus);
-    return status_answer(m, QUERY_REAL, s, value);
-}
-
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    ENTER(fmi2GetIntegerStatus);
-    return status_answer(m, QUERY_INTEGER, s, value);
-}
-
-FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    ENTER(fmi2GetBooleanStatus);
-    return status_answer(m, QUERY_BOOLEAN, s, value);
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    ENTER(fmi2GetStringStatus);
-    return status_answer(m, QUERY_STRING, s, value);
-}
+/* fmi2GetStatus, fmi2GetRealStatus, ...: the native front's too; answered without a move */
+#define STATUS_LEAVE(F, call) return (call)
+#define FMI2_STATUS_FUNCTIONS
+#include "fmi2_status_queries.h"
 
 /* -- FMU states: pythonfmu's, wrapped with the life-cycle state ---------------------------- */
 

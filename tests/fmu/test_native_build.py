@@ -51,3 +51,21 @@ def test_the_fmi2_entry_is_written_once_for_the_native_front_and_the_shim():
         assert defined == ["fmi2_entry.h"], function
     for front in (native.FMI2.front, native.NATIVE_SRC.parent / "shim" / "fmi2_shim.c"):
         assert re.search(r'#define FMI2_ENTRY_FUNCTIONS\n#include "fmi2_entry.h"', front.read_text()), front.name
+
+
+STATUS_FUNCTIONS = ("fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
+                    "fmi2GetStringStatus")
+
+
+def test_the_fmi2_status_queries_are_written_once_for_the_native_front_and_the_shim():
+    """The five status queries are made in fmi2_status_queries.h alone (FMI2_STATUS_FUNCTION, one line
+    each), defined in no front, and both FMI 2.0 fronts take them from it (docs/architecture.md)."""
+    sources = [*native.NATIVE_SRC.parent.glob("*/*.[ch]")]
+    header = (native.NATIVE_SRC / "fmi2_status_queries.h").read_text()
+    for function in STATUS_FUNCTIONS:
+        assert re.search(rf"^FMI2_STATUS_FUNCTION\({function}, fmi2\w+, QUERY_[A-Z]+\)$", header, re.M), function
+        defined = [p.name for p in sources if re.search(rf"FMI2_Export[^;{{]*\b{function}\(", p.read_text())]
+        assert defined == [], function
+    for front in (native.FMI2.front, native.NATIVE_SRC.parent / "shim" / "fmi2_shim.c"):
+        assert re.search(r'#define FMI2_STATUS_FUNCTIONS\n#include "fmi2_status_queries.h"', front.read_text()), \
+            front.name
