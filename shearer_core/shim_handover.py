@@ -1,7 +1,7 @@
 """What a pythonfmu slave hands the C shim in front of pythonfmu (fmu_src/shim/fmi2_shim.c): one
 table for both sides. shearer_host.shim writes it as C (shim_slave.h: the ShimSlave struct, the
 callback typedefs, READ_*, SHIM_LOG_QUEUED, SHIM_SLAVE_VERSION); the glue
-(fmu_src/shearer_fmi_glue.py) reads it as its ctypes structure and constants. Neither side
+(fmu_src/shearer_fmi_glue/shim.py) reads it as its ctypes structure and constants. Neither side
 restates the layout, so a reordered or retyped field moves both.
 
 The hand-over: the slave's buffer of Real values (indexed by value reference), which reads the

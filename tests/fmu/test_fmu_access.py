@@ -1,4 +1,4 @@
-"""Variable access through the value-reference table (fmu_src/shearer_fmi_glue.py):
+"""Variable access through the value-reference table (fmu_src/shearer_fmi_glue/access.py):
 bad value references and writes are errors in the log, never a crash, and the
 fast path's cache of checked references follows initialization."""
 from __future__ import annotations
