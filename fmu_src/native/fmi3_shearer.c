@@ -395,6 +395,13 @@ static int scalars(Instance *m, size_t nvr, size_t nValues, const char *function
     return 0;
 }
 
+/* 1 if a typed get or set may read its arrays: nValues scalars, vr and values given (else logged). */
+static int arrays_given(Instance *m, const fmi3ValueReference vr[], size_t nvr, const void *values, size_t nValues,
+                        const char *function)
+{
+    return scalars(m, nvr, nValues, function) && instance_arrays_given(m, vr, nvr, values, function);
+}
+
 static int holds_time(const fmi3ValueReference vr[], size_t nvr)
 {
     for (size_t i = 0; i < nvr; i++)
@@ -406,8 +413,7 @@ static fmi3Status get_float64(Instance *m, const fmi3ValueReference vr[], size_t
                               size_t nValues)
 {
     const char *function = "fmi3GetFloat64";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     if (!holds_time(vr, nvr)) return (fmi3Status)instance_get_reals(m, vr, nvr, values, function);
     for (size_t i = 0; i < nvr; i++) {   /* the independent variable is the front's */
         if (vr[i] == VR_TIME) values[i] = m->s.time;
@@ -429,8 +435,7 @@ static fmi3Status set_float64(Component *k, const fmi3ValueReference vr[], size_
 {
     Instance *m = &k->core;
     const char *function = "fmi3SetFloat64";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == VR_TIME)
             return refused(m, function, "time (the independent variable) cannot be set");
@@ -455,8 +460,7 @@ static fmi3Status get_booleans(Instance *m, const fmi3ValueReference vr[], size_
                                size_t nValues)
 {
     const char *function = "fmi3GetBoolean";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         int b = 0;
         if (instance_get_boolean(m, vr[i], &b, function) != INSTANCE_OK) return fmi3Error;
@@ -479,8 +483,7 @@ static fmi3Status set_booleans(Component *k, const fmi3ValueReference vr[], size
     Instance *m = &k->core;
     const char *function = "fmi3SetBoolean";
     fmi3Status status = fmi3OK;
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++)
         if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++)   /* every value checked first: a refused call sets none */
