@@ -395,6 +395,13 @@ static int scalars(Instance *m, size_t nvr, size_t nValues, const char *function
     return 0;
 }
 
+/* 1 if a typed get or set may read its arrays: nValues scalars, vr and values given (else logged). */
+static int arrays_given(Instance *m, const fmi3ValueReference vr[], size_t nvr, const void *values, size_t nValues,
+                        const char *function)
+{
+    return scalars(m, nvr, nValues, function) && instance_arrays_given(m, vr, nvr, values, function);
+}
+
 static int holds_time(const fmi3ValueReference vr[], size_t nvr)
 {
     for (size_t i = 0; i < nvr; i++)
@@ -406,8 +413,7 @@ static fmi3Status get_float64(Instance *m, const fmi3ValueReference vr[], size_t
                               size_t nValues)
 {
     const char *function = "fmi3GetFloat64";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     if (!holds_time(vr, nvr)) return (fmi3Status)instance_get_reals(m, vr, nvr, values, function);
     for (size_t i = 0; i < nvr; i++) {   /* the independent variable is the front's */
         if (vr[i] == VR_TIME) values[i] = m->s.time;
@@ -429,8 +435,7 @@ static fmi3Status set_float64(Component *k, const fmi3ValueReference vr[], size_
 {
     Instance *m = &k->core;
     const char *function = "fmi3SetFloat64";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == VR_TIME)
             return refused(m, function, "time (the independent variable) cannot be set");
@@ -455,8 +460,7 @@ static fmi3Status get_booleans(Instance *m, const fmi3ValueReference vr[], size_
                                size_t nValues)
 {
     const char *function = "fmi3GetBoolean";
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         int b = 0;
         if (instance_get_boolean(m, vr[i], &b, function) != INSTANCE_OK) return fmi3Error;
@@ -479,8 +483,7 @@ static fmi3Status set_booleans(Component *k, const fmi3ValueReference vr[], size
     Instance *m = &k->core;
     const char *function = "fmi3SetBoolean";
     fmi3Status status = fmi3OK;
-    if (!scalars(m, nvr, nValues, function) || !instance_arrays_given(m, vr, nvr, values, function))
-        return fmi3Error;
+    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++)
         if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
     for (size_t i = 0; i < nvr; i++)   /* every value checked first: a refused call sets none */
@@ -629,10 +632,7 @@ FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3Va
 /* -- FMU state (the instance's: the same bytes layout as FMI 2.0, this build's token) ----------- */
 
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    ENTER(fmi3GetFMUState);
-    LEAVE(fmi3GetFMUState, instance_get_state(m, FMUState, "fmi3GetFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3GetFMUState, instance_get_state, FMUState)
 
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
@@ -642,32 +642,19 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-{
-    ENTER(fmi3FreeFMUState);
-    LEAVE(fmi3FreeFMUState, instance_free_state(m, FMUState, "fmi3FreeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3FreeFMUState, instance_free_state, FMUState)
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
-{
-    ENTER(fmi3SerializedFMUStateSize);
-    LEAVE(fmi3SerializedFMUStateSize, instance_serialized_size(m, FMUState, size, "fmi3SerializedFMUStateSize"));
-}
+FORWARD_TO_INSTANCE(fmi3SerializedFMUStateSize, instance_serialized_size, FMUState, size)
 
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
                                              fmi3Byte serializedState[], size_t size)
-{
-    ENTER(fmi3SerializeFMUState);
-    LEAVE(fmi3SerializeFMUState, instance_serialize(m, FMUState, serializedState, size, "fmi3SerializeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3SerializeFMUState, instance_serialize, FMUState, serializedState, size)
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *FMUState)
-{
-    ENTER(fmi3DeserializeFMUState);
-    LEAVE(fmi3DeserializeFMUState,
-          instance_deserialize(m, serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE,
-                               "fmi3DeserializeFMUState"));
-}
+FORWARD_TO_INSTANCE(fmi3DeserializeFMUState, instance_deserialize,
+                    serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE)
 
 /* -- partial derivatives -------------------------------------------------------------------- */
 
@@ -789,50 +776,30 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 }
 
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
-{
-    ENTER(fmi3SetTime);
-    LEAVE(fmi3SetTime, instance_set_time(m, time, "fmi3SetTime"));
-}
+FORWARD_TO_INSTANCE(fmi3SetTime, instance_set_time, time)
 
 FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
-{
-    ENTER(fmi3SetContinuousStates);
-    LEAVE(fmi3SetContinuousStates,
-          instance_set_continuous_states(m, continuousStates, nContinuousStates, "fmi3SetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3SetContinuousStates, instance_set_continuous_states,
+                    continuousStates, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                                          size_t nContinuousStates)
-{
-    ENTER(fmi3GetContinuousStateDerivatives);
-    LEAVE(fmi3GetContinuousStateDerivatives,
-          instance_get_derivatives(m, derivatives, nContinuousStates, "fmi3GetContinuousStateDerivatives"));
-}
+FORWARD_TO_INSTANCE(fmi3GetContinuousStateDerivatives, instance_get_derivatives,
+                    derivatives, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
                                               size_t nEventIndicators)
-{
-    ENTER(fmi3GetEventIndicators);
-    LEAVE(fmi3GetEventIndicators,
-          instance_get_event_indicators(m, eventIndicators, nEventIndicators, "fmi3GetEventIndicators"));
-}
+FORWARD_TO_INSTANCE(fmi3GetEventIndicators, instance_get_event_indicators, eventIndicators, nEventIndicators)
 
 FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
-{
-    ENTER(fmi3GetContinuousStates);
-    LEAVE(fmi3GetContinuousStates,
-          instance_get_continuous_states(m, continuousStates, nContinuousStates, "fmi3GetContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3GetContinuousStates, instance_get_continuous_states,
+                    continuousStates, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                                          size_t nContinuousStates)
-{
-    ENTER(fmi3GetNominalsOfContinuousStates);
-    LEAVE(fmi3GetNominalsOfContinuousStates,
-          instance_get_nominals(m, nominals, nContinuousStates, "fmi3GetNominalsOfContinuousStates"));
-}
+FORWARD_TO_INSTANCE(fmi3GetNominalsOfContinuousStates, instance_get_nominals, nominals, nContinuousStates)
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
