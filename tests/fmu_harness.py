@@ -133,6 +133,11 @@ class Harness:
         value = getattr(self.instances[id], f"get{query}Status")(kind)
         return {"value": value.decode() if isinstance(value, bytes) else value}
 
+    def op_status_null(self, id, query, kind):
+        """fmi2Get<query>Status(kind) with a NULL value pointer: the status alone."""
+        fmu = self.instances[id]
+        getattr(fmu, f"fmi2Get{query}Status")(fmu.component, kind, None)
+
     def op_simulate(self, id, stop_time, dt, start_values, inputs=None):
         """fmpy.simulate_fmu of this FMU (id unused): its row count and last time, or the
         exception it raised. inputs: {name: [value at each k dt]}."""

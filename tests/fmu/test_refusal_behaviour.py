@@ -274,6 +274,23 @@ def test_every_fmu_answers_a_refused_step_alike(which, request, tmp_path):
         assert error.time is None and error.status == ERROR and case.bad_parameter[3] in error.reason
 
 
+@pytest.mark.parametrize("which", [name for name, case in CASES.items() if not case.fmi3])
+def test_a_status_query_given_no_value_leaves_every_fmi2_fmu_in_the_error_state(which, request):
+    """fmi2Error from a status query (a NULL value) moves every FMI 2.0 FMU of the project
+    alike (lifecycle.error_moves): the pythonfmu FMUs' shim as the native front, so a step
+    after it is refused and fmi2Reset brings the instance back."""
+    case = CASES[which]
+    ops = [{"op": "instantiate", "id": "a"}, {"op": "init", "id": "a"},
+           {"op": "step", "id": "a", "t": 0.0, "h": H},
+           {"op": "status_null", "id": "a", "query": "Real", "kind": 2},
+           {"op": "step", "id": "a", "t": H, "h": H},
+           {"op": "reset", "id": "a"}, {"op": "init", "id": "a"},
+           {"op": "step", "id": "a", "t": 0.0, "h": H}]
+    r = run_script(request.getfixturevalue(case.fixture), ops)
+    assert [r[k]["status"] for k in (2, 3, 4, 5, 7)] == [OK, ERROR, ERROR, OK, OK]
+    assert any("NULL" in line["message"] or "null" in line["message"] for line in r[3]["log"])
+
+
 def test_a_run_fmpy_ends_early_on_terminated_is_refused_with_its_rows(native_shearer_fmu, monkeypatch):
     """Another project's FMU may say fmi2Terminated after fmi2Discard (pythonfmu 0.7 alone
     does); fmpy.simulate_fmu then returns the rows up to there as a normal result, which the
