@@ -37,7 +37,7 @@ from shearer_core import compiled, dostep, integrator, model
 
 from . import equations, libm
 from .equations import c_function
-from .subset_c import Signature
+from .subset_c import Export, Signature
 from shearer_core.compiled import CompilerUnavailable, compiler  # noqa: F401 - this module's API
 
 DOSTEP_C, DOSTEP_H = compiled.SOURCE, compiled.HEADER
@@ -76,217 +76,6 @@ void observe(const double *states, long n, const double *p, long n_observables, 
 }
 """
 
-# shearer_core/dostep.py as C (on top of integrator.py's, translated); {names} are dostep's constants.
-_DOSTEP = """
-/* dostep.derivatives_in_use: 0 (all zero, or none given: NULL), 4 or 6 inputs extrapolated;
-   minus a refusal status, *where = the derivative's index. */
-static int derivatives_in_use(const double *derivatives, int external_hydraulics, long *where)
-{{
-    static const double limits[{n_orders}] = {{{max_derivative}}};
-    if (!derivatives) return 0;
-    const int n_used = external_hydraulics ? {n_rated} : {n_loads};
-    int moving = 0;
-    for (int k = 0; k < {n_orders}; k++) {{
-        const double limit = limits[k];
-        for (int i = 0; i < n_used; i++) {{
-            const double value = derivatives[k * {n_inputs} + i];
-            if (!isfinite(value)) {{
-                *where = k * {n_inputs} + i;
-                return -SHEARER_DERIVATIVE_NOT_FINITE;
-            }}
-            if (fabs(value) > limit) {{
-                *where = k * {n_inputs} + i;
-                return -SHEARER_DERIVATIVE_TOO_LARGE;
-            }}
-            if (value != 0.0) moving = 1;
-        }}
-    }}
-    return moving ? n_used : 0;
-}}
-
-/* dostep._input_code */
-int shearer_input_code(double value)
-{{
-    if (!isfinite(value)) return SHEARER_INPUT_NOT_FINITE;
-    if (fabs(value) > SHEARER_MAX_INPUT) return SHEARER_INPUT_TOO_LARGE;
-    return SHEARER_OK;
-}}
-
-/* dostep._start */
-static int start(const double *x, const double *inputs, const double *p, int external_hydraulics, double *work,
-                 long *where)
-{{
-    for (int i = 0; i < {n_inputs}; i++) {{
-        if (!(i < {n_loads} || i >= {arm} || external_hydraulics)) continue;
-        const int status = shearer_input_code(inputs[i]);
-        if (status != SHEARER_OK) {{
-            *where = i;
-            return status;
-        }}
-    }}
-    effective_params(p, external_hydraulics, ROW({row_params}));
-    double *port = ROW({row_port});
-    for (int i = 0; i < {n_port_inputs}; i++) port[i] = external_hydraulics ? inputs[{n_loads} + i] : 0.0;
-    for (int i = 0; i < {n_inputs} - {arm}; i++) port[{port_arm} + i] = inputs[{arm} + i];
-    double *trial = ROW({row_trial});
-    for (int i = 0; i < 10; i++) trial[i] = x[i];
-    return SHEARER_OK;
-}}
-
-/* dostep._finish */
-static int finish(double *x, int external_hydraulics, double *outputs, double *work, long *where)
-{{
-    double *trial = ROW({row_trial}), *q = ROW({row_params}), *obs = ROW({row_obs});
-    const long code = state_code(trial, q, obs);
-    if (code >= 0) {{
-        *where = code;
-        return SHEARER_STATE_REFUSED;
-    }}
-    for (int i = 0; i < 10; i++) {{
-        x[i] = trial[i];
-        outputs[i] = trial[i];
-    }}
-    for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
-    if (external_hydraulics) {{
-        double *end = ROW({row_end});
-        port_forces_into(trial, trial + 5, ROW({row_stages} + 5), q, end);   /* the last stage's port */
-        outputs[{f_hyd}] = -end[0];
-        outputs[{f_hyd} + 1] = -end[1];
-    }}
-    return SHEARER_OK;
-}}
-
-int shearer_do_step(double *x, double H, long n, const double *inputs, const double *input_derivatives,
-                    const double *p, int external_hydraulics, double *outputs, double *work, long *where)
-{{
-    const int status = start(x, inputs, p, external_hydraulics, work, where);
-    if (status != SHEARER_OK) return status;
-    const int n_rated = derivatives_in_use(input_derivatives, external_hydraulics, where);
-    if (n_rated < 0) return -n_rated;
-    advance_held(ROW({row_trial}), H / n, n, inputs, input_derivatives, n_rated, ROW({row_port}), ROW({row_params}),
-                 ROW({row_new}), work, {row_stages});
-    return finish(x, external_hydraulics, outputs, work, where);
-}}
-
-/* dostep.do_step_sourced */
-int shearer_do_step_sourced(double *x, double H, long n, const double *inputs, shearer_stage_source source,
-                            void *env, const double *p, int external_hydraulics, double *outputs, double *work,
-                            long *where)
-{{
-    int status = start(x, inputs, p, external_hydraulics, work, where);
-    if (status != SHEARER_OK) return status;
-    const int n_used = external_hydraulics ? {n_rated} : {n_loads};
-    double stage[{n_rated}] = {{0.0}};
-    double *trial = ROW({row_trial}), *port = ROW({row_port}), *q = ROW({row_params});
-    const double h = H / n;
-    held_rows(trial, inputs, port, q, work, {row_stages});
-    for (long j = 0; j < n; j++) {{
-        if (j > 0) {{
-            for (int i = 0; i < {n_loads}; i++) ROW({row_stages})[i] = ROW({row_stages} + 2)[i];
-            for (int i = 0; i < {n_port_inputs}; i++) ROW({row_stages} + 3)[i] = ROW({row_stages} + 5)[i];
-        }}
-        for (int k = 1; k <= 2; k++) {{
-            const double tau = (j + 0.5 * k) * h;
-            status = source(env, tau, stage, where);
-            if (status != SHEARER_OK) return status;
-            for (int i = 0; i < n_used; i++) {{
-                status = shearer_input_code(stage[i]);
-                if (status != SHEARER_OK) {{
-                    *where = i;
-                    return status;
-                }}
-                if (i < {n_loads})
-                    ROW({row_stages} + k)[i] = stage[i];
-                else
-                    ROW({row_stages} + 3 + k)[i - {n_loads}] = stage[i];
-            }}
-        }}
-        rk4_step(trial, h, ROW({row_stages}), ROW({row_stages} + 1), ROW({row_stages} + 2), ROW({row_stages} + 3),
-                 ROW({row_stages} + 4), ROW({row_stages} + 5), q, ROW({row_new}), work);
-        for (int i = 0; i < 10; i++) trial[i] = ROW({row_new})[i];
-    }}
-    return finish(x, external_hydraulics, outputs, work, where);
-}}
-
-void shearer_outputs(const double *x, const double *inputs, const double *p, int external_hydraulics,
-                     double *outputs)
-{{
-    double work[SHEARER_WORK_SIZE];
-    double *q = ROW({row_params});
-    effective_params(p, external_hydraulics, q);
-    double *obs = ROW({row_obs});
-    observables_into(x, x + 5, q, obs);
-    for (int i = 0; i < 10; i++) outputs[i] = x[i];
-    for (int i = 0; i < {n_observables}; i++) outputs[10 + i] = obs[i];
-    if (external_hydraulics) {{
-        double *port = ROW({row_port}), *end = ROW({row_end});
-        for (int i = 0; i < {n_port_inputs}; i++) port[i] = inputs[{n_loads} + i];
-        port_strokes_into(x, x + 5, q, end);
-        for (int i = 0; i < 4; i++) port[{n_port_inputs} + i] = end[i];
-        port_forces_into(x, x + 5, port, q, end);
-        outputs[{f_hyd}] = -end[0];
-        outputs[{f_hyd} + 1] = -end[1];
-    }}
-}}
-
-/* dostep.check_state */
-int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work, long *where)
-{{
-    double *q = ROW({row_params});
-    effective_params(p, external_hydraulics, q);
-    const long code = state_code(x, q, ROW({row_obs}));
-    if (code >= 0) {{
-        *where = code;
-        return SHEARER_STATE_REFUSED;
-    }}
-    return SHEARER_OK;
-}}
-
-/* dostep.time_matches */
-int shearer_time_matches(double t, double model_time)
-{{
-    return isfinite(t) && islessequal(fabs(t - model_time), {time_tolerance} * fmax(1.0, fabs(model_time)));
-}}
-
-/* dostep.substep_count (islessequal: NaN is "too many" without FE_INVALID, as Python's not <=) */
-long shearer_substep_count(double H, double max_step)
-{{
-    const double ratio = H / max_step * {substep_rounding};
-    if (!islessequal(ratio, {max_substeps})) return 0;
-    const double n = ceil(ratio);
-    return n >= 1.0 ? (long)n : 1;
-}}
-
-/* dostep.port_strokes, refer_port, next_reference (hydraulics.PortReference) */
-void shearer_port_strokes(const double *outputs, double *strokes)
-{{
-    static const int index[4] = {{{stroke_outputs}}};
-    for (int i = 0; i < 4; i++) strokes[i] = outputs[index[i]];
-}}
-
-void shearer_refer_port(double *inputs, const double *strokes, const double *reference)
-{{
-    static const int slots[3][2] = {{{port_slots}}};
-    for (int k = 0; k < 3; k++)
-        for (int i = 0; i < 2; i++) {{
-            const double value = inputs[slots[k][i]];
-            if (!(isfinite(value) && fabs(value) <= SHEARER_MAX_INPUT)) return;
-        }}
-    for (int i = 0; i < 2; i++)
-        inputs[slots[0][i]] = inputs[slots[0][i]] + inputs[slots[1][i]] * (strokes[2 * i] - reference[2 * i])
-                              + inputs[slots[2][i]] * (strokes[2 * i + 1] - reference[2 * i + 1]);
-}}
-
-void shearer_next_reference(const double *strokes, double H, double *reference)
-{{
-    for (int i = 0; i < 2; i++) {{
-        reference[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1];
-        reference[2 * i + 1] = strokes[2 * i + 1];
-    }}
-}}
-"""
-
-
 # The kernel's C functions: their array parameters, the last one written (out), the others read.
 _KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
                   "port_strokes_into": ("q", "qd", "p", "out"),
@@ -295,24 +84,51 @@ _KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
 KERNEL_SIGNATURES = {name: Signature("void", (True,) * (len(arrays) - 1) + (False,))
                       for name, arrays in _KERNEL_ARRAYS.items()}
 RK4_FUNCTIONS = ("derivative_into", "rk4_step")                     # the benchmark's
+BENCH_EXPORTS = {}
 DOSTEP_RK4_FUNCTIONS = (*RK4_FUNCTIONS, "held_rows", "advance_held")  # the doStep's
 
 
-DOSTEP_FUNCTIONS = ("_effective_params", "state_code")   # dostep.py's, translated (the rest: _DOSTEP)
+DOSTEP_FUNCTIONS = None   # dostep.py's: all of them, translated
+
+# dostep.py's functions that are _dostep.h's API: C name, C types of the int return and scalars.
+_STATUS = dict(returns="int", scalars={"external": "int", "n": "long"})
+DOSTEP_EXPORTS = {
+    "_input_code": Export("shearer_input_code", returns="int"),
+    "do_step": Export("shearer_do_step", **_STATUS),
+    "do_step_sourced": Export("shearer_do_step_sourced", **_STATUS),
+    "check_state": Export("shearer_check_state", **_STATUS),
+    "time_matches": Export("shearer_time_matches", returns="int"),
+    "substep_count": Export("shearer_substep_count", returns="long"),
+    "port_strokes": Export("shearer_port_strokes"),
+    "refer_port": Export("shearer_refer_port"),
+    "next_reference": Export("shearer_next_reference"),
+    "outputs": Export("shearer_outputs", scalars={"external": "int"}),
+}
+# do_step_sourced's source: _dostep.h's shearer_stage_source(env, tau, stage, where) -> status
+DOSTEP_CALLBACKS = {"stage_source": ("shearer_stage_source", Signature("int", (None, False, False)))}
 
 
-def translated_c(rk4_functions, dostep_functions=()) -> str:
+def translated_c(rk4_functions, dostep_functions=(), printed=None, prototypes=None) -> str:
     """integrator.py's and dostep.py's functions, translated (shearer_codegen.subset_c; dostep's
-    constants from its namespace, each printed once), on work rows of WORK_COLS doubles (COLS;
-    ROW(r): row r of work, for the C below)."""
-    lines = ["", f"#define COLS {dostep.WORK_COLS}", "#define ROW(r) (work + (r) * COLS)", ""]
-    known, printed = dict(KERNEL_SIGNATURES), {}
+    constants from its namespace, each printed once), on work rows of WORK_COLS doubles (COLS).
+    dostep_functions: names, None for all, () for none. printed: see subset_c.translate (filled);
+    prototypes: filled with the C declaration of each dostep function."""
+    lines = ["", f"#define COLS {dostep.WORK_COLS}", ""]
+    known, printed = dict(KERNEL_SIGNATURES), {} if printed is None else printed
     lines += libm.module_c_lines(integrator.__file__, externals=known, functions=rk4_functions, row_width="COLS",
-                                 values=vars(integrator), printed=printed)
-    if dostep_functions:
+                                 values=vars(integrator), printed=printed, exports=BENCH_EXPORTS)
+    if dostep_functions != ():
         lines += libm.module_c_lines(dostep.__file__, externals=known, functions=dostep_functions, row_width="COLS",
-                                     values=vars(dostep), printed=printed)
+                                     values=vars(dostep), printed=printed, exports=DOSTEP_EXPORTS,
+                                     callbacks=DOSTEP_CALLBACKS, prototypes=prototypes)
     return "\n".join(lines)
+
+
+def dostep_prototypes() -> dict:
+    """dostep.py's function name -> its C declaration in _dostep.c (no sympy needed)."""
+    prototypes = {}
+    translated_c(DOSTEP_RK4_FUNCTIONS, DOSTEP_FUNCTIONS, prototypes=prototypes)
+    return prototypes
 
 
 def _kernel_functions(d, storage=""):
@@ -376,6 +192,20 @@ def _generated_banner(what):
             f"   source-hash: {dostep_source_hash()}  sympy-version: {sp.__version__} */"]
 
 
+def _wrapped(prototype, width=110):
+    """A C declaration broken after commas into lines of at most width, continued under its "("."""
+    indent = " " * (prototype.index("(") + 1)
+    lines, line = [], ""
+    for part in prototype.split(", "):
+        candidate = f"{line}, {part}" if line else part
+        if line and len(candidate) > width:
+            lines.append(line + ",")
+            line = indent + part
+        else:
+            line = candidate
+    return "\n".join(lines + [line])
+
+
 def _c_strings(names):
     return "{" + ", ".join(f'"{name}"' for name in names) + "}"
 
@@ -384,6 +214,10 @@ def generate_dostep_h() -> str:
     """The header of the doStep library (the API of CONTRACT.md, plus name tables for messages)."""
     from shearer_core.params import field_names
     from shearer_core.stepper import OUTPUT_NAMES
+    # _dostep.c's own declarations of dostep.py's exported functions (the library's three with
+    # SHEARER_DOSTEP_API)
+    api = {name: _wrapped(("SHEARER_DOSTEP_API " if DOSTEP_EXPORTS[name].name in compiled.API else "") + prototype)
+           for name, prototype in dostep_prototypes().items() if name in DOSTEP_EXPORTS}
     lines = _generated_banner("shearer_core/dostep.py") + [
         "/* The shearer's doStep in one call (shearer_core/dostep.py, which this C mirrors bit for bit). */",
         "#ifndef SHEARER_DOSTEP_H",
@@ -436,48 +270,43 @@ def generate_dostep_h() -> str:
         "#endif",
         "",
         "/* n RK4 substeps of H/n with the inputs held, or extrapolated from their time derivatives.",
-        "   input_derivatives: NULL (held), or SHEARER_N_DERIVATIVES values, one row of SHEARER_N_INPUTS per",
+        "   derivatives: NULL (held), or SHEARER_N_DERIVATIVES values, one row of SHEARER_N_INPUTS per",
         "   order (1, 2), the inputs' derivatives at the step's start: a stage at tau into the step sees",
         "   u + tau (u' + 0.5 tau u'') for the SHEARER_N_RATED inputs in use (those of K_cyl, C_cyl, tau_arm",
         "   are not read: held); all zero is the held step, bit for bit. p: parameter vector as given (the function itself",
-        "   zeroes k3, k4, c3, c4 when external_hydraulics, and ignores inputs 4..9 when not).",
+        "   zeroes k3, k4, c3, c4 when external, and ignores inputs 4..9 when not).",
         "   On SHEARER_OK, x (10) and outputs are updated; otherwise neither is touched. */",
-        "SHEARER_DOSTEP_API int shearer_do_step(double *x, double H, long n, const double *inputs,",
-        "                    const double *input_derivatives, const double *p, int external_hydraulics,",
-        "                    double *outputs, double *work, long *where);",
+        api["do_step"],
         "/* The inputs at t_k + tau inside a step (FMI 3.0's intermediate update): write the",
         "   SHEARER_N_RATED inputs' values in use (f1..f4, then F_cyl1, F_cyl2 with external hydraulics) into",
         "   stage and return SHEARER_OK, or a status that ends the step (*where: the source's). */",
         "typedef int (*shearer_stage_source)(void *env, double tau, double *stage, long *where);",
-        "/* shearer_do_step with the inputs inside the step from source(env, tau, ...) (dostep.do_step_sourced):",
-        "   the step starts from inputs; at tau = (j + 1/2) h and (j + 1) h of each substep j, in time order,",
-        "   source gives the rated inputs there, each checked as an input (*where: its index). */",
-        "SHEARER_DOSTEP_API int shearer_do_step_sourced(double *x, double H, long n, const double *inputs,",
-        "                    shearer_stage_source source, void *env, const double *p, int external_hydraulics,",
-        "                    double *outputs, double *work, long *where);",
-        "/* outputs of state x (initialization, state restore); F_hyd1/2 = -applied cylinder force when",
-        "   external (for a step starting at x: -F_cyl). */",
-        "SHEARER_DOSTEP_API void shearer_outputs(const double *x, const double *inputs, const double *p,",
-        "                                        int external_hydraulics, double *outputs);",
+        "/* shearer_do_step with the inputs inside the step from source(source_env, tau, ...)",
+        "   (dostep.do_step_sourced): the step starts from inputs; at tau = (j + 1/2) h and (j + 1) h of each",
+        "   substep j, in time order, source gives the rated inputs there, each checked as an input",
+        "   (*where: its index). */",
+        api["do_step_sourced"],
+        "/* outputs of state x into out (initialization, state restore); F_hyd1/2 = -applied cylinder force",
+        "   when external (for a step starting at x: -F_cyl); work: SHEARER_WORK_SIZE doubles. */",
+        api["outputs"],
         "/* SHEARER_OK if state x passes the doStep's state checks (dostep.check_state), else",
         "   SHEARER_STATE_REFUSED with *where as after a step; work: SHEARER_WORK_SIZE doubles. */",
-        "int shearer_check_state(const double *x, const double *p, int external_hydraulics, double *work,",
-        "                        long *where);",
+        api["check_state"],
         f"/* dostep.substep_count: ceil(H / max_step) robust to round-off, >= 1; 0 if more than "
         f"{dostep.MAX_SUBSTEPS} */",
-        "long shearer_substep_count(double H, double max_step);",
+        api["substep_count"],
         "/* dostep._input_code: SHEARER_OK, or why an input value cannot drive a step (not finite, beyond",
         "   SHEARER_MAX_INPUT): the check of every input the doStep uses */",
-        "int shearer_input_code(double value);",
+        api["_input_code"],
         "/* dostep.time_matches: whether a doStep at t starts at model_time */",
-        "int shearer_time_matches(double t, double model_time);",
+        api["time_matches"],
         f"#define SHEARER_MAX_SUBSTEPS {dostep.MAX_SUBSTEPS}L",
         "/* the hydraulic port (hydraulics.PortReference): strokes = s3, s3_dot, s4, s4_dot of an output",
         "   vector; F_cyl in inputs moved from reference (s_ref1, s_dot_ref1, s_ref2, s_dot_ref2) to strokes",
         "   (unchanged if any F, K, C is unusable); the reference after a step of H from strokes. */",
-        "void shearer_port_strokes(const double *outputs, double *strokes);",
-        "void shearer_refer_port(double *inputs, const double *strokes, const double *reference);",
-        "void shearer_next_reference(const double *strokes, double H, double *reference);",
+        api["port_strokes"],
+        api["refer_port"],
+        api["next_reference"],
         "",
         "#endif",
     ]
@@ -486,24 +315,9 @@ def generate_dostep_h() -> str:
 
 def generate_dostep_c() -> str:
     """The doStep library: the kernel (static), integrator's RK4 and dostep.py, as C."""
-    from shearer_core._kernel import OBSERVABLES
-
     from . import derivation
 
     d = derivation.derive()
-    names = dict(
-        n_inputs=dostep.N_INPUTS, n_loads=dostep.N_LOADS,
-        n_orders=dostep.N_DERIVATIVE_ORDERS, n_rated=len(dostep.RATED), row_stages=dostep.ROW_STAGES,
-        max_derivative=", ".join(repr(float(v)) for v in dostep.MAX_INPUT_DERIVATIVE),
-        n_port_inputs=dostep._N_PORT_INPUTS, n_observables=dostep.N_OBSERVABLES,
-        arm=dostep.ARM, port_arm=dostep.PORT_ARM,
-        row_trial=dostep.ROW_TRIAL, row_new=dostep.ROW_NEW, row_port=dostep.ROW_PORT,
-        row_params=dostep.ROW_PARAMS, row_obs=dostep.ROW_OBS, row_end=dostep.ROW_END,
-        f_hyd=dostep.N_STATES + OBSERVABLES.index("F_hyd1"),
-        substep_rounding=repr(dostep.SUBSTEP_ROUNDING), time_tolerance=repr(dostep.TIME_TOLERANCE),
-        max_substeps=repr(float(dostep.MAX_SUBSTEPS)),
-        stroke_outputs=", ".join(map(str, dostep.STROKE_OUTPUTS)),
-        port_slots=", ".join("{%d, %d}" % slots for slots in dostep.PORT_SLOTS))
     header = _generated_banner("shearer_core/dostep.py") + [
         "/* The shearer's doStep in one call: shearer_core/_kernel.py's equations printed as C from the",
         "   same cse, integrator.py's RK4 and dostep.py, operation for operation. API: _dostep.h. */",
@@ -513,7 +327,7 @@ def generate_dostep_c() -> str:
         *libm.c_lines(),
     ]
     return ("\n".join(header + _kernel_functions(d, storage="static "))
-            + translated_c(DOSTEP_RK4_FUNCTIONS, DOSTEP_FUNCTIONS) + _DOSTEP.format(**names))
+            + translated_c(DOSTEP_RK4_FUNCTIONS, DOSTEP_FUNCTIONS))
 
 
 def write_dostep() -> list:

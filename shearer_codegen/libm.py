@@ -63,14 +63,16 @@ def c_lines() -> list:
     return lines + translate(_body(tree), {}) + [""]
 
 
-def module_c_lines(path, externals=None, functions=None, row_width=None, values=None, printed=None) -> list:
+def module_c_lines(path, externals=None, functions=None, row_width=None, values=None, printed=None,
+                   **options) -> list:
     """Another module of the subset (shearer_core/cutting_picks.py, integrator.py, dostep.py) as C,
     to follow c_lines()'s in the same translation unit: it may import libm_source.py's functions
     (from the kernel, where they are printed) and externals (name -> subset_c.Signature: C
-    functions printed before it, the kernel's) and call them; its docstring becomes a comment.
+    functions printed before it, the kernel's; the translated ones are added to it) and call
+    them; its docstring becomes a comment.
     functions: the names of the functions to translate (default all; their callees among them);
-    row_width, values (the module's namespace: its computed and imported constants), printed: see
-    subset_c.translate."""
+    row_width, values (the module's namespace: its computed and imported constants), printed and
+    options (exports, callbacks, prototypes): see subset_c.translate."""
     tree = ast.parse(Path(path).read_text())
     known = {name: Signature("double", (None,)) for name in FUNCTIONS.values()}
     known.update(externals or {})
@@ -88,4 +90,7 @@ def module_c_lines(path, externals=None, functions=None, row_width=None, values=
         body.append(node)
     docstring = ast.get_docstring(tree)
     lines = [f"/* {Path(path).name}: {docstring.splitlines()[0]} */"] if docstring else []
-    return lines + translate(body, known, row_width, values, printed) + [""]
+    lines += translate(body, known, row_width, values, printed, **options) + [""]
+    if externals is not None:   # for a module translated next into the same unit
+        externals.update(known)
+    return lines

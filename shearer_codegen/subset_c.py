@@ -17,21 +17,32 @@ an array expression: a pointer into the caller's), for-loop variables (int) exce
 statements =, op=, if/elif/else, while, for over range(), return, break, a call; array
 expressions are a name, a row `a[r]`, a slice `a[i:j]` (C: a + i, read from i on) and
 `x if c else y` of them. int() truncates, // and % only on non-negative ints, abs() only
-on floats. A C array parameter is const where the function (or a callee it passes it to)
-never writes through it.
+on floats, math.ceil() of a float is an int (C: ceil, cast), max(a, b) of two floats is
+Python's (b if b > a else a; its arguments are evaluated twice, so no calls of the
+translation in them). A C array parameter is const where the function (or a callee it
+passes it to) never writes through it.
+
+For the doStep's API besides: `rows[N]` (rows of the constant N, not row_width), `longs` (an
+array of C long: an index the function writes, `where`), `x is None` / `x is not None` of an
+array parameter (C: a NULL pointer, an optional array), a callable parameter annotated with a
+name of `callbacks` (C: its function pointer type and a `void *<name>_env` beside it, passed
+first to every call: Python's closure), 2-D tables (tuples of tuples), array sizes that are
+constant expressions, and `exports`: functions printed under a C name of their own, not
+static, with the C types the API declares for their int scalars and return.
 """
 from __future__ import annotations
 
 import ast
 
 _C_TYPES = {"float": "double", "int": "long long", "None": "void"}
-_ARRAY_KINDS = ("list", "rows")
+_ARRAY_KINDS = ("list", "rows", "longs")
 _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.FloorDiv: "/", ast.Mod: "%",
            ast.BitAnd: "&", ast.BitOr: "|", ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>"}
 _INT_ONLY = (ast.FloorDiv, ast.Mod, ast.BitAnd, ast.BitOr, ast.BitXor, ast.LShift, ast.RShift)
 _COMPARE = {ast.Eq: "==", ast.NotEq: "!=", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
-# Ordered comparisons of doubles as C's quiet macros: false on a NaN as in Python, and no
-# FE_INVALID raised (C's < signals on a NaN; == and != are quiet already).
+# Ordered comparisons of doubles (or of a double and an int, converted: exact below 2^53) as C's
+# quiet macros: false on a NaN as in Python, and no FE_INVALID raised (C's < signals on a NaN;
+# == and != are quiet already).
 _QUIET = {ast.Lt: "isless", ast.LtE: "islessequal", ast.Gt: "isgreater", ast.GtE: "isgreaterequal"}
 
 
@@ -67,6 +78,12 @@ def _bare(condition: str) -> str:
     return condition
 
 
+def _is_math(node, name) -> bool:
+    return (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == name
+            and isinstance(node.func.value, ast.Name) and node.func.value.id == "math" and len(node.args) == 1
+            and not node.keywords)
+
+
 def _is_isfinite(node) -> bool:
     return (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "isfinite"
             and isinstance(node.func.value, ast.Name) and node.func.value.id == "math" and len(node.args) == 1
@@ -84,21 +101,47 @@ class Signature:
     """What a caller needs of a function: its C return type and, per parameter, None (a scalar),
     True (an array it only reads: const) or False (an array it writes)."""
 
-    def __init__(self, returns: str, arrays: tuple):
-        self.returns, self.arrays = returns, arrays
+    def __init__(self, returns: str, arrays: tuple, name: str | None = None):
+        self.returns, self.arrays, self.name = returns, arrays, name
+
+
+class Export:
+    """A translated function as API: its C name (not static), and the C types of its return
+    (returns) and of its int parameters (scalars: name -> "int", "long") where the API's are
+    not the subset's long long."""
+
+    def __init__(self, name: str, returns: str | None = None, scalars: dict | None = None):
+        self.name, self.returns, self.scalars = name, returns, dict(scalars or {})
 
 
 class _Function:
     """One function of the subset as C lines."""
 
-    def __init__(self, node: ast.FunctionDef, constants: dict, functions: dict, row_width: str | None):
+    def __init__(self, node: ast.FunctionDef, constants: dict, functions: dict, row_width: str | None,
+                 numbers: dict | None = None, callbacks: dict | None = None, export: Export | None = None):
         self.node, self.constants, self.functions, self.row_width = node, constants, functions, row_width
-        kinds = {arg.arg: _annotation(arg.annotation, (*_C_TYPES, *_ARRAY_KINDS)) for arg in node.args.args}
+        self.numbers, self.export = dict(numbers or {}), export
+        self.callbacks, self.row_widths, kinds = {}, {}, {}
+        for arg in node.args.args:
+            written = ast.unparse(arg.annotation) if arg.annotation is not None else None
+            if callbacks and written in callbacks:
+                self.callbacks[arg.arg] = callbacks[written]
+                continue
+            if (isinstance(arg.annotation, ast.Subscript) and isinstance(arg.annotation.value, ast.Name)
+                    and arg.annotation.value.id == "rows"):
+                self.row_widths[arg.arg] = self._constant_c(arg.annotation.slice)
+                kinds[arg.arg] = "rows"
+                continue
+            kinds[arg.arg] = _annotation(arg.annotation, (*_C_TYPES, *_ARRAY_KINDS))
         self.rows = {name for name, kind in kinds.items() if kind == "rows"}
-        if self.rows and row_width is None:
-            raise ValueError(f"{node.name}: a rows parameter needs the translation's row_width")
+        for name in self.rows - set(self.row_widths):
+            if row_width is None:
+                raise ValueError(f"{node.name}: a rows parameter needs the translation's row_width")
+            self.row_widths[name] = row_width
+        self.longs = {name for name, kind in kinds.items() if kind == "longs"}
         # arrays: name -> (element kind, size: None for a parameter or a pointer into one)
-        self.arrays = {name: ("float", None) for name, kind in kinds.items() if kind in _ARRAY_KINDS}
+        self.arrays = {name: ("int" if kind == "longs" else "float", None)
+                       for name, kind in kinds.items() if kind in _ARRAY_KINDS}
         self.types = {name: kind for name, kind in kinds.items() if kind not in _ARRAY_KINDS}
         self.aliases = {}    # pointer locals -> the array names they may point into
         self._declare(node.body, top=True)
@@ -106,12 +149,62 @@ class _Function:
             if isinstance(loop, ast.For) and isinstance(loop.target, ast.Name):
                 self.types.setdefault(loop.target.id, "int")
         self.written = self._written()
-        self.read_constants = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and n.id in constants}
+        self.read_constants = {n.id for n in self._read_nodes() if isinstance(n, ast.Name) and n.id in constants}
+
+    def _read_nodes(self):
+        """The nodes C reads: not the annotations, nor a local array's size (printed as literals)."""
+        for statement in ast.walk(ast.Module(self.node.body, [])):
+            if isinstance(statement, ast.AnnAssign):
+                if not (statement.target.id in self.arrays and self.arrays[statement.target.id][1] is not None):
+                    yield from ast.walk(statement.value)
+            elif isinstance(statement, ast.stmt):
+                for field, value in ast.iter_fields(statement):
+                    if field in ("body", "orelse"):
+                        continue
+                    for child in value if isinstance(value, list) else [value]:
+                        if isinstance(child, ast.AST):
+                            yield from ast.walk(child)
+
+    def _constant_c(self, node) -> str:
+        """An int constant expression (a row width, an array size) as a C literal."""
+        try:
+            value = eval(compile(ast.Expression(node), "<size>", "eval"), {"__builtins__": {}}, self.numbers)
+        except Exception as error:
+            raise ValueError(f"{ast.unparse(node)!r} is not a constant int expression ({error})") from None
+        if type(value) is not int:
+            raise ValueError(f"{ast.unparse(node)!r} is not an int")
+        return str(value)
+
+    def returns(self) -> str:
+        if self.export is not None and self.export.returns:
+            return self.export.returns
+        return _C_TYPES[_annotation(self.node.returns)]
+
+    def c_name(self) -> str:
+        return self.export.name if self.export is not None else c_name(self.node.name)
 
     def signature(self) -> Signature:
-        return Signature(_C_TYPES[_annotation(self.node.returns)],
+        return Signature(self.returns(),
                          tuple((a.arg not in self.written) if a.arg in self.arrays else None
-                               for a in self.node.args.args))
+                               for a in self.node.args.args),
+                         self.c_name())
+
+    def _parameters(self) -> str:
+        parts = []
+        for a in self.node.args.args:
+            name = a.arg
+            if name in self.callbacks:
+                parts += [f"{self.callbacks[name][0]} {name}", f"void *{name}_env"]
+            elif name in self.arrays:
+                parts.append(self._array_declaration(name))
+            else:
+                scalars = self.export.scalars if self.export is not None else {}
+                parts.append(f"{scalars.get(name, _C_TYPES[self.types[name]])} {name}")
+        return ", ".join(parts)
+
+    def prototype(self) -> str:
+        """The C declaration, for a header."""
+        return f"{self.returns()} {self.c_name()}({self._parameters()});"
 
     def _declare(self, body, top):
         for statement in body:
@@ -125,20 +218,20 @@ class _Function:
                         self.aliases[name] = self._bases(statement.value)
                     else:
                         self.arrays[name] = self._array(statement, top)
+                        if self.arrays[name][1] is None:
+                            raise ValueError(f"no C array for {ast.unparse(statement)!r}")
                 else:
                     self.types[name] = _annotation(statement.annotation)
             for field in ("body", "orelse"):
                 self._declare(getattr(statement, field, []), top=False)
 
-    @staticmethod
-    def _array(statement, top):
+    def _array(self, statement, top):
         value = statement.value
         if not (top and isinstance(value, ast.BinOp) and isinstance(value.op, ast.Mult)
                 and isinstance(value.left, ast.List) and len(value.left.elts) == 1
-                and isinstance(value.left.elts[0], ast.Constant) and value.left.elts[0].value == 0
-                and isinstance(value.right, ast.Constant) and type(value.right.value) is int):
+                and isinstance(value.left.elts[0], ast.Constant) and value.left.elts[0].value == 0):
             raise ValueError(f"an array is `name: list = [0.0] * N` at the top: {ast.unparse(statement)!r}")
-        return ("int" if type(value.left.elts[0].value) is int else "float"), value.right.value
+        return ("int" if type(value.left.elts[0].value) is int else "float"), self._constant_c(value.right)
 
     # -- arrays -----------------------------------------------------------------------------------
 
@@ -178,7 +271,7 @@ class _Function:
                 lower = self._expr(index.lower)
                 return name if lower == "0" else f"({name} + {lower})"
             if name in self.rows:
-                return f"({name} + {self._expr(index)} * {self.row_width})"
+                return f"({name} + {self._expr(index)} * {self.row_widths[name]})"
         raise ValueError(f"no C array for {ast.unparse(node)!r}")
 
     def _written(self) -> set:
@@ -191,8 +284,9 @@ class _Function:
             for target in targets:
                 if isinstance(target, ast.Subscript):
                     written |= self._bases(target)
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in self.functions:
-                flags = self.functions[node.func.id].arrays
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and (
+                    node.func.id in self.functions or node.func.id in self.callbacks):
+                flags = self._callee(node.func.id).arrays
                 for arg, const in zip(node.args, flags):
                     if const is False:
                         written |= self._bases(arg)
@@ -205,17 +299,18 @@ class _Function:
                     grown = True
         return written
 
+    def _callee(self, name) -> Signature:
+        return self.callbacks[name][1] if name in self.callbacks else self.functions[name]
+
     def _array_declaration(self, name) -> str:
-        return f"{'' if name in self.written else 'const '}double *{name}"
+        return f"{'' if name in self.written else 'const '}{'long' if name in self.longs else 'double'} *{name}"
 
     # -- lines ------------------------------------------------------------------------------------
 
     def lines(self) -> list:
         node = self.node
-        params = ", ".join(self._array_declaration(a.arg) if a.arg in self.arrays
-                           else f"{_C_TYPES[self.types[a.arg]]} {a.arg}" for a in node.args.args)
-        returns = _C_TYPES[_annotation(node.returns)]
-        out = [f"static {returns} {c_name(node.name)}({params})", "{"]
+        storage = "" if self.export is not None else "static "
+        out = [f"{storage}{self.returns()} {self.c_name()}({self._parameters()})", "{"]
         parameters = {a.arg for a in node.args.args}
         for name, kind in self.types.items():
             if name not in parameters:
@@ -323,6 +418,9 @@ class _Function:
             return self.constants[node.id][0]
         if isinstance(node, ast.Subscript):
             if isinstance(node.value, ast.Subscript):
+                table = node.value.value
+                if isinstance(table, ast.Name) and table.id in self.constants and self.constants[table.id][1]:
+                    return self.constants[table.id][0]
                 return "float"     # an element of a row
             name = node.value.id
             return self.arrays[name][0] if name in self.arrays else self.constants[name][0]
@@ -335,10 +433,12 @@ class _Function:
             return "int" if isinstance(node.op, ast.Not) else self._type(node.operand)
         if _is_isfinite(node):
             return "int"
+        if _is_math(node, "ceil"):
+            return "int"
         if isinstance(node, ast.Call):
             name = node.func.id
-            return {"int": "int", "float": "float", "abs": "float"}.get(name) or {
-                "double": "float", "long long": "int"}[self.functions[name].returns]
+            return {"int": "int", "float": "float", "abs": "float", "max": "float"}.get(name) or {
+                "double": "float", "long long": "int", "long": "int", "int": "int"}[self._callee(name).returns]
         if isinstance(node, ast.IfExp):
             return self._type(node.body)
         return "int"     # comparisons, and/or
@@ -363,6 +463,10 @@ class _Function:
             name = node.value.id if isinstance(node.value, ast.Name) else None
             if name in self.constants and self.constants[name][1]:
                 return f"{c_name(name)}[{self._expr(node.slice)}]"
+            inner = node.value
+            if (isinstance(inner, ast.Subscript) and isinstance(inner.value, ast.Name)
+                    and inner.value.id in self.constants and self.constants[inner.value.id][1]):
+                return f"{c_name(inner.value.id)}[{self._expr(inner.slice)}][{self._expr(node.slice)}]"
             return self._element(node)
         if isinstance(node, ast.BinOp):
             op = type(node.op)
@@ -371,8 +475,9 @@ class _Function:
             kinds = (self._type(node.left), self._type(node.right))
             if op in _INT_ONLY and kinds != ("int", "int"):
                 raise ValueError(f"{ast.unparse(node)!r}: //, %, bit operations on ints only")
-            if op is ast.Div and kinds != ("float", "float"):
-                raise ValueError(f"{ast.unparse(node)!r}: / on floats only (C divides ints otherwise)")
+            if op is ast.Div and "float" not in kinds:
+                raise ValueError(f"{ast.unparse(node)!r}: / with a float (C divides ints otherwise; an int beside a "
+                                 "float converts as in Python)")
             return f"({self._expr(node.left)} {_BINARY[op]} {self._expr(node.right)})"
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.USub):
@@ -384,7 +489,12 @@ class _Function:
             if len(node.ops) != 1:
                 raise ValueError(f"no chained comparisons: {ast.unparse(node)!r}")
             left, right, op = node.left, node.comparators[0], type(node.ops[0])
-            if op in _QUIET and self._type(left) == self._type(right) == "float":
+            if op in (ast.Is, ast.IsNot):
+                if not (isinstance(left, ast.Name) and left.id in self.arrays and isinstance(right, ast.Constant)
+                        and right.value is None):
+                    raise ValueError(f"`is` only as `array is None`: {ast.unparse(node)!r}")
+                return f"({left.id} {'==' if op is ast.Is else '!='} 0)"
+            if op in _QUIET and "float" in (self._type(left), self._type(right)):   # an int: as a double
                 return f"{_QUIET[op]}({self._expr(left)}, {self._expr(right)})"
             return f"({self._expr(left)} {_COMPARE[op]} {self._expr(right)})"
         if isinstance(node, ast.BoolOp):
@@ -398,12 +508,25 @@ class _Function:
             if self._type(node.args[0]) != "float":
                 raise ValueError("math.isfinite() on floats only")
             return f"isfinite({self._expr(node.args[0])})"
+        if _is_math(node, "ceil"):
+            if self._type(node.args[0]) != "float":
+                raise ValueError("math.ceil() on floats only")
+            return f"((long long)ceil({self._expr(node.args[0])}))"
         raise ValueError(f"no C for {ast.unparse(node)!r}")
 
     def _call(self, node):
         name, args = node.func.id, node.args
         if name in ("int", "float", "abs") and len(args) != 1:
             raise ValueError(f"{name}() takes one argument here")
+        if name == "max":
+            if len(args) != 2 or {self._type(a) for a in args} != {"float"}:
+                raise ValueError("max() of two floats only")
+            for arg in args:
+                if any(isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id != "abs"
+                       for n in ast.walk(arg)):
+                    raise ValueError(f"max()'s arguments are evaluated twice: no calls in them: {ast.unparse(node)!r}")
+            a, b = (self._expr(arg) for arg in args)
+            return f"(isgreater({b}, {a}) ? {b} : {a})"   # Python's: the first unless the second is greater
         if name == "int":
             return f"((long long)({self._expr(args[0])}))"
         if name == "float":
@@ -412,13 +535,16 @@ class _Function:
             if self._type(args[0]) != "float":
                 raise ValueError("abs() on floats only (fabs)")
             return f"fabs({self._expr(args[0])})"
-        if name not in self.functions:
+        if name not in self.functions and name not in self.callbacks:
             raise ValueError(f"{name}() is not a function of the translation (defined before its callers)")
-        flags = self.functions[name].arrays
+        callee = self._callee(name)
+        flags = callee.arrays
         if len(flags) != len(args):
             raise ValueError(f"{name}() takes {len(flags)} arguments: {ast.unparse(node)!r}")
         passed = [self._pointer(a) if flag is not None else self._expr(a) for a, flag in zip(args, flags)]
-        return f"{c_name(name)}({', '.join(passed)})"
+        if name in self.callbacks:
+            return f"{name}({', '.join([f'{name}_env'] + passed)})"
+        return f"{callee.name or c_name(name)}({', '.join(passed)})"
 
 
 def _value_node(value):
@@ -438,6 +564,16 @@ def c_name(name: str) -> str:
 
 def _constant_lines(name, value):
     """((kind, is_table), C lines) of a module constant's value node, or None if it is not a number."""
+    if isinstance(value, ast.Tuple) and value.elts and all(isinstance(e, ast.Tuple) for e in value.elts):
+        rows = [_constant_lines(name, e) for e in value.elts]   # a table of rows: C's [n][m]
+        if None in rows or len({len(e.elts) for e in value.elts}) != 1 or len({kind for kind, _ in rows}) != 1:
+            return None
+        kind = rows[0][0]
+        c_type = "int" if kind[0] == "int" else "double"
+        items = ["{" + " ".join(text[1:-1]).replace(",", ", ").replace("  ", " ").strip().rstrip(",") + "}"
+                 for _, text in rows]
+        return kind, [f"static const {c_type} {c_name(name)}[{len(rows)}][{len(value.elts[0].elts)}] = "
+                      f"{{{', '.join(items)}}};"]
     if isinstance(value, ast.Tuple):
         if not all(isinstance(e, (ast.Constant, ast.UnaryOp)) for e in value.elts):
             return None
@@ -461,7 +597,8 @@ def _constant_lines(name, value):
 
 
 def translate(body, functions: dict, row_width: str | None = None, values: dict | None = None,
-              printed: dict | None = None) -> list:
+              printed: dict | None = None, exports: dict | None = None, callbacks: dict | None = None,
+              prototypes: dict | None = None) -> list:
     """The subset's module statements as C lines. functions: the callable names -> Signature (the
     C functions printed before these; the translated ones are added, callees first); row_width:
     the C expression of a rows parameter's row length; values: the module's namespace, for the
@@ -469,8 +606,11 @@ def translate(body, functions: dict, row_width: str | None = None, values: dict 
     imports and what is not a number are left to Python). A constant no function reads is left
     out (C warns of unused static constants); one that is not a number is an unknown name to a
     function that reads it. printed: the constants earlier translations of this unit printed
-    (name -> C lines; updated): one with the same C is not printed twice, another is refused."""
-    constants, pending = {}, []
+    (name -> C lines; updated): one with the same C is not printed twice, another is refused.
+    exports: Python name -> Export; callbacks: annotation name -> (C type, Signature: the call's
+    arguments after the env); prototypes: filled with each function's C declaration."""
+    constants, pending, numbers = {}, [], {}
+    exports = exports or {}
     printed = {} if printed is None else printed
 
     def constant(name, value):
@@ -478,6 +618,8 @@ def translate(body, functions: dict, row_width: str | None = None, values: dict 
         if found is None:
             return
         constants[name] = found[0]
+        if found[0] == ("int", False):
+            numbers[name] = ast.literal_eval(value)
         if name not in printed:
             pending.append((name, found[1]))
         elif printed[name] != found[1]:
@@ -508,9 +650,11 @@ def translate(body, functions: dict, row_width: str | None = None, values: dict 
                     except ValueError:
                         pass
         elif isinstance(node, ast.FunctionDef):
-            function = _Function(node, constants, functions, row_width)
+            function = _Function(node, constants, functions, row_width, numbers, callbacks, exports.get(node.name))
             pending.append((function, [""] + function.lines()))
             functions[node.name] = function.signature()
+            if prototypes is not None:
+                prototypes[node.name] = function.prototype()
         else:
             raise ValueError(f"no C for the module statement {ast.unparse(node)!r}")
     read = set().union(*(item.read_constants for item, _ in pending if isinstance(item, _Function)))

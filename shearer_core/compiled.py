@@ -26,7 +26,7 @@ engines, on ctypes buffers it makes itself:
   `shearer_outputs` of `_dostep.h`, with the meaning of `shearer_core.dostep`
   (statuses dostep.OK, INPUT_NOT_FINITE, INPUT_TOO_LARGE, STATE_REFUSED,
   DERIVATIVE_NOT_FINITE, DERIVATIVE_TOO_LARGE; derivatives None: C's NULL, held).
-  `outputs` takes `work` only for the engines' common signature (C needs none);
+  `outputs` takes `work` as the others do (None: a buffer of its own);
 - buffers: `vector(values)`, `zeros(n)`, `params(values)` (ctypes double
   arrays), `work()` (WORK_SIZE doubles), `index()` (one C long), `tolist(buffer)`,
   `refused_state(work)` (the state do_step refused, 10 floats);
@@ -109,7 +109,7 @@ class CompiledDoStep:
                                   ctypes.c_int, double_p, double_p, long_p]
         self._do_step.restype = ctypes.c_int
         self._outputs = lib.shearer_outputs
-        self._outputs.argtypes = [double_p, double_p, double_p, ctypes.c_int, double_p]
+        self._outputs.argtypes = [double_p, double_p, double_p, ctypes.c_int, double_p, double_p]
         self._outputs.restype = None
         self._lib, self.path = lib, Path(library)
 
@@ -135,7 +135,7 @@ class CompiledDoStep:
                         ctypes.c_int(1 if external else 0), outputs, work, where)
 
     def outputs(self, x, inputs, p, external, out, work=None) -> None:
-        self._outputs(x, inputs, p, 1 if external else 0, out)
+        self._outputs(x, inputs, p, 1 if external else 0, out, self.work() if work is None else work)
 
     @staticmethod
     def view(buffer, start, stop):

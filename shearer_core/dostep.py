@@ -120,65 +120,12 @@ STROKE_OUTPUTS = tuple(N_STATES + OBSERVABLES.index(name) for name in STROKES)
 PORT_SLOTS = tuple(tuple(INPUTS.index(f"{kind}_cyl{i}") for i in (1, 2)) for kind in ("F", "K", "C"))
 
 
-def do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where):
-    """One doStep (see the module docstring); returns OK or a refusal status."""
-    status = _start(x, inputs, p, external, work, where)
-    if status != OK:
-        return status
-    n_rated = derivatives_in_use(derivatives, external, where)
-    if n_rated < 0:
-        return -n_rated
-    # The loads are inputs[0:4]: the kernel reads f[0..3] only.
-    advance_held(work[ROW_TRIAL], H / n, n, inputs, derivatives, n_rated, work[ROW_PORT], work[ROW_PARAMS],
-                 work[ROW_NEW], work, ROW_STAGES)
-    return _finish(x, external, outputs, work, where)
+# The functions below are written in the subset that shearer_codegen.subset_c translates to C
+# (annotated; `rows`: work, rows of WORK_COLS in C; `longs`: where, one C long; callees first):
+# _dostep.c's functions are these, translated, the one source of the doStep in Python, numba
+# and C. The C names: _dostep.h.
 
-
-def do_step_sourced(x, H, n, inputs, source, p, external, outputs, work, where):
-    """do_step with the inputs inside the step from `source` (FMI 3.0's intermediate update)
-    instead of held or extrapolated: the step starts from inputs (checked as do_step checks
-    them), and at each other stage time, in time order, t_k + tau with tau = (j + 1/2) h and
-    (j + 1) h in substep j, `source(tau, stage, where)` writes the RATED inputs in use there
-    into stage[0:4] (f1..f4) or stage[0:6] (with F_cyl1, F_cyl2, external) and returns OK,
-    or a status that ends the step (its where). Each value is checked as an input (INPUT_NOT_FINITE,
-    INPUT_TOO_LARGE: where = its index). A source giving u + tau (u' + 0.5 tau u'') gives
-    do_step's bits with those derivatives. Pure Python (not compiled): the generated C's
-    shearer_do_step_sourced is the one the FMU runs, operation for operation."""
-    status = _start(x, inputs, p, external, work, where)
-    if status != OK:
-        return status
-    n_used = N_RATED if external else N_LOADS
-    stage = [0.0] * N_RATED
-    trial, port, q, h = work[ROW_TRIAL], work[ROW_PORT], work[ROW_PARAMS], H / n
-    held_rows(trial, inputs, port, q, work, ROW_STAGES)
-    for j in range(n):
-        if j > 0:   # the last substep's end is this one's start
-            for i in range(N_LOADS):
-                work[ROW_STAGES][i] = work[ROW_STAGES + 2][i]
-            for i in range(_N_PORT_INPUTS):
-                work[ROW_STAGES + 3][i] = work[ROW_STAGES + 5][i]
-        for k in (1, 2):
-            tau = (j + 0.5 * k) * h
-            status = source(tau, stage, where)
-            if status != OK:
-                return status
-            for i in range(n_used):
-                status = _input_code(stage[i])
-                if status != OK:
-                    where[0] = i
-                    return status
-                if i < N_LOADS:
-                    work[ROW_STAGES + k][i] = stage[i]
-                else:
-                    work[ROW_STAGES + 3 + k][i - N_LOADS] = stage[i]
-        rk4_step(trial, h, work[ROW_STAGES], work[ROW_STAGES + 1], work[ROW_STAGES + 2], work[ROW_STAGES + 3],
-                 work[ROW_STAGES + 4], work[ROW_STAGES + 5], q, work[ROW_NEW], work)
-        for i in range(N_STATES):
-            trial[i] = work[ROW_NEW][i]
-    return _finish(x, external, outputs, work, where)
-
-
-def _input_code(value):
+def _input_code(value: float) -> int:
     """OK, or why an input value cannot drive a step: INPUT_NOT_FINITE, INPUT_TOO_LARGE."""
     if not math.isfinite(value):
         return INPUT_NOT_FINITE
@@ -187,159 +134,20 @@ def _input_code(value):
     return OK
 
 
-def _start(x, inputs, p, external, work, where):
-    """A step's beginning: the inputs in use checked (where = the first refused), the
-    effective parameters into work[ROW_PARAMS], the port held at the inputs' (the hydraulic
-    part zero unless external; the arm torques always) into work[ROW_PORT], x copied into
-    work[ROW_TRIAL]."""
-    for i in range(N_INPUTS):
-        if i < N_LOADS or i >= ARM or external:
-            status = _input_code(inputs[i])
-            if status != OK:
-                where[0] = i
-                return status
-    _effective_params(p, external, work[ROW_PARAMS])
-    port = work[ROW_PORT]
-    for i in range(_N_PORT_INPUTS):
-        port[i] = inputs[N_LOADS + i] if external else 0.0
-    for i in range(N_INPUTS - ARM):   # the arm torques, after the port's strokes (_kernel.PORT)
-        port[PORT_ARM + i] = inputs[ARM + i]
-    trial = work[ROW_TRIAL]
-    for i in range(N_STATES):
-        trial[i] = x[i]
-    return OK
-
-
-def _finish(x, external, outputs, work, where):
-    """A step's end: the state reached (work[ROW_TRIAL]) checked; if it passes, it becomes x
-    and the outputs are written (with external, F_hyd is minus the port's force at the end,
-    with the port of the last RK4 stage: work row ROW_STAGES + 5)."""
-    trial, q, obs = work[ROW_TRIAL], work[ROW_PARAMS], work[ROW_OBS]
-    code = state_code(trial, q, obs)
-    if code >= 0:
-        where[0] = code
-        return STATE_REFUSED
-    for i in range(N_STATES):
-        x[i] = trial[i]
-        outputs[i] = trial[i]
-    for i in range(N_OBSERVABLES):
-        outputs[N_STATES + i] = obs[i]
-    if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end,
-        end = work[ROW_END]   # F_cyl as its last stage saw it (held, extrapolated or set in an update)
-        port_forces_into(trial[0:5], trial[5:10], work[ROW_STAGES + STAGE_ROWS - 1], q, end)
-        outputs[_F_HYD] = -end[0]
-        outputs[_F_HYD + 1] = -end[1]
-    return OK
-
-
-def derivatives_in_use(derivatives, external, where):
-    """How many inputs a step extrapolates (advance_held's n_rated): 0 if every
-    derivative in use is zero (the held step), else 4 (the loads) or 6 (with the
-    port's forces, external). Minus DERIVATIVE_NOT_FINITE or DERIVATIVE_TOO_LARGE,
-    where = the derivative's index, for one that is not finite or beyond
-    MAX_INPUT_DERIVATIVE."""
-    n_used = N_RATED if external else N_LOADS
-    moving = False
-    for k in range(N_DERIVATIVE_ORDERS):
-        limit = MAX_INPUT_DERIVATIVE[0] if k == 0 else MAX_INPUT_DERIVATIVE[1]
-        for i in range(n_used):
-            value = derivatives[k * N_INPUTS + i]
-            if not math.isfinite(value):
-                where[0] = k * N_INPUTS + i
-                return -DERIVATIVE_NOT_FINITE
-            if abs(value) > limit:
-                where[0] = k * N_INPUTS + i
-                return -DERIVATIVE_TOO_LARGE
-            if value != 0.0:
-                moving = True
-    return n_used if moving else 0
-
-
-def check_state(x, p, external, work, where):
-    """OK if state x passes do_step's state checks (model.state_problem's) with the
-    parameters as do_step takes them, else STATE_REFUSED with where = the index in
-    STATE_CHECKS: an initial or restored state, checked without a step."""
-    q = work[ROW_PARAMS]
-    _effective_params(p, external, q)
-    code = state_code(x, q, work[ROW_OBS])
-    if code >= 0:
-        where[0] = code
-        return STATE_REFUSED
-    return OK
-
-
-def time_matches(t, model_time):
-    """Whether a doStep at t starts at the model time (to 1e-9 of it, at least 1e-9 s)."""
-    return math.isfinite(t) and abs(t - model_time) <= TIME_TOLERANCE * max(1.0, abs(model_time))
-
-
-def substep_count(H, max_step):
-    """ceil(H / max_step), robust to round-off (1e-3 / 1e-4 is 10, not 11), at least 1;
-    0 when that is more than MAX_SUBSTEPS (or not a number: an overflowed ratio)."""
-    ratio = H / max_step * SUBSTEP_ROUNDING
-    if not ratio <= MAX_SUBSTEPS:
-        return 0
-    n = math.ceil(ratio)
-    return n if n >= 1 else 1
-
-
-def port_strokes(outputs, strokes):
-    """strokes = the STROKES outputs (s3, s3_dot, s4, s4_dot: m, m/s) of an output vector."""
-    for i in range(4):
-        strokes[i] = outputs[STROKE_OUTPUTS[i]]
-
-
-def refer_port(inputs, strokes, reference):
-    """Move each cylinder's F_cyl in inputs from the point its numbers refer to
-    (reference: s_ref1, s_dot_ref1, s_ref2, s_dot_ref2) to strokes, the step's start:
-    F_cyl + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref). Left as they are when any
-    F, K, C is unusable (not finite or beyond MAX_INPUT), for do_step to refuse by name."""
-    for k in range(3):
-        for i in range(2):
-            value = inputs[PORT_SLOTS[k][i]]
-            if not (math.isfinite(value) and abs(value) <= MAX_INPUT):
-                return
-    for i in range(2):
-        inputs[PORT_SLOTS[0][i]] = (inputs[PORT_SLOTS[0][i]]
-                                    + inputs[PORT_SLOTS[1][i]] * (strokes[2 * i] - reference[2 * i])
-                                    + inputs[PORT_SLOTS[2][i]] * (strokes[2 * i + 1] - reference[2 * i + 1]))
-
-
-def next_reference(strokes, H, reference):
-    """After a step of H from strokes: where the cylinders, stepping from those strokes,
-    evaluate (s + H s_dot, s_dot), the point their next numbers refer to."""
-    for i in range(2):
-        reference[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1]
-        reference[2 * i + 1] = strokes[2 * i + 1]
-
-
-def outputs(x, inputs, p, external, out, work):
-    """The outputs of state x into out (initialization, state restore). With external,
-    F_hyd is minus the port's force at x for a step starting there: -F_cyl."""
-    q = work[ROW_PARAMS]
-    _effective_params(p, external, q)
-    obs = work[ROW_OBS]
-    observables_into(x[0:5], x[5:10], q, obs)
-    for i in range(N_STATES):
-        out[i] = x[i]
-    for i in range(N_OBSERVABLES):
-        out[N_STATES + i] = obs[i]
+def _effective_params(p: list, external: int, q: list) -> None:
+    """q = p, with the cylinders' k3 k4 c3 c4 zeroed when they are external."""
+    for i in range(N_PARAMS):
+        q[i] = p[i]
     if external:
-        port, end = work[ROW_PORT], work[ROW_END]
-        for i in range(_N_PORT_INPUTS):
-            port[i] = inputs[N_LOADS + i]
-        port_strokes_into(x[0:5], x[5:10], q, end)
-        for i in range(4):
-            port[_N_PORT_INPUTS + i] = end[i]
-        port_forces_into(x[0:5], x[5:10], port, q, end)
-        out[_F_HYD] = -end[0]
-        out[_F_HYD + 1] = -end[1]
+        q[_K3] = 0.0
+        q[_K4] = 0.0
+        q[_C3] = 0.0
+        q[_C4] = 0.0
 
 
 def state_code(x: list, p: list, obs: list) -> int:
     """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
-    of the first that fails. Writes the observables of x into obs once x is finite.
-    (In the translatable subset: _dostep.c's state_code is this function.)"""
+    of the first that fails. Writes the observables of x into obs once x is finite."""
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return i
@@ -364,13 +172,220 @@ def state_code(x: list, p: list, obs: list) -> int:
     return -1
 
 
-def _effective_params(p: list, external: int, q: list) -> None:
-    """q = p, with the cylinders' k3 k4 c3 c4 zeroed when they are external (in the subset that
-    shearer_codegen.subset_c translates: _dostep.c's effective_params is this function)."""
-    for i in range(N_PARAMS):
-        q[i] = p[i]
+def _start(x: list, inputs: list, p: list, external: int, work: rows, where: longs) -> int:
+    """A step's beginning: the inputs in use checked (where = the first refused), the
+    effective parameters into work[ROW_PARAMS], the port held at the inputs' (the hydraulic
+    part zero unless external; the arm torques always) into work[ROW_PORT], x copied into
+    work[ROW_TRIAL]."""
+    for i in range(N_INPUTS):
+        if i < N_LOADS or i >= ARM or external:
+            status: int = _input_code(inputs[i])
+            if status != OK:
+                where[0] = i
+                return status
+    _effective_params(p, external, work[ROW_PARAMS])
+    port: list = work[ROW_PORT]
+    for i in range(_N_PORT_INPUTS):
+        port[i] = inputs[N_LOADS + i] if external else 0.0
+    for i in range(N_INPUTS - ARM):   # the arm torques, after the port's strokes (_kernel.PORT)
+        port[PORT_ARM + i] = inputs[ARM + i]
+    trial: list = work[ROW_TRIAL]
+    for i in range(N_STATES):
+        trial[i] = x[i]
+    return OK
+
+
+def _finish(x: list, external: int, outputs: list, work: rows, where: longs) -> int:
+    """A step's end: the state reached (work[ROW_TRIAL]) checked; if it passes, it becomes x
+    and the outputs are written (with external, F_hyd is minus the port's force at the end,
+    with the port of the last RK4 stage: work row ROW_STAGES + 5)."""
+    trial: list = work[ROW_TRIAL]
+    q: list = work[ROW_PARAMS]
+    obs: list = work[ROW_OBS]
+    code: int = state_code(trial, q, obs)
+    if code >= 0:
+        where[0] = code
+        return STATE_REFUSED
+    for i in range(N_STATES):
+        x[i] = trial[i]
+        outputs[i] = trial[i]
+    for i in range(N_OBSERVABLES):
+        outputs[N_STATES + i] = obs[i]
+    if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end,
+        end: list = work[ROW_END]   # F_cyl as its last stage saw it (held, extrapolated or set in an update)
+        port_forces_into(trial[0:5], trial[5:10], work[ROW_STAGES + STAGE_ROWS - 1], q, end)
+        outputs[_F_HYD] = -end[0]
+        outputs[_F_HYD + 1] = -end[1]
+    return OK
+
+
+def derivatives_in_use(derivatives: list, external: int, where: longs) -> int:
+    """How many inputs a step extrapolates (advance_held's n_rated): 0 if none are given
+    (None; C: NULL) or every derivative in use is zero (the held step), else 4 (the loads)
+    or 6 (with the port's forces, external). Minus DERIVATIVE_NOT_FINITE or
+    DERIVATIVE_TOO_LARGE, where = the derivative's index, for one that is not finite or
+    beyond MAX_INPUT_DERIVATIVE."""
+    if derivatives is None:
+        return 0
+    n_used: int = N_RATED if external else N_LOADS
+    moving: int = 0
+    for k in range(N_DERIVATIVE_ORDERS):
+        limit: float = MAX_INPUT_DERIVATIVE[0] if k == 0 else MAX_INPUT_DERIVATIVE[1]
+        for i in range(n_used):
+            value: float = derivatives[k * N_INPUTS + i]
+            if not math.isfinite(value):
+                where[0] = k * N_INPUTS + i
+                return -DERIVATIVE_NOT_FINITE
+            if abs(value) > limit:
+                where[0] = k * N_INPUTS + i
+                return -DERIVATIVE_TOO_LARGE
+            if value != 0.0:
+                moving = 1
+    return n_used if moving else 0
+
+
+def do_step(x: list, H: float, n: int, inputs: list, derivatives: list, p: list, external: int, outputs: list,
+            work: rows, where: longs) -> int:
+    """One doStep (see the module docstring); returns OK or a refusal status."""
+    status: int = _start(x, inputs, p, external, work, where)
+    if status != OK:
+        return status
+    n_rated: int = derivatives_in_use(derivatives, external, where)
+    if n_rated < 0:
+        return -n_rated
+    # The loads are inputs[0:4]: the kernel reads f[0..3] only.
+    advance_held(work[ROW_TRIAL], H / n, n, inputs, derivatives, n_rated, work[ROW_PORT], work[ROW_PARAMS],
+                 work[ROW_NEW], work, ROW_STAGES)
+    return _finish(x, external, outputs, work, where)
+
+
+def do_step_sourced(x: list, H: float, n: int, inputs: list, source: stage_source, p: list, external: int,
+                    outputs: list, work: rows, where: longs) -> int:
+    """do_step with the inputs inside the step from `source` (FMI 3.0's intermediate update).
+
+    Instead of held or extrapolated: the step starts from inputs (checked as do_step checks
+    them), and at each other stage time, in time order, t_k + tau with tau = (j + 1/2) h and
+    (j + 1) h in substep j, `source(tau, stage, where)` writes the RATED inputs in use there
+    into stage[0:4] (f1..f4) or stage[0:6] (with F_cyl1, F_cyl2, external) and returns OK,
+    or a status that ends the step (its where). Each value is checked as an input (INPUT_NOT_FINITE,
+    INPUT_TOO_LARGE: where = its index). A source giving u + tau (u' + 0.5 tau u'') gives
+    do_step's bits with those derivatives. Pure Python (not compiled); C: a function pointer
+    and its env (the FMU's)."""
+    status: int = _start(x, inputs, p, external, work, where)
+    if status != OK:
+        return status
+    n_used: int = N_RATED if external else N_LOADS
+    stage: list = [0.0] * N_RATED
+    trial: list = work[ROW_TRIAL]
+    port: list = work[ROW_PORT]
+    q: list = work[ROW_PARAMS]
+    h: float = H / n
+    held_rows(trial, inputs, port, q, work, ROW_STAGES)
+    for j in range(n):
+        if j > 0:   # the last substep's end is this one's start
+            for i in range(N_LOADS):
+                work[ROW_STAGES][i] = work[ROW_STAGES + 2][i]
+            for i in range(_N_PORT_INPUTS):
+                work[ROW_STAGES + 3][i] = work[ROW_STAGES + 5][i]
+        for k in range(1, 3):
+            tau: float = (j + 0.5 * k) * h
+            status = source(tau, stage, where)
+            if status != OK:
+                return status
+            for i in range(n_used):
+                status = _input_code(stage[i])
+                if status != OK:
+                    where[0] = i
+                    return status
+                if i < N_LOADS:
+                    work[ROW_STAGES + k][i] = stage[i]
+                else:
+                    work[ROW_STAGES + 3 + k][i - N_LOADS] = stage[i]
+        rk4_step(trial, h, work[ROW_STAGES], work[ROW_STAGES + 1], work[ROW_STAGES + 2], work[ROW_STAGES + 3],
+                 work[ROW_STAGES + 4], work[ROW_STAGES + 5], q, work[ROW_NEW], work)
+        for i in range(N_STATES):
+            trial[i] = work[ROW_NEW][i]
+    return _finish(x, external, outputs, work, where)
+
+
+def check_state(x: list, p: list, external: int, work: rows, where: longs) -> int:
+    """OK if state x passes do_step's state checks (model.state_problem's) with the
+    parameters as do_step takes them, else STATE_REFUSED with where = the index in
+    STATE_CHECKS: an initial or restored state, checked without a step."""
+    q: list = work[ROW_PARAMS]
+    _effective_params(p, external, q)
+    code: int = state_code(x, q, work[ROW_OBS])
+    if code >= 0:
+        where[0] = code
+        return STATE_REFUSED
+    return OK
+
+
+def time_matches(t: float, model_time: float) -> int:
+    """Whether a doStep at t starts at the model time (to 1e-9 of it, at least 1e-9 s)."""
+    return math.isfinite(t) and abs(t - model_time) <= TIME_TOLERANCE * max(1.0, abs(model_time))
+
+
+def substep_count(H: float, max_step: float) -> int:
+    """ceil(H / max_step), robust to round-off (1e-3 / 1e-4 is 10, not 11), at least 1;
+    0 when that is more than MAX_SUBSTEPS (or not a number: an overflowed ratio)."""
+    ratio: float = H / max_step * SUBSTEP_ROUNDING
+    if not ratio <= MAX_SUBSTEPS:
+        return 0
+    if not ratio > 1.0:   # ceil would be 1 or less (or, of -inf, not an int)
+        return 1
+    return math.ceil(ratio)
+
+
+def port_strokes(outputs: list, strokes: list) -> None:
+    """strokes = the STROKES outputs (s3, s3_dot, s4, s4_dot: m, m/s) of an output vector."""
+    for i in range(4):
+        strokes[i] = outputs[STROKE_OUTPUTS[i]]
+
+
+def refer_port(inputs: list, strokes: list, reference: list) -> None:
+    """Move each cylinder's F_cyl in inputs from the point its numbers refer to
+    (reference: s_ref1, s_dot_ref1, s_ref2, s_dot_ref2) to strokes, the step's start:
+    F_cyl + K_cyl (s - s_ref) + C_cyl (s_dot - s_dot_ref). Left as they are when any
+    F, K, C is unusable (not finite or beyond MAX_INPUT), for do_step to refuse by name."""
+    for k in range(3):
+        for i in range(2):
+            value: float = inputs[PORT_SLOTS[k][i]]
+            if not (math.isfinite(value) and abs(value) <= MAX_INPUT):
+                return
+    for i in range(2):
+        inputs[PORT_SLOTS[0][i]] = (inputs[PORT_SLOTS[0][i]]
+                                    + inputs[PORT_SLOTS[1][i]] * (strokes[2 * i] - reference[2 * i])
+                                    + inputs[PORT_SLOTS[2][i]] * (strokes[2 * i + 1] - reference[2 * i + 1]))
+
+
+def next_reference(strokes: list, H: float, reference: list) -> None:
+    """After a step of H from strokes: where the cylinders, stepping from those strokes,
+    evaluate (s + H s_dot, s_dot), the point their next numbers refer to."""
+    for i in range(2):
+        reference[2 * i] = strokes[2 * i] + H * strokes[2 * i + 1]
+        reference[2 * i + 1] = strokes[2 * i + 1]
+
+
+def outputs(x: list, inputs: list, p: list, external: int, out: list, work: rows) -> None:
+    """The outputs of state x into out (initialization, state restore). With external,
+    F_hyd is minus the port's force at x for a step starting there: -F_cyl."""
+    q: list = work[ROW_PARAMS]
+    _effective_params(p, external, q)
+    obs: list = work[ROW_OBS]
+    observables_into(x[0:5], x[5:10], q, obs)
+    for i in range(N_STATES):
+        out[i] = x[i]
+    for i in range(N_OBSERVABLES):
+        out[N_STATES + i] = obs[i]
     if external:
-        q[_K3] = 0.0
-        q[_K4] = 0.0
-        q[_C3] = 0.0
-        q[_C4] = 0.0
+        port: list = work[ROW_PORT]
+        end: list = work[ROW_END]
+        for i in range(_N_PORT_INPUTS):
+            port[i] = inputs[N_LOADS + i]
+        port_strokes_into(x[0:5], x[5:10], q, end)
+        for i in range(4):
+            port[_N_PORT_INPUTS + i] = end[i]
+        port_forces_into(x[0:5], x[5:10], port, q, end)
+        out[_F_HYD] = -end[0]
+        out[_F_HYD + 1] = -end[1]

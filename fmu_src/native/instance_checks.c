@@ -63,7 +63,7 @@ int initial_outputs(Instance *m, const double *inputs, double *outputs, char *ms
                  where);
         return 1;
     }
-    shearer_outputs(values + VR_X0, inputs, values + VR_PARAMS, external, outputs);
+    shearer_outputs(values + VR_X0, inputs, values + VR_PARAMS, external, outputs, m->work);
     return 0;
 }
 

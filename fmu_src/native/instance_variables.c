@@ -103,7 +103,8 @@ static double output_value(Instance *m, unsigned int vr, Computed *c)
         } else if (m->s.init_error[0]) {
             memset(c->outputs, 0, sizeof c->outputs);
         } else {
-            shearer_outputs(m->s.x, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0, c->outputs);
+            shearer_outputs(m->s.x, inputs, values + VR_PARAMS, values[VR_EXTERNAL_HYDRAULICS] != 0.0, c->outputs,
+                            m->work);
         }
         FP_LEAVE(m);
         c->outputs_ready = 1;

@@ -39,10 +39,10 @@ def test_the_dostep_c_holds_the_kernel_translated_and_exports_only_the_api():
     exported = [line for line in source.splitlines()
                 if line[:1].isalpha() and "(" in line and not line.startswith(("static", "#"))]
     assert [line.split("(")[0] for line in exported] == [
-        "int shearer_input_code", "int shearer_do_step", "int shearer_do_step_sourced", "void shearer_outputs",
+        "int shearer_input_code", "int shearer_do_step", "int shearer_do_step_sourced",
         "int shearer_check_state", "int shearer_time_matches",
         "long shearer_substep_count", "void shearer_port_strokes", "void shearer_refer_port",
-        "void shearer_next_reference"]
+        "void shearer_next_reference", "void shearer_outputs"]
 
 
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])

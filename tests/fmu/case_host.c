@@ -161,7 +161,7 @@ static int run_fmu(void *library, const char *guid, FILE *out)
 
 typedef int DoStep(double *, double, long, const double *, const double *, const double *, int, double *, double *,
                    long *);
-typedef void Outputs(const double *, const double *, const double *, int, double *);
+typedef void Outputs(const double *, const double *, const double *, int, double *, double *);
 
 static int run_dostep(void *library, FILE *out)
 {
@@ -182,7 +182,7 @@ static int run_dostep(void *library, FILE *out)
     if (case_size - case_at != n_steps * n_in) fail(2, "inputs: not n_steps x n_in doubles", case_size - case_at);
     const double *inputs = case_data + case_at;
 
-    outputs(x, inputs, p, external, row);
+    outputs(x, inputs, p, external, row, work);
     fwrite(row, sizeof *row, SHEARER_N_OUTPUTS, out);
     for (long k = 0; k < n_steps; k++) {
         long where = -1;
