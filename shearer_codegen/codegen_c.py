@@ -5,19 +5,20 @@
 
 `generate_dostep_c()` / `generate_dostep_h()` print the committed, generated
 `shearer_core/_dostep.c` and `_dostep.h`: the kernel functions (static) and
-`shearer_do_step` / `shearer_outputs`, which mirror shearer_core.dostep
-operation for operation (input checks, integrator.advance_held's RK4,
-model.state_problem's bounds, the outputs), API in CONTRACT.md and the
-header. shearer_core.compiled builds and loads them.
+shearer_core/integrator.py's and dostep.py's functions translated by
+shearer_codegen.subset_c (DOSTEP_EXPORTS: those that are the API, `shearer_do_step`,
+`shearer_outputs`, ...; the header's declarations are the translator's), API in
+CONTRACT.md and the header. No C here restates a Python function. shearer_core.compiled
+builds and loads them.
 
 `generate_c()` prints the very assignments `codegen` writes into _kernel.py
 (the same derivation, the same cse, the same LDL^T solve, the same printer),
 as C: the expressions the Python printer makes from this model are valid C
 (`*`, `/`, `+`, `-`, float literals, sqrt, and the kernel's own shearer_sin and
 shearer_cos, which shearer_codegen.libm prints into both), and anything else,
-a platform sin or cos included, is refused rather than mistranslated. The RK4 step and drivers mirror
-shearer_core.integrator operation for operation, so results agree with the
-Python and numba backends to round-off.
+a platform sin or cos included, is refused rather than mistranslated. The RK4 step and the
+drivers (integrate_into, observe_into) are shearer_core.integrator's, translated by
+shearer_codegen.subset_c, so results are the Python and numba backends' bits.
 
 `build(directory)` compiles the benchmark C with shearer_core.compiled's
 compiler and flags (-O2, no -ffast-math, -ffp-contract=off: IEEE arithmetic
@@ -46,36 +47,6 @@ N_STATES = 10
 N_PORT = len(dostep.PORT)   # the kernel's port vector (_kernel.PORT): the hydraulic port, the arm torques
 CFLAGS = compiled.CFLAGS
 
-# The benchmark library's entry points (on top of integrator.py's rk4_step, translated).
-_DRIVERS = """
-/* As shearer_core.integrator.integrate_into: n_steps RK4 steps from x (updated
-   in place), x0 and every `every`-th state into out (rows of 10); stage_loads
-   has 2 n_steps + 1 rows of 4 (t_0, t_0 + dt/2, t_1, ...). */
-void integrate(double *x, double dt, long n_steps, const double *stage_loads, const double *port,
-               const double *p, long every, double *out)
-{
-    double x_new[10], work[6 * COLS];
-    long row = 1;
-    for (int i = 0; i < 10; i++) out[i] = x[i];
-    for (long n = 0; n < n_steps; n++) {
-        rk4_step(x, dt, stage_loads + 8 * n, stage_loads + 8 * n + 4, stage_loads + 8 * n + 8,
-                 port, port, port, p, x_new, work);
-        for (int i = 0; i < 10; i++) x[i] = x_new[i];
-        if ((n + 1) % every == 0) {
-            for (int i = 0; i < 10; i++) out[10 * row + i] = x[i];
-            row++;
-        }
-    }
-}
-
-/* observables_into for each of n states (rows of 10) into rows of n_observables. */
-void observe(const double *states, long n, const double *p, long n_observables, double *out)
-{
-    for (long k = 0; k < n; k++)
-        observables_into(states + 10 * k, states + 10 * k + 5, p, out + n_observables * k);
-}
-"""
-
 # The kernel's C functions: their array parameters, the last one written (out), the others read.
 _KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
                   "port_strokes_into": ("q", "qd", "p", "out"),
@@ -84,7 +55,9 @@ _KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
 KERNEL_SIGNATURES = {name: Signature("void", (True,) * (len(arrays) - 1) + (False,))
                       for name, arrays in _KERNEL_ARRAYS.items()}
 RK4_FUNCTIONS = ("derivative_into", "rk4_step")                     # the benchmark's
-BENCH_EXPORTS = {}
+BENCH_FUNCTIONS = (*RK4_FUNCTIONS, "integrate_into", "observe_into")   # with the drivers, exported:
+BENCH_EXPORTS = {"integrate_into": Export("integrate_into", scalars={"n_steps": "long", "every": "long"}),
+                 "observe_into": Export("observe_into", scalars={"n": "long"})}
 DOSTEP_RK4_FUNCTIONS = (*RK4_FUNCTIONS, "held_rows", "advance_held")  # the doStep's
 
 
@@ -148,7 +121,7 @@ def _kernel_functions(d, storage=""):
 
 
 def generate_c() -> str:
-    """Benchmark C source: the kernel functions, integrate and observe."""
+    """Benchmark C source: the kernel functions, integrator.py's integrate_into and observe_into."""
     import sympy as sp
 
     from . import derivation
@@ -162,7 +135,7 @@ def generate_c() -> str:
         "",
         *libm.c_lines(),
     ]
-    return "\n".join(header + _kernel_functions(d)) + translated_c(RK4_FUNCTIONS) + _DRIVERS
+    return "\n".join(header + _kernel_functions(d)) + translated_c(BENCH_FUNCTIONS)
 
 
 # What shapes the generated doStep C besides the derivation: its mirrors and their constants.
@@ -371,9 +344,9 @@ class CKernel:
         ptr, long_, double = ctypes.POINTER(ctypes.c_double), ctypes.c_long, ctypes.c_double
         lib.accelerations_into.argtypes = [ptr] * 6
         lib.observables_into.argtypes = [ptr] * 4
-        lib.integrate.argtypes = [ptr, double, long_, ptr, ptr, ptr, long_, ptr]
-        lib.observe.argtypes = [ptr, long_, ptr, long_, ptr]
-        for function in (lib.accelerations_into, lib.observables_into, lib.integrate, lib.observe):
+        lib.integrate_into.argtypes = [ptr, double, long_, ptr, ptr, ptr, long_, ptr, ptr, ptr]
+        lib.observe_into.argtypes = [ptr, long_, ptr, ptr]
+        for function in (lib.accelerations_into, lib.observables_into, lib.integrate_into, lib.observe_into):
             function.restype = None
         self._lib, self._ptr = lib, ptr
         self.path = Path(library)
@@ -392,16 +365,18 @@ class CKernel:
         x = _doubles(x0, N_STATES).copy()
         loads = _doubles(stage_loads, (2 * n_steps + 1, 4))
         out = np.zeros((n_steps // every + 1, N_STATES))
-        self._lib.integrate(self._p(x), float(dt), int(n_steps), self._p(loads),
-                            self._p(_doubles(port, N_PORT)), self._p(_doubles(p, -1)), int(every), self._p(out))
+        x_new, work = np.zeros(N_STATES), np.zeros(6 * dostep.WORK_COLS)   # rk4_step's rows
+        self._lib.integrate_into(self._p(x), float(dt), int(n_steps), self._p(loads),
+                                 self._p(_doubles(port, N_PORT)), self._p(_doubles(p, -1)), int(every), self._p(out),
+                                 self._p(x_new), self._p(work))
         return x, out
 
-    def observe(self, states, p, n_observables) -> np.ndarray:
+    def observe(self, states, p, n_observables=integrator.N_OBSERVABLES) -> np.ndarray:
+        """The first n_observables OBSERVABLES of each state (rows of 10), as observe_into."""
         states = _doubles(states, (-1, N_STATES))
-        out = np.zeros((states.shape[0], n_observables))
-        self._lib.observe(self._p(states), states.shape[0], self._p(_doubles(p, -1)),
-                          int(n_observables), self._p(out))
-        return out
+        out = np.zeros((states.shape[0], integrator.N_OBSERVABLES))
+        self._lib.observe_into(self._p(states), states.shape[0], self._p(_doubles(p, -1)), self._p(out))
+        return out[:, :n_observables]
 
 
 def main(argv=None) -> int:

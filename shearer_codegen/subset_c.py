@@ -350,6 +350,10 @@ class _Function:
             if isinstance(s.targets[0], ast.Name) and s.targets[0].id in self.aliases:
                 return [f"{indent}{s.targets[0].id} = {self._pointer(s.value)};"]
             return [f"{indent}{self._target(s.targets[0])} = {self._expr(s.value)};"]
+        if isinstance(s, ast.AugAssign):   # a op= b: a = (a op b), through the same type checks
+            value = ast.BinOp(ast.Name(s.target.id, ast.Load()) if isinstance(s.target, ast.Name) else s.target,
+                              s.op, s.value)
+            return [f"{indent}{self._target(s.target)} = {self._expr(value)};"]
         if isinstance(s, ast.Return):
             return [f"{indent}return;" if s.value is None else f"{indent}return {self._expr(s.value)};"]
         if isinstance(s, ast.Expr) and isinstance(s.value, ast.Call):

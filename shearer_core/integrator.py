@@ -12,18 +12,19 @@ start of the communication step, which `advance_held` takes from the state.
 Every function here works on plain indexable containers with scalar loops:
 Python lists for the pure-Python path, numpy arrays for the numba path
 (`shearer_core.backend` compiles these very functions). Callers allocate all
-buffers, so nothing here allocates per step. derivative_into, rk4_step,
-held_rows and advance_held are written in the subset that
-shearer_codegen.subset_c translates to C (annotated; `rows`: a 2-D scratch,
-rows of dostep.WORK_COLS in C): the generated _dostep.c holds them translated,
-the one source of the RK4 in Python, numba and C. Define a callee before its
-callers.
+buffers, so nothing here allocates per step. Every function is written in
+the subset that shearer_codegen.subset_c translates to C (annotated; `rows`: a
+2-D scratch, rows of dostep.WORK_COLS in C; `rows[N]`: rows of N): the
+generated _dostep.c holds the RK4 translated, the benchmark C
+(codegen_c.generate_c) the drivers too, the one source of the RK4 in Python,
+numba and C. Define a callee before its callers.
 """
 from __future__ import annotations
 
-from ._kernel import PORT, accelerations_into, observables_into, port_strokes_into
+from ._kernel import OBSERVABLES, PORT, accelerations_into, observables_into, port_strokes_into
 
 N_STATES = 10
+N_OBSERVABLES = len(OBSERVABLES)
 N_PORT = len(PORT)   # the hydraulic port's 10 values, then the arm torques tau_arm1, tau_arm2
 
 
@@ -120,7 +121,8 @@ def advance_held(x: list, h: float, n: int, f: list, rates: list, n_rated: int, 
             x[i] = x_new[i]
 
 
-def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work):
+def integrate_into(x: list, dt: float, n_steps: int, stage_loads: rows[N_LOADS], port: list, p: list, every: int,
+                   out: rows[N_STATES], x_new: list, work: rows) -> None:
     """Run n_steps RK4 steps from x, writing x0 and every `every`-th state into out.
 
     port (N_PORT,) is held, as given, over the whole run (simulate: constant F_cyl and tau_arm).
@@ -129,7 +131,7 @@ def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work
     """
     for i in range(N_STATES):
         out[0][i] = x[i]
-    row = 1
+    row: int = 1
     for n in range(n_steps):
         rk4_step(x, dt, stage_loads[2 * n], stage_loads[2 * n + 1], stage_loads[2 * n + 2],
                  port, port, port, p, x_new, work)
@@ -141,8 +143,8 @@ def integrate_into(x, dt, n_steps, stage_loads, port, p, every, out, x_new, work
             row += 1
 
 
-def observe_into(states, p, out):
-    """OBSERVABLES of each state (row of 10) into the matching row of out."""
-    for k in range(len(states)):
-        x = states[k]
+def observe_into(states: rows[N_STATES], n: int, p: list, out: rows[N_OBSERVABLES]) -> None:
+    """OBSERVABLES of each of the n states (rows of 10) into the matching row of out."""
+    for k in range(n):
+        x: list = states[k]
         observables_into(x[0:5], x[5:10], p, out[k])

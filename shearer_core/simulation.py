@@ -304,5 +304,5 @@ def observe(states, params: ShearerParams, backend=None) -> dict:
     """OBSERVABLES along a trajectory of states (N x 10)."""
     engine = backends.get(backend)
     out = engine.zeros(len(states), len(OBSERVABLES))
-    engine.observe_into(engine.matrix(states), engine.params(params.as_tuple()), out)
+    engine.observe_into(engine.matrix(states), len(states), engine.params(params.as_tuple()), out)
     return dict(zip(OBSERVABLES, np.asarray(out, dtype=float).T))

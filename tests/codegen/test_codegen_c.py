@@ -91,3 +91,25 @@ def test_the_translation_refuses_what_c_would_read_differently():
     for line in ("    t1 = x**2", "    t1 = abs(x)", "    t1 = a if b else c", "    t1 = x % 2"):
         with pytest.raises(ValueError, match="C"):
             equations.c_statement(line)
+
+
+def test_the_c_drivers_are_integrators_bit_for_bit(c_kernel):
+    """integrate_into and observe_into in the benchmark C are integrator.py's, translated: the same
+    bits as the Python functions, with a held port (F_cyl, the strokes, tau_arm) and every-th rows."""
+    from compare import assert_same_bits
+    from shearer_core import integrator
+
+    params, loads, dt = ShearerParams().replace(g=9.81, k3=2.1e6), HarmonicLoads(), 1e-4
+    n, times = stage_times(0.05, dt)
+    table = sample_loads(loads, times)
+    port = [3e3, -2e3, 1e5, 50.0, 1e5, 40.0, 1e-3, 0.0, -1e-3, 0.0, 400.0, -300.0]
+    x_end, states = c_kernel.integrate(np.zeros(10), dt, n, table, port, params.as_tuple(), every=7)
+    x = [0.0] * 10
+    python = [[0.0] * 10 for _ in range(n // 7 + 1)]
+    integrator.integrate_into(x, dt, n, table.tolist(), port, params.as_tuple(), 7, python, [0.0] * 10,
+                              [[0.0] * 10 for _ in range(6)])
+    assert_same_bits(states, np.array(python), "states")
+    assert_same_bits(x_end, np.array(x), "final state")
+    observed = [[0.0] * len(OBSERVABLES) for _ in python]
+    integrator.observe_into(python, len(python), params.as_tuple(), observed)
+    assert_same_bits(c_kernel.observe(states, params.as_tuple()), np.array(observed), "observables")
