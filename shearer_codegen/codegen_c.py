@@ -81,13 +81,16 @@ DOSTEP_EXPORTS = {
 DOSTEP_CALLBACKS = {"stage_source": ("shearer_stage_source", Signature("int", (None, False, False)))}
 
 
-def translated_c(rk4_functions, dostep_functions=(), printed=None, prototypes=None) -> str:
+def translated_c(rk4_functions, dostep_functions=(), printed=None, prototypes=None, known=None) -> str:
     """integrator.py's and dostep.py's functions, translated (shearer_codegen.subset_c; dostep's
     constants from its namespace, each printed once), on work rows of WORK_COLS doubles (COLS).
     dostep_functions: names, None for all, () for none. printed: see subset_c.translate (filled);
-    prototypes: filled with the C declaration of each dostep function."""
+    prototypes: filled with the C declaration of each dostep function; known: filled with the
+    C functions defined (name -> subset_c.Signature)."""
     lines = ["", f"#define COLS {dostep.WORK_COLS}", ""]
-    known, printed = dict(KERNEL_SIGNATURES), {} if printed is None else printed
+    known = {} if known is None else known
+    known.update(KERNEL_SIGNATURES)
+    printed = {} if printed is None else printed
     lines += libm.module_c_lines(integrator.__file__, externals=known, functions=rk4_functions, row_width="COLS",
                                  values=vars(integrator), printed=printed, exports=BENCH_EXPORTS)
     if dostep_functions != ():
@@ -95,6 +98,14 @@ def translated_c(rk4_functions, dostep_functions=(), printed=None, prototypes=No
                                      values=vars(dostep), printed=printed, exports=DOSTEP_EXPORTS,
                                      callbacks=DOSTEP_CALLBACKS, prototypes=prototypes)
     return "\n".join(lines)
+
+
+def dostep_scope() -> tuple:
+    """(functions, printed) of _dostep.c, for a unit that includes it (_jacobian.c): the C
+    functions it defines (name -> subset_c.Signature) and the constants it printed."""
+    known, printed = {}, {}
+    translated_c(DOSTEP_RK4_FUNCTIONS, DOSTEP_FUNCTIONS, printed=printed, known=known)
+    return known, printed
 
 
 def dostep_prototypes() -> dict:
@@ -165,7 +176,7 @@ def _generated_banner(what):
             f"   source-hash: {dostep_source_hash()}  sympy-version: {sp.__version__} */"]
 
 
-def _wrapped(prototype, width=110):
+def wrapped(prototype, width=110):
     """A C declaration broken after commas into lines of at most width, continued under its "("."""
     indent = " " * (prototype.index("(") + 1)
     lines, line = [], ""
@@ -189,7 +200,7 @@ def generate_dostep_h() -> str:
     from shearer_core.stepper import OUTPUT_NAMES
     # _dostep.c's own declarations of dostep.py's exported functions (the library's three with
     # SHEARER_DOSTEP_API)
-    api = {name: _wrapped(("SHEARER_DOSTEP_API " if DOSTEP_EXPORTS[name].name in compiled.API else "") + prototype)
+    api = {name: wrapped(("SHEARER_DOSTEP_API " if DOSTEP_EXPORTS[name].name in compiled.API else "") + prototype)
            for name, prototype in dostep_prototypes().items() if name in DOSTEP_EXPORTS}
     lines = _generated_banner("shearer_core/dostep.py") + [
         "/* The shearer's doStep in one call (shearer_core/dostep.py, which this C mirrors bit for bit). */",

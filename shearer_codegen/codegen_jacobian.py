@@ -17,8 +17,9 @@ differences anywhere.
 Printed twice from the same assignments, through the kernel's printers (so whatever
 name mapping those printers apply, sin/cos included, applies here):
 - shearer_core/_jacobian.py: plain Python on scalars, numba-compilable like the kernel;
-- shearer_core/_jacobian.c/.h: the same functions (static) and shearer_state_jacobian /
-  shearer_output_jacobian, which mirror shearer_core/jacobian.py operation for operation;
+- shearer_core/_jacobian.c/.h: the same functions (static) and shearer_core/jacobian.py's
+  derivatives, state_jacobian, output_jacobian translated by shearer_codegen.subset_c
+  (JACOBIAN_EXPORTS: shearer_derivatives, ...; the header's declarations are the translator's);
   _jacobian.c includes _dostep.c, so the native FMU compiles one generated translation unit
   (the printed libm and the kernel once).
 """
@@ -33,7 +34,8 @@ import sympy as sp
 from shearer_core._kernel import PORT
 from shearer_core.model import COORDINATES, LOADS, RATES
 
-from . import derivation, equations
+from . import codegen_c, derivation, equations, libm
+from .subset_c import Export, Signature
 
 ROOT = Path(__file__).resolve().parent.parent
 JACOBIAN_PY = ROOT / "shearer_core" / "_jacobian.py"
@@ -43,7 +45,8 @@ JACOBIAN_H = ROOT / "shearer_core" / "_jacobian.h"
 # generator and the Python the C wrapper mirrors.
 _SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/equations.py",
             "shearer_codegen/codegen_jacobian.py", "shearer_codegen/libm.py", "shearer_codegen/libm_source.py",
-            "shearer_core/jacobian.py", "shearer_core/dostep.py")
+            "shearer_codegen/subset_c.py", "shearer_codegen/codegen_c.py",
+            "shearer_core/jacobian.py", "shearer_core/dostep.py", "shearer_core/integrator.py")
 
 
 COLUMNS = COORDINATES + RATES + LOADS + PORT   # the z of accelerations_jacobian_into, in order
@@ -224,94 +227,22 @@ def generate_py(items) -> str:
     return "\n".join(lines[:-1]) + "\n"
 
 
-# shearer_core/jacobian.py as C; {names} are its constants.
-_WRAPPERS = """
-/* jacobian._port: the port of the inputs, with the impedance about ref (NULL: about x, where
-   F_port = F_cyl); the effective parameters are _dostep.c's (dostep._effective_params). */
-static void port_of(const double *inputs, int external, const double *ref, double *port)
-{{
-    for (int i = 0; i < {n_port}; i++) port[i] = 0.0;
-    for (int i = 0; i < {n_inputs} - {arm}; i++) port[{port_arm} + i] = inputs[{arm} + i];
-    if (!external) return;
-    port[0] = inputs[{n_loads}];
-    port[1] = inputs[{n_loads} + 1];
-    if (ref) {{
-        for (int i = 2; i < 6; i++) port[i] = inputs[{n_loads} + i];
-        for (int i = 0; i < 4; i++) port[6 + i] = ref[i];
-    }}
-}}
-
-void shearer_derivatives(const double *x, const double *inputs, const double *p, int external_hydraulics,
-                         const double *ref, double *dx)
-{{
-    double q[{n_params}], port[{n_port}], acc[5];
-    effective_params(p, external_hydraulics, q);
-    port_of(inputs, external_hydraulics, ref, port);
-    accelerations_into(x, x + 5, inputs, port, q, acc);
-    for (int i = 0; i < 5; i++) {{
-        dx[i] = x[5 + i];
-        dx[5 + i] = acc[i];
-    }}
-}}
-
-void shearer_state_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,
-                            const double *ref, double *dx, double *dfdx, double *dfdu)
-{{
-    static const int input_columns[{n_inputs}] = {{{input_columns}}};
-    double q[{n_params}], port[{n_port}], acc[5], jac[5 * {n_cols}];
-    effective_params(p, external_hydraulics, q);
-    port_of(inputs, external_hydraulics, ref, port);
-    accelerations_jacobian_into(x, x + 5, inputs, port, q, acc, jac);
-    for (int i = 0; i < 5; i++) {{
-        dx[i] = x[5 + i];
-        dx[5 + i] = acc[i];
-    }}
-    for (int i = 0; i < 5; i++) {{
-        for (int k = 0; k < 10; k++) {{
-            dfdx[10 * i + k] = k == 5 + i ? 1.0 : 0.0;
-            dfdx[10 * (5 + i) + k] = jac[{n_cols} * i + k];
-        }}
-        for (int k = 0; k < {n_inputs}; k++) {{
-            dfdu[{n_inputs} * i + k] = 0.0;
-            const int used = k < {n_loads} || k >= {arm} || (external_hydraulics && (k < {n_loads} + 2 || ref));
-            dfdu[{n_inputs} * (5 + i) + k] = used ? jac[{n_cols} * i + input_columns[k]] : 0.0;
-        }}
-    }}
-}}
-
-void shearer_output_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,
-                             const double *ref, double *dydx, double *dydu)
-{{
-    double q[{n_params}], port[{n_port}], obs[{n_observables} * 10], forces[2 * {n_force_cols}];
-    effective_params(p, external_hydraulics, q);
-    observables_jacobian_into(x, x + 5, q, obs);
-    for (int i = 0; i < {n_outputs}; i++) {{
-        for (int k = 0; k < 10; k++) dydx[10 * i + k] = i < 10 ? (i == k ? 1.0 : 0.0) : obs[10 * (i - 10) + k];
-        for (int k = 0; k < {n_inputs}; k++) dydu[{n_inputs} * i + k] = 0.0;
-    }}
-    if (external_hydraulics) {{
-        port_of(inputs, external_hydraulics, ref, port);
-        port_forces_jacobian_into(x, x + 5, port, q, forces);
-        for (int i = 0; i < 2; i++) {{
-            const int row = {f_hyd} + i;
-            for (int k = 0; k < 10; k++) dydx[10 * row + k] = ref ? -forces[{n_force_cols} * i + k] : 0.0;
-            for (int k = 0; k < {n_port_inputs}; k++)
-                dydu[{n_inputs} * row + {n_loads} + k] = ref || k == i ? -forces[{n_force_cols} * i + 10 + k] : 0.0;
-        }}
-    }}
-}}
-"""
+# shearer_core/jacobian.py's functions as API: _jacobian.h's names.
+JACOBIAN_EXPORTS = {name: Export(f"shearer_{name}", scalars={"external": "int"})
+                    for name in ("derivatives", "state_jacobian", "output_jacobian")}
+JACOBIAN_FUNCTIONS = ("_port_of", *JACOBIAN_EXPORTS)
 
 
-def _c_names():
-    from shearer_core import dostep
-    from shearer_core._kernel import OBSERVABLES
-    return dict(n_params=dostep.N_PARAMS, n_port=len(PORT), n_cols=len(COLUMNS), n_loads=dostep.N_LOADS,
-                n_inputs=dostep.N_INPUTS, arm=dostep.ARM, port_arm=dostep.PORT_ARM,
-                n_force_cols=10 + len(PORT),
-                input_columns=", ".join(str(COLUMNS.index(name)) for name in dostep.INPUTS),
-                n_port_inputs=dostep._N_PORT_INPUTS, n_observables=dostep.N_OBSERVABLES,
-                n_outputs=dostep.N_OUTPUTS, f_hyd=dostep.N_STATES + OBSERVABLES.index("F_hyd1"))
+def _wrappers(prototypes=None) -> list:
+    """shearer_core/jacobian.py's functions translated (shearer_codegen.subset_c), after _dostep.c in
+    one translation unit (its functions and constants known, none printed twice)."""
+    from shearer_core import jacobian
+
+    known, printed = codegen_c.dostep_scope()
+    known.update({name: Signature("void", tuple("const" in part for part in signature.strip("()").split(", ")))
+                  for name, signature in _C_SIGNATURES.items()})
+    return libm.module_c_lines(jacobian.__file__, externals=known, functions=JACOBIAN_FUNCTIONS, values=vars(jacobian),
+                               printed=printed, exports=JACOBIAN_EXPORTS, prototypes=prototypes)
 
 
 def _banner():
@@ -335,11 +266,15 @@ def generate_c(items) -> str:
     ]
     for name, body in _bodies(items, printer).items():
         lines += equations.c_function(f"static void {name}{_C_SIGNATURES[name]}", body)
-    return "\n".join(lines) + _WRAPPERS.format(**_c_names())
+    return "\n".join(lines + _wrappers())
 
 
 def generate_h() -> str:
-    names = _c_names()
+    from shearer_core import dostep
+
+    prototypes = {}
+    _wrappers(prototypes)
+    api = {name: codegen_c.wrapped(prototypes[name]) for name in JACOBIAN_EXPORTS}   # _jacobian.c's declarations
     lines = _banner() + [
         "/* Exact partial derivatives of the shearer's state derivatives and outputs (shearer_core/jacobian.py,",
         "   which this C mirrors bit for bit). x: the 10 states u w theta phi1 phi2 and their rates; inputs:",
@@ -354,21 +289,18 @@ def generate_h() -> str:
         "#define SHEARER_JACOBIAN_H",
         "",
         f"#define SHEARER_JACOBIAN_N_STATES 10",
-        f"#define SHEARER_JACOBIAN_N_INPUTS {names['n_inputs']}",
-        f"#define SHEARER_JACOBIAN_N_OUTPUTS {names['n_outputs']}   /* stepper.OUTPUT_NAMES: x, then OBSERVABLES */",
+        f"#define SHEARER_JACOBIAN_N_INPUTS {dostep.N_INPUTS}",
+        f"#define SHEARER_JACOBIAN_N_OUTPUTS {dostep.N_OUTPUTS}   /* stepper.OUTPUT_NAMES: x, then OBSERVABLES */",
         "",
         "/* dx = x' = (qd, qdd) (10): the kernel's accelerations, with the port as doStep's RK4 applies it. */",
-        "void shearer_derivatives(const double *x, const double *inputs, const double *p, int external_hydraulics,",
-        "                         const double *ref, double *dx);",
+        api["derivatives"],
         "/* dx as shearer_derivatives (the same bits), dfdx = dx'/dx (10 x 10),",
         "   dfdu = dx'/dinputs (10 x SHEARER_JACOBIAN_N_INPUTS; columns 4..9 are 0 unless external_hydraulics,",
         "   10, 11 (tau_arm1, tau_arm2) act either way). */",
-        "void shearer_state_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,",
-        "                            const double *ref, double *dx, double *dfdx, double *dfdu);",
+        api["state_jacobian"],
         "/* dydx = doutputs/dx (SHEARER_JACOBIAN_N_OUTPUTS x 10), dydu = doutputs/dinputs (.. x N_INPUTS): the",
         "   outputs of shearer_outputs (ref NULL) or of a doStep's end state (ref: the strokes at its start). */",
-        "void shearer_output_jacobian(const double *x, const double *inputs, const double *p, int external_hydraulics,",
-        "                             const double *ref, double *dydx, double *dydu);",
+        api["output_jacobian"],
         "",
         "#endif",
     ]

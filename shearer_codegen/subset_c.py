@@ -624,9 +624,9 @@ def translate(body, functions: dict, row_width: str | None = None, values: dict 
         constants[name] = found[0]
         if found[0] == ("int", False):
             numbers[name] = ast.literal_eval(value)
-        if name not in printed:
+        if c_name(name) not in printed:   # by C name: _N and N are one C constant
             pending.append((name, found[1]))
-        elif printed[name] != found[1]:
+        elif printed[c_name(name)] != found[1]:
             raise ValueError(f"{name} is a constant of two values in one translation unit")
 
     for node in body:
@@ -662,5 +662,5 @@ def translate(body, functions: dict, row_width: str | None = None, values: dict 
         else:
             raise ValueError(f"no C for the module statement {ast.unparse(node)!r}")
     read = set().union(*(item.read_constants for item, _ in pending if isinstance(item, _Function)))
-    printed.update({item: text for item, text in pending if isinstance(item, str) and item in read})
+    printed.update({c_name(item): text for item, text in pending if isinstance(item, str) and item in read})
     return [line for item, text in pending if not isinstance(item, str) or item in read for line in text]

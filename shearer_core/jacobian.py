@@ -4,8 +4,8 @@ The generated `_jacobian.py` (shearer_codegen.codegen_jacobian: sympy derivative
 derivation, cse'd, solved with the kernel's own LDL^T factors; no finite differences) gives the
 kernel-level derivatives; this module arranges them in the doStep's terms, x (the 10 states),
 INPUTS (f1..f4, F_cyl1, F_cyl2, K_cyl1, C_cyl1, K_cyl2, C_cyl2, tau_arm1, tau_arm2) and OUTPUT_NAMES, and
-`shearer_codegen` prints the same two functions as C (`_jacobian.c`, API in `_jacobian.h`),
-operation for operation, so the two give the same bits; `derivatives` is x' alone (what
+`shearer_codegen.codegen_jacobian` translates them to C (`_jacobian.c`, API in `_jacobian.h`;
+shearer_codegen.subset_c), so the two give the same bits; `derivatives` is x' alone (what
 fmi2GetDerivatives returns), the bits state_jacobian writes into its dx.
 
     derivatives(x, inputs, p, external, ref, dx)
@@ -40,7 +40,11 @@ N_FORCE_COLUMNS = N_STATES + N_PORT   # port_forces_jacobian_into's z: q, qd, po
 INPUT_COLUMNS = tuple(COLUMNS.index(name) for name in INPUTS)   # each input's column of d(qdd)/dz
 
 
-def _port(inputs, external, ref, port):
+# The three functions below and _port_of are written in the subset that shearer_codegen.subset_c
+# translates (annotated; ref: an optional array, None: C's NULL): _jacobian.c's
+# shearer_derivatives, shearer_state_jacobian, shearer_output_jacobian are these, translated.
+
+def _port_of(inputs: list, external: int, ref: list, port: list) -> None:
     """The kernel's port from the inputs, its impedance about ref (None: about x, F_port = F_cyl)."""
     for i in range(N_PORT):
         port[i] = 0.0
@@ -57,23 +61,29 @@ def _port(inputs, external, ref, port):
             port[6 + i] = ref[i]
 
 
-def derivatives(x, inputs, p, external, ref, dx):
+def derivatives(x: list, inputs: list, p: list, external: int, ref: list, dx: list) -> None:
     """x' = (qd, qdd) alone, into dx: the kernel's accelerations with the port built as for the
     derivatives (the bits state_jacobian writes into its dx)."""
-    q, port, acc = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * 5
+    q: list = [0.0] * N_PARAMS
+    port: list = [0.0] * N_PORT
+    acc: list = [0.0] * 5
     _effective_params(p, external, q)
-    _port(inputs, external, ref, port)
+    _port_of(inputs, external, ref, port)
     accelerations_into(x[0:5], x[5:10], inputs, port, q, acc)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
 
 
-def state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu):
+def state_jacobian(x: list, inputs: list, p: list, external: int, ref: list, dx: list, dfdx: list,
+                   dfdu: list) -> None:
     """x' and its derivatives by the states and the inputs (see the module docstring)."""
-    q, port, acc, jac = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * 5, [0.0] * (5 * N_COLUMNS)
+    q: list = [0.0] * N_PARAMS
+    port: list = [0.0] * N_PORT
+    acc: list = [0.0] * 5
+    jac: list = [0.0] * (5 * N_COLUMNS)
     _effective_params(p, external, q)
-    _port(inputs, external, ref, port)
+    _port_of(inputs, external, ref, port)
     accelerations_jacobian_into(x[0:5], x[5:10], inputs, port, q, acc, jac)
     for i in range(5):
         dx[i] = x[5 + i]
@@ -84,13 +94,16 @@ def state_jacobian(x, inputs, p, external, ref, dx, dfdx, dfdu):
             dfdx[10 * (5 + i) + k] = jac[N_COLUMNS * i + k]
         for k in range(N_INPUTS):
             dfdu[N_INPUTS * i + k] = 0.0
-            used = k < N_LOADS or k >= ARM or (external and (k < N_LOADS + 2 or ref is not None))
+            used: int = k < N_LOADS or k >= ARM or (external and (k < N_LOADS + 2 or ref is not None))
             dfdu[N_INPUTS * (5 + i) + k] = jac[N_COLUMNS * i + INPUT_COLUMNS[k]] if used else 0.0
 
 
-def output_jacobian(x, inputs, p, external, ref, dydx, dydu):
+def output_jacobian(x: list, inputs: list, p: list, external: int, ref: list, dydx: list, dydu: list) -> None:
     """The outputs' derivatives by the states and the inputs (see the module docstring)."""
-    q, port, obs, forces = [0.0] * N_PARAMS, [0.0] * N_PORT, [0.0] * (N_OBSERVABLES * 10), [0.0] * (2 * N_FORCE_COLUMNS)
+    q: list = [0.0] * N_PARAMS
+    port: list = [0.0] * N_PORT
+    obs: list = [0.0] * (N_OBSERVABLES * 10)
+    forces: list = [0.0] * (2 * N_FORCE_COLUMNS)
     _effective_params(p, external, q)
     observables_jacobian_into(x[0:5], x[5:10], q, obs)
     for i in range(N_OUTPUTS):
@@ -99,10 +112,10 @@ def output_jacobian(x, inputs, p, external, ref, dydx, dydu):
         for k in range(N_INPUTS):
             dydu[N_INPUTS * i + k] = 0.0
     if external:   # F_hyd is minus the port's force (dostep.outputs, do_step)
-        _port(inputs, external, ref, port)
+        _port_of(inputs, external, ref, port)
         port_forces_jacobian_into(x[0:5], x[5:10], port, q, forces)
         for i in range(2):
-            row = _F_HYD + i
+            row: int = _F_HYD + i
             for k in range(N_STATES):
                 dydx[10 * row + k] = -forces[N_FORCE_COLUMNS * i + k] if ref is not None else 0.0
             for k in range(N_PORT_INPUTS):

@@ -15,6 +15,7 @@ from shearer_codegen import codegen, codegen_jacobian, equations
 from shearer_core import ShearerParams, _jacobian, compiled, dostep, jacobian
 from shearer_core.integrator import N_PORT
 from system_tools import c_compiler
+from compare import assert_same_bits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "core"))
 from test_jacobian import cases  # noqa: E402 - the same random admissible cases
@@ -76,11 +77,12 @@ def test_the_c_jacobian_equals_the_python_one_bit_for_bit(c_jacobian):
         lib.shearer_state_jacobian(*args, *c[:3])
         lib.shearer_output_jacobian(*args, *c[3:])
         for what, a, b in zip(("dx", "dfdx", "dfdu", "dydx", "dydu"), py, c):
-            assert a == b[:], (name, what)
+            assert_same_bits(np.array(a), np.array(b[:]), f"{name}: {what}")
         alone = [0.0] * 10, (ctypes.c_double * 10)()
         jacobian.derivatives(list(x), list(inputs), p, external, ref_py, alone[0])
         lib.shearer_derivatives(*args, alone[1])
-        assert alone[0] == alone[1][:] == py[0], (name, "derivatives")
+        assert_same_bits(np.array(alone[0]), np.array(alone[1][:]), f"{name}: derivatives")
+        assert_same_bits(np.array(alone[0]), np.array(py[0]), f"{name}: derivatives vs dx")
 
 
 def test_the_c_exports_only_the_functions_of_its_header():
