@@ -87,7 +87,7 @@ def test_the_c_outputs_of_a_state_equal_the_python_ones(c_engine):
             python.outputs(x, inputs, p, external, ours, work)
             theirs = c_engine.zeros(dostep.N_OUTPUTS)
             c_engine.outputs(c_engine.vector(x), c_engine.vector(inputs), c_engine.params(p), external, theirs)
-            assert theirs[:] == ours
+            assert_same_bits(np.array(theirs[:]), np.array(ours), "outputs")
             if external:   # a step starting at x applies -F_cyl: that is what F_hyd reports
                 assert ours[dostep._F_HYD:dostep._F_HYD + 2] == [-inputs[4], -inputs[5]]
 
@@ -282,7 +282,7 @@ def test_the_port_is_referred_as_the_python_does_bit_for_bit(c_engine):
         dostep.port_strokes(outputs, strokes)
         c_strokes = _doubles([0.0] * 4)
         strokes_of(_doubles(outputs), c_strokes)
-        assert list(c_strokes) == strokes
+        assert_same_bits(np.array(list(c_strokes)), np.array(strokes), "port_strokes")
         python, c = list(inputs), _doubles(inputs)
         dostep.refer_port(python, strokes, reference)
         refer(c, _doubles(strokes), _doubles(reference))
@@ -291,7 +291,7 @@ def test_the_port_is_referred_as_the_python_does_bit_for_bit(c_engine):
         c_reference = _doubles(reference)
         dostep.next_reference(strokes, H, reference)
         following(_doubles(strokes), H, c_reference)
-        assert list(c_reference) == reference
+        assert_same_bits(np.array(list(c_reference)), np.array(reference), "next_reference")
     assert moved == 400   # every usable port was moved, no unusable one
 
 
