@@ -14,9 +14,9 @@ message: a Python caller builds the message on that slow path from the code
 
 Plain Python on scalars and indexable buffers (lists, or float64 numpy arrays
 when `shearer_core.backend` compiles it with numba), no allocation with
-arrays. `shearer_codegen.codegen_c` prints the same function as C
-(`shearer_core/_dostep.c`, API in `_dostep.h`), operation for operation, so
-the three give the same bits.
+arrays. Written in the subset shearer_codegen.subset_c translates: the C doStep
+(`shearer_core/_dostep.c`, API in `_dostep.h`) is these functions translated,
+so the three give the same bits.
 
     status = do_step(x, H, n, inputs, derivatives, p, external, outputs, work, where)
 
@@ -46,7 +46,7 @@ STATE_REFUSED, where = the failed state check (STATE_CHECKS, in the order
 of model.state_problem).
 
 Beside it, the other decisions an FMU makes around a step, defined once here
-and printed as C by the same generator (the native FMU's layer calls them):
+and translated to C likewise (the native FMU's layer calls them):
 `check_state` (a state without a step: initialization, restore),
 `time_matches` (a doStep's time against the model's), `substep_count`
 (n from H and rk4_max_step, or 0 when that is too many) and

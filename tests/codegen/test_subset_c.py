@@ -82,3 +82,80 @@ def test_the_dostep_c_holds_integrators_rk4_translated_and_no_hand_written_copy(
         definition = re.compile(rf"^static \w+(?: \w+)? {name}\(", re.M)
         assert len(definition.findall(text)) == 1, name
         assert not definition.search(JACOBIAN_C.read_text()), name   # _dostep.c's, included
+
+
+def _defined_functions(text):
+    """The names of the C functions a source defines (a declaration line, then "{")."""
+    lines = text.splitlines()
+    return [re.match(r"^(?:static )?\w+(?: \w+)? \*?(\w+)\(", line).group(1)
+            for line, after in zip(lines, lines[1:])
+            if after == "{" and re.match(r"^(?:static )?\w+(?: \w+)? \*?\w+\(", line)]
+
+
+def test_every_c_function_of_the_generated_units_is_printed_from_python():
+    """No hand-written C restates a Python function: each function _dostep.c and _jacobian.c define
+    is the printed libm (libm_source.py), a kernel function (the derivation), a generated Jacobian
+    (the same), or a function of integrator.py, dostep.py or jacobian.py translated, under its C name."""
+    from shearer_codegen import codegen_jacobian, libm
+    from shearer_codegen.subset_c import c_name
+    from shearer_core import dostep, integrator, jacobian
+
+    def python_functions(module, exports):
+        tree = ast.parse(open(module.__file__).read())
+        return {exports[node.name].name if node.name in exports else c_name(node.name)
+                for node in tree.body if isinstance(node, ast.FunctionDef)}
+
+    printed = set(libm.function_names()) | set(codegen_c.KERNEL_SIGNATURES) | set(codegen_jacobian._C_SIGNATURES)
+    translated = (python_functions(integrator, codegen_c.BENCH_EXPORTS)
+                  | python_functions(dostep, codegen_c.DOSTEP_EXPORTS)
+                  | python_functions(jacobian, codegen_jacobian.JACOBIAN_EXPORTS))
+    for path in (DOSTEP_C, JACOBIAN_C):
+        defined = _defined_functions(path.read_text())
+        assert len(defined) >= 7 and len(set(defined)) == len(defined), path.name
+        assert not [name for name in defined if name not in printed | translated], path.name
+    exported = {export.name for export in [*codegen_c.DOSTEP_EXPORTS.values(), *codegen_jacobian.JACOBIAN_EXPORTS.values()]}
+    assert exported <= set(_defined_functions(DOSTEP_C.read_text()) + _defined_functions(JACOBIAN_C.read_text()))
+
+
+def test_the_api_forms_exports_longs_optional_arrays_callbacks_tables_and_row_widths():
+    """What dostep.py's API needs: a function under its C name with the API's int types, an index
+    array of C long, an optional array (None: NULL), a callback with its env, a 2-D table, rows of
+    a constant width, op=, Python's max and math.ceil."""
+    source = textwrap.dedent('''
+        SLOTS = ((4, 5), (6, 8))
+        WIDTH = 3
+
+        def pick(d: list, out: rows[WIDTH], where: longs, n: int) -> int:
+            if d is None:
+                return 0
+            where[0] = SLOTS[1][0]
+            out[2][1] = max(1.0, abs(d[0]))
+            n += math.ceil(d[1])
+            return n
+
+        def run(source: stage_source, x: list, where: longs) -> int:
+            return source(0.5, x, where)
+        ''')
+    prototypes = {}
+    callbacks = {"stage_source": ("my_source", subset_c.Signature("int", (None, False, False)))}
+    text = "\n".join(subset_c.translate(ast.parse(source).body, {}, "COLS", exports={
+        "pick": subset_c.Export("api_pick", returns="int", scalars={"n": "long"})}, callbacks=callbacks,
+        prototypes=prototypes))
+    assert "int api_pick(const double *d, double *out, long *where, long n)" in text
+    assert "static const int SLOTS[2][2] = {{4, 5}, {6, 8}};" in text and "where[0] = SLOTS[1][0];" in text
+    assert "if (d == 0) {" in text
+    assert "(out + 2 * 3)[1] = (isgreater(fabs(d[0]), 1.0) ? fabs(d[0]) : 1.0);" in text
+    assert "n = (n + ((long long)ceil(d[1])));" in text
+    assert "static long long run(my_source source, void *source_env, double *x, long *where)" in text
+    assert "return source(source_env, 0.5, x, where);" in text
+    assert prototypes["pick"] == "int api_pick(const double *d, double *out, long *where, long n);"
+
+
+@pytest.mark.parametrize("source, words", [
+    ("def f(a: float) -> int:\n    return a is None\n", "array is None"),
+    ("def f(a: float, b: float) -> float:\n    return max(a, g(b))\n", "evaluated twice"),
+    ("def f(a: int, b: int) -> float:\n    return a / b\n", "with a float"),
+])
+def test_what_the_api_forms_would_mistranslate_is_refused(source, words):
+    with pytest.raises(ValueError, match=words):
+        _c(source, functions={"g": subset_c.Signature("double", (None,))})
