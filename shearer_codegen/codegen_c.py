@@ -149,7 +149,7 @@ def generate_c() -> str:
     return "\n".join(header + _kernel_functions(d)) + translated_c(BENCH_FUNCTIONS)
 
 
-# What shapes the generated doStep C besides the derivation: its mirrors and their constants.
+# What shapes the generated doStep C besides the derivation: the translated Python and its constants.
 _DOSTEP_SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/equations.py", "shearer_codegen/codegen_c.py",
                    "shearer_codegen/libm.py", "shearer_codegen/libm_source.py", "shearer_codegen/subset_c.py",
                    "shearer_core/dostep.py", "shearer_core/integrator.py")
@@ -157,7 +157,7 @@ _DOSTEP_SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/equations.p
 
 def dostep_source_hash() -> str:
     """Hash of what _dostep.c/.h are made from: the derivation and printers, the Python they
-    mirror, the parameter, input and output order and the state bounds."""
+    translate, the parameter, input and output order and the state bounds."""
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for name in _DOSTEP_SOURCES:
@@ -203,7 +203,7 @@ def generate_dostep_h() -> str:
     api = {name: wrapped(("SHEARER_DOSTEP_API " if DOSTEP_EXPORTS[name].name in compiled.API else "") + prototype)
            for name, prototype in dostep_prototypes().items() if name in DOSTEP_EXPORTS}
     lines = _generated_banner("shearer_core/dostep.py") + [
-        "/* The shearer's doStep in one call (shearer_core/dostep.py, which this C mirrors bit for bit). */",
+        "/* The shearer's doStep in one call (shearer_core/dostep.py, translated: the same bits). */",
         "#ifndef SHEARER_DOSTEP_H",
         "#define SHEARER_DOSTEP_H",
         "",

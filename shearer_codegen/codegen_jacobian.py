@@ -42,7 +42,7 @@ JACOBIAN_PY = ROOT / "shearer_core" / "_jacobian.py"
 JACOBIAN_C = ROOT / "shearer_core" / "_jacobian.c"
 JACOBIAN_H = ROOT / "shearer_core" / "_jacobian.h"
 # What shapes the generated files: the derivation, the kernel's equations and printers, this
-# generator and the Python the C wrapper mirrors.
+# generator, the translator and the Python it translates.
 _SOURCES = ("shearer_codegen/derivation.py", "shearer_codegen/equations.py",
             "shearer_codegen/codegen_jacobian.py", "shearer_codegen/libm.py", "shearer_codegen/libm_source.py",
             "shearer_codegen/subset_c.py", "shearer_codegen/codegen_c.py",
@@ -277,7 +277,7 @@ def generate_h() -> str:
     api = {name: codegen_c.wrapped(prototypes[name]) for name in JACOBIAN_EXPORTS}   # _jacobian.c's declarations
     lines = _banner() + [
         "/* Exact partial derivatives of the shearer's state derivatives and outputs (shearer_core/jacobian.py,",
-        "   which this C mirrors bit for bit). x: the 10 states u w theta phi1 phi2 and their rates; inputs:",
+        "   translated: the same bits). x: the 10 states u w theta phi1 phi2 and their rates; inputs:",
         "   SHEARER_JACOBIAN_N_INPUTS values f1..f4 F_cyl1 F_cyl2 K_cyl1 C_cyl1 K_cyl2 C_cyl2 tau_arm1 tau_arm2",
         "   (shearer_core.dostep.INPUTS);",
         "   p: the parameters as given (k3 k4 c3 c4 are taken as 0 when external_hydraulics, as by doStep).",
