@@ -312,16 +312,20 @@ class _Function:
         storage = "" if self.export is not None else "static "
         out = [f"{storage}{self.returns()} {self.c_name()}({self._parameters()})", "{"]
         parameters = {a.arg for a in node.args.args}
+        locals_ = {}   # C type -> its scalar locals, declared on one line
         for name, kind in self.types.items():
             if name not in parameters:
-                out.append(f"    {_C_TYPES[kind]} {name};")
+                locals_.setdefault(_C_TYPES[kind], []).append(name)
+        out += [f"    {c_type} {', '.join(names)};" for c_type, names in locals_.items()]
+        own = {}   # C element type -> its arrays of their own, declared on one line
         for name, (kind, size) in self.arrays.items():
             if name in parameters:
                 continue
             if size is None:
                 out.append(f"    {self._array_declaration(name)};")
             else:
-                out.append(f"    {_C_TYPES[kind]} {name}[{size}] = {{0}};")
+                own.setdefault(_C_TYPES[kind], []).append(f"{name}[{size}] = {{0}}")
+        out += [f"    {c_type} {', '.join(names)};" for c_type, names in own.items()]
         body = node.body
         if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
             summary = body[0].value.value.strip().split("\n\n")[0]   # the first paragraph: the rest stays in Python
