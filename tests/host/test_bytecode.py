@@ -50,9 +50,10 @@ def test_a_module_whose_source_changed_is_compiled_from_its_source(resources, tm
 
     copy = tmp_path / "resources"
     shutil.copytree(resources, copy)
-    glue = next(copy.glob("shearer_fmi_glue_*.py"))
+    package = next(p for p in copy.glob("shearer_fmi_glue_*") if p.is_dir())   # the glue, renamed per build
+    glue = package / "states.py"
     glue.write_text(glue.read_text() + "\nEDITED = True\n")
-    read = _imports(copy, glue.stem)
+    read = _imports(copy, f"{package.name}.states")
     assert read[str(glue)] == "source"
     assert [kind for path, kind in read.items() if path != str(glue)] == ["pyc"] * (len(read) - 1)
 
