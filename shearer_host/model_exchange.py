@@ -1,4 +1,5 @@
-"""Any FMI 2.0 Model Exchange FMU as the function x' = f(x) of its continuous states (through fmpy).
+"""Any FMI 2.0 or FMI 3.0 Model Exchange FMU as the function x' = f(x) of its continuous states
+(through fmpy).
 
 `ModelExchange(fmu, values)` instantiates the FMU as Model Exchange, sets `values`
 (name -> start value of a parameter, an input or a state; the FMU's start values
@@ -7,10 +8,17 @@ otherwise), initializes it and enters continuous-time mode. Then:
 - `states`: one `State` per continuous state, in the FMU's order (ModelStructure's
   `<Derivatives>`): the state's and its derivative's variable, the derivative's
   declared dependencies on the other states, its nominal;
-- `get_states()`, `derivatives(x)` (fmi2SetContinuousStates + fmi2GetDerivatives);
-- `directional_derivative(seed)`: d x'/dx times seed by fmi2GetDirectionalDerivative,
-  when the FMU declares `providesDirectionalDerivative` (`provides_directional_derivative`);
-- `get_real(names)`: any Real variable's value (parameters read back, for example).
+- `get_states()`, `derivatives(x)` (fmi2SetContinuousStates + fmi2GetDerivatives; FMI 3.0:
+  fmi3SetContinuousStates + fmi3GetContinuousStateDerivatives);
+- `directional_derivative(seed)`: d x'/dx times seed by fmi2GetDirectionalDerivative
+  (fmi3GetDirectionalDerivative), when the FMU declares `providesDirectionalDerivative`
+  (FMI 3.0: `providesDirectionalDerivatives`; `provides_directional_derivative`);
+- `get_real(names)`: any Real (FMI 3.0: Float64) variable's value (parameters read back, for example).
+
+The two versions differ here only in their calls' names and the initialization's sequence
+(FMI 3.0 has no setupExperiment: the start time goes to fmi3EnterInitializationMode, and
+fmi3UpdateDiscreteStates is the event iteration); `call(name)` gives a call's name in the
+FMU's version, for messages.
 
 Errors: `ModelExchangeError`, whose message names the FMI call and carries what
 the FMU logged. This module only gives access; the equilibrium and the modes are
@@ -48,10 +56,33 @@ class State:
     nominal: float
 
 
-def _typed_setter(fmu, variable):
-    return {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
-            "Enumeration": (fmu.setInteger, int), "Boolean": (fmu.setBoolean, _boolean),
-            "String": (fmu.setString, str)}[variable.type]
+def _typed_setter(fmu, variable, fmi3):
+    """fmpy's setter and the Python type of one variable, FMI 2.0's types or FMI 3.0's."""
+    setters = {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
+               "Enumeration": (fmu.setInteger, int), "Boolean": (fmu.setBoolean, _boolean),
+               "String": (fmu.setString, str)} if not fmi3 else {
+        "Float64": (fmu.setFloat64, float), "Float32": (fmu.setFloat32, float),
+        "Int64": (fmu.setInt64, int), "Int32": (fmu.setInt32, int), "Int16": (fmu.setInt16, int),
+        "Int8": (fmu.setInt8, int), "UInt64": (fmu.setUInt64, int), "UInt32": (fmu.setUInt32, int),
+        "UInt16": (fmu.setUInt16, int), "UInt8": (fmu.setUInt8, int), "Enumeration": (fmu.setInt64, int),
+        "Boolean": (fmu.setBoolean, _boolean), "String": (fmu.setString, str)}
+    if variable.type not in setters:
+        raise ModelExchangeError(f"variable {variable.name!r} is {variable.type}: this sets no such variable")
+    return setters[variable.type]
+
+
+def _provides_directional_derivatives(path, md) -> bool:
+    """FMI 2.0's providesDirectionalDerivative, or FMI 3.0's providesDirectionalDerivatives on
+    <ModelExchange> (fmpy 0.3 reads only the first name, so FMI 3.0's is read from the XML)."""
+    if md.fmiVersion == "2.0":
+        return bool(md.modelExchange.providesDirectionalDerivative)
+    import zipfile
+    from xml.etree import ElementTree
+
+    with zipfile.ZipFile(path) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    element = root.find("ModelExchange")
+    return element is not None and element.get("providesDirectionalDerivatives") in ("true", "1")
 
 
 def _boolean(value):
@@ -68,15 +99,16 @@ class ModelExchange:
 
     def __init__(self, fmu, values=None, *, instance_name="shearer_modes", start_time=None):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         self.path = str(fmu)
         try:
             md = read_model_description(self.path)
         except Exception as error:   # not an FMU, or an invalid modelDescription
             raise ModelExchangeError(f"{self.path}: cannot read its modelDescription.xml ({error})") from None
-        if md.fmiVersion != "2.0":
-            raise ModelExchangeError(f"{self.path} is FMI {md.fmiVersion}; this reads FMI 2.0 Model Exchange")
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise ModelExchangeError(f"{self.path} is FMI {md.fmiVersion}; this reads FMI 2.0 and 3.0 "
+                                     "Model Exchange")
+        self.fmi3 = md.fmiVersion == "3.0"
         if md.modelExchange is None:
             raise ModelExchangeError(f"{self.path} declares no ModelExchange interface (only co-simulation)")
         if not md.derivatives:
@@ -84,17 +116,13 @@ class ModelExchange:
                                      "Derivatives)")
         self.description = md
         self.variables = {v.name: v for v in md.modelVariables}
-        self.provides_directional_derivative = bool(md.modelExchange.providesDirectionalDerivative)
+        self.provides_directional_derivative = _provides_directional_derivatives(self.path, md)
         self.states = _states(md)
         self.log = []
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._unzipdir, self._fmu, self._instantiated = None, None, False
         try:
             self._unzipdir = extract(self.path)
-            self._fmu = self._call("loading its binary", FMU2Model, guid=md.guid, unzipDirectory=self._unzipdir,
-                                   modelIdentifier=md.modelExchange.modelIdentifier, instanceName=instance_name)
-            self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+            self._instantiate(md, instance_name)
             self._instantiated = True
             self._initialize(values or {}, start_time)
         except BaseException:
@@ -106,7 +134,29 @@ class ModelExchange:
         self._vr_derivatives = [s.derivative_vr for s in self.states]
 
     # -- set-up ----------------------------------------------------------------------------
-    def _logger(self, env, instance, status, category, message):
+    def call(self, name) -> str:
+        """An FMI call's name in this FMU's version: call("GetDirectionalDerivative")."""
+        return ("fmi3" if self.fmi3 else "fmi2") + name
+
+    def _instantiate(self, md, instance_name):
+        model = dict(guid=md.guid, unzipDirectory=self._unzipdir,
+                     modelIdentifier=md.modelExchange.modelIdentifier, instanceName=instance_name)
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Model
+
+            self._fmu = self._call("loading its binary", FMU3Model, **model)
+            self._call("fmi3InstantiateModelExchange", self._fmu.instantiate, loggingOn=True,
+                       logMessage=lambda env, status, category, message: self._logger(message))
+            return
+        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda env, instance, status, category, message: self._logger(message))
+        self._fmu = self._call("loading its binary", FMU2Model, **model)
+        self._call("fmi2Instantiate", self._fmu.instantiate, callbacks=self._callbacks, loggingOn=True)
+
+    def _logger(self, message):
         self.log.append(message.decode(errors="replace"))
 
     def _call(self, what, function, *args, **kwargs):
@@ -128,7 +178,8 @@ class ModelExchange:
         t0 = start_time if start_time is not None else (
             float(md.defaultExperiment.startTime) if md.defaultExperiment and md.defaultExperiment.startTime
             else 0.0)
-        self._call("fmi2SetupExperiment", fmu.setupExperiment, startTime=t0)
+        if not self.fmi3:
+            self._call("fmi2SetupExperiment", fmu.setupExperiment, startTime=t0)
         for name, value in values.items():
             variable = self.variables.get(name)
             if variable is None:
@@ -136,23 +187,28 @@ class ModelExchange:
             if variable.causality not in ("parameter", "input") and variable.initial not in ("exact", "approx"):
                 raise ModelExchangeError(f"variable {name!r} ({variable.causality}, initial "
                                          f"{variable.initial}) has no start value to set")
-            setter, kind = _typed_setter(fmu, variable)
+            setter, kind = _typed_setter(fmu, variable, self.fmi3)
             try:
                 typed = kind(value)
             except (TypeError, ValueError):
                 raise ModelExchangeError(f"variable {name!r} is {variable.type}: cannot set {value!r}") from None
             self._call(f"setting {name} = {value!r}", setter, [variable.valueReference], [typed])
-        self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
-        self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        if self.fmi3:
+            self._call("fmi3EnterInitializationMode", fmu.enterInitializationMode, startTime=t0)
+        else:
+            self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._call(self.call("ExitInitializationMode"), fmu.exitInitializationMode)
+        discrete = (self.call("UpdateDiscreteStates"), fmu.updateDiscreteStates) if self.fmi3 else \
+            ("fmi2NewDiscreteStates", fmu.newDiscreteStates)
         for _ in range(100):   # event iteration at the initial time (the standard's loop)
-            needed, terminate, *_ = self._call("fmi2NewDiscreteStates", fmu.newDiscreteStates)
+            needed, terminate, *_ = self._call(*discrete)
             if terminate:
                 raise ModelExchangeError("the FMU asked to terminate at initialization")
             if not needed:
                 break
         else:
             raise ModelExchangeError("the event iteration at initialization did not end in 100 rounds")
-        self._call("fmi2EnterContinuousTimeMode", fmu.enterContinuousTimeMode)
+        self._call(self.call("EnterContinuousTimeMode"), fmu.enterContinuousTimeMode)
 
     def close(self):
         if self._fmu is not None and self._instantiated:
@@ -180,7 +236,7 @@ class ModelExchange:
         from ctypes import POINTER, c_double
 
         x = np.zeros(len(self.states))
-        self._call("fmi2GetContinuousStates", self._fmu.getContinuousStates,
+        self._call(self.call("GetContinuousStates"), self._fmu.getContinuousStates,
                    x.ctypes.data_as(POINTER(c_double)), x.size)
         return x
 
@@ -188,7 +244,7 @@ class ModelExchange:
         from ctypes import POINTER, c_double
 
         self._x[:] = np.asarray(x, dtype=float).reshape(self._x.shape)
-        self._call("fmi2SetContinuousStates", self._fmu.setContinuousStates,
+        self._call(self.call("SetContinuousStates"), self._fmu.setContinuousStates,
                    self._x.ctypes.data_as(POINTER(c_double)), self._x.size)
 
     def derivatives(self, x=None) -> np.ndarray:
@@ -197,17 +253,19 @@ class ModelExchange:
 
         if x is not None:
             self.set_states(x)
-        self._call("fmi2GetDerivatives", self._fmu.getDerivatives,
-                   self._dx.ctypes.data_as(POINTER(c_double)), self._dx.size)
+        get = (("fmi3GetContinuousStateDerivatives", self._fmu.getContinuousStateDerivatives) if self.fmi3
+               else ("fmi2GetDerivatives", self._fmu.getDerivatives))
+        self._call(*get, self._dx.ctypes.data_as(POINTER(c_double)), self._dx.size)
         return self._dx.copy()
 
     def directional_derivative(self, seed, x=None) -> np.ndarray:
-        """(d x'/dx) seed at the states x (default: the current ones), by fmi2GetDirectionalDerivative."""
+        """(d x'/dx) seed at the states x (default: the current ones), by fmi2GetDirectionalDerivative
+        (fmi3GetDirectionalDerivative)."""
         if not self.provides_directional_derivative:
             raise ModelExchangeError(f"{self.path} does not declare providesDirectionalDerivative")
         if x is not None:
             self.set_states(x)
-        return np.array(self._call("fmi2GetDirectionalDerivative", self._fmu.getDirectionalDerivative,
+        return np.array(self._call(self.call("GetDirectionalDerivative"), self._fmu.getDirectionalDerivative,
                                    self._vr_derivatives, self._vr_states,
                                    [float(v) for v in np.asarray(seed, dtype=float).reshape(-1)]))
 
@@ -215,9 +273,12 @@ class ModelExchange:
         vrs = []
         for name in names:
             variable = self.variables.get(name)
-            if variable is None or variable.type != "Real":
-                raise ModelExchangeError(f"{self.path} has no Real variable {name!r}")
+            if variable is None or variable.type != ("Float64" if self.fmi3 else "Real"):
+                raise ModelExchangeError(f"{self.path} has no {'Float64' if self.fmi3 else 'Real'} variable "
+                                         f"{name!r}")
             vrs.append(variable.valueReference)
+        if self.fmi3:
+            return list(self._call("fmi3GetFloat64", self._fmu.getFloat64, vrs))
         return list(self._call("fmi2GetReal", self._fmu.getReal, vrs))
 
 

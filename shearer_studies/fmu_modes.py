@@ -1,4 +1,4 @@
-"""Equilibrium modes of any FMI 2.0 Model Exchange FMU (`shearer modes --fmu`).
+"""Equilibrium modes of any FMI 2.0 or 3.0 Model Exchange FMU (`shearer modes --fmu`).
 
 The model is anything with the interface of `shearer_host.model_exchange.ModelExchange`:
 `states` (one `State` per continuous state), `derivatives(x)`, `get_states()`,
@@ -10,7 +10,7 @@ knows the shearer: the FMU's own state derivatives are the equations.
    least-squares step (a mechanism makes the Jacobian singular) and backtracking on
    max |x'|. Converged when max |x'| <= tol (default `analysis.RESIDUAL_TOL`).
 2. **Linearisation** (`linearize`): A = dx'/dx, column by column, through
-   fmi2GetDirectionalDerivative when the FMU declares providesDirectionalDerivative
+   fmi2/fmi3GetDirectionalDerivative when the FMU declares providesDirectionalDerivative(s)
    ("directional"), else by central differences through fmi2SetContinuousStates /
    fmi2GetDerivatives ("differences"), step eps^(1/3) max(|x_j|, nominal_j) (the
    state's declared nominal: the scale on which it varies), with the estimate

@@ -5,7 +5,7 @@ and without load, plus the walking units' swing mode against the load scale.
 With --out, also writes modes.md and the figures modes.png,
 modes_unloaded.png and walking_mode.png.
 
-With --fmu FILE: the equilibrium and modes of any FMI 2.0 Model Exchange FMU instead
+With --fmu FILE: the equilibrium and modes of any FMI 2.0 or 3.0 Model Exchange FMU instead
 (`shearer_studies.fmu_modes`), from its own state derivatives: its start values, or
 --set NAME=VALUE for its parameters and inputs, and for a CoalShearer FMU --preset,
 --param and --loads as above; Newton from its start state or --state.
@@ -41,7 +41,7 @@ def add_arguments(parser):
     parameters.add_arguments(parser)
     parser.add_argument("--out", help="folder for modes.md and the figures (optional)")
     fmu = parser.add_argument_group("any Model Exchange FMU")
-    fmu.add_argument("--fmu", metavar="FILE", help="an FMI 2.0 FMU with ModelExchange: its equilibrium and modes")
+    fmu.add_argument("--fmu", metavar="FILE", help="an FMI 2.0 or 3.0 FMU with ModelExchange: its equilibrium and modes")
     fmu.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="with --fmu: start value of one of its parameters or inputs (held), by its name; "
                           "repeatable")
@@ -49,8 +49,9 @@ def add_arguments(parser):
                      help="with --fmu: Newton's start, one value per continuous state in the FMU's order "
                           "(default: its start state)")
     fmu.add_argument("--derivatives", choices=("auto", "directional", "differences"), default="auto",
-                     help="with --fmu: the Jacobian by fmi2GetDirectionalDerivative, by central differences "
-                          "through fmi2SetContinuousStates/fmi2GetDerivatives, or auto (the first if the FMU "
+                     help="with --fmu: the Jacobian by fmi2/fmi3GetDirectionalDerivative, by central "
+                          "differences of the state derivatives (fmi2GetDerivatives, "
+                          "fmi3GetContinuousStateDerivatives), or auto (the first if the FMU "
                           "declares providesDirectionalDerivative)")
 
 
@@ -146,7 +147,7 @@ def _run_fmu(args) -> int:
     from shearer_studies.fmu_modes import fmu_modes
 
     try:
-        checks.existing_file("--fmu", args.fmu, "give a built FMI 2.0 FMU with ModelExchange")
+        checks.existing_file("--fmu", args.fmu, "give a built FMI 2.0 or 3.0 FMU with ModelExchange")
         values = _fmu_values(args, variable_names(args.fmu))
         start = _floats(args.state, None, "--state") if args.state else None
         with ModelExchange(args.fmu, values) as model:
@@ -178,10 +179,12 @@ def _fmu_levers(model) -> dict | None:
 
 def _fmu_report(path, model, result) -> list:
     lin, eq = result.linearization, result.equilibrium
-    how = ("fmi2GetDirectionalDerivative" if lin.method == "directional" else
-           f"central differences through fmi2SetContinuousStates/fmi2GetDerivatives (error estimate "
+    derivatives = model.call("GetContinuousStateDerivatives" if model.fmi3 else "GetDerivatives")
+    how = (model.call("GetDirectionalDerivative") if lin.method == "directional" else
+           f"central differences through {model.call('SetContinuousStates')}/{derivatives} (error estimate "
            f"{lin.error:.1e} of max |A|)")
-    lines = [f"## Modes of {Path(path).name} (Model Exchange; A = dx'/dx by {how})", "",
+    lines = [f"## Modes of {Path(path).name} (FMI {model.description.fmiVersion} Model Exchange; "
+             f"A = dx'/dx by {how})", "",
              f"Equilibrium: {eq.message}.", "",
              "| state | " + " | ".join(model.names) + " |", "|---|" + "---|" * len(model.names),
              "| value | " + " | ".join(f"{v:.6g}" if abs(v) > 1e-12 else "0" for v in eq.x) + " |", ""]

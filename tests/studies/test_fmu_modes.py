@@ -6,10 +6,11 @@
   with them hidden, through central differences, to the differences' own accuracy.
 - On two independent FMUs, the Reference FMUs' VanDerPol (directional derivatives) and
   Dahlquist (none), built here with zig: their eigenvalues in closed form, through fmpy.
-- The native CoalShearer's ME FMU (engineer `native`'s ModelExchange and directional
-  derivatives): equal to `shearer modes` to 1e-9 (measured 7.7e-15 paper, 1.6e-15 guided),
-  by differences to their accuracy (measured 2.3e-9, 4.0e-9), and the command's table is
-  `shearer modes`' own; skipped while the built FMU declares no ModelExchange.
+- The native CoalShearer's ME FMUs, FMI 2.0 and FMI 3.0 (the same instance code behind two
+  fronts, read through two fmpy APIs): each equal to `shearer modes` to 1e-9 (measured
+  7.7e-15 paper, 1.6e-15 guided), by differences to their accuracy (measured 2.3e-9,
+  4.0e-9), and the command's table is `shearer modes`' own; the FMI 3.0 FMU's equilibrium
+  and A are the FMI 2.0 FMU's bit for bit.
 """
 from __future__ import annotations
 
@@ -183,17 +184,17 @@ def test_cli_modes_fmu_refuses_a_co_simulation_only_fmu(tmp_path, capsys):
 
 # -- the native CoalShearer as Model Exchange ----------------------------------------------------
 
-@pytest.fixture(scope="module")
-def native_me(native_shearer_fmu):
-    """The native CoalShearer FMU (conftest's build), if it declares ModelExchange with
-    directional derivatives (engineer `native`'s items; absent before they are merged)."""
-    from fmpy import read_model_description
+NATIVE = {"fmi2": "native_shearer_fmu", "fmi3": "native_fmi3_fmu"}
 
-    md = read_model_description(str(native_shearer_fmu))
-    if md.modelExchange is None or not md.modelExchange.providesDirectionalDerivative:
-        pytest.skip("the native CoalShearer FMU declares no ModelExchange with providesDirectionalDerivative "
-                    "yet (issue 18 items 1 and 3 in the native layer, engineer `native`)")
-    return native_shearer_fmu
+
+@pytest.fixture(params=sorted(NATIVE))
+def native_me(request):
+    """The native CoalShearer FMU of each FMI version (conftest's builds): both declare
+    ModelExchange with directional derivatives, and ModelExchange reads both."""
+    fmu = request.getfixturevalue(NATIVE[request.param])
+    with ModelExchange(fmu) as model:
+        assert model.provides_directional_derivative and model.fmi3 == (request.param == "fmi3")
+    return fmu
 
 
 @pytest.mark.parametrize("preset", ["paper", "guided"])
@@ -227,12 +228,38 @@ def test_an_fmu_without_a_binary_for_this_platform_is_refused_by_name(tmp_path, 
 
 @pytest.mark.parametrize("preset", ["paper", "guided"])
 def test_cli_modes_fmu_on_the_native_fmu_prints_the_table_of_shearer_modes(native_me, capsys, preset):
-    """`shearer modes --fmu CoalShearer.fmu --preset P` prints the same mode rows (every printed
-    digit: ω_n, f, ζ, σ, decay, dominant, shape) as `shearer modes --preset P` under its loads."""
+    """`shearer modes --fmu CoalShearer.fmu --preset P` (FMI 2.0 or 3.0) prints the same mode rows
+    (every printed digit: ω_n, f, ζ, σ, decay, dominant, shape) as `shearer modes --preset P`
+    under its loads, naming its version's calls."""
+    from fmpy import read_model_description
+
+    version = read_model_description(str(native_me)).fmiVersion
     assert main(["modes", "--preset", preset, "--scales", "1"]) == 0
     ours = capsys.readouterr().out.split("## Without load")[0]
     assert main(["modes", "--fmu", str(native_me), "--preset", preset]) == 0
     fmu = capsys.readouterr().out
     rows = [line for line in ours.splitlines() if line.startswith(("| oscillatory", "| real", "| zero"))]
-    assert len(rows) == 5 and "fmi2GetDirectionalDerivative" in fmu
+    call = {"2.0": "fmi2GetDirectionalDerivative", "3.0": "fmi3GetDirectionalDerivative"}[version]
+    assert len(rows) == 5 and f"FMI {version} Model Exchange" in fmu and call in fmu
     assert rows == [line for line in fmu.splitlines() if line.startswith(("| oscillatory", "| real", "| zero"))]
+
+
+@pytest.mark.parametrize("derivatives", ["directional", "differences"])
+def test_fmi3_model_exchange_gives_the_fmi2_fmus_equilibrium_and_jacobian_bit_for_bit(
+        native_shearer_fmu, native_fmi3_fmu, derivatives):
+    """The same instance code behind both fronts: Newton's equilibrium and A = dx'/dx through
+    FMI 3.0's calls (fmi3GetContinuousStateDerivatives, fmi3GetDirectionalDerivative, Float64
+    setters) are FMI 2.0's to the last bit, so the modes are too (the guided preset under
+    four different loads)."""
+    params = ShearerParams.guided()
+    values = {**params.as_dict(), **dict(zip(("f1", "f2", "f3", "f4"), (900.0, 700.0, 800.0, 650.0)))}
+    found = {}
+    for name, fmu in (("fmi2", native_shearer_fmu), ("fmi3", native_fmi3_fmu)):
+        with ModelExchange(fmu, values) as model:
+            found[name] = fmu_modes.fmu_modes(model, method=derivatives, levers=_levers(params))
+    two, three = found["fmi2"], found["fmi3"]
+    assert three.equilibrium.converged and three.equilibrium.iterations == two.equilibrium.iterations
+    assert three.equilibrium.x.tobytes() == two.equilibrium.x.tobytes()
+    assert three.linearization.A.tobytes() == two.linearization.A.tobytes()
+    assert np.array([m.eigenvalue for m in three.modes]).tobytes() == \
+        np.array([m.eigenvalue for m in two.modes]).tobytes()
