@@ -57,18 +57,35 @@ class State:
 
 
 def _typed_setter(fmu, variable, fmi3):
-    """fmpy's setter and the Python type of one variable, FMI 2.0's types or FMI 3.0's."""
-    setters = {"Real": (fmu.setReal, float), "Integer": (fmu.setInteger, int),
-               "Enumeration": (fmu.setInteger, int), "Boolean": (fmu.setBoolean, _boolean),
-               "String": (fmu.setString, str)} if not fmi3 else {
-        "Float64": (fmu.setFloat64, float), "Float32": (fmu.setFloat32, float),
-        "Int64": (fmu.setInt64, int), "Int32": (fmu.setInt32, int), "Int16": (fmu.setInt16, int),
-        "Int8": (fmu.setInt8, int), "UInt64": (fmu.setUInt64, int), "UInt32": (fmu.setUInt32, int),
-        "UInt16": (fmu.setUInt16, int), "UInt8": (fmu.setUInt8, int), "Enumeration": (fmu.setInt64, int),
-        "Boolean": (fmu.setBoolean, _boolean), "String": (fmu.setString, str)}
-    if variable.type not in setters:
+    """fmpy's setter of one variable, FMI 2.0's types or FMI 3.0's."""
+    name = {"Enumeration": "Int64" if fmi3 else "Integer"}.get(variable.type, variable.type)
+    setter = getattr(fmu, f"set{name}", None)
+    if setter is None or variable.type not in KINDS:
         raise ModelExchangeError(f"variable {variable.name!r} is {variable.type}: this sets no such variable")
-    return setters[variable.type]
+    return setter
+
+
+def _boolean(value):
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text not in ("true", "false", "1", "0"):
+            raise ValueError(f"not a Boolean: {value!r}")
+        return text in ("true", "1")
+    return bool(value)
+
+
+# a variable's declared type (FMI 2.0's and FMI 3.0's names) -> the Python value fmpy sets
+KINDS = {"Real": float, "Float64": float, "Float32": float, "Boolean": _boolean, "String": str,
+         "Integer": int, "Enumeration": int, **{f"{u}Int{bits}": int for u in ("", "U") for bits in (8, 16, 32, 64)}}
+
+
+def typed_value(variable, value):
+    """value (a number, a bool or its text, e.g. from the command line) as the Python value of the
+    variable's declared type; ValueError naming the variable and its type."""
+    try:
+        return KINDS[variable.type](value)
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"variable {variable.name!r} is {variable.type}: cannot set {value!r}") from None
 
 
 def _provides_directional_derivatives(path, md) -> bool:
@@ -83,15 +100,6 @@ def _provides_directional_derivatives(path, md) -> bool:
         root = ElementTree.fromstring(archive.read("modelDescription.xml"))
     element = root.find("ModelExchange")
     return element is not None and element.get("providesDirectionalDerivatives") in ("true", "1")
-
-
-def _boolean(value):
-    if isinstance(value, str):
-        text = value.strip().lower()
-        if text not in ("true", "false", "1", "0"):
-            raise ValueError(f"not a Boolean: {value!r}")
-        return text in ("true", "1")
-    return bool(value)
 
 
 class ModelExchange:
@@ -187,11 +195,11 @@ class ModelExchange:
             if variable.causality not in ("parameter", "input") and variable.initial not in ("exact", "approx"):
                 raise ModelExchangeError(f"variable {name!r} ({variable.causality}, initial "
                                          f"{variable.initial}) has no start value to set")
-            setter, kind = _typed_setter(fmu, variable, self.fmi3)
+            setter = _typed_setter(fmu, variable, self.fmi3)
             try:
-                typed = kind(value)
-            except (TypeError, ValueError):
-                raise ModelExchangeError(f"variable {name!r} is {variable.type}: cannot set {value!r}") from None
+                typed = typed_value(variable, value)
+            except ValueError as error:
+                raise ModelExchangeError(str(error)) from None
             self._call(f"setting {name} = {value!r}", setter, [variable.valueReference], [typed])
         if self.fmi3:
             self._call("fmi3EnterInitializationMode", fmu.enterInitializationMode, startTime=t0)
@@ -312,3 +320,15 @@ def variable_names(fmu) -> set:
         return {v.name for v in read_model_description(str(fmu)).modelVariables}
     except Exception as error:
         raise ModelExchangeError(f"{fmu}: cannot read its modelDescription.xml ({error})") from None
+
+
+def parameters(fmu) -> dict:
+    """name -> fmpy's ModelVariable of every parameter (causality "parameter") that the FMU's
+    modelDescription.xml declares, FMI 2.0 or 3.0 (nothing instantiated)."""
+    from fmpy import read_model_description
+
+    try:
+        md = read_model_description(str(fmu))
+    except Exception as error:
+        raise ModelExchangeError(f"{fmu}: cannot read its modelDescription.xml ({error})") from None
+    return {v.name: v for v in md.modelVariables if v.causality == "parameter"}

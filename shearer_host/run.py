@@ -74,10 +74,12 @@ def table_derivatives(table) -> np.ndarray:
 
 
 def simulate_fmu(params: ShearerParams, loads, t_end, dt, *, x0=None, fmu=DEFAULT_FMU,
-                 rk4_max_step=None, input_derivatives=False, **fmpy_options) -> dict:
+                 rk4_max_step=None, input_derivatives=False, extra_start_values=None, **fmpy_options) -> dict:
     """Run the FMU from 0 to t_end with communication step dt; returns name -> array.
 
     rk4_max_step defaults to dt (one RK4 step per communication step, as the core).
+    extra_start_values: the FMU's other start values (name -> value as its type), set after
+    params, x0 and rk4_max_step (so they may name those too).
     input_derivatives: hand the FMU the table's derivatives (see the module docstring);
     the FMU must declare canInterpolateInputs. A refused step or call raises
     refusal.FmuRefused, naming the time and the FMU's reason, with the rows before it.
@@ -86,7 +88,8 @@ def simulate_fmu(params: ShearerParams, loads, t_end, dt, *, x0=None, fmu=DEFAUL
     if not fmu.exists():
         raise FileNotFoundError(f"{fmu} not found: build it with `make fmu`")
     outputs = [v.name for v in OUTPUTS] + list(LOAD_COLUMNS)
-    values, table = start_values(params, x0, rk4_max_step=rk4_max_step or dt), input_table(loads, t_end, dt)
+    values = {**start_values(params, x0, rk4_max_step=rk4_max_step or dt), **(extra_start_values or {})}
+    table = input_table(loads, t_end, dt)
     if input_derivatives:
         from fmpy import read_model_description
         if read_model_description(str(fmu)).fmiVersion.startswith("3."):

@@ -120,3 +120,40 @@ def test_run_fmu_hands_the_fmu_the_input_tables_derivatives(coal_shearer_fmu, tm
     assert "input table with its derivatives" in capsys.readouterr().out
     assert main(["run", "--hold-inputs", "--out", str(tmp_path), "--no-plot"]) == 2
     assert "--hold-inputs needs --fmu" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fixture", ["coal_shearer_fmu", "native_fmi3_fmu"])
+def test_run_fmu_takes_the_fmus_own_parameters(fixture, request, tmp_path, capsys):
+    """`run --fmu --param` takes every parameter of the FMU's modelDescription (pythonfmu FMI 2.0,
+    native FMI 3.0). rk4_max_step = dt/4 under constant loads (a constant trace: held or
+    interpolated alike) gives the core's run at dt/4, every 4th row, to round-off (measured
+    1.0e-15 relative: the FMU's substeps and times are its own sums), where the default (one
+    substep a step) is 4e-8 to 3e-6 away; u0 is the first row's u; an unknown name is refused
+    in one line naming it, and the core's `run` says rk4_max_step is the FMU's."""
+    fmu = request.getfixturevalue(fixture)
+    trace = tmp_path / "constant.csv"
+    trace.write_text("time,f1,f2,f3,f4\n0,800,700,800,700\n0.2,800,700,800,700\n")
+    common = ["--preset", "guided", "--t-end", "0.2", "--no-plot", "--input-file", str(trace)]
+    assert main(["run", *common, "--dt", "2.5e-4", "--out", str(tmp_path / "core")]) == 0
+    assert main(["run", *common, "--fmu", str(fmu), "--param", "rk4_max_step=2.5e-4",
+                 "--out", str(tmp_path / "quarter")]) == 0
+    assert main(["run", *common, "--fmu", str(fmu), "--out", str(tmp_path / "default")]) == 0
+    core = read_columns(tmp_path / "core" / "core_case_guided.csv")
+    quarter = read_columns(tmp_path / "quarter" / "fmu_case_guided.csv")
+    default = read_columns(tmp_path / "default" / "fmu_case_guided.csv")
+    assert quarter["time"].size == 201
+    for name in ("u", "w", "theta", "phi1", "phi2"):
+        assert peak_relative_error(quarter[name], core[name][::4], name) < 1e-13
+        assert peak_relative_error(default[name], core[name][::4], name) > 1e-8
+
+    assert main(["run", *common, "--fmu", str(fmu), "--param", "u0=0.0125", "--param", "c3=950",
+                 "--t-end", "0.01", "--out", str(tmp_path / "u0")]) == 0
+    assert read_columns(tmp_path / "u0" / "fmu_case_guided.csv")["u"][0] == 0.0125
+    capsys.readouterr()
+    assert main(["run", *common, "--fmu", str(fmu), "--param", "nope=1", "--param", "k3=2e6",
+                 "--param", "zz=2", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--param nope, zz:" in err and "rk4_max_step" in err, err
+    assert main(["run", *common, "--param", "rk4_max_step=2.5e-4", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "rk4_max_step: the FMU's own, which `run --fmu` takes" in err, err

@@ -13,7 +13,10 @@ piecewise-linear interpolant over the step ahead (shearer_host.run): the FMU
 then sees the interpolant itself within each step. An FMI 3.0 FMU (no input
 derivatives in FMI 3.0) gets the same interpolant through intermediate update,
 set at every RK4 stage (fmpy's FMU3Slave). --hold-inputs leaves the derivatives
-out (fmpy.simulate_fmu: each sample held over its step).
+out (fmpy.simulate_fmu: each sample held over its step). With --fmu, --param takes every parameter
+of the FMU's modelDescription: the ShearerParams fields after --preset, as the core, and the FMU's
+own (rk4_max_step, default --dt; the initial state u0..phi2_dot0; external_hydraulics); without it,
+the ShearerParams fields only.
 """
 from __future__ import annotations
 
@@ -51,18 +54,21 @@ CUTTING = ("auto", "harmonic", "trace", "picks")
 
 def run(args) -> int:
     from shearer_core.simulation import SimulationError, simulate
+    from shearer_host.model_exchange import ModelExchangeError
     from .summary import print_summary
 
     try:
         checks.time_grid(args.t_end, args.dt)
         stride = outputs.output_stride(args.output_interval, args.dt)
-        params = parameters.params_from(args)
+        fields = args.param if args.fmu is None else parameters.field_settings(args.param)
+        params = parameters.params_from(args, settings=fields)
         loads = _loads(args, params)
         if args.hold_inputs and args.fmu is None:
             raise ValueError("--hold-inputs needs --fmu (the core evaluates the loads at every RK4 stage)")
-        if args.fmu is not None:
-            checks.coal_shearer_fmu(args.fmu)
-    except (OSError, ValueError) as error:
+        fmu_values = {}
+        if args.fmu is not None:   # the FMU's own parameters too (its modelDescription's)
+            fmu_values = parameters.fmu_start_values(args.param, checks.coal_shearer_fmu(args.fmu))
+    except (OSError, ValueError, ModelExchangeError) as error:
         raise checks.Refused(error) from error
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,7 +90,7 @@ def run(args) -> int:
     else:
         from shearer_host.refusal import FmuRefused
         try:
-            columns = _run_fmu(args, params, loads)
+            columns = _run_fmu(args, params, loads, fmu_values)
         except FmuRefused as error:   # as the core's: the rows before the refused step are kept
             kept = ""
             if error.partial and len(error.partial.get("time", ())):
@@ -167,12 +173,13 @@ def _number_or_text(value):
     return value
 
 
-def _run_fmu(args, params, loads) -> dict:
+def _run_fmu(args, params, loads, fmu_values) -> dict:
     from shearer_host.run import simulate_fmu
 
     fmu = checks.coal_shearer_fmu(args.fmu)
     print(f"running {fmu}: {'held inputs' if args.hold_inputs else 'input table with its derivatives'}")
-    return simulate_fmu(params, loads, args.t_end, args.dt, fmu=fmu, input_derivatives=not args.hold_inputs)
+    return simulate_fmu(params, loads, args.t_end, args.dt, fmu=fmu, input_derivatives=not args.hold_inputs,
+                        extra_start_values=fmu_values)
 
 
 def _write_columns(columns, path, stride):
