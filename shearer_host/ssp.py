@@ -57,6 +57,10 @@ PARAMETER_SET = "initialValues"
 NATIVE = {"CoalShearer": NATIVE_BUILD / "CoalShearer.fmu"}   # `make fmu-native`
 SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
            "ShearerWithSpringCylinders", "ShearerWithDrumCutting")
+# The hydraulic systems' force-only variants (K_cyl, C_cyl left unconnected), as a cylinder FMU
+# without those outputs gives: what docs/cosimulation.md's foreign-cylinder example runs.
+FORCE_ONLY = {"ShearerWithHydraulicsForceOnly": dict(pressure_dynamics=True, impedance=False),
+              "ShearerWithSpringCylindersForceOnly": dict(pressure_dynamics=False, impedance=False)}
 # N/m per pick: the soft coal of shearer_studies.cutting_roof (SOFT_COAL), 0.6 of the machine's
 # regenerative boundary A = 3.36e4 N/m at 30 rpm (`shearer stability --preset machine`, docs/cutting.md);
 # the default 2e5 is 6 times past it and the loop chatters
@@ -226,11 +230,13 @@ def write_ssp(system: System, path, fmu_dir=BUILD, fmus=None) -> Path:
 
 
 def build_all(out=BUILD, fmu_dir=BUILD, fmus=None) -> list:
-    """Write every system of SYSTEMS into out; returns their paths. fmus: as in write_ssp."""
+    """Write every system of SYSTEMS and the FORCE_ONLY variants into out; returns their paths
+    (SYSTEMS' first). fmus: as in write_ssp."""
     systems = (shearer_with_cutting_load(),
                shearer_with_cutting_load(ShearerParams.guided(), "ShearerWithCuttingLoadGuided"),
                shearer_with_hydraulics(), shearer_with_spring_cylinders(), shearer_with_drum_cutting())
     assert tuple(s.name for s in systems) == SYSTEMS
+    systems += tuple(shearer_with_hydraulics(**options, name=name) for name, options in FORCE_ONLY.items())
     return [write_ssp(system, Path(out) / f"{system.name}.ssp", fmu_dir, fmus) for system in systems]
 
 

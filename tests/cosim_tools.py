@@ -19,18 +19,11 @@ ROOT = Path(__file__).resolve().parent.parent
 COORDINATES = ["u", "w", "theta", "phi1", "phi2"]
 
 
-# The force-only variants (K_cyl, C_cyl left unconnected), as a cylinder FMU without those outputs gives.
-FORCE_ONLY = {"ShearerWithHydraulicsForceOnly": dict(pressure_dynamics=True, impedance=False),
-              "ShearerWithSpringCylindersForceOnly": dict(pressure_dynamics=False, impedance=False)}
-
-
 def build_all(dest: Path) -> dict:
-    """name -> path for every FMU, the SSPs of `make ssp` and the FORCE_ONLY variants."""
+    """name -> path for every FMU and the SSPs of `make ssp` (ssp.SYSTEMS and the FORCE_ONLY variants)."""
     paths = {name: build(name, dest) for name in FMUS}
     for path in ssp.build_all(dest, dest):
         paths[path.stem] = path
-    for name, options in FORCE_ONLY.items():
-        paths[name] = ssp.write_ssp(ssp.shearer_with_hydraulics(**options, name=name), dest / f"{name}.ssp", dest)
     return paths
 
 

@@ -32,7 +32,8 @@ def test_build_native_fmi_3_writes_only_the_fmi3_fmu_under_out(tmp_path):
 def test_build_ssp_writes_the_systems_and_the_fmus_they_pack_under_out(tmp_path):
     shearer(["build", "ssp", "--out", "dist"], tmp_path)
     systems = {"ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWithHydraulics",
-               "ShearerWithSpringCylinders", "ShearerWithDrumCutting"}
+               "ShearerWithSpringCylinders", "ShearerWithDrumCutting",
+               "ShearerWithHydraulicsForceOnly", "ShearerWithSpringCylindersForceOnly"}   # docs' examples
     fmus = {"CoalShearer", "CuttingLoad", "HydraulicCylinder"}
     assert files(tmp_path) == {f"dist/{name}.ssp" for name in systems} | {f"dist/{name}.fmu" for name in fmus}
     with zipfile.ZipFile(tmp_path / "dist" / "ShearerWithHydraulics.ssp") as ssp:
