@@ -11,6 +11,8 @@ CuttingLoad's torque outputs), time in s.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .interface import CUTTING_LOAD, INPUTS, OUTPUTS
@@ -30,7 +32,9 @@ def header(names) -> str:
 
 
 def write_columns(path, columns: dict) -> None:
-    """Write name -> array (one row per output time, 'time' first) to path."""
+    """Write name -> array (one row per output time, 'time' first) to path, making its folder
+    if it is missing (`result.to_csv("out/core_case.csv")` from any directory)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     names = list(columns)
     table = np.column_stack([np.asarray(columns[name], dtype=float) for name in names])
     np.savetxt(path, table, delimiter=",", header=header(names), comments="", fmt="%.17g")

@@ -9,7 +9,7 @@ from test_cli_errors import assert_one_line, shearer
 
 from shearer_core import ShearerParams, simulate
 from shearer_core.loads import HarmonicLoads
-from shearer_core.result_csv import read_columns, write_columns
+from shearer_core.result_csv import read_columns
 from shearer_core.trace_csv import read_trace
 
 
@@ -35,8 +35,8 @@ def test_output_interval_not_a_whole_multiple_of_dt_is_one_line_naming_both(tmp_
 
 def test_a_written_run_reads_back_bitwise_as_its_columns_and_as_a_trace(tmp_path):
     result = simulate(ShearerParams(), HarmonicLoads(), 0.05, 1e-3)
-    path = tmp_path / "run.csv"
-    write_columns(path, result.columns())
+    path = tmp_path / "out" / "core" / "run.csv"   # a folder not there yet: to_csv makes it (README)
+    result.to_csv(path)
     assert path.read_text().startswith('"time [s]","u [m]","w [m]","theta [rad]"')
     back = read_columns(path)
     assert list(back) == list(result.columns())
