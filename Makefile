@@ -58,9 +58,10 @@ ssp-native: fmu-native
 demo: fmu
 	$(SHEARER) demo --out out --output-interval 0.01
 
-# -m "not wheel": the wheel's install test takes minutes (pip, a cold zig cache); .ci/run runs it after
+# -m "not wheel": the wheel's install test takes minutes (pip, a cold zig cache); .ci/run runs it after,
+# and the doc snippets that run the paper's studies through the FMU (slow_snippets, several minutes)
 test: $(STAMP)
-	$(PY) -m pytest -m "not wheel"
+	$(PY) -m pytest -m "not wheel and not slow_snippets"
 
 paper: fmu
 	$(SHEARER) paper --out out/paper

@@ -52,5 +52,8 @@ def pytest_configure(config):
     # system_tools.require_tool: .ci/run installs valgrind after `make test`, then runs -m valgrind
     config.addinivalue_line("markers", "valgrind: memory tests under valgrind (skip without it, unless "
                                        "SHEARER_REQUIRE_TOOLS=valgrind; .ci/run installs it and runs them)")
+    config.addinivalue_line("markers", "slow_snippets: the doc snippets that run a minute or more each "
+                                       "(tests/test_doc_snippets.py: the paper's studies through the FMU, "
+                                       "make paper); make test leaves them out, .ci/run runs them")
     config.addinivalue_line("markers", "tsan: a C host and the native FMU built with -fsanitize=thread "
                                        "(.ci/run runs them again among its extra checks)")

@@ -37,6 +37,22 @@ def test_committed_trace_is_what_its_generator_makes():
         assert 0.6 * amplitude < spectrum[near].max() < 1.3 * amplitude
 
 
+LOGGER = ROOT / "examples" / "traces" / "logger_trace.csv"
+LOGGER_COLUMNS = {"time": "Zeit", "f1": "Fx_left", "f2": "Fy_left", "f3": "Fx_right", "f4": "Fy_right"}
+
+
+def test_the_logger_example_is_the_committed_trace_each_second_as_a_logger_writes_it():
+    """examples/traces/logger_trace.csv (docs/cosimulation.md's `shearer trace normalize` example):
+    its own names, `;` and decimal commas, ms and kN, CRLF; read, every row is the committed
+    trace's row of that second, the same floats (the units shift the decimal text)."""
+    raw = LOGGER.read_bytes()
+    assert raw.startswith(b"Zeit;Fx_left") and b"\r\nms;kN;kN;kN;kN\r\n" in raw and b"0,8;" in raw
+    logger, plain = TraceLoads.from_csv(LOGGER, columns=LOGGER_COLUMNS), TraceLoads.from_csv(TRACE)
+    assert np.asarray(logger.time).size == 31
+    assert np.asarray(logger.time).tobytes() == np.asarray(plain.time)[::100].tobytes()
+    assert np.asarray(logger.loads).tobytes() == np.asarray(plain.loads)[::100].tobytes()
+
+
 def test_make_trace_writes_exactly_the_committed_file(tmp_path):
     out = tmp_path / "trace.csv"
     subprocess.run([sys.executable, str(ROOT / "examples" / "make_trace.py"), "--out", str(out)],
