@@ -61,9 +61,9 @@ SYSTEMS = ("ShearerWithCuttingLoad", "ShearerWithCuttingLoadGuided", "ShearerWit
 # without those outputs gives: what docs/cosimulation.md's foreign-cylinder example runs.
 FORCE_ONLY = {"ShearerWithHydraulicsForceOnly": dict(pressure_dynamics=True, impedance=False),
               "ShearerWithSpringCylindersForceOnly": dict(pressure_dynamics=False, impedance=False)}
-# N/m per pick: the soft coal of shearer_studies.cutting_roof (SOFT_COAL), 0.6 of the machine's
-# regenerative boundary A = 3.36e4 N/m at 30 rpm (`shearer stability --preset machine`, docs/cutting.md);
-# the default 2e5 is 6 times past it and the loop chatters
+# N/m per pick: the soft coal of shearer_studies.cutting_roof (SOFT_COAL), 0.32 of the machine's
+# regenerative boundary A = 6.34e4 N/m at 30 rpm, the arm torques acting (`shearer stability --preset
+# machine`, docs/cutting.md); the default 2e5 is 3.15 times past it and the loop chatters
 DRUM_CUTTING_COAL = 2e4
 
 
