@@ -154,6 +154,9 @@ def test_run_fmu_takes_the_fmus_own_parameters(fixture, request, tmp_path, capsy
                  "--param", "zz=2", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--param nope, zz:" in err and "rk4_max_step" in err, err
+    assert main(["run", *common, "--fmu", str(fmu), "--param", "rk4_max_step=-1", "--out", str(tmp_path / "x")]) == 1
+    err = capsys.readouterr().err   # the FMU's own check of the value, named; not a --dt hint
+    assert err.count("\n") == 1 and "start values" in err and "rk4_max_step" in err and "--dt" not in err, err
     assert main(["run", *common, "--param", "rk4_max_step=2.5e-4", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "rk4_max_step: the FMU's own, which `run --fmu` takes" in err, err

@@ -96,6 +96,9 @@ def run(args) -> int:
             if error.partial and len(error.partial.get("time", ())):
                 _write_columns(error.partial, out / f"{stem}_partial.csv", stride)
                 kept = f"; the rows up to t = {float(error.partial['time'][-1]):.6g} s are in {out / f'{stem}_partial.csv'}"
+            if error.time is None:   # refused at initialization: a start value (--param, --preset), not --dt
+                raise checks.Refused(f"the FMU refused its start values: {error.reason} (--param, --preset)",
+                                     1) from error
             raise checks.Refused(f"--dt {args.dt:g}: the FMU refused a step: {error}{kept} (a discarded step "
                                  "is one past the model's bounds: try a smaller --dt; `shearer run` without "
                                  "--fmu names the time and coordinate)", 1) from error
