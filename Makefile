@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
+build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard fmu_src/shearer_fmi_glue/*.py) \
 		$(wildcard fmu_src/shim/*.c) $(wildcard fmu_src/native/*.h) \
 		$(wildcard shearer_core/*.py) $(wildcard shearer_core/_dostep.*) $(wildcard shearer_host/*.py)
 	$(SHEARER) build fmu
@@ -58,9 +58,10 @@ ssp-native: fmu-native
 demo: fmu
 	$(SHEARER) demo --out out --output-interval 0.01
 
-# -m "not wheel": the wheel's install test takes minutes (pip, a cold zig cache); .ci/run runs it after
+# -m "not wheel": the wheel's install test takes minutes (pip, a cold zig cache); .ci/run runs it after,
+# and the doc snippets that run the paper's studies through the FMU (slow_snippets, several minutes)
 test: $(STAMP)
-	$(PY) -m pytest -m "not wheel"
+	$(PY) -m pytest -m "not wheel and not slow_snippets"
 
 paper: fmu
 	$(SHEARER) paper --out out/paper
