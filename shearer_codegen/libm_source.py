@@ -336,29 +336,35 @@ def libm_reduced(t: float, shift: int) -> float:
     return libm_quadrant((n + shift) & 3, y_hi, y_lo)
 
 
-def shearer_sin(x: float) -> float:
-    """sin(x) for every double (error < 1 ulp; NaN for NaN and +-Inf)."""
+def libm_near_zero(x: float, shift: int) -> float:
+    """sin(x + shift pi/2), shift 0 (sin) or 1 (cos), for |x| < pi/4: the kernels, x itself or 1
+    below LIBM_TINY."""
+    t: float = abs(x)
+    if shift == 0:
+        return x if t < LIBM_TINY else libm_kernel_sin(x, 0.0, 0)
+    return 1.0 if t < LIBM_TINY else libm_kernel_cos(x, 0.0)
+
+
+def libm_sin_shifted(x: float, shift: int) -> float:
+    """sin(x + shift pi/2), shift 0 (sin) or 1 (cos), for every double (error < 1 ulp; NaN for NaN
+    and +-Inf): sin is odd, cos even, so both reduce |x|."""
     if x != x:
         return x
     t: float = abs(x)
     if t < LIBM_PIO4_BOUND:
-        if t < LIBM_TINY:
-            return x
-        return libm_kernel_sin(x, 0.0, 0)
-    v: float = libm_reduced(t, 0)
-    return -v if x < 0.0 else v
+        return libm_near_zero(x, shift)
+    v: float = libm_reduced(t, shift)
+    return -v if x < 0.0 and shift == 0 else v
+
+
+def shearer_sin(x: float) -> float:
+    """sin(x) for every double (error < 1 ulp; NaN for NaN and +-Inf)."""
+    return libm_sin_shifted(x, 0)
 
 
 def shearer_cos(x: float) -> float:
     """cos(x) for every double (error < 1 ulp; NaN for NaN and +-Inf)."""
-    if x != x:
-        return x
-    t: float = abs(x)
-    if t < LIBM_PIO4_BOUND:
-        if t < LIBM_TINY:
-            return 1.0
-        return libm_kernel_cos(x, 0.0)
-    return libm_reduced(t, 1)
+    return libm_sin_shifted(x, 1)
 
 
 def shearer_sincos(x: float) -> tuple[float, float]:
@@ -370,9 +376,7 @@ def shearer_sincos(x: float) -> tuple[float, float]:
         return x, x
     t: float = abs(x)
     if t < LIBM_PIO4_BOUND:
-        if t < LIBM_TINY:
-            return x, 1.0
-        return libm_kernel_sin(x, 0.0, 0), libm_kernel_cos(x, 0.0)
+        return libm_near_zero(x, 0), libm_near_zero(x, 1)
     s: float = LIBM_NAN
     c: float = LIBM_NAN
     n: int
