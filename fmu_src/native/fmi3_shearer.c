@@ -402,6 +402,25 @@ static int arrays_given(Instance *m, const fmi3ValueReference vr[], size_t nvr, 
     return scalars(m, nvr, nValues, function) && instance_arrays_given(m, vr, nvr, values, function);
 }
 
+/* 1 if a typed get may read its arrays now: outside intermediateUpdateMode, nValues scalars, vr
+   and values given (else logged). */
+static int readable_arrays(Component *k, const fmi3ValueReference vr[], size_t nvr, const void *values,
+                           size_t nValues, const char *function)
+{
+    return readable_now(k, function) && arrays_given(&k->core, vr, nvr, values, nValues, function);
+}
+
+/* 1 if a typed set may write its arrays now: nValues scalars, vr and values given, and in
+   intermediateUpdateMode every vr a requiredIntermediateVariable (else logged). */
+static int settable_arrays(Component *k, const fmi3ValueReference vr[], size_t nvr, const void *values,
+                           size_t nValues, const char *function)
+{
+    if (!arrays_given(&k->core, vr, nvr, values, nValues, function)) return 0;
+    for (size_t i = 0; i < nvr; i++)
+        if (!settable_in_intermediate_update(k, vr[i], function)) return 0;
+    return 1;
+}
+
 static int holds_time(const fmi3ValueReference vr[], size_t nvr)
 {
     for (size_t i = 0; i < nvr; i++)
@@ -409,94 +428,73 @@ static int holds_time(const fmi3ValueReference vr[], size_t nvr)
     return 0;
 }
 
-static fmi3Status get_float64(Instance *m, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
-                              size_t nValues)
-{
-    const char *function = "fmi3GetFloat64";
-    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
-    if (!holds_time(vr, nvr)) return (fmi3Status)instance_get_reals(m, vr, nvr, values, function);
-    for (size_t i = 0; i < nvr; i++) {   /* the independent variable is the front's */
-        if (vr[i] == VR_TIME) values[i] = m->s.time;
-        else if (instance_get_reals(m, &vr[i], 1, &values[i], function) != INSTANCE_OK) return fmi3Error;
-    }
-    return fmi3OK;
-}
-
 FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
     ENTER(fmi3GetFloat64);
-    if (!readable_now(k, "fmi3GetFloat64")) LEAVE(fmi3GetFloat64, fmi3Error);
-    LEAVE(fmi3GetFloat64, get_float64(m, valueReferences, nValueReferences, values, nValues));
-}
-
-static fmi3Status set_float64(Component *k, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[],
-                              size_t nValues)
-{
-    Instance *m = &k->core;
-    const char *function = "fmi3SetFloat64";
-    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] == VR_TIME)
-            return refused(m, function, "time (the independent variable) cannot be set");
-        if (m->s.mode == ST_CONTINUOUS_TIME_MODE && vr[i] < N_VARIABLES && VARIABLES[vr[i]].causality != C_INPUT) {
-            instance_log(m, INSTANCE_ERROR, "%s: %s is no continuous input: only those are set in "
-                         "continuousTimeMode", function, VARIABLES[vr[i]].name);
-            return fmi3Error;
-        }
-        if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
+    const char *function = "fmi3GetFloat64";
+    if (!readable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
+        LEAVE(fmi3GetFloat64, fmi3Error);
+    if (!holds_time(valueReferences, nValueReferences))
+        LEAVE(fmi3GetFloat64, instance_get_reals(m, valueReferences, nValueReferences, values, function));
+    for (size_t i = 0; i < nValueReferences; i++) {   /* the independent variable is the front's */
+        if (valueReferences[i] == VR_TIME) values[i] = m->s.time;
+        else if (instance_get_reals(m, &valueReferences[i], 1, &values[i], function) != INSTANCE_OK)
+            LEAVE(fmi3GetFloat64, fmi3Error);
     }
-    return (fmi3Status)instance_set_reals(m, vr, nvr, values, function);
+    LEAVE(fmi3GetFloat64, fmi3OK);
 }
 
 FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
     ENTER(fmi3SetFloat64);
-    LEAVE(fmi3SetFloat64, set_float64(k, valueReferences, nValueReferences, values, nValues));
-}
-
-static fmi3Status get_booleans(Instance *m, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
-                               size_t nValues)
-{
-    const char *function = "fmi3GetBoolean";
-    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
-    for (size_t i = 0; i < nvr; i++) {
-        int b = 0;
-        if (instance_get_boolean(m, vr[i], &b, function) != INSTANCE_OK) return fmi3Error;
-        values[i] = b ? fmi3True : fmi3False;
+    const char *function = "fmi3SetFloat64";
+    if (!settable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
+        LEAVE(fmi3SetFloat64, fmi3Error);
+    for (size_t i = 0; i < nValueReferences; i++) {
+        const fmi3ValueReference vr = valueReferences[i];
+        if (vr == VR_TIME)
+            LEAVE(fmi3SetFloat64, refused(m, function, "time (the independent variable) cannot be set"));
+        if (m->s.mode == ST_CONTINUOUS_TIME_MODE && vr < N_VARIABLES && VARIABLES[vr].causality != C_INPUT) {
+            instance_log(m, INSTANCE_ERROR, "%s: %s is no continuous input: only those are set in "
+                         "continuousTimeMode", function, VARIABLES[vr].name);
+            LEAVE(fmi3SetFloat64, fmi3Error);
+        }
     }
-    return fmi3OK;
+    LEAVE(fmi3SetFloat64, instance_set_reals(m, valueReferences, nValueReferences, values, function));
 }
 
 FMI3_Export fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, fmi3Boolean values[], size_t nValues)
 {
     ENTER(fmi3GetBoolean);
-    if (!readable_now(k, "fmi3GetBoolean")) LEAVE(fmi3GetBoolean, fmi3Error);
-    LEAVE(fmi3GetBoolean, get_booleans(m, valueReferences, nValueReferences, values, nValues));
-}
-
-static fmi3Status set_booleans(Component *k, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
-                               size_t nValues)
-{
-    Instance *m = &k->core;
-    const char *function = "fmi3SetBoolean";
-    fmi3Status status = fmi3OK;
-    if (!arrays_given(m, vr, nvr, values, nValues, function)) return fmi3Error;
-    for (size_t i = 0; i < nvr; i++)
-        if (!settable_in_intermediate_update(k, vr[i], function)) return fmi3Error;
-    for (size_t i = 0; i < nvr; i++)   /* every value checked first: a refused call sets none */
-        if (!instance_settable(m, vr[i], values[i] != fmi3False, T_BOOLEAN, function)) status = fmi3Error;
-    for (size_t i = 0; i < nvr && status == fmi3OK; i++) instance_set_boolean(m, vr[i], values[i] != fmi3False, function);
-    return status;
+    const char *function = "fmi3GetBoolean";
+    if (!readable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
+        LEAVE(fmi3GetBoolean, fmi3Error);
+    for (size_t i = 0; i < nValueReferences; i++) {
+        int b = 0;
+        if (instance_get_boolean(m, valueReferences[i], &b, function) != INSTANCE_OK)
+            LEAVE(fmi3GetBoolean, fmi3Error);
+        values[i] = b ? fmi3True : fmi3False;
+    }
+    LEAVE(fmi3GetBoolean, fmi3OK);
 }
 
 FMI3_Export fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
 {
     ENTER(fmi3SetBoolean);
-    LEAVE(fmi3SetBoolean, set_booleans(k, valueReferences, nValueReferences, values, nValues));
+    const char *function = "fmi3SetBoolean";
+    fmi3Status status = fmi3OK;
+    if (!settable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
+        LEAVE(fmi3SetBoolean, fmi3Error);
+    for (size_t i = 0; i < nValueReferences; i++)   /* every value checked first: a refused call sets none */
+        if (!instance_settable(m, valueReferences[i], values[i] != fmi3False, T_BOOLEAN, function))
+            status = fmi3Error;
+    for (size_t i = 0; i < nValueReferences && status == fmi3OK; i++)
+        instance_set_boolean(m, valueReferences[i], values[i] != fmi3False, function);
+    LEAVE(fmi3SetBoolean, status);
 }
 
 /* CoalShearer has Float64 and Boolean variables only: a value reference of any other type is
