@@ -13,6 +13,7 @@
 #ifndef FMI2_REGISTRY_H
 #define FMI2_REGISTRY_H
 
+#include <stdint.h>
 #include <stdlib.h>
 
 #if defined(_MSC_VER)
@@ -80,6 +81,16 @@ static int registry_remove(Registry *r, const void *p)
     }
     REGISTRY_UNLOCK(r);
     return p != NULL && found;
+}
+
+/* Frees p, which registry_remove(p) just took out (so this call is the one that frees it), and
+   its name (malloc'd, or NULL): its magic number cleared first, so that the memory, handed out
+   again, never reads as a live one. */
+static void free_unregistered(void *p, uint32_t *magic, char *name)
+{
+    *magic = 0;
+    free(name);
+    free(p);
 }
 
 #endif

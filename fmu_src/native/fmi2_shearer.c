@@ -161,9 +161,7 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
                        ALLOWED_TEXT_OF(&k->core, fmi2FreeInstance)))
         return;
     if (!registry_remove(&live_components, k)) return;
-    k->magic = 0;
-    free(k->name);
-    free(k);
+    free_unregistered(k, &k->magic, k->name);
 }
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,

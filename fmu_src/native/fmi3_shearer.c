@@ -307,8 +307,7 @@ FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
     }
     if (!(k->core.s.mode & MASK_fmi3FreeInstance)) return;
     if (!registry_remove(&live_components, k)) return;
-    k->magic = 0;
-    free(k);
+    free_unregistered(k, &k->magic, NULL);
 }
 
 FMI3_Export fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,

@@ -67,8 +67,7 @@ InstanceStatus instance_free_state(Instance *m, void **state, const char *functi
     if (!state || !*state) return INSTANCE_OK;   /* nothing to free */
     Snapshot *s = instance_state_of(m, *state, function);
     if (!s || !registry_remove(&live_states, s)) return INSTANCE_ERROR;
-    s->magic = 0;
-    free(s);
+    free_unregistered(s, &s->magic, NULL);
     *state = NULL;
     return INSTANCE_OK;
 }

@@ -324,10 +324,8 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     Shim *m = shim_of(c);   /* a second free, or a pointer never ours: not live, ignored */
     if (!m || !allowed(m, MASK_fmi2FreeInstance, "fmi2FreeInstance", ALLOWED_TEXT_fmi2FreeInstance)) return;
     if (!registry_remove(&live_instances, m)) return;
-    inner.FreeInstance(m->inner);
-    m->magic = 0;
-    free(m->name);
-    free(m);
+    inner.FreeInstance(m->inner);   /* first: it may still log through m */
+    free_unregistered(m, &m->magic, m->name);
 }
 
 /* -- life cycle, variables, step: forwarded ----------------------------------------------- */
@@ -538,6 +536,16 @@ static ShimState *state_of(Shim *m, fmi2FMUstate state, const char *function)
     return NULL;
 }
 
+/* The FMU state `state` of a call that writes to `out` (named `out_name`), else NULL (logged:
+   no FMU state of ours, or out NULL). */
+static ShimState *state_to_write(Shim *m, fmi2FMUstate state, const void *out, const char *out_name,
+                                 const char *function)
+{
+    ShimState *s = state_of(m, state, function);
+    if (s && !out) log_message(m, fmi2Error, "%s: %s is NULL", function, out_name);
+    return s && out ? s : NULL;
+}
+
 static ShimState *new_state(Shim *m, const char *function)
 {
     ShimState *s = calloc(1, sizeof *s);
@@ -554,8 +562,7 @@ static void free_state(Shim *m, ShimState *s)
 {
     if (!registry_remove(&live_states, s)) return;
     if (s->inner) inner.FreeFMUstate(m->inner, &s->inner);
-    s->magic = 0;
-    free(s);
+    free_unregistered(s, &s->magic, NULL);
 }
 
 /* Replace s's pythonfmu state by `fresh` (freeing the one it held). */
@@ -617,12 +624,8 @@ FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     ENTER(fmi2SerializedFMUstateSize);
-    ShimState *s = state_of(m, FMUstate, "fmi2SerializedFMUstateSize");
+    ShimState *s = state_to_write(m, FMUstate, size, "size", "fmi2SerializedFMUstateSize");
     if (!s) LEAVE(fmi2SerializedFMUstateSize, fmi2Error);
-    if (!size) {
-        log_message(m, fmi2Error, "fmi2SerializedFMUstateSize: size is NULL");
-        LEAVE(fmi2SerializedFMUstateSize, fmi2Error);
-    }
     LEAVE(fmi2SerializedFMUstateSize, inner.SerializedFMUstateSize(m->inner, s->inner, size));
 }
 
@@ -630,12 +633,8 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUst
                                              size_t size)
 {
     ENTER(fmi2SerializeFMUstate);
-    ShimState *s = state_of(m, FMUstate, "fmi2SerializeFMUstate");
+    ShimState *s = state_to_write(m, FMUstate, serializedState, "serializedState", "fmi2SerializeFMUstate");
     if (!s) LEAVE(fmi2SerializeFMUstate, fmi2Error);
-    if (!serializedState) {
-        log_message(m, fmi2Error, "fmi2SerializeFMUstate: serializedState is NULL");
-        LEAVE(fmi2SerializeFMUstate, fmi2Error);
-    }
     LEAVE(fmi2SerializeFMUstate, inner.SerializeFMUstate(m->inner, s->inner, serializedState, size));
 }
 
