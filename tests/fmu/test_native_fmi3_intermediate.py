@@ -310,14 +310,28 @@ def test_setting_a_variable_not_required_is_an_error_that_ends_the_step(fmi3_dir
     assert host.state() == before
 
 
-def test_reading_in_intermediate_update_is_refused(fmi3_dir):
+# The typed gets and sets share these checks (fmi3_shearer.c: readable_arrays, settable_arrays).
+@pytest.mark.parametrize("function, name, c_type", [("fmi3GetFloat64", "theta", ctypes.c_double),
+                                                    ("fmi3GetBoolean", "external_hydraulics", ctypes.c_bool)])
+def test_reading_in_intermediate_update_is_refused(fmi3_dir, function, name, c_type):
     def read(h, t):
-        value = ctypes.c_double()
-        return h.raw("fmi3GetFloat64", (ctypes.c_uint32 * 1)(VR["theta"]), ctypes.c_size_t(1), ctypes.byref(value),
+        value = c_type()
+        return h.raw(function, (ctypes.c_uint32 * 1)(VR[name]), ctypes.c_size_t(1), ctypes.byref(value),
                      ctypes.c_size_t(1))
     host, status, _ = _inside(fmi3_dir, read)
     assert host.statuses[0] == ERROR and status == ERROR
-    assert "fmi3GetFloat64: no intermediate outputs (intermediateVariableGetAllowed = false)" in host.log.errors()
+    assert f"{function}: no intermediate outputs (intermediateVariableGetAllowed = false)" in host.log.errors()
+
+
+def test_setting_a_boolean_in_intermediate_update_is_refused(fmi3_dir):
+    def write(h, t):
+        return h.raw("fmi3SetBoolean", (ctypes.c_uint32 * 1)(VR["external_hydraulics"]), ctypes.c_size_t(1),
+                     (ctypes.c_bool * 1)(True), ctypes.c_size_t(1))
+    host, status, before = _inside(fmi3_dir, write)
+    assert host.statuses[0] == ERROR and status == ERROR
+    assert ("fmi3SetBoolean: external_hydraulics is not among the requiredIntermediateVariables"
+            in host.log.errors())
+    assert host.state() == before
 
 
 @pytest.mark.parametrize("function", ["fmi3FreeInstance", "fmi3Terminate", "fmi3Reset", "fmi3GetFMUState",
