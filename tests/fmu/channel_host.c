@@ -5,7 +5,8 @@
    Instantiates the DerivativeProbe FMU, initializes it, sets f1 = 1 and f2 = 2 and f1's first
    and second derivatives 3 and 4, steps 0.5 s, then reads u, u's derivatives (orders 2, 1), the
    directional derivative of (u, s1) for the seed (1, 10) on (f1, f2), and one refused call
-   (s1's output derivative), then calls with NULL arrays. Each refusal leaves the instance in the
+   (s1's output derivative), then calls with NULL arrays and an FMU state's size and bytes
+   asked into NULL. Each refusal leaves the instance in the
    error state (FMI 2.0.5, 2.1.3), so fmi2Reset and a new initialization follow it. Prints one JSON line per call ({"call", "status", "values"}) and
    per log message ({"status", "log"}). Run with the `shearer host-env` settings. */
 #include <dlfcn.h>
@@ -78,6 +79,11 @@ int main(int argc, char **argv)
     fmi2ResetTYPE *reset = (fmi2ResetTYPE *)symbol(library, "fmi2Reset");
     fmi2TerminateTYPE *terminate = (fmi2TerminateTYPE *)symbol(library, "fmi2Terminate");
     fmi2FreeInstanceTYPE *free_instance = (fmi2FreeInstanceTYPE *)symbol(library, "fmi2FreeInstance");
+    fmi2GetFMUstateTYPE *get_state = (fmi2GetFMUstateTYPE *)symbol(library, "fmi2GetFMUstate");
+    fmi2FreeFMUstateTYPE *free_state = (fmi2FreeFMUstateTYPE *)symbol(library, "fmi2FreeFMUstate");
+    fmi2SerializedFMUstateSizeTYPE *state_size =
+        (fmi2SerializedFMUstateSizeTYPE *)symbol(library, "fmi2SerializedFMUstateSize");
+    fmi2SerializeFMUstateTYPE *serialize = (fmi2SerializeFMUstateTYPE *)symbol(library, "fmi2SerializeFMUstate");
 
     fmi2ValueReference f1 = (fmi2ValueReference)atoi(argv[4]), f2 = (fmi2ValueReference)atoi(argv[5]);
     fmi2ValueReference u = (fmi2ValueReference)atoi(argv[6]), s1 = (fmi2ValueReference)atoi(argv[7]);
@@ -115,6 +121,13 @@ int main(int argc, char **argv)
     failed |= AGAIN();
     report("null_directional", directional(c, outputs, 1, NULL, 1, seed, read), NULL, 0);
     failed |= AGAIN();
+    fmi2FMUstate state = NULL;
+    failed |= get_state(c, &state) > fmi2Warning;
+    report("null_state_size", state_size(c, state, NULL), NULL, 0);
+    failed |= AGAIN();
+    report("null_serialize", serialize(c, state, NULL, 16), NULL, 0);
+    failed |= AGAIN();
+    failed |= free_state(c, &state) > fmi2Warning;
     failed |= terminate(c) > fmi2Warning;
     free_instance(c);
     return failed;

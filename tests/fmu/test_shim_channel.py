@@ -214,6 +214,8 @@ def test_the_channel_in_a_c_host(probe_fmu, tmp_path):
     for call, words in [("null_get_real", "fmi2GetReal: refused, vr is NULL with nvr = 1"),
                         ("null_set_input_derivatives", "fmi2SetRealInputDerivatives: refused, order is NULL"),
                         ("null_get_output_derivatives", "fmi2GetRealOutputDerivatives: refused, value is NULL"),
-                        ("null_directional", "fmi2GetDirectionalDerivative: refused, vKnown_ref is NULL")]:
+                        ("null_directional", "fmi2GetDirectionalDerivative: refused, vKnown_ref is NULL"),
+                        ("null_state_size", "fmi2SerializedFMUstateSize: size is NULL"),
+                        ("null_serialize", "fmi2SerializeFMUstate: serializedState is NULL")]:
         assert calls[call]["status"] == ERROR
         assert any(log["status"] == ERROR and words in log["log"] for log in logs), call
