@@ -323,7 +323,7 @@ FORWARD_TO_INSTANCE(fmi2GetFMUstate, instance_get_state, FMUstate)
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     ENTER(fmi2SetFMUstate);
-    LEAVE(fmi2SetFMUstate, instance_set_state(m, FMUstate, "setting the FMU state failed, the instance is unchanged"));
+    LEAVE(fmi2SetFMUstate, instance_set_state(m, FMUstate));
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)

@@ -635,7 +635,7 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
 {
     ENTER(fmi3SetFMUState);
     /* the instance refuses a state of the other interface type (Snapshot.model_exchange) */
-    LEAVE(fmi3SetFMUState, instance_set_state(m, FMUState, "setting the FMU state failed, the instance is unchanged"));
+    LEAVE(fmi3SetFMUState, instance_set_state(m, FMUState));
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)

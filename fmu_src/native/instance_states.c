@@ -48,8 +48,9 @@ InstanceStatus instance_get_state(Instance *m, void **state, const char *functio
     return INSTANCE_OK;
 }
 
-InstanceStatus instance_set_state(Instance *m, void *state, const char *function)
+InstanceStatus instance_set_state(Instance *m, void *state)
 {
+    const char *function = "setting the FMU state failed, the instance is unchanged";
     Snapshot *s = instance_state_of(m, state, function);
     if (!s) return INSTANCE_ERROR;
     if (s->model_exchange != m->s.model_exchange) {

@@ -166,8 +166,9 @@ InstanceStatus instance_get_directional_derivative(Instance *m, const unsigned i
 Snapshot *instance_state_of(Instance *m, void *state, const char *function);
 /* *state (a new one if NULL) := the instance's. */
 InstanceStatus instance_get_state(Instance *m, void **state, const char *function);
-/* The instance := state (its life-cycle state too); `function`: the words of a refusal. */
-InstanceStatus instance_set_state(Instance *m, void *state, const char *function);
+/* The instance := state (its life-cycle state too); a refusal says "setting the FMU state
+   failed, the instance is unchanged", in both fronts' words. */
+InstanceStatus instance_set_state(Instance *m, void *state);
 /* Free *state (NULL or *state NULL: nothing to free) and set it NULL. */
 InstanceStatus instance_free_state(Instance *m, void **state, const char *function);
 InstanceStatus instance_serialized_size(Instance *m, void *state, size_t *size, const char *function);
