@@ -48,8 +48,9 @@ InstanceStatus instance_get_state(Instance *m, void **state, const char *functio
     return INSTANCE_OK;
 }
 
-InstanceStatus instance_set_state(Instance *m, void *state, const char *function)
+InstanceStatus instance_set_state(Instance *m, void *state)
 {
+    const char *function = "setting the FMU state failed, the instance is unchanged";
     Snapshot *s = instance_state_of(m, state, function);
     if (!s) return INSTANCE_ERROR;
     if (s->model_exchange != m->s.model_exchange) {
@@ -67,8 +68,7 @@ InstanceStatus instance_free_state(Instance *m, void **state, const char *functi
     if (!state || !*state) return INSTANCE_OK;   /* nothing to free */
     Snapshot *s = instance_state_of(m, *state, function);
     if (!s || !registry_remove(&live_states, s)) return INSTANCE_ERROR;
-    s->magic = 0;
-    free(s);
+    free_unregistered(s, &s->magic, NULL);
     *state = NULL;
     return INSTANCE_OK;
 }
