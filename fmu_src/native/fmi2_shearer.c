@@ -237,22 +237,19 @@ FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference 
     LEAVE(fmi2SetBoolean, status);
 }
 
-/* CoalShearer has no Integer or String variable: any value reference is refused. */
-FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      fmi2Integer value[])
-FORWARD_TO_INSTANCE(fmi2GetInteger, instance_no_variable_of_type, vr, nvr, value, T_INTEGER)
-
-FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                      const fmi2Integer value[])
-FORWARD_TO_INSTANCE(fmi2SetInteger, instance_no_variable_of_type, vr, nvr, value, T_INTEGER)
-
-FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     fmi2String value[])
-FORWARD_TO_INSTANCE(fmi2GetString, instance_no_variable_of_type, vr, nvr, value, T_STRING)
-
-FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                     const fmi2String value[])
-FORWARD_TO_INSTANCE(fmi2SetString, instance_no_variable_of_type, vr, nvr, value, T_STRING)
+/* CoalShearer has no Integer or String variable: any value reference is refused
+   (fmi2GetInteger, fmi2SetInteger, fmi2GetString, fmi2SetString; as the FMI 3.0 front's
+   NO_VARIABLES_OF_TYPE). */
+#define NO_VARIABLES_OF_TYPE(T, VALUE_TYPE, KIND)                                                              \
+    FMI2_Export fmi2Status fmi2Get##T(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,             \
+                                      VALUE_TYPE value[])                                                     \
+    FORWARD_TO_INSTANCE(fmi2Get##T, instance_no_variable_of_type, vr, nvr, value, KIND)                       \
+    FMI2_Export fmi2Status fmi2Set##T(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,             \
+                                      const VALUE_TYPE value[])                                               \
+    FORWARD_TO_INSTANCE(fmi2Set##T, instance_no_variable_of_type, vr, nvr, value, KIND)
+NO_VARIABLES_OF_TYPE(Integer, fmi2Integer, T_INTEGER)
+NO_VARIABLES_OF_TYPE(String, fmi2String, T_STRING)
+#undef NO_VARIABLES_OF_TYPE
 
 /* -- the step --------------------------------------------------------------------------------- */
 
