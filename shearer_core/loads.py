@@ -48,9 +48,28 @@ class HarmonicLoads:
             object.__setattr__(self, name, _four(getattr(self, name), name))
 
     def __call__(self, t):
+        """f(t) (N): shape (4,) for a scalar t, t.shape + (4,) for an array.
+
+        Each distinct (F0_i, F_i, omega_i, beta_i) is evaluated once, in place on one
+        column's buffer: the same operations in the same order as F0 + F sin(omega t + beta)
+        over the outer product, so the same bits, with half the sin calls for the paper's
+        loads (f1 = f3, f2 = f4) and no (N, 4) temporaries."""
         t = np.asarray(t, dtype=float)
-        F0, F, omega, beta = (np.array(getattr(self, n)) for n in ("F0", "F", "omega", "beta"))
-        return F0 + F * np.sin(np.multiply.outer(t, omega) + beta)
+        out = np.empty(t.shape + (4,))
+        first = {}   # the bits of (F0_i, F_i, omega_i, beta_i) -> the column that holds them (0.0 is not -0.0)
+        for i, (F0, F, omega, beta) in enumerate(zip(self.F0, self.F, self.omega, self.beta)):
+            key = tuple(map(float.hex, (F0, F, omega, beta)))
+            if key in first:
+                out[..., i] = out[..., first[key]]
+                continue
+            first[key] = i
+            wave = np.multiply(t, omega, out=np.empty(t.shape))
+            wave += beta
+            np.sin(wave, out=wave)
+            wave *= F
+            wave += F0
+            out[..., i] = wave
+        return out
 
     def derivative(self, t, order=1):
         """d^order f / dt^order at t, exactly (N/s^order): F omega^order times sin, cos,

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from compare import same_bits
 
 from shearer_core import HarmonicLoads, TraceLoads
 from shearer_core.loads import write_trace_csv
@@ -35,6 +36,25 @@ def test_harmonic_loads_evaluate_arrays_of_times():
     assert np.asarray(loads(1.5)).shape == (4,)
     for row, t in zip(table, times):
         assert row == pytest.approx(loads(float(t)), rel=1e-15)
+
+
+def eq8_outer(t, loads):
+    """Eq. 8 over the outer product of times and coefficients, as HarmonicLoads evaluated it
+    before it shared the sin of equal loads: the bits simulate's loads had then."""
+    F0, F, omega, beta = (np.array(getattr(loads, n)) for n in ("F0", "F", "omega", "beta"))
+    return F0 + F * np.sin(np.multiply.outer(np.asarray(t, dtype=float), omega) + beta)
+
+
+@pytest.mark.parametrize("loads", [
+    HarmonicLoads(),                                                    # f1 = f3, f2 = f4: two sin columns
+    HarmonicLoads(F0=(1, 2, 3, 4.5), F=(3, 4, 5, 6), omega=(1.1, 2.3, 6, 7e3), beta=(0.3, 1, 2, -3)),
+    HarmonicLoads(F0=(-0.0, 0.0, 0.0, 0.0), F=(-0.0, -0.0, 1e300, 1e300), omega=(0.0,) * 4, beta=(0.0,) * 4),
+], ids=["paper", "distinct", "signed-zeros"])
+def test_harmonic_loads_have_the_bits_of_eq8_over_the_outer_product(loads):
+    times = np.arange(2 * 300_000 + 1) * (1e-4 / 2)    # simulate's stage times, 30 s at 1e-4 s
+    for t in (times, times[:7], times[:0], times[:6].reshape(2, 3), 0.3, [0.1, 0.2]):
+        got, expected = loads(t), eq8_outer(t, loads)
+        assert got.shape == expected.shape and same_bits(got, expected)
 
 
 @pytest.mark.parametrize("changes, word", [
