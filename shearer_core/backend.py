@@ -151,7 +151,12 @@ class NumbaBackend(PythonBackend):
                                 derivatives_in_use=rated)
         self.outputs = _rebound(jit, dostep.outputs, observables_into=obs, port_strokes_into=strokes,
                                 port_forces_into=forces, _effective_params=effective)
-        check = _rebound(inline, dostep.check_state, state_code=state_code, _effective_params=effective)
+        # simulate's check of every state: the observables inlined there too (no call or views
+        # per row, about a third less time per row in bench/bench_targets.py; the same code, so
+        # the same bits); do_step's once-a-step check keeps the shared compiled function.
+        row_state_code = _rebound(inline, dostep.state_code,
+                                  observables_into=_rebound(inline, _kernel.observables_into, **libm))
+        check = _rebound(inline, dostep.check_state, state_code=row_state_code, _effective_params=effective)
         self.first_refused = _rebound(jit, trajectory_check.first_refused, check_state=check)
 
     @staticmethod
