@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py fmu_src/shearer_fmi_glue.py \
+build/CoalShearer.fmu: $(STAMP) fmu_src/coal_shearer_fmu.py $(wildcard fmu_src/shearer_fmi_glue/*.py) \
 		$(wildcard fmu_src/shim/*.c) $(wildcard fmu_src/native/*.h) \
 		$(wildcard shearer_core/*.py) $(wildcard shearer_core/_dostep.*) $(wildcard shearer_host/*.py)
 	$(SHEARER) build fmu
