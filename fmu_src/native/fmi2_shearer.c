@@ -173,11 +173,7 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranc
                                                "fmi2SetupExperiment"));
 }
 
-FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
-{
-    ENTER(fmi2EnterInitializationMode);
-    LEAVE(fmi2EnterInitializationMode, fmi2OK);
-}
+LIFE_CYCLE_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, fmi2EnterInitializationMode)
 
 /* Invalid parameters or initial state: fmi2Error (the error state), the reason logged and
    repeated by every call refused in that state until fmi2Reset. */
@@ -187,11 +183,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     LEAVE(fmi2ExitInitializationMode, instance_exit_initialization(m));
 }
 
-FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
-{
-    ENTER(fmi2Terminate);
-    LEAVE(fmi2Terminate, fmi2OK);
-}
+LIFE_CYCLE_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, fmi2Terminate)
 
 FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
 {
@@ -314,41 +306,17 @@ FORWARD_TO_INSTANCE(fmi2GetDirectionalDerivative, instance_get_directional_deriv
 
 /* -- FMU state -------------------------------------------------------------------------------- */
 
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-FORWARD_TO_INSTANCE(fmi2GetFMUstate, instance_get_state, FMUstate)
-
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
-{
-    ENTER(fmi2SetFMUstate);
-    LEAVE(fmi2SetFMUstate, instance_set_state(m, FMUstate));
-}
-
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-FORWARD_TO_INSTANCE(fmi2FreeFMUstate, instance_free_state, FMUstate)
-
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-FORWARD_TO_INSTANCE(fmi2SerializedFMUstateSize, instance_serialized_size, FMUstate, size)
-
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
-                                             size_t size)
-FORWARD_TO_INSTANCE(fmi2SerializeFMUstate, instance_serialize, FMUstate, serializedState, size)
-
-/* Only states an FMU state can hold in the instance's FMI 2.0 life cycle are accepted. */
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                               fmi2FMUstate *FMUstate)
-FORWARD_TO_INSTANCE(fmi2DeSerializeFMUstate, instance_deserialize,
-                    serializedState, size, FMUstate, m->s.model_exchange ? ME_ST_SAVABLE : ST_SAVABLE)
+/* Only states an FMU state can hold in the instance's FMI 2.0 life cycle are deserialized. */
+FMU_STATE_FUNCTIONS(FMI2_Export, fmi2Status, fmi2Component c, fmi2FMUstate, fmi2Byte,
+                    fmi2GetFMUstate, fmi2SetFMUstate, fmi2FreeFMUstate, fmi2SerializedFMUstateSize,
+                    fmi2SerializeFMUstate, fmi2DeSerializeFMUstate, m->s.model_exchange ? ME_ST_SAVABLE : ST_SAVABLE)
 
 /* -- Model Exchange ------------------------------------------------------------------------------
    No events: the loads and the port are continuous inputs and nothing in the model switches, so
    there are no event indicators, no time events, and an event iteration needs no new discrete
    states. */
 
-FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c)
-{
-    ENTER(fmi2EnterEventMode);
-    LEAVE(fmi2EnterEventMode, fmi2OK);
-}
+LIFE_CYCLE_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, fmi2EnterEventMode)
 
 FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
 {
@@ -366,11 +334,7 @@ FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eve
     LEAVE(fmi2NewDiscreteStates, fmi2OK);
 }
 
-FMI2_Export fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
-{
-    ENTER(fmi2EnterContinuousTimeMode);
-    LEAVE(fmi2EnterContinuousTimeMode, fmi2OK);
-}
+LIFE_CYCLE_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, fmi2EnterContinuousTimeMode)
 
 FMI2_Export fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                                    fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)

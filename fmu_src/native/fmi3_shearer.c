@@ -348,11 +348,7 @@ FMI3_Export fmi3Status fmi3EnterEventMode(fmi3Instance instance)
     LEAVE(fmi3EnterEventMode, fmi3OK);
 }
 
-FMI3_Export fmi3Status fmi3Terminate(fmi3Instance instance)
-{
-    ENTER(fmi3Terminate);
-    LEAVE(fmi3Terminate, fmi3OK);
-}
+LIFE_CYCLE_FUNCTION(FMI3_Export, fmi3Status, fmi3Instance instance, fmi3Terminate)
 
 FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
 {
@@ -420,6 +416,14 @@ static int settable_arrays(Component *k, const fmi3ValueReference vr[], size_t n
     return 1;
 }
 
+/* The first lines of a typed get or set F: ENTER(F), `function` F's name for the messages, and
+   the standard's valueReferences, values and their sizes checked by `usable` (readable_arrays
+   or settable_arrays), one entry for the four. */
+#define ENTER_TYPED(F, usable) \
+    ENTER(F); \
+    const char *const function = #F; \
+    if (!usable(k, valueReferences, nValueReferences, values, nValues, function)) LEAVE(F, fmi3Error)
+
 static int holds_time(const fmi3ValueReference vr[], size_t nvr)
 {
     for (size_t i = 0; i < nvr; i++)
@@ -430,10 +434,7 @@ static int holds_time(const fmi3ValueReference vr[], size_t nvr)
 FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
-    ENTER(fmi3GetFloat64);
-    const char *function = "fmi3GetFloat64";
-    if (!readable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
-        LEAVE(fmi3GetFloat64, fmi3Error);
+    ENTER_TYPED(fmi3GetFloat64, readable_arrays);
     if (!holds_time(valueReferences, nValueReferences))
         LEAVE(fmi3GetFloat64, instance_get_reals(m, valueReferences, nValueReferences, values, function));
     for (size_t i = 0; i < nValueReferences; i++) {   /* the independent variable is the front's */
@@ -447,10 +448,7 @@ FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueRefe
 FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
-    ENTER(fmi3SetFloat64);
-    const char *function = "fmi3SetFloat64";
-    if (!settable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
-        LEAVE(fmi3SetFloat64, fmi3Error);
+    ENTER_TYPED(fmi3SetFloat64, settable_arrays);
     for (size_t i = 0; i < nValueReferences; i++) {
         const fmi3ValueReference vr = valueReferences[i];
         if (vr == VR_TIME)
@@ -467,10 +465,7 @@ FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueRefe
 FMI3_Export fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, fmi3Boolean values[], size_t nValues)
 {
-    ENTER(fmi3GetBoolean);
-    const char *function = "fmi3GetBoolean";
-    if (!readable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
-        LEAVE(fmi3GetBoolean, fmi3Error);
+    ENTER_TYPED(fmi3GetBoolean, readable_arrays);
     for (size_t i = 0; i < nValueReferences; i++) {
         int b = 0;
         if (instance_get_boolean(m, valueReferences[i], &b, function) != INSTANCE_OK)
@@ -483,11 +478,8 @@ FMI3_Export fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueRefe
 FMI3_Export fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
 {
-    ENTER(fmi3SetBoolean);
-    const char *function = "fmi3SetBoolean";
+    ENTER_TYPED(fmi3SetBoolean, settable_arrays);
     fmi3Status status = fmi3OK;
-    if (!settable_arrays(k, valueReferences, nValueReferences, values, nValues, function))
-        LEAVE(fmi3SetBoolean, fmi3Error);
     for (size_t i = 0; i < nValueReferences; i++)   /* every value checked first: a refused call sets none */
         if (!instance_settable(m, valueReferences[i], values[i] != fmi3False, T_BOOLEAN, function))
             status = fmi3Error;
@@ -628,30 +620,10 @@ FMI3_Export fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3Va
 
 /* -- FMU state (the instance's: the same bytes layout as FMI 2.0, this build's token) ----------- */
 
-FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-FORWARD_TO_INSTANCE(fmi3GetFMUState, instance_get_state, FMUState)
-
-FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
-{
-    ENTER(fmi3SetFMUState);
-    /* the instance refuses a state of the other interface type (Snapshot.model_exchange) */
-    LEAVE(fmi3SetFMUState, instance_set_state(m, FMUState));
-}
-
-FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
-FORWARD_TO_INSTANCE(fmi3FreeFMUState, instance_free_state, FMUState)
-
-FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
-FORWARD_TO_INSTANCE(fmi3SerializedFMUStateSize, instance_serialized_size, FMUState, size)
-
-FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
-                                             fmi3Byte serializedState[], size_t size)
-FORWARD_TO_INSTANCE(fmi3SerializeFMUState, instance_serialize, FMUState, serializedState, size)
-
-FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
-                                               fmi3FMUState *FMUState)
-FORWARD_TO_INSTANCE(fmi3DeserializeFMUState, instance_deserialize,
-                    serializedState, size, FMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE)
+/* The instance refuses a state of the other interface type (Snapshot.model_exchange). */
+FMU_STATE_FUNCTIONS(FMI3_Export, fmi3Status, fmi3Instance instance, fmi3FMUState, fmi3Byte,
+                    fmi3GetFMUState, fmi3SetFMUState, fmi3FreeFMUState, fmi3SerializedFMUStateSize,
+                    fmi3SerializeFMUState, fmi3DeserializeFMUState, k->interface == IF_ME ? ME_SAVABLE : CS_SAVABLE)
 
 /* -- partial derivatives -------------------------------------------------------------------- */
 
@@ -752,11 +724,7 @@ FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boole
 
 /* -- Model Exchange: the continuous states are the outputs u .. phi2_dot, no events ------------ */
 
-FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
-{
-    ENTER(fmi3EnterContinuousTimeMode);
-    LEAVE(fmi3EnterContinuousTimeMode, fmi3OK);
-}
+LIFE_CYCLE_FUNCTION(FMI3_Export, fmi3Status, fmi3Instance instance, fmi3EnterContinuousTimeMode)
 
 /* Nothing to do after an integrator step (needsCompletedIntegratorStep="false"); never an event. */
 FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -775,28 +743,17 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 FORWARD_TO_INSTANCE(fmi3SetTime, instance_set_time, time)
 
-FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-                                               size_t nContinuousStates)
-FORWARD_TO_INSTANCE(fmi3SetContinuousStates, instance_set_continuous_states,
-                    continuousStates, nContinuousStates)
+/* The Model Exchange arrays of n Float64 the instance reads or fills: the same forward but for
+   the names, written once (fmi3Functions.h checks each definition against its prototype). */
+#define ME_ARRAY_FUNCTION(F, implementation, element) \
+    FMI3_Export fmi3Status F(fmi3Instance instance, element values[], size_t nValues) \
+    FORWARD_TO_INSTANCE(F, implementation, values, nValues)
 
-FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
-                                                         size_t nContinuousStates)
-FORWARD_TO_INSTANCE(fmi3GetContinuousStateDerivatives, instance_get_derivatives,
-                    derivatives, nContinuousStates)
-
-FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
-                                              size_t nEventIndicators)
-FORWARD_TO_INSTANCE(fmi3GetEventIndicators, instance_get_event_indicators, eventIndicators, nEventIndicators)
-
-FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
-                                               size_t nContinuousStates)
-FORWARD_TO_INSTANCE(fmi3GetContinuousStates, instance_get_continuous_states,
-                    continuousStates, nContinuousStates)
-
-FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-                                                         size_t nContinuousStates)
-FORWARD_TO_INSTANCE(fmi3GetNominalsOfContinuousStates, instance_get_nominals, nominals, nContinuousStates)
+ME_ARRAY_FUNCTION(fmi3SetContinuousStates, instance_set_continuous_states, const fmi3Float64)
+ME_ARRAY_FUNCTION(fmi3GetContinuousStateDerivatives, instance_get_derivatives, fmi3Float64)
+ME_ARRAY_FUNCTION(fmi3GetEventIndicators, instance_get_event_indicators, fmi3Float64)
+ME_ARRAY_FUNCTION(fmi3GetContinuousStates, instance_get_continuous_states, fmi3Float64)
+ME_ARRAY_FUNCTION(fmi3GetNominalsOfContinuousStates, instance_get_nominals, fmi3Float64)
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
@@ -819,11 +776,8 @@ FMI3_Export fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, si
 
 /* -- Co-Simulation ---------------------------------------------------------------------------- */
 
-FMI3_Export fmi3Status fmi3EnterStepMode(fmi3Instance instance)
-{
-    ENTER(fmi3EnterStepMode);   /* only from eventMode, which a Co-Simulation instance never enters */
-    LEAVE(fmi3EnterStepMode, fmi3OK);
-}
+/* Only from eventMode, which a Co-Simulation instance never enters. */
+LIFE_CYCLE_FUNCTION(FMI3_Export, fmi3Status, fmi3Instance instance, fmi3EnterStepMode)
 
 FMI3_Export fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                                 size_t nValueReferences, const fmi3Int32 orders[],

@@ -41,6 +41,39 @@ typedef void (*InstanceLogger)(void *context, InstanceStatus status, const char 
         LEAVE(F, call(m, __VA_ARGS__, #F)); \
     }
 
+/* A front's function F that only moves through the life cycle (fmi2Terminate, fmi3EnterStepMode,
+   ...): its ENTER(F) and LEAVE(F, OK) alone. EXPORT, STATUS: the front's export macro and status
+   type; INSTANCE: its first parameter as its ENTER reads it. */
+#define LIFE_CYCLE_FUNCTION(EXPORT, STATUS, INSTANCE, F) \
+    EXPORT STATUS F(INSTANCE) \
+    { \
+        ENTER(F); \
+        LEAVE(F, INSTANCE_OK); \
+    }
+
+/* A front's six FMU-state functions: in FMI 2.0 and 3.0 the same forwards to the instance but
+   for their names and types, so written once here. The front names each function it exports
+   (its fmiXFunctions.h checks each definition against the standard's prototype) and gives
+   EXPORT, STATUS, FMU_STATE, BYTE: its export macro and types; INSTANCE: its first parameter as
+   its ENTER reads it; SAVABLE: the life-cycle states an FMU state may hold (instance_deserialize). */
+#define FMU_STATE_FUNCTIONS(EXPORT, STATUS, INSTANCE, FMU_STATE, BYTE, GET, SET, FREE, SERIALIZED_SIZE, SERIALIZE, \
+                            DESERIALIZE, SAVABLE) \
+    EXPORT STATUS GET(INSTANCE, FMU_STATE *FMUState) \
+    FORWARD_TO_INSTANCE(GET, instance_get_state, FMUState) \
+    EXPORT STATUS SET(INSTANCE, FMU_STATE FMUState) \
+    { \
+        ENTER(SET); \
+        LEAVE(SET, instance_set_state(m, FMUState)); \
+    } \
+    EXPORT STATUS FREE(INSTANCE, FMU_STATE *FMUState) \
+    FORWARD_TO_INSTANCE(FREE, instance_free_state, FMUState) \
+    EXPORT STATUS SERIALIZED_SIZE(INSTANCE, FMU_STATE FMUState, size_t *size) \
+    FORWARD_TO_INSTANCE(SERIALIZED_SIZE, instance_serialized_size, FMUState, size) \
+    EXPORT STATUS SERIALIZE(INSTANCE, FMU_STATE FMUState, BYTE serializedState[], size_t size) \
+    FORWARD_TO_INSTANCE(SERIALIZE, instance_serialize, FMUState, serializedState, size) \
+    EXPORT STATUS DESERIALIZE(INSTANCE, const BYTE serializedState[], size_t size, FMU_STATE *FMUState) \
+    FORWARD_TO_INSTANCE(DESERIALIZE, instance_deserialize, serializedState, size, FMUState, SAVABLE)
+
 /* Beside the config's T_REAL, T_BOOLEAN: types no variable has (for the refusals' words). */
 enum { T_INTEGER = 2, T_STRING = 3 };
 
