@@ -204,7 +204,8 @@ static fmi3Instance instantiate(int interface, fmi3String instanceName, fmi3Stri
    description): f1..f4, F_cyl1, F_cyl2. */
 static int intermediate_input(fmi3ValueReference vr)
 {
-    return vr >= VR_INPUTS && vr < VR_INPUTS + N_FMU_INPUTS && INPUT_SLOTS[vr - VR_INPUTS] < SHEARER_N_RATED;
+    const fmi3ValueReference i = vr - VR_INPUTS;   /* unsigned: a vr below VR_INPUTS wraps past the inputs */
+    return i < N_FMU_INPUTS && INPUT_SLOTS[i] < SHEARER_N_RATED;
 }
 
 /* 0 if the requiredIntermediateVariables are usable, else 1 and why. */

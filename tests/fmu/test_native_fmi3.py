@@ -27,6 +27,7 @@ import pytest
 
 from compare import same_bits
 from cosim_tools import fmpy_input_run
+from system_tools import require_tool
 from test_wine import N_STEPS, PRESET_NAMES, fmu_case, run_host
 from shearer_core.interface import OUTPUTS, VARIABLES
 from shearer_host import native, toolchain
@@ -93,6 +94,20 @@ def test_the_fmi3_front_compiles_without_a_warning(fmi3_dir, tmp_path, target):
                            "-Werror", f"-I{sources}", "-c", str(sources / native.FMI3.front.name),
                            "-o", str(tmp_path / "front.o")], capture_output=True, text=True)
     assert done.returncode == 0 and not done.stderr, done.stderr
+
+
+def test_both_fronts_and_the_instance_layer_compile_without_a_warning_with_gcc(fmi3_dir, native_shearer_fmu,
+                                                                              tmp_path):
+    """The hand-written C of both FMUs, as above, with the host's gcc: it warns where clang does
+    not (-Wtype-limits, in -Wextra)."""
+    gcc = require_tool("gcc", "the native FMUs' C is held free of gcc's warnings too")
+    fmi2_dir = _extract(native_shearer_fmu, tmp_path / "fmi2")
+    for fmi, sources in ((2, fmi2_dir / "sources"), (3, fmi3_dir / "sources")):
+        for name in native.hand_written(fmi):
+            done = subprocess.run([gcc, *native.CFLAGS, "-Wall", "-Wextra", *native.WARNINGS[name], "-Werror",
+                                   f"-I{sources}", "-c", str(sources / name), "-o", str(tmp_path / "unit.o")],
+                                  capture_output=True, text=True)
+            assert done.returncode == 0 and not done.stderr, f"FMI {fmi} {name}: {done.stderr}"
 
 
 # -- the same bits as FMI 2.0 -------------------------------------------------------------------
