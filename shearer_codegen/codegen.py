@@ -21,7 +21,7 @@ import sympy as sp
 
 from . import derivation, equations, libm
 from .equations import (OBSERVABLES, KernelPrinter, cse, emit_assignments, observables_lines,
-                        port_forces_lines, port_strokes_lines, share_sincos, solve_lines, unpack_lines,
+                        port_forces_lines, port_strokes_lines, share_sincos, state_lengths_lines, solve_lines, unpack_lines,
                         accelerations_equations)
 from shearer_core.params import field_names
 
@@ -85,6 +85,13 @@ def _observables_source(d, printer):
     return lines + observables_lines(d, printer)
 
 
+def _state_lengths_source(d, printer):
+    return ["def state_lengths_into(q, p, out):",
+            '    """Write s1..s4 (m: the walking springs\' deformations, the cylinders\' strokes), the first',
+            '    four OBSERVABLES, into out[0:4]: what the state check reads, without the rest."""',
+            *state_lengths_lines(d, printer)]
+
+
 def _points_source(d, printer):
     names = list(d.points)
     exprs = [c for name in names for c in d.points[name]]
@@ -124,7 +131,7 @@ def generate(d=None) -> str:
     point_names, point_lines = _points_source(d, printer)
     header.insert(-2, f"POINTS = {tuple(point_names)!r}")
     functions = (_accelerations_source(d, printer), _strokes_source(d, printer), _port_forces_source(d, printer),
-                 _observables_source(d, printer), point_lines)
+                 _observables_source(d, printer), _state_lengths_source(d, printer), point_lines)
     body = [line for function in functions for line in ["", ""] + share_sincos(function)][2:]
     return "\n".join(header + body) + "\n"
 

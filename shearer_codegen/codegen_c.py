@@ -51,7 +51,8 @@ CFLAGS = compiled.CFLAGS
 _KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
                   "port_strokes_into": ("q", "qd", "p", "out"),
                   "port_forces_into": ("q", "qd", "port", "p", "out"),
-                  "observables_into": ("q", "qd", "p", "out")}
+                  "observables_into": ("q", "qd", "p", "out"),
+                  "state_lengths_into": ("q", "p", "out")}
 KERNEL_SIGNATURES = {name: Signature("void", (True,) * (len(arrays) - 1) + (False,))
                       for name, arrays in _KERNEL_ARRAYS.items()}
 RK4_FUNCTIONS = ("derivative_into", "rk4_step")                     # the benchmark's
@@ -123,7 +124,8 @@ def _kernel_functions(d, storage=""):
                                      + equations.emit_assignments(printer, pairs) + equations.solve_lines(names)),
               "port_strokes_into": equations.port_strokes_lines(d, printer),
               "port_forces_into": equations.port_forces_lines(d, printer),
-              "observables_into": equations.observables_lines(d, printer)}
+              "observables_into": equations.observables_lines(d, printer),
+              "state_lengths_into": equations.state_lengths_lines(d, printer)}
     body = []
     for name, arrays in _KERNEL_ARRAYS.items():
         params = ", ".join(f"{'' if array == 'out' else 'const '}double *{array}" for array in arrays)

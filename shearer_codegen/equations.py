@@ -241,6 +241,17 @@ def port_strokes_lines(d, printer):
     return lines + [f"    out[{i}] = {sym}" for i, sym in enumerate(d.stroke_symbols)]
 
 
+def state_lengths_lines(d, printer):
+    """Assignments of state_lengths_into's body: s1..s4, the first four OBSERVABLES, one cse group
+    of their own over q and p (the state check reads only these; tests hold them to
+    observables_into's bitwise)."""
+    replacements, reduced = cse(list(d.deformations), "t")
+    lines = [f"    {sym} = q[{i}]" for i, sym in enumerate(d.q)]
+    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines += emit_assignments(printer, list(replacements))
+    return lines + [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
+
+
 def port_forces_lines(d, printer):
     lines = unpack_lines(d, with_loads=False, with_port=True)
     lines += emit_assignments(printer, stroke_pairs(d) + list(zip(d.F_port, d.port_forces)))

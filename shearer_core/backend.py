@@ -117,20 +117,23 @@ class NumbaBackend(PythonBackend):
         _install_cache_locator()
         jit = numba.njit(cache=True, nogil=True)
         # The kernel and the small drivers are inlined at numba IR level into the
-        # two loops that call them (rk4_step has one derivative call site), so
-        # their array views need no reference counting: about half the time per
-        # RK4 step, same bits (bench/README.md has the measured figures).
+        # functions that call them, so their array views need no reference counting:
+        # about half the time per RK4 step, same bits (bench/README.md has the measured
+        # figures). rk4_step, holding four copies of the kernel, is compiled once and
+        # called by both loops (integrate_into, advance_held): inlined there too it would
+        # double the compile for no gain.
         inline = numba.njit(cache=True, nogil=True, inline="always")
         # The kernel's own sin and cos (numba resolves globals at compile time, so each
         # function is bound to its compiled callees, and the kernel to them)
         libm = {}
         for name in _kernel.LIBM_FUNCTIONS:
-            libm[name] = _rebound(jit, getattr(_kernel, name), **libm)
+            how = inline if name in ("libm_near_zero", "libm_kernel_sin", "libm_kernel_cos", "libm_quadrant", "libm_rem_pio2") else jit
+            libm[name] = _rebound(how, getattr(_kernel, name), **libm)
         acc = _rebound(inline, _kernel.accelerations_into, **libm)
         obs = _rebound(jit, _kernel.observables_into, **libm)
         strokes = _rebound(inline, _kernel.port_strokes_into, **libm)
         derivative = _rebound(inline, integrator.derivative_into, accelerations_into=acc)
-        rk4 = _rebound(inline, integrator.rk4_step, derivative_into=derivative)
+        rk4 = _rebound(jit, integrator.rk4_step, derivative_into=derivative)
         self.libm = libm        # name -> compiled function (tests hold them to the Python's bits)
         self.accelerations_into = acc
         self.observables_into = obs
@@ -142,7 +145,9 @@ class NumbaBackend(PythonBackend):
         self.observe_into = _rebound(jit, integrator.observe_into, observables_into=obs)
         forces = self.port_forces_into
         effective = inline(dostep._effective_params)
-        state_code = _rebound(inline, dostep.state_code, observables_into=obs)
+        coordinates_code, lengths_code = inline(dostep._coordinates_code), inline(dostep._lengths_code)
+        state_code = _rebound(inline, dostep.state_code, observables_into=obs, _coordinates_code=coordinates_code,
+                              _lengths_code=lengths_code)
         rated = _rebound(inline, dostep.derivatives_in_use)
         input_code = inline(dostep._input_code)
         start = _rebound(inline, dostep._start, _input_code=input_code, _effective_params=effective)
@@ -151,12 +156,12 @@ class NumbaBackend(PythonBackend):
                                 derivatives_in_use=rated)
         self.outputs = _rebound(jit, dostep.outputs, observables_into=obs, port_strokes_into=strokes,
                                 port_forces_into=forces, _effective_params=effective)
-        # simulate's check of every state: the observables inlined there too (no call or views
-        # per row, about a third less time per row in bench/bench_targets.py; the same code, so
-        # the same bits); do_step's once-a-step check keeps the shared compiled function.
-        row_state_code = _rebound(inline, dostep.state_code,
-                                  observables_into=_rebound(inline, _kernel.observables_into, **libm))
-        check = _rebound(inline, dostep.check_state, state_code=row_state_code, _effective_params=effective)
+        # simulate's check of every state: s1..s4 alone (state_lengths_into), inlined (no call or
+        # views per row; bench/bench_targets.py has the time per row).
+        lengths = _rebound(inline, _kernel.state_lengths_into, **libm)
+        self.check_lengths = _rebound(jit, _kernel.state_lengths_into, **libm)   # the same, callable (tests)
+        check = _rebound(inline, dostep.check_state, _coordinates_code=coordinates_code, _lengths_code=lengths_code,
+                         state_lengths_into=lengths, _effective_params=effective)
         self.first_refused = _rebound(jit, trajectory_check.first_refused, check_state=check)
 
     @staticmethod

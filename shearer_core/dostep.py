@@ -57,7 +57,8 @@ from __future__ import annotations
 
 import math
 
-from ._kernel import OBSERVABLES, PARAMETERS, PORT, observables_into, port_forces_into, port_strokes_into
+from ._kernel import (OBSERVABLES, PARAMETERS, PORT, observables_into, port_forces_into, port_strokes_into,
+                      state_lengths_into)
 from . import integrator
 from .integrator import N_RATED, N_STATES, STAGE_ROWS, advance_held, held_rows, rk4_step
 from .model import CYLINDER_MIN, RATE_LIMITS, ROCKER_LIMIT, THETA_LIMIT, WALKING_RANGE
@@ -145,9 +146,8 @@ def _effective_params(p: list, external: int, q: list) -> None:
         q[_C4] = 0.0
 
 
-def state_code(x: list, p: list, obs: list) -> int:
-    """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
-    of the first that fails. Writes the observables of x into obs once x is finite."""
+def _coordinates_code(x: list, p: list) -> int:
+    """state_code's checks before the lengths: x finite, theta, the rockers (-1: all pass)."""
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return i
@@ -156,7 +156,12 @@ def state_code(x: list, p: list, obs: list) -> int:
     for i in range(2):
         if abs(p[_ALPHA1 + i] + x[3 + i]) > ROCKER_LIMIT:
             return N_STATES + 1 + i
-    observables_into(x[0:5], x[5:10], p, obs)
+    return -1
+
+
+def _lengths_code(x: list, p: list, obs: list) -> int:
+    """state_code's checks after them, given s1..s4 in obs[0:4]: the walking springs' lengths,
+    the cylinders, then the rates (-1: all pass)."""
     h: float = p[_H_WALK]
     for i in range(2):
         length: float = h + obs[i]
@@ -170,6 +175,17 @@ def state_code(x: list, p: list, obs: list) -> int:
         if abs(x[5 + i]) >= RATE_LIMITS[i]:
             return N_STATES + 7 + i
     return -1
+
+
+def state_code(x: list, p: list, obs: list) -> int:
+    """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
+    of the first that fails. Writes the observables of x into obs once x is finite (a
+    step's outputs)."""
+    code: int = _coordinates_code(x, p)
+    if code >= 0:
+        return code
+    observables_into(x[0:5], x[5:10], p, obs)
+    return _lengths_code(x, p, obs)
 
 
 def _start(x: list, inputs: list, p: list, external: int, work: rows, where: longs) -> int:
@@ -314,7 +330,12 @@ def check_state(x: list, p: list, external: int, work: rows, where: longs) -> in
     STATE_CHECKS: an initial or restored state, checked without a step."""
     q: list = work[ROW_PARAMS]
     _effective_params(p, external, q)
-    code: int = state_code(x, q, work[ROW_OBS])
+    # state_code's checks, with s1..s4 alone (no outputs to write): simulate checks every step so
+    code: int = _coordinates_code(x, q)
+    if code < 0:
+        lengths: list = work[ROW_OBS]
+        state_lengths_into(x[0:5], q, lengths)
+        code = _lengths_code(x, q, lengths)
     if code >= 0:
         where[0] = code
         return STATE_REFUSED

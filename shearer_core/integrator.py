@@ -45,24 +45,28 @@ def rk4_step(x: list, dt: float, f_start: list, f_mid: list, f_end: list, port_s
     p: parameter vector; work: scratch, 6 x 10 (stage derivatives k1..k4, a
     stage state, accelerations).
     """
-    # One call site for the derivative, so that a compiler inlining it does so once.
+    # The four stages written out: numba reference-counts every array view it makes, and an
+    # array chosen per stage in a loop cost about a sixth of a step (bench/README.md). numba
+    # compiles this function once and calls it (backend.NumbaBackend), so its four copies of
+    # the kernel are not repeated. (The stage's halves are sliced at each call: on the Python
+    # backend's lists a slice is a copy.)
     stage: list = work[4]
     acc: list = work[5]
-    for i in range(N_STATES):
-        stage[i] = x[i]
-    for k in range(4):
-        f: list = f_start if k == 0 else (f_end if k == 3 else f_mid)
-        port: list = port_start if k == 0 else (port_end if k == 3 else port_mid)
-        derivative_into(stage, f, port, p, work[k], acc)
-        if k < 3:
-            c: float = dt if k == 2 else 0.5 * dt
-            dx: list = work[k]
-            for i in range(N_STATES):
-                stage[i] = x[i] + c * dx[i]
     k1: list = work[0]
     k2: list = work[1]
     k3: list = work[2]
     k4: list = work[3]
+    derivative_into(x, f_start, port_start, p, k1, acc)
+    h: float = 0.5 * dt
+    for i in range(N_STATES):
+        stage[i] = x[i] + h * k1[i]
+    derivative_into(stage, f_mid, port_mid, p, k2, acc)
+    for i in range(N_STATES):
+        stage[i] = x[i] + h * k2[i]
+    derivative_into(stage, f_mid, port_mid, p, k3, acc)
+    for i in range(N_STATES):
+        stage[i] = x[i] + dt * k3[i]
+    derivative_into(stage, f_end, port_end, p, k4, acc)
     for i in range(N_STATES):
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 

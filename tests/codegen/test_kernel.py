@@ -171,6 +171,29 @@ def test_observables_equal_independent_derivation(numeric):
             assert error < TOLERANCE, f"{what} at q={q}, qd={qd}: relative error {error:.3g}"
 
 
+def test_the_state_checks_lengths_are_the_observables_s1_to_s4_bit_for_bit():
+    """state_lengths_into (what check_state reads) is its own cse group: it must give the bits
+    of observables_into's s1..s4, or simulate's check and the doStep's could decide apart."""
+    from shearer_core import _kernel, backend
+
+    engines = [("python", _kernel.state_lengths_into, _kernel.observables_into)]
+    if backend.get("numba").name == "numba":
+        compiled = backend.get("numba")
+        engines.append(("numba", compiled.check_lengths, compiled.observables_into))
+    rng = np.random.default_rng(11)
+    for params, q, qd, _ in cases(seed=13, n=200):
+        q = q.copy()
+        q[2:] = rng.uniform(-1.2, 1.2, 3)   # past pi/4: the argument reduction too
+        p = np.array(params.as_tuple())
+        for name, lengths_into, observables_into in engines:
+            lengths, obs = np.zeros(4), np.zeros(len(OBSERVABLES))
+            if name == "python":
+                lengths, obs = [0.0] * 4, [0.0] * len(OBSERVABLES)
+            lengths_into(q, p, lengths)
+            observables_into(q, qd, p, obs)
+            assert_same_bits(np.array(lengths), np.array(obs[:4]), f"{name} s1..s4 at q={q}")
+
+
 def test_random_cases_exercise_the_traction_element():
     """Else the comparisons above would say nothing about it."""
     with_traction = [p for p, *_ in cases(seed=1) if p.k5 and p.c5] + [p for p, *_ in cases(seed=5) if p.k6]
