@@ -160,9 +160,10 @@ class NumbaBackend(PythonBackend):
         # views per row; bench/bench_targets.py has the time per row).
         lengths = _rebound(inline, _kernel.state_lengths_into, **libm)
         self.check_lengths = _rebound(jit, _kernel.state_lengths_into, **libm)   # the same, callable (tests)
-        check = _rebound(inline, dostep.check_state, _coordinates_code=coordinates_code, _lengths_code=lengths_code,
-                         state_lengths_into=lengths, _effective_params=effective)
-        self.first_refused = _rebound(jit, trajectory_check.first_refused, check_state=check)
+        checked = _rebound(inline, dostep.checked_code, _coordinates_code=coordinates_code,
+                           _lengths_code=lengths_code, state_lengths_into=lengths)
+        self.first_refused = _rebound(jit, trajectory_check.first_refused, checked_code=checked,
+                                      _effective_params=effective)
 
     @staticmethod
     def vector(values):

@@ -188,6 +188,17 @@ def state_code(x: list, p: list, obs: list) -> int:
     return _lengths_code(x, p, obs)
 
 
+def checked_code(x: list, q: list, lengths: list) -> int:
+    """state_code's verdict on state x under the effective parameters q, from s1..s4 alone
+    (written into lengths): a check with no outputs to write (check_state, and simulate's of
+    every step, trajectory_check)."""
+    code: int = _coordinates_code(x, q)
+    if code >= 0:
+        return code
+    state_lengths_into(x[0:5], q, lengths)
+    return _lengths_code(x, q, lengths)
+
+
 def _start(x: list, inputs: list, p: list, external: int, work: rows, where: longs) -> int:
     """A step's beginning: the inputs in use checked (where = the first refused), the
     effective parameters into work[ROW_PARAMS], the port held at the inputs' (the hydraulic
@@ -330,12 +341,7 @@ def check_state(x: list, p: list, external: int, work: rows, where: longs) -> in
     STATE_CHECKS: an initial or restored state, checked without a step."""
     q: list = work[ROW_PARAMS]
     _effective_params(p, external, q)
-    # state_code's checks, with s1..s4 alone (no outputs to write): simulate checks every step so
-    code: int = _coordinates_code(x, q)
-    if code < 0:
-        lengths: list = work[ROW_OBS]
-        state_lengths_into(x[0:5], q, lengths)
-        code = _lengths_code(x, q, lengths)
+    code: int = checked_code(x, q, work[ROW_OBS])
     if code >= 0:
         where[0] = code
         return STATE_REFUSED
