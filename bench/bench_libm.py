@@ -72,12 +72,12 @@ def _numba_runs():
 
     own = backend.get("numba").libm
     jit = numba.njit(nogil=True)
-    q, qd = _states()
+    x = np.hstack(_states())
     f, port, p, out = np.full(4, 800.0), np.zeros(len(_kernel.PORT)), np.array(ShearerParams().as_tuple()), np.zeros(5)
 
-    def loop(q, qd, f, port, p, out):
-        for i in range(q.shape[0]):
-            accelerations(q[i], qd[i], f, port, p, out)
+    def loop(x, f, port, p, out):
+        for i in range(x.shape[0]):
+            accelerations(x[i], f, port, p, out)
 
     runs = {}
     platform = {"shearer_sin": math.sin, "shearer_cos": math.cos, "shearer_sincos": jit(_platform_sincos)}
@@ -85,23 +85,23 @@ def _numba_runs():
         accelerations = backend._rebound(jit, _kernel.accelerations_into, **{
             f: functions[f] for f in ("shearer_sin", "shearer_cos", "shearer_sincos")})
         compiled_loop = backend._rebound(jit, loop, accelerations=accelerations)
-        compiled_loop(q, qd, f, port, p, out)     # compile
-        runs[name] = lambda run=compiled_loop: [run(q, qd, f, port, p, out) for _ in range(20)]
-    return runs, 20 * q.shape[0]
+        compiled_loop(x, f, port, p, out)     # compile
+        runs[name] = lambda run=compiled_loop: [run(x, f, port, p, out) for _ in range(20)]
+    return runs, 20 * x.shape[0]
 
 
 def _python_runs():
     from shearer_core import ShearerParams, _kernel
 
-    q, qd = (a.tolist() for a in _states(500))
+    states = np.hstack(_states(500)).tolist()
     f, port, p, out = [800.0] * 4, [0.0] * len(_kernel.PORT), ShearerParams().as_tuple(), [0.0] * 5
     platform = types.FunctionType(_kernel.accelerations_into.__code__,
                                   dict(_kernel.__dict__, shearer_sin=math.sin, shearer_cos=math.cos,
                                        shearer_sincos=_platform_sincos))
     runs = {}
     for name, function in (("own", _kernel.accelerations_into), ("platform", platform)):
-        runs[name] = lambda function=function: [function(a, b, f, port, p, out) for a, b in zip(q, qd)]
-    return runs, len(q)
+        runs[name] = lambda function=function: [function(x, f, port, p, out) for x in states]
+    return runs, len(states)
 
 
 def main(quick=False) -> dict:

@@ -29,7 +29,7 @@ def _setup():
     p, F, acc = engine.params(params.as_tuple()), engine.vector([0.0] * 10), engine.zeros(5)   # no port
 
     def rhs(t, x):
-        engine.accelerations_into(x[:5], x[5:], loads(t), F, p, acc)
+        engine.accelerations_into(x, loads(t), F, p, acc)
         return np.concatenate((x[5:], acc))
 
     def rk4(dt):

@@ -42,10 +42,10 @@ def source_hash() -> str:
 def _accelerations_source(d, printer):
     pairs, names = accelerations_equations(d)
     lines = [
-        "def accelerations_into(q, qd, f, port, p, out):",
+        "def accelerations_into(x, f, port, p, out):",
         '    """Write qdd = M(q)^-1 rhs(q, qd, f, port) into out[0:5].',
         "",
-        "    q, qd: u, w, theta, phi1, phi2 (m, rad) and rates; f: drum loads f1..f4 (N);",
+        "    x: the state, q = u, w, theta, phi1, phi2 (m, rad) then qd, their rates; f: drum loads f1..f4 (N);",
         "    port: the hydraulic port, 10 values (all zero for the internal hydraulics):",
         "    F_cyl1 F_cyl2 (N), K_cyl1 C_cyl1 K_cyl2 C_cyl2 (N/m, N.s/m), s_k1 s_dot_k1",
         "    s_k2 s_dot_k2 (m, m/s, the strokes at the step's start); the force along",
@@ -62,7 +62,7 @@ def _accelerations_source(d, printer):
 
 
 def _strokes_source(d, printer):
-    return ["def port_strokes_into(q, qd, p, out):",
+    return ["def port_strokes_into(x, p, out):",
             '    """Write the cylinder strokes and rates s3, s3_dot, s4, s4_dot (m, m/s) into out[0:4]',
             '    (computed exactly as accelerations_into computes them for the port)."""',
             *port_strokes_lines(d, printer)]
@@ -70,15 +70,15 @@ def _strokes_source(d, printer):
 
 
 def _port_forces_source(d, printer):
-    return ["def port_forces_into(q, qd, port, p, out):",
+    return ["def port_forces_into(x, port, p, out):",
             '    """Write the forces F_port1, F_port2 (N, along the cylinders, pushing them longer) that',
-            '    the port applies at state (q, qd), as accelerations_into applies them, into out[0:2]."""',
+            '    the port applies at state x, as accelerations_into applies them, into out[0:2]."""',
             *port_forces_lines(d, printer)]
 
 
 def _observables_source(d, printer):
     lines = [
-        "def observables_into(q, qd, p, out):",
+        "def observables_into(x, p, out):",
         '    """Write OBSERVABLES (element deformations and rates, drum displacements',
         '    from rest and velocities, kinetic and potential energy, element forces) into out."""',
     ]
@@ -86,7 +86,7 @@ def _observables_source(d, printer):
 
 
 def _state_lengths_source(d, printer):
-    return ["def state_lengths_into(q, p, out):",
+    return ["def state_lengths_into(x, p, out):",
             '    """Write s1..s4 (m: the walking springs\' deformations, the cylinders\' strokes), the first',
             '    four OBSERVABLES, into out[0:4]: what the state check reads, without the rest."""',
             *state_lengths_lines(d, printer)]

@@ -48,11 +48,11 @@ N_PORT = len(dostep.PORT)   # the kernel's port vector (_kernel.PORT): the hydra
 CFLAGS = compiled.CFLAGS
 
 # The kernel's C functions: their array parameters, the last one written (out), the others read.
-_KERNEL_ARRAYS = {"accelerations_into": ("q", "qd", "f", "port", "p", "out"),
-                  "port_strokes_into": ("q", "qd", "p", "out"),
-                  "port_forces_into": ("q", "qd", "port", "p", "out"),
-                  "observables_into": ("q", "qd", "p", "out"),
-                  "state_lengths_into": ("q", "p", "out")}
+_KERNEL_ARRAYS = {"accelerations_into": ("x", "f", "port", "p", "out"),
+                  "port_strokes_into": ("x", "p", "out"),
+                  "port_forces_into": ("x", "port", "p", "out"),
+                  "observables_into": ("x", "p", "out"),
+                  "state_lengths_into": ("x", "p", "out")}
 KERNEL_SIGNATURES = {name: Signature("void", (True,) * (len(arrays) - 1) + (False,))
                       for name, arrays in _KERNEL_ARRAYS.items()}
 RK4_FUNCTIONS = ("derivative_into", "rk4_step")                     # the benchmark's
@@ -355,8 +355,8 @@ class CKernel:
     def __init__(self, library):
         lib = ctypes.CDLL(str(library))
         ptr, long_, double = ctypes.POINTER(ctypes.c_double), ctypes.c_long, ctypes.c_double
-        lib.accelerations_into.argtypes = [ptr] * 6
-        lib.observables_into.argtypes = [ptr] * 4
+        lib.accelerations_into.argtypes = [ptr] * 5
+        lib.observables_into.argtypes = [ptr] * 3
         lib.integrate_into.argtypes = [ptr, double, long_, ptr, ptr, ptr, long_, ptr, ptr, ptr]
         lib.observe_into.argtypes = [ptr, long_, ptr, ptr]
         for function in (lib.accelerations_into, lib.observables_into, lib.integrate_into, lib.observe_into):
@@ -368,7 +368,7 @@ class CKernel:
         return array.ctypes.data_as(self._ptr)
 
     def accelerations(self, q, qd, f, port, p) -> np.ndarray:
-        args = [_doubles(q, 5), _doubles(qd, 5), _doubles(f, 4), _doubles(port, N_PORT), _doubles(p, -1)]
+        args = [np.concatenate([_doubles(q, 5), _doubles(qd, 5)]), _doubles(f, 4), _doubles(port, N_PORT), _doubles(p, -1)]
         out = np.zeros(5)
         self._lib.accelerations_into(*map(self._p, args), self._p(out))
         return out

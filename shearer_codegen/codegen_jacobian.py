@@ -166,22 +166,22 @@ def _port_forces_jacobian_items(d):
 
 _DOCS = {
     "accelerations_jacobian_into": (
-        "(q, qd, f, port, p, acc, out)",
+        "(x, f, port, p, acc, out)",
         [f"Write qdd into acc[0:5] (accelerations_into's bits) and d(qdd_a)/dz_c into out[{len(COLUMNS)} a + c],",
          "z = COLUMNS: u..phi2, their rates, f1..f4, the 12 port values (_kernel.PORT, s_k held)."]),
     "observables_jacobian_into": (
-        "(q, qd, p, out)",
+        "(x, p, out)",
         ["Write d(OBSERVABLES[i])/dx_k into out[10 i + k], x = (q, qd), as observables_into sums them."]),
     "port_forces_jacobian_into": (
-        "(q, qd, port, p, out)",
+        "(x, port, p, out)",
         ["Write d(F_port_i)/dz_k into out[22 i + k], z = (q, qd, the 12 port values): the derivatives",
          "of port_forces_into (s_k, s_dot_k held)."]),
 }
 _C_SIGNATURES = {
-    "accelerations_jacobian_into": "(const double *q, const double *qd, const double *f, const double *port, "
+    "accelerations_jacobian_into": "(const double *x, const double *f, const double *port, "
                                    "const double *p, double *acc, double *out)",
-    "observables_jacobian_into": "(const double *q, const double *qd, const double *p, double *out)",
-    "port_forces_jacobian_into": "(const double *q, const double *qd, const double *port, const double *p, "
+    "observables_jacobian_into": "(const double *x, const double *p, double *out)",
+    "port_forces_jacobian_into": "(const double *x, const double *port, const double *p, "
                                  "double *out)",
 }
 

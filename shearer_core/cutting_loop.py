@@ -83,7 +83,7 @@ class _Stage:
 
 def _drums(x, p, stage: _Stage) -> None:
     """The drums' displacements (stage.d) and velocities (stage.observed[_DRUM + 4:]) at state x."""
-    _kernel.observables_into(x[0:5], x[5:10], p, stage.observed)
+    _kernel.observables_into(x, p, stage.observed)
     stage.d[:] = stage.observed[_DRUM:_DRUM + 4]
 
 
@@ -198,7 +198,7 @@ def _rk4_step(t, x, dt, picks_args, p, port, history, period, stage, k, arm_torq
         # j == 0: stage.picks already holds the loads at (t, x)
         if arm_torques:   # the drives' reaction on the arms, with this stage's loads
             port[_PORT_TAU], port[_PORT_TAU + 1] = stage.picks[_TAU], stage.picks[_TAU + 1]
-        _kernel.accelerations_into(x_stage[0:5], x_stage[5:10], stage.picks[0:4], port, p, stage.acc)
+        _kernel.accelerations_into(x_stage, stage.picks[0:4], port, p, stage.acc)
         k[j][0:5], k[j][5:10] = x_stage[5:10], stage.acc
     for i in range(10):
         x[i] = x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i])

@@ -184,7 +184,7 @@ def state_code(x: list, p: list, obs: list) -> int:
     code: int = _coordinates_code(x, p)
     if code >= 0:
         return code
-    observables_into(x[0:5], x[5:10], p, obs)
+    observables_into(x, p, obs)
     return _lengths_code(x, p, obs)
 
 
@@ -195,7 +195,7 @@ def checked_code(x: list, q: list, lengths: list) -> int:
     code: int = _coordinates_code(x, q)
     if code >= 0:
         return code
-    state_lengths_into(x[0:5], q, lengths)
+    state_lengths_into(x, q, lengths)
     return _lengths_code(x, q, lengths)
 
 
@@ -240,7 +240,7 @@ def _finish(x: list, external: int, outputs: list, work: rows, where: longs) -> 
         outputs[N_STATES + i] = obs[i]
     if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end,
         end: list = work[ROW_END]   # F_cyl as its last stage saw it (held, extrapolated or set in an update)
-        port_forces_into(trial[0:5], trial[5:10], work[ROW_STAGES + STAGE_ROWS - 1], q, end)
+        port_forces_into(trial, work[ROW_STAGES + STAGE_ROWS - 1], q, end)
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK
@@ -400,7 +400,7 @@ def outputs(x: list, inputs: list, p: list, external: int, out: list, work: rows
     q: list = work[ROW_PARAMS]
     _effective_params(p, external, q)
     obs: list = work[ROW_OBS]
-    observables_into(x[0:5], x[5:10], q, obs)
+    observables_into(x, q, obs)
     for i in range(N_STATES):
         out[i] = x[i]
     for i in range(N_OBSERVABLES):
@@ -410,9 +410,9 @@ def outputs(x: list, inputs: list, p: list, external: int, out: list, work: rows
         end: list = work[ROW_END]
         for i in range(_N_PORT_INPUTS):
             port[i] = inputs[N_LOADS + i]
-        port_strokes_into(x[0:5], x[5:10], q, end)
+        port_strokes_into(x, q, end)
         for i in range(4):
             port[_N_PORT_INPUTS + i] = end[i]
-        port_forces_into(x[0:5], x[5:10], port, q, end)
+        port_forces_into(x, port, q, end)
         out[_F_HYD] = -end[0]
         out[_F_HYD + 1] = -end[1]

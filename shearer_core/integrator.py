@@ -30,7 +30,7 @@ N_PORT = len(PORT)   # the hydraulic port's 10 values, then the arm torques tau_
 
 def derivative_into(x: list, f: list, port: list, p: list, dx: list, acc: list) -> None:
     """dx = (qd, qdd) at state x."""
-    accelerations_into(x[0:5], x[5:10], f, port, p, acc)
+    accelerations_into(x, f, port, p, acc)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
@@ -48,8 +48,7 @@ def rk4_step(x: list, dt: float, f_start: list, f_mid: list, f_end: list, port_s
     # The four stages written out: numba reference-counts every array view it makes, and an
     # array chosen per stage in a loop cost about a sixth of a step (bench/README.md). numba
     # compiles this function once and calls it (backend.NumbaBackend), so its four copies of
-    # the kernel are not repeated. (The stage's halves are sliced at each call: on the Python
-    # backend's lists a slice is a copy.)
+    # the kernel are not repeated.
     stage: list = work[4]
     acc: list = work[5]
     k1: list = work[0]
@@ -82,7 +81,7 @@ def held_rows(x: list, f: list, port: list, p: list, work: rows, stages: int) ->
     and the stage rows stages..stages + 5 = the loads f[0..3] (c = 0, 1/2, 1), then the port,
     held."""
     strokes: list = work[4]
-    port_strokes_into(x[0:5], x[5:10], p, strokes)
+    port_strokes_into(x, p, strokes)
     for i in range(4):
         port[6 + i] = strokes[i]
     for k in range(3):   # rows stages..+2: the loads at c = 0, 1/2, 1; +3..+5: the port
@@ -151,4 +150,4 @@ def observe_into(states: rows[N_STATES], n: int, p: list, out: rows[N_OBSERVABLE
     """OBSERVABLES of each of the n states (rows of 10) into the matching row of out."""
     for k in range(n):
         x: list = states[k]
-        observables_into(x[0:5], x[5:10], p, out[k])
+        observables_into(x, p, out[k])

@@ -69,7 +69,7 @@ def derivatives(x: list, inputs: list, p: list, external: int, ref: list, dx: li
     acc: list = [0.0] * 5
     _effective_params(p, external, q)
     _port_of(inputs, external, ref, port)
-    accelerations_into(x[0:5], x[5:10], inputs, port, q, acc)
+    accelerations_into(x, inputs, port, q, acc)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
@@ -84,7 +84,7 @@ def state_jacobian(x: list, inputs: list, p: list, external: int, ref: list, dx:
     jac: list = [0.0] * (5 * N_COLUMNS)
     _effective_params(p, external, q)
     _port_of(inputs, external, ref, port)
-    accelerations_jacobian_into(x[0:5], x[5:10], inputs, port, q, acc, jac)
+    accelerations_jacobian_into(x, inputs, port, q, acc, jac)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
@@ -105,7 +105,7 @@ def output_jacobian(x: list, inputs: list, p: list, external: int, ref: list, dy
     obs: list = [0.0] * (N_OBSERVABLES * 10)
     forces: list = [0.0] * (2 * N_FORCE_COLUMNS)
     _effective_params(p, external, q)
-    observables_jacobian_into(x[0:5], x[5:10], q, obs)
+    observables_jacobian_into(x, q, obs)
     for i in range(N_OUTPUTS):
         for k in range(N_STATES):
             dydx[10 * i + k] = (1.0 if i == k else 0.0) if i < 10 else obs[10 * (i - 10) + k]
@@ -113,7 +113,7 @@ def output_jacobian(x: list, inputs: list, p: list, external: int, ref: list, dy
             dydu[N_INPUTS * i + k] = 0.0
     if external:   # F_hyd is minus the port's force (dostep.outputs, do_step)
         _port_of(inputs, external, ref, port)
-        port_forces_jacobian_into(x[0:5], x[5:10], port, q, forces)
+        port_forces_jacobian_into(x, port, q, forces)
         for i in range(2):
             row: int = _F_HYD + i
             for k in range(N_STATES):

@@ -66,7 +66,7 @@ def accelerations(q, qd, f, params: ShearerParams, F_cyl=_NO_CYLINDER_FORCE,
     or the whole 10-value impedance port (see port_vector); tau_arm: the arm torques (N m).
     """
     out = [0.0] * 5
-    _kernel.accelerations_into(_vector(q, 5, "q").tolist(), _vector(qd, 5, "qd").tolist(),
+    _kernel.accelerations_into(_vector(q, 5, "q").tolist() + _vector(qd, 5, "qd").tolist(),
                                _vector(f, 4, "f").tolist(), port_vector(F_cyl, tau_arm),
                                params.as_tuple(), out)
     return np.array(out)
@@ -75,7 +75,7 @@ def accelerations(q, qd, f, params: ShearerParams, F_cyl=_NO_CYLINDER_FORCE,
 def observables(q, qd, params: ShearerParams) -> dict:
     """Named OBSERVABLES at one state: deformations, their rates, drum motion, energies."""
     out = [0.0] * len(OBSERVABLES)
-    _kernel.observables_into(_vector(q, 5, "q").tolist(), _vector(qd, 5, "qd").tolist(),
+    _kernel.observables_into(_vector(q, 5, "q").tolist() + _vector(qd, 5, "qd").tolist(),
                              params.as_tuple(), out)
     return dict(zip(OBSERVABLES, out))
 
@@ -139,7 +139,7 @@ def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
             return f"rocker {i} angle alpha{i} + phi{i} = {alpha + phi:.6g} rad passes the vertical"
     if s is None:
         out = [0.0] * len(OBSERVABLES)
-        _kernel.observables_into(values[:5], values[5:], params.as_tuple(), out)
+        _kernel.observables_into(values, params.as_tuple(), out)
         s = out[0:4]
     for j in (1, 2):
         length = params.h + s[j - 1]

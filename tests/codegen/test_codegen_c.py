@@ -41,7 +41,7 @@ def test_c_accelerations_equal_the_python_kernel_at_random_states(c_kernel):
     worst = 0.0
     for i, (q, qd, f, F_cyl) in enumerate(random_states(200)):
         python = [0.0] * 5
-        _kernel.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), F_cyl.tolist(), p, python)
+        _kernel.accelerations_into(q.tolist() + qd.tolist(), f.tolist(), F_cyl.tolist(), p, python)
         c = c_kernel.accelerations(q, qd, f, F_cyl, p)
         worst = max(worst, peak_relative_error(c, python, f"state {i}"))
     print(f"C vs Python accelerations, max |difference| / max |qdd| over 200 states: {worst:.3g}")
@@ -55,7 +55,7 @@ def test_c_observables_equal_the_python_kernel_at_random_states(c_kernel):
     c = c_kernel.observe(x, p, len(OBSERVABLES))
     for row, (q, qd, _, _) in zip(c, states):
         python = [0.0] * len(OBSERVABLES)
-        _kernel.observables_into(q.tolist(), qd.tolist(), p, python)
+        _kernel.observables_into(q.tolist() + qd.tolist(), p, python)
         np.testing.assert_allclose(row, python, rtol=1e-12, atol=1e-12 * np.max(np.abs(python)))
 
 

@@ -106,11 +106,11 @@ def test_the_generated_functions_compile_with_numba_and_give_the_python_bits():
         port[10:] = inputs[10:]   # the arm torques
         if ref is not None:
             port[6:10] = ref
-        q, qd, f = x[:5].copy(), x[5:].copy(), inputs[:4].copy()
+        x, f = x.copy(), inputs[:4].copy()
         for function, args, sizes in (
-                (_jacobian.accelerations_jacobian_into, (q, qd, f, port, p), (5, 5 * len(_jacobian.COLUMNS))),
-                (_jacobian.observables_jacobian_into, (q, qd, p), (240,)),
-                (_jacobian.port_forces_jacobian_into, (q, qd, port, p), (2 * (10 + N_PORT),))):
+                (_jacobian.accelerations_jacobian_into, (x, f, port, p), (5, 5 * len(_jacobian.COLUMNS))),
+                (_jacobian.observables_jacobian_into, (x, p), (240,)),
+                (_jacobian.port_forces_jacobian_into, (x, port, p), (2 * (10 + N_PORT),))):
             compiled_function = backend._rebound(numba.njit(cache=False), function, **own_libm)
             python = [[0.0] * n for n in sizes]
             function(*(a.tolist() for a in args), *python)

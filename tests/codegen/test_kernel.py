@@ -184,13 +184,13 @@ def test_the_state_checks_lengths_are_the_observables_s1_to_s4_bit_for_bit():
     for params, q, qd, _ in cases(seed=13, n=200):
         q = q.copy()
         q[2:] = rng.uniform(-1.2, 1.2, 3)   # past pi/4: the argument reduction too
-        p = np.array(params.as_tuple())
+        p, x = np.array(params.as_tuple()), np.concatenate([q, qd])
         for name, lengths_into, observables_into in engines:
             lengths, obs = np.zeros(4), np.zeros(len(OBSERVABLES))
             if name == "python":
                 lengths, obs = [0.0] * 4, [0.0] * len(OBSERVABLES)
-            lengths_into(q, p, lengths)
-            observables_into(q, qd, p, obs)
+            lengths_into(x, p, lengths)
+            observables_into(x, p, obs)
             assert_same_bits(np.array(lengths), np.array(obs[:4]), f"{name} s1..s4 at q={q}")
 
 
@@ -232,11 +232,11 @@ def _same_bits(kernel, reference, params, rng, n=200, seed=8):
         port[2:6] = 0.0
         p = params.as_tuple()
         ours, ref = [0.0] * 5, [0.0] * 5
-        kernel.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), port.tolist(), p, ours)
-        reference.accelerations_into(q.tolist(), qd.tolist(), f.tolist(), port.tolist(), p, ref)
+        kernel.accelerations_into(q.tolist() + qd.tolist(), f.tolist(), port.tolist(), p, ours)
+        reference.accelerations_into(q.tolist() + qd.tolist(), f.tolist(), port.tolist(), p, ref)
         obs, ref_obs = [0.0] * len(OBSERVABLES), [0.0] * len(OBSERVABLES)
-        _kernel.observables_into(q.tolist(), qd.tolist(), p, obs)
-        reference.observables_into(q.tolist(), qd.tolist(), p, ref_obs)
+        _kernel.observables_into(q.tolist() + qd.tolist(), p, obs)
+        reference.observables_into(q.tolist() + qd.tolist(), p, ref_obs)
         mismatches += (ours != ref) + (obs != ref_obs)
     return mismatches
 
@@ -251,8 +251,8 @@ def test_without_traction_and_impedance_the_kernel_is_the_papers_bit_for_bit(pap
     q, qd, f = (0.01, 0.0, 0.001, 0.002, 0.0), (0.1, 0, 0, 0, 0), (800.0,) * 4
     guided = ShearerParams(k5=1e8, k6=1e8, c5=2e5, c6=2e5).as_tuple()
     ours, paper = [0.0] * 5, [0.0] * 5
-    _kernel.accelerations_into(q, qd, f, [0.0] * N_PORT, guided, ours)
-    paper_kernel.accelerations_into(q, qd, f, [0.0] * N_PORT, guided, paper)
+    _kernel.accelerations_into(q + qd, f, [0.0] * N_PORT, guided, ours)
+    paper_kernel.accelerations_into(q + qd, f, [0.0] * N_PORT, guided, paper)
     assert abs(ours[0] - paper[0]) > 100.0
 
 
@@ -265,8 +265,8 @@ def test_with_K_and_C_zero_the_port_is_the_held_force_bit_for_bit(held_force_ker
     port = random_port(rng)
     q, qd, f = (0.01, 0.0, 0.001, 0.2, -0.1), (0.1, 0, 0, 0.3, 0.2), (800.0,) * 4
     ours, held = [0.0] * 5, [0.0] * 5
-    _kernel.accelerations_into(q, qd, f, port.tolist(), ShearerParams().as_tuple(), ours)
-    held_force_kernel.accelerations_into(q, qd, f, port.tolist(), ShearerParams().as_tuple(), held)
+    _kernel.accelerations_into(q + qd, f, port.tolist(), ShearerParams().as_tuple(), ours)
+    held_force_kernel.accelerations_into(q + qd, f, port.tolist(), ShearerParams().as_tuple(), held)
     assert ours[3] != held[3] and ours[4] != held[4]
 
 

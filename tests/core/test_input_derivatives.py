@@ -81,7 +81,7 @@ def reference_run():
     for k in range(50):
         loads = list(HarmonicLoads()(k * 1e-3))
         port = [3e3, -2e3, -2e6, -1e3, -1e6, -2e3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # no arm torques
-        _kernel.port_strokes_into(x[0:5], x[5:10], p, work[4])
+        _kernel.port_strokes_into(x, p, work[4])
         port[6:10] = work[4][0:4]
         for _ in range(2):
             integrator.rk4_step(x, 5e-4, loads, loads, loads, port, port, port, p, x_new, work)

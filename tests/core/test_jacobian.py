@@ -47,7 +47,7 @@ def steps(x, inputs, params):
 
 def strokes(x, p):
     out = [0.0] * 4
-    _kernel.port_strokes_into(list(x[:5]), list(x[5:]), p, out)
+    _kernel.port_strokes_into(list(x), p, out)
     return out
 
 
@@ -60,7 +60,7 @@ def reference_derivative(x, inputs, p, external, ref):
         port[0:6] = list(inputs[4:10])
         port[6:10] = strokes(x, q) if ref is None else list(ref)
     acc = [0.0] * 5
-    _kernel.accelerations_into(list(x[:5]), list(x[5:]), list(inputs[:4]), port, q, acc)
+    _kernel.accelerations_into(list(x), list(inputs[:4]), port, q, acc)
     return np.array(list(x[5:]) + acc)
 
 
@@ -73,7 +73,7 @@ def reference_outputs(x, inputs, p, external, ref):
         q = [0.0] * dostep.N_PARAMS
         dostep._effective_params(p, external, q)
         forces = [0.0] * 2
-        _kernel.port_forces_into(list(x[:5]), list(x[5:]), list(inputs[4:10]) + list(ref) + list(inputs[10:12]), q,
+        _kernel.port_forces_into(list(x), list(inputs[4:10]) + list(ref) + list(inputs[10:12]), q,
                                  forces)
         out[dostep._F_HYD], out[dostep._F_HYD + 1] = -forces[0], -forces[1]
     return np.array(out)
