@@ -57,7 +57,8 @@ from __future__ import annotations
 
 import math
 
-from ._kernel import OBSERVABLES, PARAMETERS, PORT, observables_into, port_forces_into, port_strokes_into
+from ._kernel import (OBSERVABLES, PARAMETERS, PORT, observables_into, port_forces_into, port_strokes_into,
+                      state_lengths_into)
 from . import integrator
 from .integrator import N_RATED, N_STATES, STAGE_ROWS, advance_held, held_rows, rk4_step
 from .model import CYLINDER_MIN, RATE_LIMITS, ROCKER_LIMIT, THETA_LIMIT, WALKING_RANGE
@@ -145,9 +146,8 @@ def _effective_params(p: list, external: int, q: list) -> None:
         q[_C4] = 0.0
 
 
-def state_code(x: list, p: list, obs: list) -> int:
-    """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
-    of the first that fails. Writes the observables of x into obs once x is finite."""
+def _coordinates_code(x: list, p: list) -> int:
+    """state_code's checks before the lengths: x finite, theta, the rockers (-1: all pass)."""
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return i
@@ -156,7 +156,12 @@ def state_code(x: list, p: list, obs: list) -> int:
     for i in range(2):
         if abs(p[_ALPHA1 + i] + x[3 + i]) > ROCKER_LIMIT:
             return N_STATES + 1 + i
-    observables_into(x[0:5], x[5:10], p, obs)
+    return -1
+
+
+def _lengths_code(x: list, p: list, obs: list) -> int:
+    """state_code's checks after them, given s1..s4 in obs[0:4]: the walking springs' lengths,
+    the cylinders, then the rates (-1: all pass)."""
     h: float = p[_H_WALK]
     for i in range(2):
         length: float = h + obs[i]
@@ -170,6 +175,28 @@ def state_code(x: list, p: list, obs: list) -> int:
         if abs(x[5 + i]) >= RATE_LIMITS[i]:
             return N_STATES + 7 + i
     return -1
+
+
+def state_code(x: list, p: list, obs: list) -> int:
+    """-1 if state x passes model.state_problem's checks, else the index in STATE_CHECKS
+    of the first that fails. Writes the observables of x into obs once x is finite (a
+    step's outputs)."""
+    code: int = _coordinates_code(x, p)
+    if code >= 0:
+        return code
+    observables_into(x, p, obs)
+    return _lengths_code(x, p, obs)
+
+
+def checked_code(x: list, q: list, lengths: list) -> int:
+    """state_code's verdict on state x under the effective parameters q, from s1..s4 alone
+    (written into lengths): a check with no outputs to write (check_state, and simulate's of
+    every step, trajectory_check)."""
+    code: int = _coordinates_code(x, q)
+    if code >= 0:
+        return code
+    state_lengths_into(x, q, lengths)
+    return _lengths_code(x, q, lengths)
 
 
 def _start(x: list, inputs: list, p: list, external: int, work: rows, where: longs) -> int:
@@ -213,7 +240,7 @@ def _finish(x: list, external: int, outputs: list, work: rows, where: longs) -> 
         outputs[N_STATES + i] = obs[i]
     if external:   # the cylinders are the host's: F_hyd is minus the port's force at the step's end,
         end: list = work[ROW_END]   # F_cyl as its last stage saw it (held, extrapolated or set in an update)
-        port_forces_into(trial[0:5], trial[5:10], work[ROW_STAGES + STAGE_ROWS - 1], q, end)
+        port_forces_into(trial, work[ROW_STAGES + STAGE_ROWS - 1], q, end)
         outputs[_F_HYD] = -end[0]
         outputs[_F_HYD + 1] = -end[1]
     return OK
@@ -314,7 +341,7 @@ def check_state(x: list, p: list, external: int, work: rows, where: longs) -> in
     STATE_CHECKS: an initial or restored state, checked without a step."""
     q: list = work[ROW_PARAMS]
     _effective_params(p, external, q)
-    code: int = state_code(x, q, work[ROW_OBS])
+    code: int = checked_code(x, q, work[ROW_OBS])
     if code >= 0:
         where[0] = code
         return STATE_REFUSED
@@ -373,7 +400,7 @@ def outputs(x: list, inputs: list, p: list, external: int, out: list, work: rows
     q: list = work[ROW_PARAMS]
     _effective_params(p, external, q)
     obs: list = work[ROW_OBS]
-    observables_into(x[0:5], x[5:10], q, obs)
+    observables_into(x, q, obs)
     for i in range(N_STATES):
         out[i] = x[i]
     for i in range(N_OBSERVABLES):
@@ -383,9 +410,9 @@ def outputs(x: list, inputs: list, p: list, external: int, out: list, work: rows
         end: list = work[ROW_END]
         for i in range(_N_PORT_INPUTS):
             port[i] = inputs[N_LOADS + i]
-        port_strokes_into(x[0:5], x[5:10], q, end)
+        port_strokes_into(x, q, end)
         for i in range(4):
             port[_N_PORT_INPUTS + i] = end[i]
-        port_forces_into(x[0:5], x[5:10], port, q, end)
+        port_forces_into(x, port, q, end)
         out[_F_HYD] = -end[0]
         out[_F_HYD + 1] = -end[1]

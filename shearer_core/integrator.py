@@ -30,7 +30,7 @@ N_PORT = len(PORT)   # the hydraulic port's 10 values, then the arm torques tau_
 
 def derivative_into(x: list, f: list, port: list, p: list, dx: list, acc: list) -> None:
     """dx = (qd, qdd) at state x."""
-    accelerations_into(x[0:5], x[5:10], f, port, p, acc)
+    accelerations_into(x, f, port, p, acc)
     for i in range(5):
         dx[i] = x[5 + i]
         dx[5 + i] = acc[i]
@@ -45,24 +45,27 @@ def rk4_step(x: list, dt: float, f_start: list, f_mid: list, f_end: list, port_s
     p: parameter vector; work: scratch, 6 x 10 (stage derivatives k1..k4, a
     stage state, accelerations).
     """
-    # One call site for the derivative, so that a compiler inlining it does so once.
+    # The four stages written out: numba reference-counts every array view it makes, and an
+    # array chosen per stage in a loop cost about a sixth of a step (bench/README.md). numba
+    # compiles this function once and calls it (backend.NumbaBackend), so its four copies of
+    # the kernel are not repeated.
     stage: list = work[4]
     acc: list = work[5]
-    for i in range(N_STATES):
-        stage[i] = x[i]
-    for k in range(4):
-        f: list = f_start if k == 0 else (f_end if k == 3 else f_mid)
-        port: list = port_start if k == 0 else (port_end if k == 3 else port_mid)
-        derivative_into(stage, f, port, p, work[k], acc)
-        if k < 3:
-            c: float = dt if k == 2 else 0.5 * dt
-            dx: list = work[k]
-            for i in range(N_STATES):
-                stage[i] = x[i] + c * dx[i]
     k1: list = work[0]
     k2: list = work[1]
     k3: list = work[2]
     k4: list = work[3]
+    derivative_into(x, f_start, port_start, p, k1, acc)
+    h: float = 0.5 * dt
+    for i in range(N_STATES):
+        stage[i] = x[i] + h * k1[i]
+    derivative_into(stage, f_mid, port_mid, p, k2, acc)
+    for i in range(N_STATES):
+        stage[i] = x[i] + h * k2[i]
+    derivative_into(stage, f_mid, port_mid, p, k3, acc)
+    for i in range(N_STATES):
+        stage[i] = x[i] + dt * k3[i]
+    derivative_into(stage, f_end, port_end, p, k4, acc)
     for i in range(N_STATES):
         x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -78,7 +81,7 @@ def held_rows(x: list, f: list, port: list, p: list, work: rows, stages: int) ->
     and the stage rows stages..stages + 5 = the loads f[0..3] (c = 0, 1/2, 1), then the port,
     held."""
     strokes: list = work[4]
-    port_strokes_into(x[0:5], x[5:10], p, strokes)
+    port_strokes_into(x, p, strokes)
     for i in range(4):
         port[6 + i] = strokes[i]
     for k in range(3):   # rows stages..+2: the loads at c = 0, 1/2, 1; +3..+5: the port
@@ -147,4 +150,4 @@ def observe_into(states: rows[N_STATES], n: int, p: list, out: rows[N_OBSERVABLE
     """OBSERVABLES of each of the n states (rows of 10) into the matching row of out."""
     for k in range(n):
         x: list = states[k]
-        observables_into(x[0:5], x[5:10], p, out[k])
+        observables_into(x, p, out[k])
