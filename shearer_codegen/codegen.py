@@ -20,9 +20,9 @@ from pathlib import Path
 import sympy as sp
 
 from . import derivation, equations, libm
-from .equations import (OBSERVABLES, KernelPrinter, cse, emit_assignments, observables_lines,
-                        port_forces_lines, port_strokes_lines, share_sincos, state_lengths_lines, solve_lines, unpack_lines,
-                        accelerations_equations)
+from .equations import (OBSERVABLES, KernelPrinter, accelerations_equations, cse, emit_assignments,
+                        observables_lines, port_forces_lines, port_strokes_lines, share_sincos, solve_lines,
+                        state_lengths_lines, unpack_lines)
 from shearer_core.params import field_names
 
 KERNEL_PATH = Path(__file__).resolve().parent.parent / "shearer_core" / "_kernel.py"

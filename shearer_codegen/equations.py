@@ -161,12 +161,14 @@ def ldlt_solve_lines(n, entry, zero, rhs_names, out="out", indent="    "):
     return lines
 
 
-def unpack_lines(d, with_loads, with_port=None):
-    """Unpack the state x (q then qd: 10 values), (f), (port) and p into the kernel's names; the port
-    comes with the loads by default. One array for the state: numba counts a reference to every
-    slice it makes, and a per-derivative x[0:5], x[5:10] cost about 7 % of an RK4 step."""
+def unpack_lines(d, with_loads, with_port=None, with_rates=True):
+    """Unpack the state x (q then qd: 10 values; q alone without rates), (f), (port) and p into the
+    kernel's names; the port comes with the loads by default. One array for the state: numba
+    counts a reference to every slice it makes, and a per-derivative x[0:5], x[5:10] cost about
+    7 % of an RK4 step."""
     lines = [f"    {sym} = x[{i}]" for i, sym in enumerate(d.q)]
-    lines += [f"    {sym} = x[{len(d.q) + i}]" for i, sym in enumerate(d.qd)]
+    if with_rates:
+        lines += [f"    {sym} = x[{len(d.q) + i}]" for i, sym in enumerate(d.qd)]
     if with_loads:
         lines += [f"    {sym} = f[{i}]" for i, sym in enumerate(d.f)]
     if with_loads if with_port is None else with_port:
@@ -248,8 +250,7 @@ def state_lengths_lines(d, printer):
     of their own over x's q and p (the state check reads only these; tests hold them to
     observables_into's bitwise)."""
     replacements, reduced = cse(list(d.deformations), "t")
-    lines = [f"    {sym} = x[{i}]" for i, sym in enumerate(d.q)]
-    lines += [f"    {sym} = p[{i}]" for i, sym in enumerate(d.params)]
+    lines = unpack_lines(d, with_loads=False, with_rates=False)
     lines += emit_assignments(printer, list(replacements))
     return lines + [f"    out[{i}] = {printer.doprint(e)}" for i, e in enumerate(reduced)]
 

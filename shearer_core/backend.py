@@ -32,6 +32,10 @@ _OUR_PATHS = (Path(_kernel.__file__), Path(integrator.__file__), Path(dostep.__f
               Path(model.__file__), Path(trajectory_check.__file__), Path(__file__))
 _OUR_FILES = {path.name for path in _OUR_PATHS}
 _PACKAGE = __name__.rpartition(".")[0]      # shearer_core, or an FMU's shearer_core_<digest>
+# The kernel's libm functions inlined into their callers (the rest are called): shearer_sincos's
+# hot path, the reduction and the polynomials, a few percent of an RK4 step. shearer_sincos itself
+# stays a call: inlined into the kernel's copies it gained nothing and compiled for minutes.
+_INLINED_LIBM = ("libm_near_zero", "libm_kernel_sin", "libm_kernel_cos", "libm_quadrant", "libm_rem_pio2")
 
 
 def _sources_digest() -> str:
@@ -127,7 +131,7 @@ class NumbaBackend(PythonBackend):
         # function is bound to its compiled callees, and the kernel to them)
         libm = {}
         for name in _kernel.LIBM_FUNCTIONS:
-            how = inline if name in ("libm_near_zero", "libm_kernel_sin", "libm_kernel_cos", "libm_quadrant", "libm_rem_pio2") else jit
+            how = inline if name in _INLINED_LIBM else jit
             libm[name] = _rebound(how, getattr(_kernel, name), **libm)
         acc = _rebound(inline, _kernel.accelerations_into, **libm)
         obs = _rebound(jit, _kernel.observables_into, **libm)
@@ -159,7 +163,6 @@ class NumbaBackend(PythonBackend):
         # simulate's check of every state: s1..s4 alone (state_lengths_into), inlined (no call or
         # views per row; bench/bench_targets.py has the time per row).
         lengths = _rebound(inline, _kernel.state_lengths_into, **libm)
-        self.check_lengths = _rebound(jit, _kernel.state_lengths_into, **libm)   # the same, callable (tests)
         checked = _rebound(inline, dostep.checked_code, _coordinates_code=coordinates_code,
                            _lengths_code=lengths_code, state_lengths_into=lengths)
         self.first_refused = _rebound(jit, trajectory_check.first_refused, checked_code=checked,

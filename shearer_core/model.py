@@ -138,9 +138,8 @@ def state_problem(q, qd, params: ShearerParams, s=None) -> str | None:
         if abs(alpha + phi) > ROCKER_LIMIT:
             return f"rocker {i} angle alpha{i} + phi{i} = {alpha + phi:.6g} rad passes the vertical"
     if s is None:
-        out = [0.0] * len(OBSERVABLES)
-        _kernel.observables_into(values, params.as_tuple(), out)
-        s = out[0:4]
+        s = [0.0] * 4
+        _kernel.state_lengths_into(values, params.as_tuple(), s)
     for j in (1, 2):
         length = params.h + s[j - 1]
         low, high = WALKING_RANGE[0] * params.h, WALKING_RANGE[1] * params.h

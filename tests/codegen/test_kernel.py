@@ -177,9 +177,11 @@ def test_the_state_checks_lengths_are_the_observables_s1_to_s4_bit_for_bit():
     from shearer_core import _kernel, backend
 
     engines = [("python", _kernel.state_lengths_into, _kernel.observables_into)]
-    if backend.get("numba").name == "numba":
-        compiled = backend.get("numba")
-        engines.append(("numba", compiled.check_lengths, compiled.observables_into))
+    compiled = backend.get("numba")
+    if compiled.name == "numba":   # the function as the backend binds it, compiled on its own
+        import numba
+        lengths = backend._rebound(numba.njit(cache=False), _kernel.state_lengths_into, **compiled.libm)
+        engines.append(("numba", lengths, compiled.observables_into))
     rng = np.random.default_rng(11)
     for params, q, qd, _ in cases(seed=13, n=200):
         q = q.copy()
