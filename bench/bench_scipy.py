@@ -23,10 +23,11 @@ DTS = (1e-3, 1e-4)
 
 def _setup():
     from shearer_core import HarmonicLoads, ShearerParams, backend, simulate
+    from shearer_core._kernel import PORT
     from shearer_core.simulation import sample_loads, stage_times
 
     params, loads, engine = ShearerParams(), HarmonicLoads(), backend.get("numba")
-    p, F, acc = engine.params(params.as_tuple()), engine.vector([0.0] * 10), engine.zeros(5)   # no port
+    p, F, acc = engine.params(params.as_tuple()), engine.vector([0.0] * len(PORT)), engine.zeros(5)   # no port
 
     def rhs(t, x):
         engine.accelerations_into(x, loads(t), F, p, acc)

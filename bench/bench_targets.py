@@ -32,9 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_core import DT, T_END, _integrate_with, _problem
 from common import ROOT, coal_shearer_fmu, fresh, median_of, null_fmu, number, platform_libm, section_cli, show, table
 
-T_END, DT, ROUNDS = 30.0, 1e-4, 5
+ROUNDS = 5
 BEST_OF = 3          # turns of each side in a round (a lone run on the shared machine varies by 50 %)
 TARGET_CORE = 1.3    # issue 27: core simulate() <= 1.3 x a bare C RK4 (gcc -O3, the platform's sin/cos)
 TARGET_COLD = 2.5    # issue 27: the pythonfmu FMU's cold start <= 2.5 x the no-physics FMU's
@@ -42,8 +43,9 @@ FIXTURE = ROOT / "tests" / "fixtures" / "bits_before_arm_torques.json"
 BIT_PRESETS = ("paper", "guided")
 
 
-def bare_c(directory) -> "CKernel":
-    """The benchmark C with the platform's sin/cos, gcc -O3 (cc if there is no gcc)."""
+def bare_c(directory) -> tuple:
+    """(CKernel, the compiler's name): the benchmark C with the platform's sin/cos, gcc -O3 (cc if
+    there is no gcc)."""
     from shearer_codegen import codegen_c
 
     cc = shutil.which("gcc") or codegen_c.compiler()
@@ -51,8 +53,10 @@ def bare_c(directory) -> "CKernel":
         raise codegen_c.CompilerUnavailable("no C compiler: the core target needs one")
     source, library = Path(directory) / "bare_rk4.c", Path(directory) / "bare_rk4.so"
     source.write_text(platform_libm(codegen_c.generate_c()))
-    subprocess.run([cc, "-O3", "-fPIC", "-shared", "-o", str(library), str(source), "-lm"], check=True,
-                   capture_output=True, text=True)
+    done = subprocess.run([cc, "-O3", "-fPIC", "-shared", "-o", str(library), str(source), "-lm"],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{cc} could not build the bare C ({done.returncode}):\n{done.stderr[-3000:]}")
     return codegen_c.CKernel(library), Path(cc).name
 
 
@@ -65,29 +69,22 @@ def _timed(function) -> float:
 def _core_runs(t_end):
     """name -> a function running that side once: numba simulate / integrate_into, C's."""
     from shearer_codegen.codegen_c import N_PORT
-    from shearer_core import HarmonicLoads, ShearerParams, backend, simulate
+    from shearer_core import HarmonicLoads, backend, simulate
     from shearer_core.model import OBSERVABLES
-    from shearer_core.simulation import sample_loads, stage_times
 
-    params = ShearerParams()
-    n, times = stage_times(t_end, DT)
-    loads, p = sample_loads(HarmonicLoads(), times), np.array(params.as_tuple())
+    params, n, loads = _problem(t_end)
+    p = np.array(params.as_tuple())
     c, compiler = bare_c(tempfile.mkdtemp(prefix="shearer_bare_c_"))
     engine = backend.get("numba")
     if engine.name != "numba":
         raise RuntimeError("the core target measures the numba backend: install numba")
-
-    def numba_integrate():
-        out = engine.zeros(n + 1, 10)
-        engine.integrate_into(engine.vector([0.0] * 10), DT, n, engine.matrix(loads), engine.vector([0.0] * N_PORT),
-                              engine.params(params.as_tuple()), 1, out, engine.zeros(10), engine.zeros(6, 10))
 
     def c_simulate():
         _, states = c.integrate(np.zeros(10), DT, n, loads, np.zeros(N_PORT), p)
         return c.observe(states, p, len(OBSERVABLES))
 
     runs = {"numba_simulate": lambda: simulate(params, HarmonicLoads(), t_end, DT, backend="numba"),
-            "c_simulate": c_simulate, "numba_integrate": numba_integrate,
+            "c_simulate": c_simulate, "numba_integrate": lambda: _integrate_with(engine, params, n, loads),
             "c_integrate": lambda: c.integrate(np.zeros(10), DT, n, loads, np.zeros(N_PORT), p)}
     simulate(params, HarmonicLoads(), 0.01, DT, backend="numba")    # JIT cache load / compile
     return runs, n, compiler

@@ -65,9 +65,11 @@ def fresh(args, env=None, timeout=900) -> dict:
 
 
 def _sources() -> list:
-    """What an FMU is built from: a change to any of them means a rebuild."""
-    return ([NULL_SCRIPT, *ROOT.glob("fmu_src/*.py"), *ROOT.glob("shearer_host/build.py")]
-            + [*ROOT.glob("shearer_core/*.py"), *ROOT.glob("shearer_core/_dostep.[ch]")])
+    """What an FMU is built from (the Makefile's FMU rule's prerequisites): a change to any of them
+    means a rebuild."""
+    patterns = ("fmu_src/*.py", "fmu_src/shearer_fmi_glue/*.py", "fmu_src/shim/*.c", "fmu_src/native/*.h",
+                "shearer_core/*.py", "shearer_core/_dostep.[ch]", "shearer_host/*.py")
+    return [NULL_SCRIPT, *(path for pattern in patterns for path in ROOT.glob(pattern))]
 
 
 def _stale(fmu: Path) -> bool:
