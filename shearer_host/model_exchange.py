@@ -106,13 +106,10 @@ class ModelExchange:
     """One Model Exchange instance in continuous-time mode (see the module docstring)."""
 
     def __init__(self, fmu, values=None, *, instance_name="shearer_modes", start_time=None):
-        from fmpy import extract, read_model_description
+        from fmpy import extract
 
         self.path = str(fmu)
-        try:
-            md = read_model_description(self.path)
-        except Exception as error:   # not an FMU, or an invalid modelDescription
-            raise ModelExchangeError(f"{self.path}: cannot read its modelDescription.xml ({error})") from None
+        md = _description(self.path)
         if md.fmiVersion not in ("2.0", "3.0"):
             raise ModelExchangeError(f"{self.path} is FMI {md.fmiVersion}; this reads FMI 2.0 and 3.0 "
                                      "Model Exchange")
@@ -312,23 +309,22 @@ def _states(md) -> tuple:
 
 
 
-def variable_names(fmu) -> set:
-    """The names of an FMU's variables, from its modelDescription.xml (nothing instantiated)."""
+def _description(fmu):
+    """fmpy's ModelDescription of an FMU; ModelExchangeError, one line, if it has none to read."""
     from fmpy import read_model_description
 
     try:
-        return {v.name for v in read_model_description(str(fmu)).modelVariables}
-    except Exception as error:
+        return read_model_description(str(fmu))
+    except Exception as error:   # not an FMU, or an invalid modelDescription
         raise ModelExchangeError(f"{fmu}: cannot read its modelDescription.xml ({error})") from None
+
+
+def variable_names(fmu) -> set:
+    """The names of an FMU's variables, from its modelDescription.xml (nothing instantiated)."""
+    return {v.name for v in _description(fmu).modelVariables}
 
 
 def parameters(fmu) -> dict:
     """name -> fmpy's ModelVariable of every parameter (causality "parameter") that the FMU's
     modelDescription.xml declares, FMI 2.0 or 3.0 (nothing instantiated)."""
-    from fmpy import read_model_description
-
-    try:
-        md = read_model_description(str(fmu))
-    except Exception as error:
-        raise ModelExchangeError(f"{fmu}: cannot read its modelDescription.xml ({error})") from None
-    return {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    return {v.name: v for v in _description(fmu).modelVariables if v.causality == "parameter"}

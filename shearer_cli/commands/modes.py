@@ -135,10 +135,8 @@ def _fmu_values(args, names) -> dict:
         raise ValueError(f"{args.fmu} is not a CoalShearer (it lacks the parameters and loads f1..f4): "
                          "give its variables with --set NAME=VALUE")
     for setting in args.set:
-        name, sep, value = setting.partition("=")
-        if not sep or not name.strip():
-            raise ValueError(f"--set needs NAME=VALUE, got {setting!r}")
-        values[name.strip()] = value.strip()
+        name, value = parameters.split_setting(setting, "--set")
+        values[name] = value
     return values
 
 

@@ -69,18 +69,19 @@ def fmu_only_parameters() -> tuple:
     return tuple(v.name for v in PARAMETERS if v.name not in field_names())
 
 
-def _name(setting) -> str:
-    name, sep, _ = setting.partition("=")
+def split_setting(setting, option="--param") -> tuple:
+    """(name, value text) of a NAME=VALUE string, both stripped; ValueError names the option."""
+    name, sep, value = setting.partition("=")
     if not sep or not name.strip():
-        raise ValueError(f"--param needs NAME=VALUE, got {setting!r}")
-    return name.strip()
+        raise ValueError(f"{option} needs NAME=VALUE, got {setting!r}")
+    return name.strip(), value.strip()
 
 
 def field_settings(settings) -> list:
     """The --param strings that name ShearerParams fields (`run --fmu`: the preset's changes)."""
     from shearer_core.params import field_names
 
-    return [setting for setting in settings if _name(setting) in field_names()]
+    return [setting for setting in settings if split_setting(setting)[0] in field_names()]
 
 
 def fmu_start_values(settings, fmu) -> dict:
@@ -94,7 +95,7 @@ def fmu_start_values(settings, fmu) -> dict:
     declared = parameters(fmu)
     others, unknown = {}, []
     for setting in settings:
-        name, value = _name(setting), setting.partition("=")[2].strip()
+        name, value = split_setting(setting)
         if name in field_names():
             continue
         if name not in declared:
