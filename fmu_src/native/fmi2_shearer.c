@@ -273,7 +273,6 @@ static fmi2Status status_answer(Instance *m, StatusQuery query, fmi2StatusKind s
 }
 
 /* fmi2GetStatus, fmi2GetRealStatus, ...: the shim's too; a refusal moves as the table says */
-#define STATUS_LEAVE(F, call) LEAVE(F, call)
 #define FMI2_STATUS_FUNCTIONS
 #include "fmi2_status_queries.h"
 
@@ -362,17 +361,10 @@ FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
     LEAVE(fmi2SetTime, instance_set_time(m, time, "fmi2SetTime"));
 }
 
-FMI2_Export fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
-FORWARD_TO_INSTANCE(fmi2SetContinuousStates, instance_set_continuous_states, x, nx)
-
-FMI2_Export fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
-FORWARD_TO_INSTANCE(fmi2GetContinuousStates, instance_get_continuous_states, x, nx)
-
-FMI2_Export fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
-FORWARD_TO_INSTANCE(fmi2GetDerivatives, instance_get_derivatives, derivatives, nx)
-
-FMI2_Export fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
-FORWARD_TO_INSTANCE(fmi2GetNominalsOfContinuousStates, instance_get_nominals, x_nominal, nx)
-
-FMI2_Export fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
-FORWARD_TO_INSTANCE(fmi2GetEventIndicators, instance_get_event_indicators, eventIndicators, ni)
+#define ME_ARRAY(F, implementation, element) \
+    ME_ARRAY_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, F, implementation, element)
+ME_ARRAY(fmi2SetContinuousStates, instance_set_continuous_states, const fmi2Real)
+ME_ARRAY(fmi2GetContinuousStates, instance_get_continuous_states, fmi2Real)
+ME_ARRAY(fmi2GetDerivatives, instance_get_derivatives, fmi2Real)
+ME_ARRAY(fmi2GetNominalsOfContinuousStates, instance_get_nominals, fmi2Real)
+ME_ARRAY(fmi2GetEventIndicators, instance_get_event_indicators, fmi2Real)

@@ -17,8 +17,8 @@
 
    With FMI2_STATUS_FUNCTIONS defined before it is included again, the five exported
    functions, written once for both fronts. The front then defines first ENTER(F) (binds the
-   instance `m` or refuses the call), STATUS_LEAVE(F, status) (returns the status, moved or
-   not as the front's life cycle says) and status_answer(m, query, s, value) (status_query
+   instance `m` or refuses the call), LEAVE(F, status) (returns the status, a refusal moving
+   the life cycle as the front's table says) and status_answer(m, query, s, value) (status_query
    with the front's time, its refusal logged). */
 #ifndef FMI2_STATUS_QUERIES_H
 #define FMI2_STATUS_QUERIES_H
@@ -80,7 +80,7 @@ static fmi2Status status_query(StatusQuery query, fmi2StatusKind s, void *value,
     FMI2_Export fmi2Status F(fmi2Component c, const fmi2StatusKind s, Value *value) \
     { \
         ENTER(F); \
-        STATUS_LEAVE(F, status_answer(m, query, s, value)); \
+        LEAVE(F, status_answer(m, query, s, value)); \
     }
 FMI2_STATUS_FUNCTION(fmi2GetStatus, fmi2Status, QUERY_STATUS)
 FMI2_STATUS_FUNCTION(fmi2GetRealStatus, fmi2Real, QUERY_REAL)

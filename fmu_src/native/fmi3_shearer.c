@@ -367,6 +367,8 @@ static int settable_in_intermediate_update(Component *k, fmi3ValueReference vr, 
     if (vr < N_VARIABLES)
         instance_log(&k->core, INSTANCE_ERROR, "%s: %s is not among the requiredIntermediateVariables: only those "
                      "are set in intermediateUpdateMode", function, VARIABLES[vr].name);
+    else if (vr == VR_TIME)   /* fmi3SetFloat64's own refusal, said before its loop reaches it */
+        instance_log(&k->core, INSTANCE_ERROR, "%s: time (the independent variable) cannot be set", function);
     else
         instance_log(&k->core, INSTANCE_ERROR, "%s: value reference %u is no variable of %s", function, (unsigned)vr,
                      MODEL_IDENTIFIER);
@@ -744,17 +746,13 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 FORWARD_TO_INSTANCE(fmi3SetTime, instance_set_time, time)
 
-/* The Model Exchange arrays of n Float64 the instance reads or fills: the same forward but for
-   the names, written once (fmi3Functions.h checks each definition against its prototype). */
-#define ME_ARRAY_FUNCTION(F, implementation, element) \
-    FMI3_Export fmi3Status F(fmi3Instance instance, element values[], size_t nValues) \
-    FORWARD_TO_INSTANCE(F, implementation, values, nValues)
-
-ME_ARRAY_FUNCTION(fmi3SetContinuousStates, instance_set_continuous_states, const fmi3Float64)
-ME_ARRAY_FUNCTION(fmi3GetContinuousStateDerivatives, instance_get_derivatives, fmi3Float64)
-ME_ARRAY_FUNCTION(fmi3GetEventIndicators, instance_get_event_indicators, fmi3Float64)
-ME_ARRAY_FUNCTION(fmi3GetContinuousStates, instance_get_continuous_states, fmi3Float64)
-ME_ARRAY_FUNCTION(fmi3GetNominalsOfContinuousStates, instance_get_nominals, fmi3Float64)
+#define ME_ARRAY(F, implementation, element) \
+    ME_ARRAY_FUNCTION(FMI3_Export, fmi3Status, fmi3Instance instance, F, implementation, element)
+ME_ARRAY(fmi3SetContinuousStates, instance_set_continuous_states, const fmi3Float64)
+ME_ARRAY(fmi3GetContinuousStateDerivatives, instance_get_derivatives, fmi3Float64)
+ME_ARRAY(fmi3GetEventIndicators, instance_get_event_indicators, fmi3Float64)
+ME_ARRAY(fmi3GetContinuousStates, instance_get_continuous_states, fmi3Float64)
+ME_ARRAY(fmi3GetNominalsOfContinuousStates, instance_get_nominals, fmi3Float64)
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {

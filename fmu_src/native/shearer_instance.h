@@ -51,6 +51,14 @@ typedef void (*InstanceLogger)(void *context, InstanceStatus status, const char 
         LEAVE(F, INSTANCE_OK); \
     }
 
+/* A front's Model Exchange function F on an array of n reals the instance reads or fills
+   (fmiXSetContinuousStates, ...GetDerivatives, ...): in FMI 2.0 and 3.0 the same forward but for the
+   names and types, so written once here (fmiXFunctions.h checks each definition against its
+   prototype). EXPORT, STATUS, INSTANCE as LIFE_CYCLE_FUNCTION's; element: the array's type. */
+#define ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, F, implementation, element) \
+    EXPORT STATUS F(INSTANCE, element values[], size_t nValues) \
+    FORWARD_TO_INSTANCE(F, implementation, values, nValues)
+
 /* A front's six FMU-state functions: in FMI 2.0 and 3.0 the same forwards to the instance but
    for their names and types, so written once here. The front names each function it exports
    (its fmiXFunctions.h checks each definition against the standard's prototype) and gives

@@ -521,7 +521,6 @@ static fmi2Status status_answer(Shim *m, StatusQuery query, fmi2StatusKind s, vo
 }
 
 /* fmi2GetStatus, fmi2GetRealStatus, ...: the native front's too; a refusal moves as the table says */
-#define STATUS_LEAVE(F, call) LEAVE(F, call)
 #define FMI2_STATUS_FUNCTIONS
 #include "fmi2_status_queries.h"
 

@@ -310,6 +310,15 @@ def test_setting_a_variable_not_required_is_an_error_that_ends_the_step(fmi3_dir
     assert host.state() == before
 
 
+def test_setting_time_in_intermediate_update_is_refused_as_time(fmi3_dir):
+    """time is a variable (the independent one): refused by name, as outside the update."""
+    host, status, before = _inside(fmi3_dir, lambda h, t: h.set([len(VARIABLES)], [0.0]))   # VR_TIME
+    assert host.statuses[0] == ERROR and status == ERROR
+    assert "fmi3SetFloat64: time (the independent variable) cannot be set" in host.log.errors()
+    assert "no variable of" not in host.log.errors()
+    assert host.state() == before
+
+
 # The typed gets and sets share these checks (fmi3_shearer.c: readable_arrays, settable_arrays).
 @pytest.mark.parametrize("function, name, c_type", [("fmi3GetFloat64", "theta", ctypes.c_double),
                                                     ("fmi3GetBoolean", "external_hydraulics", ctypes.c_bool)])
