@@ -6,6 +6,7 @@ import ctypes
 from . import access
 from .shim import attach_shim
 from .states import state_from_bytes, state_to_bytes
+from .table import Table
 from .threads import keep_thread_state
 
 try:   # written into each FMU's bundle by shearer_host.build: the version, baked in at build time

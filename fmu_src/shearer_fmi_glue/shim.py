@@ -9,6 +9,7 @@ from pathlib import Path
 
 from shearer_core import shim_handover
 
+from .table import Table
 from .threads import keep_thread_state
 
 # While pythonfmu makes a slave (fmi2Instantiate, fmi2Reset), the shim in front of it

@@ -8,6 +8,7 @@ from shearer_core.state_bytes import BOOL, INT, TEXT, Floats, Record
 
 from .access import fix_parameters
 from .instances import _owner
+from .table import Table
 
 
 def values_state(slave) -> dict:

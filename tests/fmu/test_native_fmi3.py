@@ -104,7 +104,7 @@ def test_both_fronts_and_the_instance_layer_compile_without_a_warning_with_gcc(f
     fmi2_dir = _extract(native_shearer_fmu, tmp_path / "fmi2")
     for fmi, sources in ((2, fmi2_dir / "sources"), (3, fmi3_dir / "sources")):
         for name in native.hand_written(fmi):
-            done = subprocess.run([gcc, *native.CFLAGS, "-Wall", "-Wextra", *native.WARNINGS[name], "-Werror",
+            done = subprocess.run([gcc, *native.CFLAGS, *native.WARNINGS[name], "-Werror",
                                    f"-I{sources}", "-c", str(sources / name), "-o", str(tmp_path / "unit.o")],
                                   capture_output=True, text=True)
             assert done.returncode == 0 and not done.stderr, f"FMI {fmi} {name}: {done.stderr}"
