@@ -312,7 +312,9 @@ def test_setting_a_variable_not_required_is_an_error_that_ends_the_step(fmi3_dir
 
 def test_setting_time_in_intermediate_update_is_refused_as_time(fmi3_dir):
     """time is a variable (the independent one): refused by name, as outside the update."""
-    host, status, before = _inside(fmi3_dir, lambda h, t: h.set([len(VARIABLES)], [0.0]))   # VR_TIME
+    from shearer_host.native_description import TIME_VR
+
+    host, status, before = _inside(fmi3_dir, lambda h, t: h.set([TIME_VR], [0.0]))
     assert host.statuses[0] == ERROR and status == ERROR
     assert "fmi3SetFloat64: time (the independent variable) cannot be set" in host.log.errors()
     assert "no variable of" not in host.log.errors()
