@@ -361,10 +361,6 @@ FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
     LEAVE(fmi2SetTime, instance_set_time(m, time, "fmi2SetTime"));
 }
 
-#define ME_ARRAY(F, implementation, element) \
-    ME_ARRAY_FUNCTION(FMI2_Export, fmi2Status, fmi2Component c, F, implementation, element)
-ME_ARRAY(fmi2SetContinuousStates, instance_set_continuous_states, const fmi2Real)
-ME_ARRAY(fmi2GetContinuousStates, instance_get_continuous_states, fmi2Real)
-ME_ARRAY(fmi2GetDerivatives, instance_get_derivatives, fmi2Real)
-ME_ARRAY(fmi2GetNominalsOfContinuousStates, instance_get_nominals, fmi2Real)
-ME_ARRAY(fmi2GetEventIndicators, instance_get_event_indicators, fmi2Real)
+ME_ARRAY_FUNCTIONS(FMI2_Export, fmi2Status, fmi2Component c, fmi2Real, fmi2SetContinuousStates,
+                   fmi2GetContinuousStates, fmi2GetDerivatives, fmi2GetNominalsOfContinuousStates,
+                   fmi2GetEventIndicators)

@@ -746,13 +746,9 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 FORWARD_TO_INSTANCE(fmi3SetTime, instance_set_time, time)
 
-#define ME_ARRAY(F, implementation, element) \
-    ME_ARRAY_FUNCTION(FMI3_Export, fmi3Status, fmi3Instance instance, F, implementation, element)
-ME_ARRAY(fmi3SetContinuousStates, instance_set_continuous_states, const fmi3Float64)
-ME_ARRAY(fmi3GetContinuousStateDerivatives, instance_get_derivatives, fmi3Float64)
-ME_ARRAY(fmi3GetEventIndicators, instance_get_event_indicators, fmi3Float64)
-ME_ARRAY(fmi3GetContinuousStates, instance_get_continuous_states, fmi3Float64)
-ME_ARRAY(fmi3GetNominalsOfContinuousStates, instance_get_nominals, fmi3Float64)
+ME_ARRAY_FUNCTIONS(FMI3_Export, fmi3Status, fmi3Instance instance, fmi3Float64, fmi3SetContinuousStates,
+                   fmi3GetContinuousStates, fmi3GetContinuousStateDerivatives, fmi3GetNominalsOfContinuousStates,
+                   fmi3GetEventIndicators)
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {

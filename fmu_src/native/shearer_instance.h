@@ -51,13 +51,24 @@ typedef void (*InstanceLogger)(void *context, InstanceStatus status, const char 
         LEAVE(F, INSTANCE_OK); \
     }
 
-/* A front's Model Exchange function F on an array of n reals the instance reads or fills
-   (fmiXSetContinuousStates, ...GetDerivatives, ...): in FMI 2.0 and 3.0 the same forward but for the
-   names and types, so written once here (fmiXFunctions.h checks each definition against its
-   prototype). EXPORT, STATUS, INSTANCE as LIFE_CYCLE_FUNCTION's; element: the array's type. */
+/* A front's Model Exchange function F on an array of n reals the instance reads or fills: the
+   forward, ME_ARRAY_FUNCTIONS's five. */
 #define ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, F, implementation, element) \
     EXPORT STATUS F(INSTANCE, element values[], size_t nValues) \
     FORWARD_TO_INSTANCE(F, implementation, values, nValues)
+
+/* A front's five Model Exchange functions on the arrays of the continuous states (set, get, their
+   derivatives, their nominals) and of the event indicators: in FMI 2.0 and 3.0 the same forwards
+   but for their names and types, so written once here. The front names each function (its
+   fmiXFunctions.h checks each definition against the standard's prototype) and gives EXPORT,
+   STATUS, INSTANCE as LIFE_CYCLE_FUNCTION's and REAL, its floating-point type. */
+#define ME_ARRAY_FUNCTIONS(EXPORT, STATUS, INSTANCE, REAL, SET_STATES, GET_STATES, GET_DERIVATIVES, GET_NOMINALS, \
+                           GET_EVENT_INDICATORS) \
+    ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, SET_STATES, instance_set_continuous_states, const REAL) \
+    ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, GET_STATES, instance_get_continuous_states, REAL) \
+    ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, GET_DERIVATIVES, instance_get_derivatives, REAL) \
+    ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, GET_NOMINALS, instance_get_nominals, REAL) \
+    ME_ARRAY_FUNCTION(EXPORT, STATUS, INSTANCE, GET_EVENT_INDICATORS, instance_get_event_indicators, REAL)
 
 /* A front's six FMU-state functions: in FMI 2.0 and 3.0 the same forwards to the instance but
    for their names and types, so written once here. The front names each function it exports
